@@ -1,0 +1,358 @@
+//! C `printf` formatting for the conversions LAMMPS uses in dumps, thermo
+//! output and `$(expr:fmt)` substitution.
+//!
+//! Rust's `{:e}` / `{:.N}` formatting is correctly rounded, as glibc's is, so
+//! `%e`, `%f` and `%g` are built on it and then laid out the C way
+//! (two-digit exponents, trailing-zero removal for `%g`, flags and width).
+
+use std::fmt::Write;
+
+/// One parsed conversion specification, e.g. `%-12.8g`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spec {
+    pub left: bool,
+    pub plus: bool,
+    pub space: bool,
+    pub zero: bool,
+    pub alt: bool,
+    pub width: usize,
+    pub precision: Option<usize>,
+    pub conv: char,
+}
+
+/// A format string split into literal text and conversions.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Piece {
+    Text(String),
+    Conv(Spec),
+}
+
+/// Parse a printf format string. Length modifiers (`l`, `ll`, `h`) are
+/// accepted and ignored, as they only matter for C's argument passing.
+pub fn parse(fmt: &str) -> Result<Vec<Piece>, String> {
+    let b: Vec<char> = fmt.chars().collect();
+    let mut out = Vec::new();
+    let mut text = String::new();
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] != '%' {
+            text.push(b[i]);
+            i += 1;
+            continue;
+        }
+        if i + 1 < b.len() && b[i + 1] == '%' {
+            text.push('%');
+            i += 2;
+            continue;
+        }
+        i += 1;
+        let mut s = Spec {
+            left: false,
+            plus: false,
+            space: false,
+            zero: false,
+            alt: false,
+            width: 0,
+            precision: None,
+            conv: 'g',
+        };
+        while i < b.len() && "-+ 0#".contains(b[i]) {
+            match b[i] {
+                '-' => s.left = true,
+                '+' => s.plus = true,
+                ' ' => s.space = true,
+                '0' => s.zero = true,
+                _ => s.alt = true,
+            }
+            i += 1;
+        }
+        while i < b.len() && b[i].is_ascii_digit() {
+            s.width = s.width * 10 + b[i].to_digit(10).unwrap() as usize;
+            i += 1;
+        }
+        if i < b.len() && b[i] == '.' {
+            i += 1;
+            let mut p = 0usize;
+            while i < b.len() && b[i].is_ascii_digit() {
+                p = p * 10 + b[i].to_digit(10).unwrap() as usize;
+                i += 1;
+            }
+            s.precision = Some(p);
+        }
+        while i < b.len() && "lhLqjzt".contains(b[i]) {
+            i += 1;
+        }
+        if i >= b.len() {
+            return Err(format!("incomplete conversion in format string '{fmt}'"));
+        }
+        let c = b[i];
+        if !"diufFeEgGsxX".contains(c) {
+            return Err(format!(
+                "unsupported conversion '%{c}' in format string '{fmt}'"
+            ));
+        }
+        s.conv = c;
+        i += 1;
+        if !text.is_empty() {
+            out.push(Piece::Text(std::mem::take(&mut text)));
+        }
+        out.push(Piece::Conv(s));
+    }
+    if !text.is_empty() {
+        out.push(Piece::Text(text));
+    }
+    Ok(out)
+}
+
+/// Digits and exponent of `%.{prec}e` for a finite, non-negative value.
+fn exp_parts(v: f64, prec: usize) -> (String, i32) {
+    let s = format!("{:.*e}", prec, v);
+    let (mant, exp) = s.split_once('e').expect("exponent");
+    (mant.to_string(), exp.parse().expect("exponent digits"))
+}
+
+fn c_exp(mant: &str, exp: i32, upper: bool) -> String {
+    let e = if upper { 'E' } else { 'e' };
+    let sign = if exp < 0 { '-' } else { '+' };
+    format!("{mant}{e}{sign}{:02}", exp.abs())
+}
+
+fn strip_zeros(s: &mut String) {
+    if s.contains('.') {
+        while s.ends_with('0') {
+            s.pop();
+        }
+        if s.ends_with('.') {
+            s.pop();
+        }
+    }
+}
+
+/// Format the magnitude of a finite float per conversion (no sign).
+fn float_body(a: f64, s: &Spec) -> String {
+    let upper = s.conv.is_ascii_uppercase();
+    match s.conv.to_ascii_lowercase() {
+        'f' => {
+            let mut r = format!("{:.*}", s.precision.unwrap_or(6), a);
+            if s.alt && !r.contains('.') {
+                r.push('.');
+            }
+            r
+        }
+        'e' => {
+            let (mut m, e) = exp_parts(a, s.precision.unwrap_or(6));
+            if s.alt && !m.contains('.') {
+                m.push('.');
+            }
+            c_exp(&m, e, upper)
+        }
+        _ => {
+            // %g: precision P (0 means 1); style e if X < -4 or X >= P.
+            let p = match s.precision {
+                Some(0) => 1,
+                Some(p) => p,
+                None => 6,
+            };
+            let (m, x) = exp_parts(a, p - 1);
+            if x < -4 || x >= p as i32 {
+                let mut m = m;
+                if !s.alt {
+                    strip_zeros(&mut m);
+                }
+                c_exp(&m, x, upper)
+            } else {
+                let mut r = format!("{:.*}", (p as i32 - 1 - x) as usize, a);
+                if !s.alt {
+                    strip_zeros(&mut r);
+                }
+                r
+            }
+        }
+    }
+}
+
+fn pad(body: String, sign: &str, s: &Spec, numeric: bool) -> String {
+    let len = sign.len() + body.chars().count();
+    if len >= s.width {
+        return format!("{sign}{body}");
+    }
+    let fill = s.width - len;
+    if s.left {
+        format!("{sign}{body}{}", " ".repeat(fill))
+    } else if s.zero && numeric {
+        format!("{sign}{}{body}", "0".repeat(fill))
+    } else {
+        format!("{}{sign}{body}", " ".repeat(fill))
+    }
+}
+
+fn sign_of(neg: bool, s: &Spec) -> &'static str {
+    if neg {
+        "-"
+    } else if s.plus {
+        "+"
+    } else if s.space {
+        " "
+    } else {
+        ""
+    }
+}
+
+/// Format a float with a float conversion (`%f %e %g`, upper-case too).
+pub fn float(v: f64, s: &Spec) -> String {
+    let neg = v.is_sign_negative() && !(v == 0.0 && !v.is_sign_negative());
+    let sign = sign_of(neg && !v.is_nan(), s);
+    if !v.is_finite() {
+        let t = if v.is_nan() { "nan" } else { "inf" };
+        let t = if s.conv.is_ascii_uppercase() {
+            t.to_uppercase()
+        } else {
+            t.to_string()
+        };
+        return pad(t, sign, s, false);
+    }
+    let body = float_body(v.abs(), s);
+    pad(body, sign, s, true)
+}
+
+/// Format an integer with an integer conversion (`%d %i %u %x`).
+pub fn int(v: i64, s: &Spec) -> String {
+    let mut body = match s.conv {
+        'x' => format!("{:x}", v),
+        'X' => format!("{:X}", v),
+        _ => v.unsigned_abs().to_string(),
+    };
+    if let Some(p) = s.precision {
+        while body.len() < p {
+            body.insert(0, '0');
+        }
+    }
+    let sign = sign_of(v < 0 && !matches!(s.conv, 'x' | 'X'), s);
+    let zero_ok = s.precision.is_none();
+    let spec = Spec {
+        zero: s.zero && zero_ok,
+        ..s.clone()
+    };
+    pad(body, sign, &spec, true)
+}
+
+/// A value to format: C would take it as a double, an integer or a string.
+#[derive(Clone, Copy, Debug)]
+pub enum Arg<'a> {
+    F(f64),
+    I(i64),
+    S(&'a str),
+}
+
+/// Format one value with one conversion, converting like C would
+/// (an integer given to `%g` is promoted; a float given to `%d` truncated).
+pub fn one(arg: Arg, s: &Spec) -> String {
+    match (s.conv, arg) {
+        ('s', Arg::S(t)) => pad(t.to_string(), "", s, false),
+        ('s', Arg::F(f)) => pad(
+            float(
+                f,
+                &Spec {
+                    conv: 'g',
+                    ..s.clone()
+                },
+            ),
+            "",
+            s,
+            false,
+        ),
+        ('s', Arg::I(i)) => pad(i.to_string(), "", s, false),
+        ('d' | 'i' | 'u' | 'x' | 'X', Arg::I(i)) => int(i, s),
+        ('d' | 'i' | 'u' | 'x' | 'X', Arg::F(f)) => int(f as i64, s),
+        (_, Arg::I(i)) => float(i as f64, s),
+        (_, Arg::F(f)) => float(f, s),
+        (_, Arg::S(t)) => pad(t.to_string(), "", s, false),
+    }
+}
+
+/// `sprintf(fmt, args...)`; a format with fewer conversions than args
+/// ignores the rest, one with more prints nothing for the missing ones.
+pub fn sprintf(fmt: &[Piece], args: &[Arg]) -> String {
+    let mut out = String::new();
+    let mut k = 0;
+    for p in fmt {
+        match p {
+            Piece::Text(t) => out.push_str(t),
+            Piece::Conv(s) => {
+                if let Some(a) = args.get(k) {
+                    let _ = write!(out, "{}", one(*a, s));
+                }
+                k += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Convenience: format one float with a format string holding one conversion.
+pub fn fmt_f64(fmt: &str, v: f64) -> String {
+    match parse(fmt) {
+        Ok(p) => sprintf(&p, &[Arg::F(v)]),
+        Err(_) => v.to_string(),
+    }
+}
+
+/// `%g` as C prints it: the default float format of dumps.
+pub fn g(v: f64) -> String {
+    float(
+        v,
+        &Spec {
+            left: false,
+            plus: false,
+            space: false,
+            zero: false,
+            alt: false,
+            width: 0,
+            precision: None,
+            conv: 'g',
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn g_matches_c() {
+        // Expected strings are what glibc's printf("%g") prints.
+        assert_eq!(g(0.0), "0");
+        assert_eq!(g(-0.0), "-0");
+        assert_eq!(g(1e-5), "1e-05");
+        assert_eq!(g(0.0001), "0.0001");
+        assert_eq!(g(123456.0), "123456");
+        assert_eq!(g(1234567.0), "1.23457e+06");
+        assert_eq!(g(10.496003962585704), "10.496");
+        assert_eq!(g(-5.9477028697485581), "-5.9477");
+        assert_eq!(g(9.999995), "10");
+        assert_eq!(g(1e100), "1e+100");
+        assert_eq!(g(f64::NAN), "nan");
+        assert_eq!(g(f64::NEG_INFINITY), "-inf");
+    }
+
+    #[test]
+    fn widths_and_flags() {
+        assert_eq!(fmt_f64("%12.8g", 912121.8), "    912121.8");
+        assert_eq!(fmt_f64("%12.8g", 0.0), "           0");
+        assert_eq!(fmt_f64("%-1.16e", 21.1), "2.1100000000000001e+01");
+        assert_eq!(fmt_f64("%-1.16e", -50.0), "-5.0000000000000000e+01");
+        assert_eq!(fmt_f64("%.15g", 3.141592653589), "3.141592653589");
+        assert_eq!(fmt_f64("%.15g", 0.1 + 0.2), "0.3");
+        assert_eq!(fmt_f64("%.17g", 0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(fmt_f64("%08.3f", -3.14159), "-003.142");
+        assert_eq!(fmt_f64("%+.2e", 12345.0), "+1.23e+04");
+        assert_eq!(fmt_f64("%#.3g", 1.0), "1.00");
+        let p = parse("%8d").unwrap();
+        assert_eq!(sprintf(&p, &[Arg::I(30000)]), "   30000");
+        let p = parse("%-5d|%s|%5.1f%%").unwrap();
+        assert_eq!(
+            sprintf(&p, &[Arg::I(-7), Arg::S("ab"), Arg::F(2.25)]),
+            "-7   |ab|  2.2%"
+        );
+    }
+}

@@ -1,0 +1,191 @@
+//! Command line: LAMMPS's own flags (`-in`, `-var`, `-log`, `-screen`,
+//! `-echo`, ...), `--plan`, and the `diff` subcommand.
+
+use crate::input::variable::Style;
+use crate::input::Interpreter;
+use crate::output::log::Log;
+use std::io::Read;
+
+const USAGE: &str = "\
+Usage: lmpgran [-in FILE] [-var NAME VALUE ...] [-log FILE|none] [-screen FILE|none]
+               [-echo none|screen|log|both] [-sf S] [-pk ...] [-nocite] [--plan]
+       lmpgran diff A.dump B.dump [--match-positions] [--json]
+Without -in the script is read from standard input.";
+
+pub fn main() -> i32 {
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(|s| s.as_str()) == Some("diff") {
+        return crate::diff::cli(&args[1..]);
+    }
+    match run_script(&args[1..]) {
+        Ok(()) => 0,
+        Err(code) => code,
+    }
+}
+
+fn run_script(args: &[String]) -> Result<(), i32> {
+    let mut input: Option<String> = None;
+    let mut vars: Vec<(String, Vec<String>)> = Vec::new();
+    let mut logfile = Some("log.lammps".to_string());
+    let mut screen: Option<Option<String>> = None;
+    let mut echo: Option<String> = None;
+    let mut plan = false;
+    let mut ignored: Vec<String> = Vec::new();
+    let mut i = 0;
+    let need = |i: usize, flag: &str| -> Result<String, i32> {
+        args.get(i + 1).cloned().ok_or_else(|| {
+            eprintln!("ERROR: Invalid command-line argument: {flag} needs a value\n{USAGE}");
+            1
+        })
+    };
+    while i < args.len() {
+        let a = args[i].as_str();
+        match a {
+            "-in" | "-i" => {
+                input = Some(need(i, a)?);
+                i += 2;
+            }
+            "-var" | "-v" => {
+                let name = need(i, a)?;
+                let mut vals = Vec::new();
+                let mut k = i + 2;
+                while k < args.len() && !args[k].starts_with('-') {
+                    vals.push(args[k].clone());
+                    k += 1;
+                }
+                if vals.is_empty() {
+                    eprintln!("ERROR: Invalid command-line argument: -var {name} needs a value");
+                    return Err(1);
+                }
+                vars.push((name, vals));
+                i = k;
+            }
+            "-log" | "-l" => {
+                let f = need(i, a)?;
+                logfile = if f == "none" { None } else { Some(f) };
+                i += 2;
+            }
+            "-screen" | "-sc" => {
+                let f = need(i, a)?;
+                screen = Some(if f == "none" { None } else { Some(f) });
+                i += 2;
+            }
+            "-echo" | "-e" => {
+                echo = Some(need(i, a)?);
+                i += 2;
+            }
+            "-sf" | "-suffix" => {
+                ignored.push(format!("{a} {}", need(i, a)?));
+                i += 2;
+            }
+            "-pk" | "-package" => {
+                let mut k = i + 1;
+                let mut words = vec![a.to_string()];
+                while k < args.len() && !args[k].starts_with('-') {
+                    words.push(args[k].clone());
+                    k += 1;
+                }
+                ignored.push(words.join(" "));
+                i = k;
+            }
+            "-nocite" | "-nc" | "-nonbuf" | "-nb" => {
+                ignored.push(a.to_string());
+                i += 1;
+            }
+            "--plan" | "-plan" => {
+                plan = true;
+                i += 1;
+            }
+            "-h" | "-help" | "--help" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            _ => {
+                eprintln!("ERROR: Invalid command-line argument: {a}\n{USAGE}");
+                return Err(1);
+            }
+        }
+    }
+
+    let mut log = Log::new();
+    match screen {
+        Some(None) => log.screen = None,
+        Some(Some(f)) => match std::fs::File::create(&f) {
+            Ok(file) => log.screen = Some(Box::new(std::io::BufWriter::new(file))),
+            Err(e) => {
+                eprintln!("ERROR: Cannot open screen file {f}: {e}");
+                return Err(1);
+            }
+        },
+        None => {}
+    }
+    if let Some(f) = &logfile {
+        if let Err(e) = log.open_log(f, false) {
+            eprintln!("ERROR: {e}");
+            return Err(1);
+        }
+    }
+    match echo.as_deref() {
+        None => {}
+        Some("none") => (log.echo_screen, log.echo_log) = (false, false),
+        Some("screen") => (log.echo_screen, log.echo_log) = (true, false),
+        Some("log") => (log.echo_screen, log.echo_log) = (false, true),
+        Some("both") => (log.echo_screen, log.echo_log) = (true, true),
+        Some(o) => {
+            eprintln!("ERROR: Invalid command-line argument: -echo {o}");
+            return Err(1);
+        }
+    }
+    log.msg("LAMMPS (29 Sep 2021 - Update 2)\n");
+    log.msg(&format!(
+        "  lmpgran {} granular engine, {} threads\n",
+        env!("CARGO_PKG_VERSION"),
+        rayon::current_num_threads()
+    ));
+    for g in &ignored {
+        log.msg(&format!(
+            "lmpgran: command-line flag {g} has no effect here\n"
+        ));
+    }
+    let screen_is_none = log.screen.is_none();
+    let mut it = Interpreter::new(log);
+    it.plan_only = plan;
+    for (name, vals) in vars {
+        it.vars.vars.push((
+            name,
+            Style::Index {
+                values: vals,
+                which: 0,
+            },
+        ));
+    }
+    let result = match &input {
+        Some(f) => it.file(f),
+        None => {
+            let mut s = String::new();
+            if let Err(e) = std::io::stdin().read_to_string(&mut s) {
+                eprintln!("ERROR: Cannot read standard input: {e}");
+                return Err(1);
+            }
+            it.source("stdin", &s)
+        }
+    };
+    match result {
+        Ok(()) => {
+            it.finish();
+            Ok(())
+        }
+        Err(e) => {
+            let text = format!("{e}\n");
+            it.log.msg(&text);
+            it.log.flush_all();
+            if screen_is_none {
+                eprint!("{text}");
+            }
+            for d in &mut it.dumps {
+                d.close();
+            }
+            Err(1)
+        }
+    }
+}

@@ -1,0 +1,310 @@
+//! `lmpgran diff A.dump B.dump`: compare two LAMMPS-format dumps frame by
+//! frame — position and velocity errors of matched atoms.
+
+use clap::Parser;
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Read};
+
+/// One dump frame: its step and per-atom columns by name.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub step: i64,
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Frame {
+    pub fn col(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+}
+
+/// Read every frame of a text dump (gzip if the name ends in `.gz`).
+pub fn read_dump(path: &str) -> Result<Vec<Frame>, String> {
+    let f = std::fs::File::open(path).map_err(|e| format!("Cannot open dump {path}: {e}"))?;
+    let r: Box<dyn Read> = if path.ends_with(".gz") {
+        Box::new(flate2::read::MultiGzDecoder::new(f))
+    } else {
+        Box::new(f)
+    };
+    let mut lines = BufReader::with_capacity(1 << 20, r).lines();
+    let mut frames = Vec::new();
+    let bad = |what: &str| format!("{path}: not a LAMMPS dump ({what})");
+    let next =
+        |lines: &mut std::io::Lines<BufReader<Box<dyn Read>>>| -> Result<Option<String>, String> {
+            match lines.next() {
+                None => Ok(None),
+                Some(Ok(l)) => Ok(Some(l)),
+                Some(Err(e)) => Err(format!("{path}: {e}")),
+            }
+        };
+    while let Some(l) = next(&mut lines)? {
+        if l.trim().is_empty() {
+            continue;
+        }
+        if l.trim() != "ITEM: TIMESTEP" {
+            return Err(bad(&format!("expected ITEM: TIMESTEP, found '{l}'")));
+        }
+        let step: i64 = next(&mut lines)?
+            .ok_or_else(|| bad("truncated"))?
+            .trim()
+            .parse()
+            .map_err(|_| bad("step"))?;
+        let mut n: Option<usize> = None;
+        let columns: Vec<String>;
+        loop {
+            let l = next(&mut lines)?.ok_or_else(|| bad("truncated header"))?;
+            if l.starts_with("ITEM: NUMBER OF ATOMS") {
+                n = Some(
+                    next(&mut lines)?
+                        .ok_or_else(|| bad("truncated"))?
+                        .trim()
+                        .parse()
+                        .map_err(|_| bad("count"))?,
+                );
+            } else if l.starts_with("ITEM: BOX BOUNDS") {
+                for _ in 0..3 {
+                    next(&mut lines)?;
+                }
+            } else if let Some(c) = l.strip_prefix("ITEM: ATOMS") {
+                columns = c.split_whitespace().map(String::from).collect();
+                break;
+            } else if l.starts_with("ITEM:") {
+                next(&mut lines)?;
+            } else {
+                return Err(bad(&format!("unexpected line '{l}'")));
+            }
+        }
+        let n = n.ok_or_else(|| bad("no NUMBER OF ATOMS"))?;
+        let mut rows = Vec::with_capacity(n);
+        for _ in 0..n {
+            let l = next(&mut lines)?.ok_or_else(|| bad("truncated atoms"))?;
+            let row: Vec<f64> = l
+                .split_whitespace()
+                .map(|t| t.parse().unwrap_or(f64::NAN))
+                .collect();
+            if row.len() != columns.len() {
+                return Err(bad(&format!(
+                    "atom line with {} values for {} columns",
+                    row.len(),
+                    columns.len()
+                )));
+            }
+            rows.push(row);
+        }
+        frames.push(Frame {
+            step,
+            columns,
+            rows,
+        });
+    }
+    Ok(frames)
+}
+
+/// Errors of one common frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameDiff {
+    pub step: i64,
+    pub matched: usize,
+    pub only_a: usize,
+    pub only_b: usize,
+    pub max_pos: f64,
+    pub rms_pos: f64,
+    pub max_vel: Option<f64>,
+}
+
+fn pos_cols(f: &Frame) -> Option<[usize; 3]> {
+    for names in [["x", "y", "z"], ["xu", "yu", "zu"]] {
+        if let (Some(a), Some(b), Some(c)) = (f.col(names[0]), f.col(names[1]), f.col(names[2])) {
+            return Some([a, b, c]);
+        }
+    }
+    None
+}
+
+/// Compare two dumps. Atoms are matched by id, or, with `by_position`,
+/// B's ids are mapped to A's through identical first-frame positions
+/// (for runs that number atoms differently). Errors are in units of
+/// `diameter`.
+pub fn compare(
+    a: &[Frame],
+    b: &[Frame],
+    by_position: bool,
+    diameter: f64,
+) -> Result<Vec<FrameDiff>, String> {
+    let (fa, fb) = (
+        a.first().ok_or("first dump has no frames")?,
+        b.first().ok_or("second dump has no frames")?,
+    );
+    let ida = fa.col("id").ok_or("first dump has no id column")?;
+    let idb = fb.col("id").ok_or("second dump has no id column")?;
+    let pa = pos_cols(fa).ok_or("first dump has no x y z columns")?;
+    let pb = pos_cols(fb).ok_or("second dump has no x y z columns")?;
+    let mut remap: HashMap<i64, i64> = HashMap::new();
+    if by_position {
+        let key =
+            |r: &Vec<f64>, p: [usize; 3]| (r[p[0]].to_bits(), r[p[1]].to_bits(), r[p[2]].to_bits());
+        let first_a: HashMap<_, i64> = fa
+            .rows
+            .iter()
+            .map(|r| (key(r, pa), r[ida] as i64))
+            .collect();
+        for r in &fb.rows {
+            if let Some(&id) = first_a.get(&key(r, pb)) {
+                remap.insert(r[idb] as i64, id);
+            }
+        }
+        if remap.is_empty() {
+            return Err("--match-positions: no atom of the second dump's first frame sits at a position of the first's".into());
+        }
+    }
+    let mut out = Vec::new();
+    let bsteps: HashMap<i64, &Frame> = b.iter().map(|f| (f.step, f)).collect();
+    for f in a {
+        let Some(g) = bsteps.get(&f.step) else {
+            continue;
+        };
+        let va = [f.col("vx"), f.col("vy"), f.col("vz")];
+        let vb = [g.col("vx"), g.col("vy"), g.col("vz")];
+        let has_v = va.iter().chain(vb.iter()).all(|c| c.is_some());
+        let amap: HashMap<i64, &Vec<f64>> = f.rows.iter().map(|r| (r[ida] as i64, r)).collect();
+        let (mut matched, mut max_pos, mut sum2, mut max_vel) = (0usize, 0.0f64, 0.0f64, 0.0f64);
+        let mut seen = 0usize;
+        for r in &g.rows {
+            let raw = r[idb] as i64;
+            let id = if by_position {
+                match remap.get(&raw) {
+                    Some(&i) => i,
+                    None => continue,
+                }
+            } else {
+                raw
+            };
+            let Some(ra) = amap.get(&id) else { continue };
+            seen += 1;
+            matched += 1;
+            let mut d2 = 0.0;
+            for k in 0..3 {
+                let d = ra[pa[k]] - r[pb[k]];
+                d2 += d * d;
+            }
+            max_pos = max_pos.max(d2.sqrt());
+            sum2 += d2;
+            if has_v {
+                let mut v2 = 0.0;
+                for k in 0..3 {
+                    let d = ra[va[k].unwrap()] - r[vb[k].unwrap()];
+                    v2 += d * d;
+                }
+                max_vel = max_vel.max(v2.sqrt());
+            }
+        }
+        out.push(FrameDiff {
+            step: f.step,
+            matched,
+            only_a: f.rows.len() - seen,
+            only_b: g.rows.len() - seen,
+            max_pos: max_pos / diameter,
+            rms_pos: if matched > 0 {
+                (sum2 / matched as f64).sqrt() / diameter
+            } else {
+                0.0
+            },
+            max_vel: if has_v { Some(max_vel) } else { None },
+        });
+    }
+    if out.is_empty() {
+        return Err("the two dumps have no timestep in common".into());
+    }
+    Ok(out)
+}
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "lmpgran diff",
+    about = "Compare two LAMMPS-format dump files frame by frame"
+)]
+struct DiffArgs {
+    a: String,
+    b: String,
+    /// Match atoms through identical positions in the first frame instead of by id.
+    #[arg(long)]
+    match_positions: bool,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Timestep size, to print simulated time.
+    #[arg(long, default_value_t = 0.0)]
+    dt: f64,
+    /// Particle diameter, the unit of position errors.
+    #[arg(long, default_value_t = 1.0)]
+    diameter: f64,
+}
+
+pub fn cli(args: &[String]) -> i32 {
+    let a = match DiffArgs::try_parse_from(args) {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    let run = || -> Result<Vec<FrameDiff>, String> {
+        let fa = read_dump(&a.a)?;
+        let fb = read_dump(&a.b)?;
+        compare(&fa, &fb, a.match_positions, a.diameter)
+    };
+    match run() {
+        Ok(d) => {
+            if a.json {
+                let rows: Vec<String> = d
+                    .iter()
+                    .map(|r| {
+                        format!(
+                            "{{\"step\":{},\"time\":{:e},\"matched\":{},\"only_a\":{},\"only_b\":{},\"max_pos\":{:e},\"rms_pos\":{:e},\"max_vel\":{}}}",
+                            r.step,
+                            r.step as f64 * a.dt,
+                            r.matched,
+                            r.only_a,
+                            r.only_b,
+                            r.max_pos,
+                            r.rms_pos,
+                            r.max_vel.map(|v| format!("{v:e}")).unwrap_or("null".into())
+                        )
+                    })
+                    .collect();
+                println!("[{}]", rows.join(",\n "));
+            } else {
+                println!(
+                    "{:>10} {:>12} {:>8} {:>7} {:>7} {:>12} {:>12} {:>12}",
+                    "step",
+                    "time",
+                    "matched",
+                    "only_A",
+                    "only_B",
+                    "max_pos/d",
+                    "rms_pos/d",
+                    "max_vel"
+                );
+                for r in &d {
+                    println!(
+                        "{:>10} {:>12.6e} {:>8} {:>7} {:>7} {:>12.4e} {:>12.4e} {:>12}",
+                        r.step,
+                        r.step as f64 * a.dt,
+                        r.matched,
+                        r.only_a,
+                        r.only_b,
+                        r.max_pos,
+                        r.rms_pos,
+                        r.max_vel.map(|v| format!("{v:.4e}")).unwrap_or("-".into())
+                    );
+                }
+            }
+            0
+        }
+        Err(e) => {
+            eprintln!("ERROR: {e}");
+            1
+        }
+    }
+}

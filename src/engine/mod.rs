@@ -1,0 +1,13 @@
+//! The granular engine: atoms, neighbor lists, contact models, walls and
+//! integrators. It runs a scene the input layer has built and knows
+//! nothing about script text.
+
+pub mod atoms;
+pub mod create_atoms;
+pub mod domain;
+pub mod neighbor;
+pub mod random_park;
+pub mod run;
+pub mod system;
+
+pub use system::System;

@@ -1,0 +1,330 @@
+//! Neighbor lists (`neighbor`, `neigh_modify`): a half list of sphere pairs
+//! within `radi + radj + skin`, built on a cell grid, rebuilt with LAMMPS's
+//! policy (every/delay/check on half the skin), carrying each touching
+//! pair's shear history across rebuilds by atom ids, as LAMMPS's
+//! `fix NEIGH_HISTORY` does.
+//!
+//! Pairs that cross a periodic boundary are stored once, with the image
+//! shift of atom j; LAMMPS stores them once per side with mirrored history,
+//! which differs from this only by round-off.
+
+use super::atoms::Atoms;
+use super::domain::Domain;
+use rayon::prelude::*;
+
+#[derive(Clone, Debug)]
+pub struct NeighborSettings {
+    pub skin: f64,
+    pub every: i64,
+    pub delay: i64,
+    pub check: bool,
+    pub once: bool,
+}
+
+impl Default for NeighborSettings {
+    /// LAMMPS 29Sep2021 defaults (`si` units skin 0.001 is set by `units`).
+    fn default() -> Self {
+        Self {
+            skin: 0.001,
+            every: 1,
+            delay: 10,
+            check: true,
+            once: false,
+        }
+    }
+}
+
+/// The 27 image shifts, code = (sx+1) + 3(sy+1) + 9(sz+1); 13 is no shift.
+pub fn shift_of(code: u8) -> [i32; 3] {
+    let c = code as i32;
+    [c % 3 - 1, (c / 3) % 3 - 1, c / 9 - 1]
+}
+
+fn code_of(s: [i32; 3]) -> u8 {
+    ((s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1)) as u8
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct PairList {
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    pub shift: Vec<u8>,
+    pub shear: Vec<[f64; 3]>,
+    pub touch: Vec<bool>,
+    /// Pairs of atom a as i: `i_start[a]..i_start[a+1]`.
+    pub i_start: Vec<u32>,
+    /// Pairs of atom a as j: `j_pairs[j_start[a]..j_start[a+1]]`.
+    pub j_start: Vec<u32>,
+    pub j_pairs: Vec<u32>,
+}
+
+/// History of touching pairs, keyed by (lower id, higher id), stored from
+/// the lower id's side.
+pub type HistoryByIds = Vec<((i64, i64), [f64; 3])>;
+
+impl PairList {
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+
+    /// Touching pairs' history by atom ids, taken before atoms move in memory.
+    pub fn history_by_ids(&self, ids: &[i64]) -> HistoryByIds {
+        let mut h: HistoryByIds = (0..self.len())
+            .into_par_iter()
+            .filter(|&p| self.touch[p])
+            .map(|p| {
+                let a = ids[self.i[p] as usize];
+                let b = ids[self.j[p] as usize];
+                let s = self.shear[p];
+                if a < b {
+                    ((a, b), s)
+                } else {
+                    ((b, a), [-s[0], -s[1], -s[2]])
+                }
+            })
+            .collect();
+        h.par_sort_unstable_by_key(|e| e.0);
+        h
+    }
+}
+
+/// Build the half list for the current positions. `history` (from the
+/// previous list) seeds the shear of pairs that were touching.
+pub fn build(
+    atoms: &Atoms,
+    domain: &Domain,
+    skin: f64,
+    cutneighmax: f64,
+    history: &HistoryByIds,
+) -> PairList {
+    let n = atoms.len();
+    let x = &atoms.x;
+    let rad = &atoms.radius;
+    let prd = [domain.prd(0), domain.prd(1), domain.prd(2)];
+
+    // Points to bin: owned atoms, then periodic images near the faces.
+    let mut pts: Vec<([f64; 3], u32, u8)> = (0..n).map(|k| (x[k], k as u32, 13u8)).collect();
+    for d in 0..3 {
+        if !domain.periodic(d) {
+            continue;
+        }
+        let m = pts.len();
+        for q in 0..m {
+            let (p, k, code) = pts[q];
+            let mut s = shift_of(code);
+            if p[d] < domain.lo[d] + cutneighmax {
+                let mut pp = p;
+                pp[d] += prd[d];
+                s[d] += 1;
+                pts.push((pp, k, code_of(s)));
+                s[d] -= 1;
+            }
+            if p[d] >= domain.hi[d] - cutneighmax {
+                let mut pp = p;
+                pp[d] -= prd[d];
+                s[d] -= 1;
+                pts.push((pp, k, code_of(s)));
+            }
+        }
+    }
+
+    // Cell grid over the points' bounding box, cells no smaller than the cutoff.
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for (p, _, _) in &pts {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let cell = cutneighmax.max(1e-300);
+    let mut nc = [1usize; 3];
+    for d in 0..3 {
+        if pts.is_empty() {
+            break;
+        }
+        nc[d] = (((hi[d] - lo[d]) / cell) as usize).clamp(1, 1 << 20);
+    }
+    let inv = [
+        nc[0] as f64 / (hi[0] - lo[0]).max(cell),
+        nc[1] as f64 / (hi[1] - lo[1]).max(cell),
+        nc[2] as f64 / (hi[2] - lo[2]).max(cell),
+    ];
+    let cell_of = |p: &[f64; 3]| -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for d in 0..3 {
+            c[d] = (((p[d] - lo[d]) * inv[d]) as usize).min(nc[d] - 1);
+        }
+        c
+    };
+    let ncell = nc[0] * nc[1] * nc[2];
+    let flat = |c: [usize; 3]| c[0] + nc[0] * (c[1] + nc[1] * c[2]);
+    let mut count = vec![0u32; ncell + 1];
+    let pcell: Vec<usize> = pts.iter().map(|(p, _, _)| flat(cell_of(p))).collect();
+    for &c in &pcell {
+        count[c + 1] += 1;
+    }
+    for c in 0..ncell {
+        count[c + 1] += count[c];
+    }
+    let mut fill = count.clone();
+    let mut order = vec![0u32; pts.len()];
+    for (q, &c) in pcell.iter().enumerate() {
+        order[fill[c] as usize] = q as u32;
+        fill[c] += 1;
+    }
+
+    let lists: Vec<Vec<(u32, u8)>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let xi = x[i];
+            let ri = rad[i];
+            let ci = cell_of(&xi);
+            let mut out = Vec::new();
+            for dz in -1i64..=1 {
+                let cz = ci[2] as i64 + dz;
+                if cz < 0 || cz >= nc[2] as i64 {
+                    continue;
+                }
+                for dy in -1i64..=1 {
+                    let cy = ci[1] as i64 + dy;
+                    if cy < 0 || cy >= nc[1] as i64 {
+                        continue;
+                    }
+                    for dx in -1i64..=1 {
+                        let cx = ci[0] as i64 + dx;
+                        if cx < 0 || cx >= nc[0] as i64 {
+                            continue;
+                        }
+                        let c = flat([cx as usize, cy as usize, cz as usize]);
+                        for &q in &order[count[c] as usize..count[c + 1] as usize] {
+                            let (p, k, code) = pts[q as usize];
+                            let k = k as usize;
+                            if k < i || (k == i && code <= 13) {
+                                continue;
+                            }
+                            let delx = xi[0] - p[0];
+                            let dely = xi[1] - p[1];
+                            let delz = xi[2] - p[2];
+                            let rsq = delx * delx + dely * dely + delz * delz;
+                            let radsum = ri + rad[k];
+                            let cutsq = (radsum + skin) * (radsum + skin);
+                            if rsq <= cutsq {
+                                out.push((k as u32, code));
+                            }
+                        }
+                    }
+                }
+            }
+            out.sort_unstable();
+            out
+        })
+        .collect();
+
+    let mut list = PairList::default();
+    list.i_start = Vec::with_capacity(n + 1);
+    list.i_start.push(0);
+    for (i, l) in lists.iter().enumerate() {
+        for &(k, code) in l {
+            list.i.push(i as u32);
+            list.j.push(k);
+            list.shift.push(code);
+        }
+        list.i_start.push(list.i.len() as u32);
+    }
+    let np = list.len();
+    list.shear = (0..np)
+        .into_par_iter()
+        .map(|p| {
+            let a = atoms.id[list.i[p] as usize];
+            let b = atoms.id[list.j[p] as usize];
+            let (key, sign) = if a < b { ((a, b), 1.0) } else { ((b, a), -1.0) };
+            match history.binary_search_by_key(&key, |e| e.0) {
+                Ok(h) => {
+                    let s = history[h].1;
+                    [sign * s[0], sign * s[1], sign * s[2]]
+                }
+                Err(_) => [0.0; 3],
+            }
+        })
+        .collect();
+    list.touch = list
+        .shear
+        .iter()
+        .map(|s| s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0)
+        .collect();
+
+    // Reverse index: pairs by j, in pair order.
+    let mut js = vec![0u32; n + 1];
+    for &j in &list.j {
+        js[j as usize + 1] += 1;
+    }
+    for a in 0..n {
+        js[a + 1] += js[a];
+    }
+    let mut fillj = js.clone();
+    let mut jp = vec![0u32; np];
+    for p in 0..np {
+        let j = list.j[p] as usize;
+        jp[fillj[j] as usize] = p as u32;
+        fillj[j] += 1;
+    }
+    list.j_start = js;
+    list.j_pairs = jp;
+    list
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::domain::Boundary;
+
+    fn domain() -> Domain {
+        Domain {
+            lo: [0.0, 0.0, 0.0],
+            hi: [10.0, 10.0, 10.0],
+            boundary: [
+                [Boundary::Periodic; 2],
+                [Boundary::Periodic; 2],
+                [Boundary::Fixed; 2],
+            ],
+        }
+    }
+
+    #[test]
+    fn finds_pairs_and_periodic_images_once() {
+        let mut a = Atoms::default();
+        a.push_default(1, 1, [0.2, 5.0, 5.0]);
+        a.push_default(2, 1, [9.7, 5.0, 5.0]); // image of 1 at distance 0.5
+        a.push_default(3, 1, [1.1, 5.0, 5.0]); // 0.9 from atom 1
+        a.push_default(4, 1, [5.0, 5.0, 5.0]); // alone
+        let l = build(&a, &domain(), 0.5, 1.5, &Vec::new());
+        let mut got: Vec<(u32, u32, [i32; 3])> = (0..l.len())
+            .map(|p| (l.i[p], l.j[p], shift_of(l.shift[p])))
+            .collect();
+        got.sort();
+        // 1-2 across x (j shifted by -Lx), 1-3 direct; 2-3 is 1.4 + 0.5 skin? 9.7 -> 1.1 is 1.4 apart: listed.
+        assert_eq!(
+            got,
+            vec![(0, 1, [-1, 0, 0]), (0, 2, [0, 0, 0]), (1, 2, [1, 0, 0])]
+        );
+        assert_eq!(l.i_start, vec![0, 2, 3, 3, 3]);
+    }
+
+    #[test]
+    fn history_follows_ids_with_sign() {
+        let mut a = Atoms::default();
+        a.push_default(5, 1, [1.0, 5.0, 5.0]);
+        a.push_default(2, 1, [1.8, 5.0, 5.0]);
+        let hist = vec![((2, 5), [0.0, 1e-3, 0.0])];
+        let l = build(&a, &domain(), 0.5, 1.5, &hist);
+        // Pair is (i=id5, j=id2): stored from id 2's side, so negated.
+        assert_eq!(l.shear[0], [0.0, -1e-3, 0.0]);
+        assert!(l.touch[0]);
+        assert_eq!(l.history_by_ids(&a.id), hist);
+    }
+}

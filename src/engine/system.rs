@@ -1,0 +1,235 @@
+//! The whole simulated system: box, atoms, models, fixes and run state.
+
+use super::atoms::Atoms;
+use super::domain::Domain;
+use super::neighbor::{NeighborSettings, PairList};
+use crate::fix::Fix;
+use crate::pair::gran_hertz_history::{GranHertzHistory, PairForce};
+use crate::region::Region;
+
+/// Unit systems; only their constants that granular runs touch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Units {
+    Lj,
+    Si,
+    Cgs,
+}
+
+impl Units {
+    pub fn name(self) -> &'static str {
+        match self {
+            Units::Lj => "lj",
+            Units::Si => "si",
+            Units::Cgs => "cgs",
+        }
+    }
+    pub fn boltz(self) -> f64 {
+        match self {
+            Units::Lj => 1.0,
+            Units::Si => 1.3806504e-23,
+            Units::Cgs => 1.3806504e-16,
+        }
+    }
+    pub fn default_dt(self) -> f64 {
+        match self {
+            Units::Lj => 0.005,
+            Units::Si | Units::Cgs => 1.0e-8,
+        }
+    }
+    pub fn default_skin(self) -> f64 {
+        match self {
+            Units::Lj => 0.3,
+            Units::Si => 0.001,
+            Units::Cgs => 0.1,
+        }
+    }
+}
+
+/// What happens when atoms leave through a fixed boundary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LostPolicy {
+    Error,
+    Warn,
+    Ignore,
+}
+
+/// Statistics a run reports at its end.
+#[derive(Clone, Debug, Default)]
+pub struct RunStats {
+    pub neighbor_builds: i64,
+    pub dangerous_builds: i64,
+    pub pair_time: f64,
+    pub neigh_time: f64,
+    pub modify_time: f64,
+    pub output_time: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct System {
+    pub units: Units,
+    pub domain: Option<Domain>,
+    pub ntypes: usize,
+    pub atoms: Atoms,
+    pub dt: f64,
+    pub step: i64,
+    /// Simulated time at `atimestep` (LAMMPS `atime`), so `time` survives
+    /// timestep changes.
+    pub atime: f64,
+    pub atimestep: i64,
+    pub pair: Option<GranHertzHistory>,
+    pub pair_coeff_set: bool,
+    pub neighbor: NeighborSettings,
+    pub regions: Vec<Region>,
+    pub fixes: Vec<Fix>,
+    pub pairlist: PairList,
+    pub pairbuf: Vec<PairForce>,
+    /// Atom count as LAMMPS tracks it (`atom->natoms`), for lost-atom checks.
+    pub natoms: i64,
+    pub lost: LostPolicy,
+    pub lost_warned: bool,
+    pub sortfreq: i64,
+    pub nextsort: i64,
+    pub sort_binsize: f64,
+    pub xhold: Vec<[f64; 3]>,
+    pub ago: i64,
+    pub cutneighmax: f64,
+    pub stats: RunStats,
+    pub newton_pair: bool,
+    /// Wall time of the current run's start, for the `cpu` keyword.
+    pub run_start: Option<std::time::Instant>,
+    pub first_thermo: bool,
+    /// Degrees of freedom for temperature, fixed at run setup as LAMMPS does.
+    pub dof: f64,
+    /// First and last step of the current run.
+    pub firststep: i64,
+    pub laststep: i64,
+}
+
+impl Default for System {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl System {
+    pub fn new() -> Self {
+        let units = Units::Lj;
+        Self {
+            units,
+            domain: None,
+            ntypes: 0,
+            atoms: Atoms::default(),
+            dt: units.default_dt(),
+            step: 0,
+            atime: 0.0,
+            atimestep: 0,
+            pair: None,
+            pair_coeff_set: false,
+            neighbor: NeighborSettings {
+                skin: units.default_skin(),
+                ..Default::default()
+            },
+            regions: Vec::new(),
+            fixes: Vec::new(),
+            pairlist: PairList::default(),
+            pairbuf: Vec::new(),
+            natoms: 0,
+            lost: LostPolicy::Error,
+            lost_warned: false,
+            sortfreq: 1000,
+            nextsort: 0,
+            sort_binsize: 0.0,
+            xhold: Vec::new(),
+            ago: 0,
+            cutneighmax: 0.0,
+            stats: RunStats::default(),
+            newton_pair: true,
+            run_start: None,
+            first_thermo: false,
+            dof: 0.0,
+            firststep: 0,
+            laststep: 0,
+        }
+    }
+
+    pub fn set_units(&mut self, units: Units) {
+        self.units = units;
+        self.dt = units.default_dt();
+        self.neighbor.skin = units.default_skin();
+    }
+
+    pub fn region(&self, id: &str) -> Option<&Region> {
+        self.regions.iter().find(|r| r.id == id)
+    }
+
+    pub fn run_first_step(&self) -> i64 {
+        self.firststep
+    }
+
+    /// Simulated time (`time` keyword).
+    pub fn time(&self) -> f64 {
+        self.atime + (self.step - self.atimestep) as f64 * self.dt
+    }
+
+    /// `timestep` command: keep elapsed time continuous.
+    pub fn set_timestep(&mut self, dt: f64) {
+        self.atime += (self.step - self.atimestep) as f64 * self.dt;
+        self.atimestep = self.step;
+        self.dt = dt;
+    }
+
+    /// Translational kinetic energy as thermo's `ke`: through the
+    /// temperature compute with its degrees of freedom, like LAMMPS.
+    pub fn kinetic_energy(&self) -> f64 {
+        let boltz = self.units.boltz();
+        let mvv: f64 = self
+            .atoms
+            .v
+            .iter()
+            .zip(&self.atoms.rmass)
+            .map(|(v, &m)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * m)
+            .sum();
+        let dof = self.dof;
+        if dof <= 0.0 {
+            return 0.0;
+        }
+        let tfactor = 1.0 / (dof * boltz);
+        let t = mvv * tfactor;
+        t * (0.5 * dof * boltz)
+    }
+
+    pub fn temperature(&self) -> f64 {
+        let boltz = self.units.boltz();
+        if self.dof <= 0.0 {
+            return 0.0;
+        }
+        let mvv: f64 = self
+            .atoms
+            .v
+            .iter()
+            .zip(&self.atoms.rmass)
+            .map(|(v, &m)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * m)
+            .sum();
+        mvv * (1.0 / (self.dof * boltz))
+    }
+
+    /// Rotational kinetic energy of solid spheres.
+    pub fn rotational_energy(&self) -> f64 {
+        let a = &self.atoms;
+        (0..a.len())
+            .map(|i| {
+                let w = a.omega[i];
+                0.5 * 0.4
+                    * a.rmass[i]
+                    * a.radius[i]
+                    * a.radius[i]
+                    * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+            })
+            .sum()
+    }
+
+    /// Potential energy from fixes that contribute one (gravity).
+    pub fn potential_energy(&self) -> f64 {
+        0.0
+    }
+}

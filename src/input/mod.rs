@@ -1,0 +1,315 @@
+//! The input layer: reads a LAMMPS script, substitutes variables, and
+//! turns each command into changes of the plain scene the engine runs.
+
+pub mod commands;
+pub mod expr;
+pub mod lines;
+pub mod plan;
+pub mod variable;
+
+use crate::engine::run::Observer;
+use crate::engine::System;
+use crate::error::LmpError;
+use crate::output::dump_custom::{AtomVariables, DumpCustom};
+use crate::output::log::Log;
+use crate::output::thermo::{EqualVariables, Thermo};
+use variable::Variables;
+
+/// Where the command being executed came from.
+#[derive(Clone, Debug, Default)]
+pub struct Origin {
+    pub file: String,
+    pub line: usize,
+    pub text: String,
+}
+
+pub struct Interpreter {
+    pub sys: System,
+    pub vars: Variables,
+    pub log: Log,
+    pub thermo: Thermo,
+    pub thermo_lost_reset_warned: bool,
+    pub dumps: Vec<DumpCustom>,
+    /// Commands accepted that change nothing in a single-process engine.
+    pub no_effect: Vec<String>,
+    /// `--plan`: resolve the scene and report it instead of running.
+    pub plan_only: bool,
+    pub origin: Origin,
+    pub atom_style_set: bool,
+    pub newton_set_off: bool,
+    pub include_depth: usize,
+    pub wall_start: std::time::Instant,
+    pub runs: usize,
+    /// `boundary` given before the box exists.
+    pub pending_boundary: Option<[[crate::engine::domain::Boundary; 2]; 3]>,
+}
+
+/// Error text that stops the script, before location is attached.
+pub type CmdResult = Result<(), String>;
+
+impl Interpreter {
+    pub fn new(log: Log) -> Self {
+        Self {
+            sys: System::new(),
+            vars: Variables::default(),
+            log,
+            thermo: Thermo::default(),
+            thermo_lost_reset_warned: false,
+            dumps: Vec::new(),
+            no_effect: Vec::new(),
+            plan_only: false,
+            origin: Origin::default(),
+            atom_style_set: false,
+            newton_set_off: false,
+            include_depth: 0,
+            wall_start: std::time::Instant::now(),
+            runs: 0,
+            pending_boundary: None,
+        }
+    }
+
+    fn error(&self, message: String) -> LmpError {
+        LmpError::Command {
+            message,
+            file: self.origin.file.clone(),
+            line: self.origin.line,
+            command: self.origin.text.clone(),
+        }
+    }
+
+    /// Run a whole script file.
+    pub fn file(&mut self, path: &str) -> Result<(), LmpError> {
+        let src = std::fs::read_to_string(path)
+            .map_err(|e| LmpError::Plain(format!("Cannot open input script {path}: {e}")))?;
+        self.source(path, &src)
+    }
+
+    /// Run script text; `name` is how errors refer to it.
+    pub fn source(&mut self, name: &str, src: &str) -> Result<(), LmpError> {
+        for line in lines::logical_lines(src) {
+            self.origin = Origin {
+                file: name.to_string(),
+                line: line.number,
+                text: line.text.clone(),
+            };
+            self.log.echo(&line.text);
+            let words = match self.parse(&line.text) {
+                Ok(w) => w,
+                Err(m) => return Err(self.error(m)),
+            };
+            if words.is_empty() {
+                continue;
+            }
+            self.origin.text = words.join(" ");
+            let saved = self.origin.clone();
+            if let Err(m) = self.execute(&words) {
+                self.origin = saved;
+                return Err(self.error(m));
+            }
+            self.origin = saved;
+        }
+        Ok(())
+    }
+
+    /// Comment removal, `$` substitution, word splitting.
+    pub fn parse(&mut self, text: &str) -> Result<Vec<String>, String> {
+        let stripped = lines::strip_comment(text).to_string();
+        let substituted = self.substitute(&stripped)?;
+        lines::split_words(&substituted)
+    }
+
+    /// `Input::substitute`: replace `$x`, `${name}`, `$(expr)` and
+    /// `$(expr:fmt)` outside quotes, once, left to right; each replacement
+    /// is echoed like LAMMPS echoes it.
+    pub fn substitute(&mut self, s: &str) -> Result<String, String> {
+        let b = s.as_bytes();
+        let mut out = String::new();
+        let mut q = 0u8;
+        let mut i = 0;
+        while i < b.len() {
+            if b[i] == b'$' && q == 0 {
+                let (value, beyond) = if b.get(i + 1) == Some(&b'{') {
+                    let end = s[i + 2..].find('}').ok_or("Invalid variable name")?;
+                    let name = &s[i + 2..i + 2 + end];
+                    let v = self.vars.retrieve(name, &self.sys)?;
+                    (
+                        v.ok_or_else(|| format!("Substitution for illegal variable {name}"))?,
+                        i + 3 + end,
+                    )
+                } else if b.get(i + 1) == Some(&b'(') {
+                    let mut depth = 0;
+                    let mut k = i + 2;
+                    while k < b.len() && !(b[k] == b')' && depth == 0) {
+                        match b[k] {
+                            b'(' => depth += 1,
+                            b')' => depth -= 1,
+                            _ => {}
+                        }
+                        k += 1;
+                    }
+                    if k >= b.len() {
+                        return Err("Invalid immediate variable".into());
+                    }
+                    let mut body = &s[i + 2..k];
+                    let mut fmt = "%.20g".to_string();
+                    if let Some(c) = body.rfind(':') {
+                        if body[c + 1..].starts_with('%') {
+                            fmt = body[c + 1..].to_string();
+                            body = &body[..c];
+                        }
+                    }
+                    if !valid_immediate_format(&fmt) {
+                        return Err("Incorrect conversion in format string".into());
+                    }
+                    let v = self.vars.eval_formula(body, &self.sys)?;
+                    (crate::cformat::fmt_f64(&fmt, v), k + 1)
+                } else if i + 1 < b.len() {
+                    let name = &s[i + 1..i + 2];
+                    let v = self.vars.retrieve(name, &self.sys)?;
+                    (
+                        v.ok_or_else(|| format!("Substitution for illegal variable {name}"))?,
+                        i + 2,
+                    )
+                } else {
+                    return Err("Substitution for illegal variable ".to_string());
+                };
+                out.push_str(&value);
+                i = beyond;
+                let progress = format!("{}{}", out, &s[i..]);
+                self.log.echo(&progress);
+                continue;
+            }
+            if q == 0 {
+                if s[i..].starts_with("\"\"\"") {
+                    q = 3;
+                    out.push_str("\"\"");
+                    i += 2;
+                } else if b[i] == b'"' {
+                    q = 2;
+                } else if b[i] == b'\'' {
+                    q = 1;
+                }
+            } else if q == 3 && s[i..].starts_with("\"\"\"") {
+                q = 0;
+                out.push_str("\"\"");
+                i += 2;
+            } else if (q == 2 && b[i] == b'"') || (q == 1 && b[i] == b'\'') {
+                q = 0;
+            }
+            let ch = s[i..].chars().next().unwrap();
+            out.push(ch);
+            i += ch.len_utf8();
+        }
+        Ok(out)
+    }
+
+    /// Close dumps and the log, print LAMMPS's final line.
+    pub fn finish(&mut self) {
+        for d in &mut self.dumps {
+            d.close();
+        }
+        let t = self.wall_start.elapsed().as_secs();
+        self.log.msg(&format!(
+            "Total wall time: {}:{:02}:{:02}\n",
+            t / 3600,
+            (t / 60) % 60,
+            t % 60
+        ));
+        self.log.flush_all();
+    }
+}
+
+/// `%[0-9 ]*\.[0-9]+[efgEFG]`, the only formats `$(...:fmt)` accepts.
+fn valid_immediate_format(f: &str) -> bool {
+    let Some(r) = f.strip_prefix('%') else {
+        return false;
+    };
+    let r = r.trim_start_matches(|c: char| c.is_ascii_digit() || c == ' ');
+    let Some(r) = r.strip_prefix('.') else {
+        return false;
+    };
+    let digits = r.len() - r.trim_start_matches(|c: char| c.is_ascii_digit()).len();
+    digits > 0 && r[digits..].len() == 1 && "efgEFG".contains(&r[digits..])
+}
+
+/// The outputs a run writes, borrowed from the interpreter for its length.
+pub struct RunOutputs<'a> {
+    pub vars: &'a Variables,
+    pub log: &'a mut Log,
+    pub thermo: &'a mut Thermo,
+    pub dumps: &'a mut Vec<DumpCustom>,
+}
+
+struct VarView<'a>(&'a Variables);
+
+impl AtomVariables for VarView<'_> {
+    fn atom_values(&self, name: &str, sys: &System) -> Result<Vec<f64>, String> {
+        self.0.compute_atom(name, sys)
+    }
+}
+
+impl EqualVariables for VarView<'_> {
+    fn equal_value(&self, name: &str, sys: &System) -> Result<f64, String> {
+        self.0.compute_equal(name, sys)
+    }
+}
+
+impl RunOutputs<'_> {
+    fn thermo_row(&mut self, sys: &mut System) -> Result<(), String> {
+        if let Some(w) = sys.lost_check()? {
+            self.log.warning(&w);
+        }
+        let row = self.thermo.row(sys, &VarView(self.vars))?;
+        self.log.msg(&row);
+        if self.thermo.flush {
+            self.log.flush_all();
+        }
+        sys.first_thermo = true;
+        Ok(())
+    }
+
+    fn schedule_thermo(&mut self, sys: &System) {
+        let every = self.thermo.every;
+        self.thermo.next = if every > 0 {
+            ((sys.step / every) * every + every).min(sys.laststep)
+        } else {
+            sys.laststep
+        };
+    }
+}
+
+impl Observer for RunOutputs<'_> {
+    fn setup(&mut self, sys: &mut System) -> Result<(), String> {
+        for d in self.dumps.iter_mut() {
+            d.setup(sys, &VarView(self.vars))?;
+        }
+        self.log.msg(&self.thermo.header());
+        self.thermo_row(sys)?;
+        self.schedule_thermo(sys);
+        Ok(())
+    }
+
+    fn next_step(&self) -> i64 {
+        self.dumps
+            .iter()
+            .map(|d| d.next)
+            .chain(std::iter::once(self.thermo.next))
+            .min()
+            .unwrap_or(i64::MAX)
+    }
+
+    fn write(&mut self, sys: &mut System) -> Result<(), String> {
+        let step = sys.step;
+        for d in self.dumps.iter_mut() {
+            if d.next == step {
+                d.write(sys, &VarView(self.vars))?;
+                d.next = (step / d.every) * d.every + d.every;
+            }
+        }
+        if self.thermo.next == step {
+            self.thermo_row(sys)?;
+            self.schedule_thermo(sys);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,299 @@
+//! The `variable` command's store and the evaluation of its styles.
+
+use super::expr::{self, Context, Expr};
+use crate::cformat;
+use crate::engine::System;
+use crate::output::thermo::keyword_value;
+use std::cell::RefCell;
+
+#[derive(Clone, Debug)]
+pub enum Style {
+    Index {
+        values: Vec<String>,
+        which: usize,
+    },
+    Loop {
+        first: i64,
+        last: i64,
+        pad: usize,
+        which: i64,
+    },
+    String(String),
+    Equal(String),
+    Atom(String),
+    Format {
+        var: String,
+        fmt: String,
+    },
+    Getenv(String),
+}
+
+impl Style {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Style::Index { .. } => "index",
+            Style::Loop { .. } => "loop",
+            Style::String(_) => "string",
+            Style::Equal(_) => "equal",
+            Style::Atom(_) => "atom",
+            Style::Format { .. } => "format",
+            Style::Getenv(_) => "getenv",
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Variables {
+    pub vars: Vec<(String, Style)>,
+}
+
+impl Variables {
+    pub fn find(&self, name: &str) -> Option<&Style> {
+        self.vars.iter().find(|(n, _)| n == name).map(|(_, s)| s)
+    }
+
+    pub fn remove(&mut self, name: &str) {
+        self.vars.retain(|(n, _)| n != name);
+    }
+
+    /// Define or redefine, with LAMMPS's rules: index and loop variables
+    /// that exist are left alone (so `-var` on the command line wins);
+    /// string, equal, atom and format replace a variable of the same style.
+    pub fn set(&mut self, name: &str, style: Style) -> Result<(), String> {
+        if let Some(pos) = self.vars.iter().position(|(n, _)| n == name) {
+            let old = &self.vars[pos].1;
+            match (&style, old) {
+                (Style::Index { .. } | Style::Loop { .. }, _) => return Ok(()),
+                _ if std::mem::discriminant(&style) == std::mem::discriminant(old) => {
+                    self.vars[pos].1 = style;
+                }
+                // A string variable may replace an index one given by -var.
+                (Style::String(_), Style::Index { .. }) => return Ok(()),
+                _ => {
+                    return Err(format!(
+                        "Cannot redefine variable {name} as a different style"
+                    ))
+                }
+            }
+        } else {
+            self.vars.push((name.to_string(), style));
+        }
+        Ok(())
+    }
+
+    /// Text for `$name` / `${name}`, or None where LAMMPS's `retrieve` gives
+    /// none (undefined, atom style). Equal style is formatted `%.15g`.
+    pub fn retrieve(&self, name: &str, sys: &System) -> Result<Option<String>, String> {
+        Ok(match self.find(name) {
+            None => None,
+            Some(Style::Index { values, which }) => values.get(*which).cloned(),
+            Some(Style::Loop { pad, which, .. }) => Some(if *pad > 0 {
+                format!("{:0width$}", which, width = *pad)
+            } else {
+                which.to_string()
+            }),
+            Some(Style::String(s)) => Some(s.clone()),
+            Some(Style::Equal(_)) => {
+                Some(cformat::fmt_f64("%.15g", self.compute_equal(name, sys)?))
+            }
+            Some(Style::Format { var, fmt }) => {
+                if !matches!(self.find(var), Some(Style::Equal(_))) {
+                    return Ok(None);
+                }
+                Some(cformat::fmt_f64(fmt, self.compute_equal(var, sys)?))
+            }
+            Some(Style::Getenv(v)) => Some(std::env::var(v).unwrap_or_default()),
+            Some(Style::Atom(_)) => None,
+        })
+    }
+
+    /// Evaluate an equal-style (or numeric) variable.
+    pub fn compute_equal(&self, name: &str, sys: &System) -> Result<f64, String> {
+        let ctx = EvalCtx {
+            sys,
+            vars: self,
+            active: RefCell::new(Vec::new()),
+        };
+        ctx.variable(name, None)
+    }
+
+    /// Evaluate a formula given inline, as `$(...)` does.
+    pub fn eval_formula(&self, formula: &str, sys: &System) -> Result<f64, String> {
+        let e = expr::parse(formula)?;
+        let ctx = EvalCtx {
+            sys,
+            vars: self,
+            active: RefCell::new(Vec::new()),
+        };
+        expr::eval(&e, &ctx, None)
+    }
+
+    /// Per-atom values of an atom-style (or equal-style, broadcast) variable.
+    pub fn compute_atom(&self, name: &str, sys: &System) -> Result<Vec<f64>, String> {
+        let ctx = EvalCtx {
+            sys,
+            vars: self,
+            active: RefCell::new(Vec::new()),
+        };
+        match self.find(name) {
+            Some(Style::Atom(f)) => {
+                let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
+                (0..sys.atoms.len())
+                    .map(|i| expr::eval(&e, &ctx, Some(i)))
+                    .collect()
+            }
+            Some(_) => {
+                let v = self.compute_equal(name, sys)?;
+                Ok(vec![v; sys.atoms.len()])
+            }
+            None => Err(format!(
+                "Variable name {name} for dump custom does not exist"
+            )),
+        }
+    }
+}
+
+/// Per-atom quantities a formula can name in atom-style context.
+fn atom_value(sys: &System, w: &str, i: usize) -> Option<f64> {
+    let a = &sys.atoms;
+    Some(match w {
+        "id" => a.id[i] as f64,
+        "type" => a.typ[i] as f64,
+        "mass" => a.rmass[i],
+        "radius" => a.radius[i],
+        "x" => a.x[i][0],
+        "y" => a.x[i][1],
+        "z" => a.x[i][2],
+        "vx" => a.v[i][0],
+        "vy" => a.v[i][1],
+        "vz" => a.v[i][2],
+        "fx" => a.f[i][0],
+        "fy" => a.f[i][1],
+        "fz" => a.f[i][2],
+        _ => return None,
+    })
+}
+
+struct EvalCtx<'a> {
+    sys: &'a System,
+    vars: &'a Variables,
+    active: RefCell<Vec<String>>,
+}
+
+impl EvalCtx<'_> {
+    fn variable(&self, name: &str, atom: Option<usize>) -> Result<f64, String> {
+        if self.active.borrow().iter().any(|n| n == name) {
+            return Err(format!("Variable {name}: has a circular dependency"));
+        }
+        let style = self
+            .vars
+            .find(name)
+            .ok_or_else(|| format!("Invalid variable name in variable formula: v_{name}"))?;
+        self.active.borrow_mut().push(name.to_string());
+        let r = match style {
+            Style::Equal(f) => {
+                let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
+                expr::eval(&e, self, None)
+            }
+            Style::Atom(f) => match atom {
+                Some(_) => {
+                    let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
+                    expr::eval(&e, self, atom)
+                }
+                None => Err(format!(
+                    "Atom-style variable {name} in equal-style variable formula"
+                )),
+            },
+            other => {
+                let text = match other {
+                    Style::String(s) => s.clone(),
+                    _ => self.vars.retrieve(name, self.sys)?.unwrap_or_default(),
+                };
+                let e = expr::parse(&text).map_err(|m| format!("Variable {name}: {m}"))?;
+                expr::eval(&e, self, atom)
+            }
+        };
+        self.active.borrow_mut().pop();
+        r
+    }
+}
+
+impl Context for EvalCtx<'_> {
+    fn word(&self, w: &str, atom: Option<usize>) -> Result<f64, String> {
+        if let Some(v) = w.strip_prefix("v_") {
+            return self.variable(v, atom);
+        }
+        if let Some(i) = atom {
+            if let Some(v) = atom_value(self.sys, w, i) {
+                return Ok(v);
+            }
+        }
+        if let Some(v) = keyword_value(self.sys, w) {
+            return Ok(v);
+        }
+        if atom_value(self.sys, w, 0).is_some()
+            || self.sys.atoms.is_empty()
+                && matches!(
+                    w,
+                    "x" | "y"
+                        | "z"
+                        | "vx"
+                        | "vy"
+                        | "vz"
+                        | "fx"
+                        | "fy"
+                        | "fz"
+                        | "mass"
+                        | "radius"
+                        | "id"
+                        | "type"
+                )
+        {
+            return Err(format!("Atom vector {w} in equal-style variable formula"));
+        }
+        Err(format!("Invalid thermo keyword '{w}' in variable formula"))
+    }
+
+    fn index(&self, w: &str, index: f64, _atom: Option<usize>) -> Result<f64, String> {
+        let id = index as i64;
+        let a = &self.sys.atoms;
+        let i =
+            a.id.iter()
+                .position(|&t| t == id)
+                .ok_or_else(|| format!("Variable atom ID {id} is not current"))?;
+        atom_value(self.sys, w, i).ok_or_else(|| format!("Invalid {w}[] in variable formula"))
+    }
+
+    fn group_func(&self, name: &str, args: &[Expr]) -> Option<Result<f64, String>> {
+        if name != "count" {
+            return None;
+        }
+        let group = match args.first() {
+            Some(Expr::Word(g)) => g.clone(),
+            _ => {
+                return Some(Err(
+                    "Invalid group function count() in variable formula".into()
+                ))
+            }
+        };
+        if group != "all" {
+            return Some(Err(format!(
+                "Group ID {group} in variable formula does not exist"
+            )));
+        }
+        Some(match args.get(1) {
+            None => Ok(self.sys.atoms.len() as f64),
+            Some(Expr::Word(r)) => match self.sys.region(r) {
+                Some(reg) => Ok(self
+                    .sys
+                    .atoms
+                    .x
+                    .iter()
+                    .filter(|x| reg.matches(x, false))
+                    .count() as f64),
+                None => Err(format!("Region ID {r} in variable formula does not exist")),
+            },
+            Some(_) => Err("Invalid group function count() in variable formula".into()),
+        })
+    }
+}

@@ -1,0 +1,21 @@
+//! lmpgran: a LAMMPS-compatible input-script interpreter with its own
+//! granular (DEM) engine.
+//!
+//! - [`input`] reads scripts (lexing, substitution, expressions, commands)
+//!   and builds the scene;
+//! - [`engine`] runs it (atoms, neighbor lists, integration), with the
+//!   contact models in [`pair`], walls and integrators in [`fix`], and
+//!   geometry in [`region`];
+//! - [`output`] observes the engine: dumps, thermo, the log;
+//! - [`diff`] compares two LAMMPS-format dumps.
+
+pub mod cformat;
+pub mod cli;
+pub mod diff;
+pub mod engine;
+pub mod error;
+pub mod fix;
+pub mod input;
+pub mod output;
+pub mod pair;
+pub mod region;
