@@ -200,7 +200,7 @@ fn sign_of(neg: bool, s: &Spec) -> &'static str {
 
 /// Format a float with a float conversion (`%f %e %g`, upper-case too).
 pub fn float(v: f64, s: &Spec) -> String {
-    let neg = v.is_sign_negative() && !(v == 0.0 && !v.is_sign_negative());
+    let neg = v.is_sign_negative();
     let sign = sign_of(neg && !v.is_nan(), s);
     if !v.is_finite() {
         let t = if v.is_nan() { "nan" } else { "inf" };
@@ -315,6 +315,7 @@ pub fn g(v: f64) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::excessive_precision, clippy::approx_constant)]
 mod tests {
     use super::*;
 

@@ -142,20 +142,47 @@ pub fn compare(
     let pb = pos_cols(fb).ok_or("second dump has no x y z columns")?;
     let mut remap: HashMap<i64, i64> = HashMap::new();
     if by_position {
-        let key =
-            |r: &Vec<f64>, p: [usize; 3]| (r[p[0]].to_bits(), r[p[1]].to_bits(), r[p[2]].to_bits());
-        let first_a: HashMap<_, i64> = fa
-            .rows
-            .iter()
-            .map(|r| (key(r, pa), r[ida] as i64))
-            .collect();
+        // Positions agree to round-off, not bit for bit: pair each B atom
+        // with the A atom nearest to it, within 1e-6 length units.
+        const CELL: f64 = 1e-4;
+        let cell = |r: &Vec<f64>, p: [usize; 3]| {
+            [
+                (r[p[0]] / CELL).floor() as i64,
+                (r[p[1]] / CELL).floor() as i64,
+                (r[p[2]] / CELL).floor() as i64,
+            ]
+        };
+        let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+        for (k, r) in fa.rows.iter().enumerate() {
+            grid.entry(cell(r, pa)).or_default().push(k);
+        }
         for r in &fb.rows {
-            if let Some(&id) = first_a.get(&key(r, pb)) {
-                remap.insert(r[idb] as i64, id);
+            let c = cell(r, pb);
+            let mut best: Option<(f64, usize)> = None;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let Some(v) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
+                            continue;
+                        };
+                        for &k in v {
+                            let q = &fa.rows[k];
+                            let d2: f64 = (0..3).map(|m| (q[pa[m]] - r[pb[m]]).powi(2)).sum();
+                            if best.is_none_or(|b| d2 < b.0) {
+                                best = Some((d2, k));
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some((d2, k)) = best {
+                if d2.sqrt() <= 1e-6 {
+                    remap.insert(r[idb] as i64, fa.rows[k][ida] as i64);
+                }
             }
         }
         if remap.is_empty() {
-            return Err("--match-positions: no atom of the second dump's first frame sits at a position of the first's".into());
+            return Err("--match-positions: no atom of the second dump's first frame is near a position of the first's".into());
         }
     }
     let mut out = Vec::new();

@@ -225,8 +225,10 @@ pub fn build(
         })
         .collect();
 
-    let mut list = PairList::default();
-    list.i_start = Vec::with_capacity(n + 1);
+    let mut list = PairList {
+        i_start: Vec::with_capacity(n + 1),
+        ..Default::default()
+    };
     list.i_start.push(0);
     for (i, l) in lists.iter().enumerate() {
         for &(k, code) in l {

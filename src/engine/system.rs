@@ -228,6 +228,30 @@ impl System {
             .sum()
     }
 
+    /// Scalar pressure as `compute pressure` with the pair virial (the
+    /// contact forces of the last force evaluation).
+    pub fn pressure(&self) -> f64 {
+        let Some(d) = &self.domain else { return 0.0 };
+        let l = &self.pairlist;
+        let mut w = 0.0;
+        if self.pairbuf.len() == l.len() {
+            for p in 0..l.len() {
+                let f = self.pairbuf[p].f;
+                if f == [0.0; 3] {
+                    continue;
+                }
+                let (i, j) = (l.i[p] as usize, l.j[p] as usize);
+                let s = super::neighbor::shift_of(l.shift[p]);
+                for k in 0..3 {
+                    let del = self.atoms.x[i][k] - (self.atoms.x[j][k] + s[k] as f64 * d.prd(k));
+                    w += del * f[k];
+                }
+            }
+        }
+        let t = self.temperature();
+        (self.dof * self.units.boltz() * t + w) / 3.0 / d.volume()
+    }
+
     /// Potential energy from fixes that contribute one (gravity).
     pub fn potential_energy(&self) -> f64 {
         0.0

@@ -45,6 +45,7 @@ impl NveSphere {
             });
     }
 
+    #[allow(clippy::too_many_arguments)]
     pub fn final_integrate(
         &self,
         dt: f64,

@@ -314,8 +314,10 @@ mod tests {
 
     #[test]
     fn slot_bookkeeping_like_lammps() {
-        let mut h = WallHistory::default();
-        h.ncontact = 1;
+        let mut h = WallHistory {
+            ncontact: 1,
+            ..Default::default()
+        };
         h.walls[0] = 4;
         h.shear[0] = [1.0, 2.0, 3.0];
         let cs = [

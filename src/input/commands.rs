@@ -818,6 +818,18 @@ impl Interpreter {
         let mut i = 2;
         while i < a.len() {
             let key = a[i];
+            if key == "omega" {
+                if i + 3 >= a.len() {
+                    return Err(illegal("set"));
+                }
+                let w = [numeric(a[i + 1])?, numeric(a[i + 2])?, numeric(a[i + 3])?];
+                for &k in &selected {
+                    self.sys.atoms.omega[k] = w;
+                }
+                report.push_str(&format!("  {} settings made for omega\n", selected.len()));
+                i += 4;
+                continue;
+            }
             let val = a.get(i + 1).ok_or_else(|| illegal("set"))?;
             let v = numeric(val)?;
             let atoms = &mut self.sys.atoms;
@@ -844,6 +856,9 @@ impl Interpreter {
                         }
                         atoms.rmass[k] = v;
                     }
+                    "x" => atoms.x[k][0] = v,
+                    "y" => atoms.x[k][1] = v,
+                    "z" => atoms.x[k][2] = v,
                     "vx" => atoms.v[k][0] = v,
                     "vy" => atoms.v[k][1] = v,
                     "vz" => atoms.v[k][2] = v,
@@ -993,10 +1008,8 @@ impl Interpreter {
     /// Commands that steer MPI decomposition: checked, then noted.
     fn no_effect_cmd(&mut self, cmd: &str, a: &[&str]) -> CmdResult {
         match cmd {
-            "comm_style" => {
-                if a.len() != 1 || !matches!(a[0], "brick" | "tiled") {
-                    return Err(illegal("comm_style"));
-                }
+            "comm_style" if a.len() != 1 || !matches!(a[0], "brick" | "tiled") => {
+                return Err(illegal("comm_style"));
             }
             "comm_modify" => {
                 let mut i = 0;
@@ -1371,7 +1384,12 @@ impl Interpreter {
             }
             i += 2;
         }
-        let text = format!("{}\n", a[0]);
+        // print substitutes variables in its text, quoted or not.
+        let echo = (self.log.echo_screen, self.log.echo_log);
+        (self.log.echo_screen, self.log.echo_log) = (false, false);
+        let body = self.substitute_all(a[0]);
+        (self.log.echo_screen, self.log.echo_log) = echo;
+        let text = format!("{}\n", body?);
         if screen {
             self.log.msg(&text);
         } else if let Some(l) = &mut self.log.logfile {

@@ -63,7 +63,7 @@ pub fn strip_comment(s: &str) -> &str {
             return &s[..i];
         }
         if q == 0 {
-            if s[i..].starts_with("\"\"\"") {
+            if b[i..].starts_with(b"\"\"\"") {
                 q = 3;
                 i += 2;
             } else if b[i] == b'"' {
@@ -71,7 +71,7 @@ pub fn strip_comment(s: &str) -> &str {
             } else if b[i] == b'\'' {
                 q = 1;
             }
-        } else if q == 3 && s[i..].starts_with("\"\"\"") {
+        } else if q == 3 && b[i..].starts_with(b"\"\"\"") {
             q = 0;
             i += 2;
         } else if (q == 2 && b[i] == b'"') || (q == 1 && b[i] == b'\'') {

@@ -163,8 +163,8 @@ impl Interpreter {
                     }
                     let v = self.vars.eval_formula(body, &self.sys)?;
                     (crate::cformat::fmt_f64(&fmt, v), k + 1)
-                } else if i + 1 < b.len() {
-                    let name = &s[i + 1..i + 2];
+                } else if let Some(c) = s[i + 1..].chars().next() {
+                    let name = &s[i + 1..i + 1 + c.len_utf8()];
                     let v = self.vars.retrieve(name, &self.sys)?;
                     (
                         v.ok_or_else(|| format!("Substitution for illegal variable {name}"))?,
@@ -201,6 +201,16 @@ impl Interpreter {
             i += ch.len_utf8();
         }
         Ok(out)
+    }
+
+    /// Substitute ignoring quotes, as `print` does on its own text.
+    pub fn substitute_all(&mut self, s: &str) -> Result<String, String> {
+        // Quote characters are literal here: protect them from the quote rule.
+        let guarded = s.replace('"', "\u{1}").replace('\'', "\u{2}");
+        Ok(self
+            .substitute(&guarded)?
+            .replace('\u{1}', "\"")
+            .replace('\u{2}', "'"))
     }
 
     /// Close dumps and the log, print LAMMPS's final line.

@@ -170,6 +170,99 @@ pub fn contact(
     })
 }
 
+/// Pair forces for the whole neighbor list, added into `f` and `torque`.
+///
+/// Contacts are evaluated in parallel into a per-pair buffer, then each
+/// atom sums its own pairs in list order, so the result does not depend
+/// on the number of threads.
+#[allow(clippy::too_many_arguments)]
+pub fn compute(
+    p: &GranHertzHistory,
+    list: &mut crate::engine::neighbor::PairList,
+    atoms: &crate::engine::atoms::Atoms,
+    prd: [f64; 3],
+    dt: f64,
+    update: bool,
+    buf: &mut Vec<PairForce>,
+    f: &mut [[f64; 3]],
+    torque: &mut [[f64; 3]],
+) {
+    use crate::engine::neighbor::shift_of;
+    use rayon::prelude::*;
+    let np = list.len();
+    buf.resize(np, PairForce::default());
+    let x = &atoms.x;
+    let v = &atoms.v;
+    let w = &atoms.omega;
+    let rad = &atoms.radius;
+    let m = &atoms.rmass;
+    let shifts: Vec<[f64; 3]> = (0..27u8)
+        .map(|c| {
+            let s = shift_of(c);
+            [
+                s[0] as f64 * prd[0],
+                s[1] as f64 * prd[1],
+                s[2] as f64 * prd[2],
+            ]
+        })
+        .collect();
+    let (li, lj, ls) = (&list.i, &list.j, &list.shift);
+    buf.par_iter_mut()
+        .zip(list.shear.par_iter_mut())
+        .zip(list.touch.par_iter_mut())
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(k, ((out, shear), touch))| {
+            let i = li[k] as usize;
+            let j = lj[k] as usize;
+            let s = shifts[ls[k] as usize];
+            // j's image position computed as LAMMPS's ghost atoms are: x_j + shift.
+            let xj = [x[j][0] + s[0], x[j][1] + s[1], x[j][2] + s[2]];
+            let del = [x[i][0] - xj[0], x[i][1] - xj[1], x[i][2] - xj[2]];
+            match contact(
+                p, del, v[i], v[j], w[i], w[j], rad[i], rad[j], m[i], m[j], shear, dt, update,
+            ) {
+                Some(pf) => {
+                    *touch = true;
+                    *out = pf;
+                }
+                None => {
+                    *touch = false;
+                    *shear = [0.0; 3];
+                    *out = PairForce::default();
+                }
+            }
+        });
+    let buf = &*buf;
+    let (is, js, jp) = (&list.i_start, &list.j_start, &list.j_pairs);
+    f.par_iter_mut()
+        .zip(torque.par_iter_mut())
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(a, (fa, ta))| {
+            let mut sf = [0.0; 3];
+            let mut st = [0.0; 3];
+            for pf in &buf[is[a] as usize..is[a + 1] as usize] {
+                for d in 0..3 {
+                    sf[d] += pf.f[d];
+                    st[d] += pf.tor[d];
+                }
+            }
+            for &k in &jp[js[a] as usize..js[a + 1] as usize] {
+                let pf = &buf[k as usize];
+                for d in 0..3 {
+                    sf[d] -= pf.f[d];
+                    st[d] += pf.tor[d];
+                }
+            }
+            let r = rad[a];
+            for d in 0..3 {
+                fa[d] += sf[d];
+                ta[d] -= r * st[d];
+            }
+        });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -304,97 +397,4 @@ mod tests {
         // Torque on i: -radi * tor, about z for a y-force at -x contact offset.
         assert!(f.tor[2] != 0.0);
     }
-}
-
-/// Pair forces for the whole neighbor list, added into `f` and `torque`.
-///
-/// Contacts are evaluated in parallel into a per-pair buffer, then each
-/// atom sums its own pairs in list order, so the result does not depend
-/// on the number of threads.
-#[allow(clippy::too_many_arguments)]
-pub fn compute(
-    p: &GranHertzHistory,
-    list: &mut crate::engine::neighbor::PairList,
-    atoms: &crate::engine::atoms::Atoms,
-    prd: [f64; 3],
-    dt: f64,
-    update: bool,
-    buf: &mut Vec<PairForce>,
-    f: &mut [[f64; 3]],
-    torque: &mut [[f64; 3]],
-) {
-    use crate::engine::neighbor::shift_of;
-    use rayon::prelude::*;
-    let np = list.len();
-    buf.resize(np, PairForce::default());
-    let x = &atoms.x;
-    let v = &atoms.v;
-    let w = &atoms.omega;
-    let rad = &atoms.radius;
-    let m = &atoms.rmass;
-    let shifts: Vec<[f64; 3]> = (0..27u8)
-        .map(|c| {
-            let s = shift_of(c);
-            [
-                s[0] as f64 * prd[0],
-                s[1] as f64 * prd[1],
-                s[2] as f64 * prd[2],
-            ]
-        })
-        .collect();
-    let (li, lj, ls) = (&list.i, &list.j, &list.shift);
-    buf.par_iter_mut()
-        .zip(list.shear.par_iter_mut())
-        .zip(list.touch.par_iter_mut())
-        .enumerate()
-        .with_min_len(256)
-        .for_each(|(k, ((out, shear), touch))| {
-            let i = li[k] as usize;
-            let j = lj[k] as usize;
-            let s = shifts[ls[k] as usize];
-            // j's image position computed as LAMMPS's ghost atoms are: x_j + shift.
-            let xj = [x[j][0] + s[0], x[j][1] + s[1], x[j][2] + s[2]];
-            let del = [x[i][0] - xj[0], x[i][1] - xj[1], x[i][2] - xj[2]];
-            match contact(
-                p, del, v[i], v[j], w[i], w[j], rad[i], rad[j], m[i], m[j], shear, dt, update,
-            ) {
-                Some(pf) => {
-                    *touch = true;
-                    *out = pf;
-                }
-                None => {
-                    *touch = false;
-                    *shear = [0.0; 3];
-                    *out = PairForce::default();
-                }
-            }
-        });
-    let buf = &*buf;
-    let (is, js, jp) = (&list.i_start, &list.j_start, &list.j_pairs);
-    f.par_iter_mut()
-        .zip(torque.par_iter_mut())
-        .enumerate()
-        .with_min_len(256)
-        .for_each(|(a, (fa, ta))| {
-            let mut sf = [0.0; 3];
-            let mut st = [0.0; 3];
-            for pf in &buf[is[a] as usize..is[a + 1] as usize] {
-                for d in 0..3 {
-                    sf[d] += pf.f[d];
-                    st[d] += pf.tor[d];
-                }
-            }
-            for &k in &jp[js[a] as usize..js[a + 1] as usize] {
-                let pf = &buf[k as usize];
-                for d in 0..3 {
-                    sf[d] -= pf.f[d];
-                    st[d] += pf.tor[d];
-                }
-            }
-            let r = rad[a];
-            for d in 0..3 {
-                fa[d] += sf[d];
-                ta[d] -= r * st[d];
-            }
-        });
 }

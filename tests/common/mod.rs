@@ -1,0 +1,68 @@
+//! Helpers shared by the integration tests: run the lmpgran binary in a
+//! scratch directory, find the shared inputs and the golden files.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn shared_inputs() -> PathBuf {
+    root().join("..").join("shared").join("inputs")
+}
+
+pub fn golden(case: &str) -> PathBuf {
+    root().join("golden").join(case)
+}
+
+/// A fresh empty directory under target/ for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = root().join("target").join("test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Run lmpgran with `args` in `dir`.
+pub fn lmpgran(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run lmpgran")
+}
+
+/// Run a script given as text; returns (exit code, stdout + stderr).
+pub fn run_script(name: &str, script: &str) -> (i32, String, PathBuf) {
+    let dir = scratch(name);
+    std::fs::write(dir.join("in.test"), script).unwrap();
+    let out = lmpgran(&dir, &["-in", "in.test", "-echo", "none"]);
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out.status.code().unwrap_or(-1), text, dir)
+}
+
+/// Thermo rows (as whitespace-split words) of every run in a log.
+pub fn thermo_rows(log: &str) -> Vec<Vec<String>> {
+    let mut rows = Vec::new();
+    let mut inside = false;
+    for l in log.lines() {
+        if l.starts_with("Step ") {
+            inside = true;
+            continue;
+        }
+        if l.starts_with("Loop time") || l.starts_with("WARNING") || l.starts_with("ERROR") {
+            inside = false;
+            continue;
+        }
+        if inside {
+            rows.push(l.split_whitespace().map(String::from).collect());
+        }
+    }
+    rows
+}

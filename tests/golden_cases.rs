@@ -1,0 +1,150 @@
+//! Small golden cases against Debian LAMMPS (golden/cases/*): each isolates
+//! one feature. Few-particle dumps must agree to round-off at every frame,
+//! thermo rows exactly, and warnings/errors must be LAMMPS's.
+
+mod common;
+use common::*;
+use lmpgran::diff::read_dump;
+use std::path::Path;
+
+/// Log lines that legitimately differ between LAMMPS and lmpgran.
+fn comparable_log(log: &str) -> Vec<String> {
+    log.lines()
+        .filter(|l| {
+            !(l.starts_with("LAMMPS (")
+                || l.starts_with("  lmpgran")
+                || l.starts_with("lmpgran:")
+                || l.starts_with("  ")
+                || l.starts_with("OMP_NUM_THREADS")
+                || l.starts_with("Total wall time"))
+        })
+        .map(|l| l.split(" (src/").next().unwrap().to_string())
+        .collect()
+}
+
+fn run_case(name: &str) -> (std::path::PathBuf, std::path::PathBuf, bool) {
+    let case = golden(&format!("cases/{name}"));
+    let dir = scratch(&format!("case_{name}"));
+    std::fs::copy(case.join("in.lmp"), dir.join("in.lmp")).unwrap();
+    let out = lmpgran(&dir, &["-in", "in.lmp", "-screen", "none"]);
+    let expect_error = case.join("expect_error").exists();
+    assert_eq!(
+        out.status.code(),
+        Some(if expect_error { 1 } else { 0 }),
+        "{name}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (case, dir, expect_error)
+}
+
+/// Every numeric column of every frame within `rel` of LAMMPS, relative to
+/// the column's largest magnitude in that frame.
+fn assert_dumps_match(case: &Path, dir: &Path, file: &str, rel: f64) {
+    let ours = read_dump(dir.join(file).to_str().unwrap()).unwrap();
+    let theirs = read_dump(
+        case.join("lmp1")
+            .join(format!("{file}.gz"))
+            .to_str()
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(ours.len(), theirs.len(), "{file}: frame count");
+    for (a, b) in ours.iter().zip(&theirs) {
+        assert_eq!(a.step, b.step);
+        assert_eq!(a.columns, b.columns);
+        assert_eq!(a.rows.len(), b.rows.len(), "step {}: atom count", a.step);
+        let id = a.col("id").unwrap();
+        let mut ra = a.rows.clone();
+        let mut rb = b.rows.clone();
+        ra.sort_by(|p, q| p[id].total_cmp(&q[id]));
+        rb.sort_by(|p, q| p[id].total_cmp(&q[id]));
+        for c in 0..a.columns.len() {
+            let scale = rb.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
+            for (x, y) in ra.iter().zip(&rb) {
+                let err = (x[c] - y[c]).abs();
+                assert!(
+                    err <= rel * scale || err == 0.0,
+                    "{file} step {} atom {} column {}: {} vs LAMMPS {} (scale {scale})",
+                    a.step,
+                    y[id],
+                    a.columns[c],
+                    x[c],
+                    y[c]
+                );
+            }
+        }
+    }
+}
+
+fn assert_logs_match(case: &Path, dir: &Path) {
+    let ours = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    let theirs = std::fs::read_to_string(case.join("lmp1/log.lammps")).unwrap();
+    let (r, g) = (thermo_rows(&ours), thermo_rows(&theirs));
+    assert_eq!(r.len(), g.len(), "thermo row count");
+    for (a, b) in r.iter().zip(&g) {
+        assert_eq!(a, b, "thermo row");
+    }
+    for w in theirs
+        .lines()
+        .filter(|l| l.starts_with("WARNING: Lost") || l.starts_with("ERROR"))
+    {
+        let w = w.split(" (src/").next().unwrap();
+        assert!(ours.contains(w), "missing '{w}' in our log");
+    }
+}
+
+#[test]
+fn variables_and_substitution_print_like_lammps() {
+    let (case, dir, _) = run_case("variables");
+    let ours = comparable_log(&std::fs::read_to_string(dir.join("log.lammps")).unwrap());
+    let theirs = comparable_log(&std::fs::read_to_string(case.join("lmp1/log.lammps")).unwrap());
+    assert_eq!(ours, theirs);
+}
+
+#[test]
+fn two_spheres_soft() {
+    let (case, dir, _) = run_case("two_spheres_soft");
+    assert_dumps_match(&case, &dir, "fine.dump", 1e-12);
+    assert_logs_match(&case, &dir);
+}
+
+#[test]
+fn two_spheres_stiff() {
+    let (case, dir, _) = run_case("two_spheres_stiff");
+    assert_dumps_match(&case, &dir, "fine.dump", 1e-12);
+    assert_logs_match(&case, &dir);
+}
+
+#[test]
+fn sphere_on_walls_edges_and_corners() {
+    let (case, dir, _) = run_case("sphere_walls");
+    assert_dumps_match(&case, &dir, "fine.dump", 1e-12);
+    assert_logs_match(&case, &dir);
+}
+
+#[test]
+fn spheres_through_union_outlet_are_lost_with_warning() {
+    let (case, dir, _) = run_case("outlet_union");
+    assert_dumps_match(&case, &dir, "fine.dump", 1e-12);
+    assert_logs_match(&case, &dir);
+}
+
+#[test]
+fn periodic_wrap_in_x_and_y() {
+    let (case, dir, _) = run_case("periodic_wrap");
+    assert_dumps_match(&case, &dir, "fine.dump", 1e-12);
+    assert_logs_match(&case, &dir);
+}
+
+#[test]
+fn lost_atoms_default_error() {
+    let (case, dir, expect_error) = run_case("lost_error");
+    assert!(expect_error);
+    assert_logs_match(&case, &dir);
+}
+
+#[test]
+fn create_atoms_random_seeds_and_regions_bit_for_bit() {
+    let (case, dir, _) = run_case("create_atoms_random");
+    assert_dumps_match(&case, &dir, "fine.dump", 0.0);
+}

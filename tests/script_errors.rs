@@ -1,0 +1,233 @@
+//! Errors a user can cause: each stops with a LAMMPS-style message naming
+//! the script line, a non-zero exit, and never a panic.
+
+mod common;
+use common::*;
+
+#[test]
+fn verbatim_appendix_stops_on_rho_line() {
+    let dir = scratch("verbatim");
+    let src = shared_inputs().join("thesis_a1.verbatim.in");
+    let out = lmpgran(&dir, &["-in", src.to_str().unwrap(), "-echo", "none"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text.contains("ERROR: Substitution for illegal variable rho"),
+        "{text}"
+    );
+    assert!(text.contains("thesis_a1.verbatim.in:76)"), "{text}");
+    assert!(
+        text.contains(
+            "Last command: variable max_mass equal ${density}*4.0/3.0*${PI}*${rho}*${rho}*${rho}"
+        ),
+        "{text}"
+    );
+}
+
+const PRELUDE: &str = "units si\natom_style sphere\nboundary p p f\nregion box block 0 10 0 10 0 10\ncreate_box 1 box\n";
+
+#[test]
+fn malformed_scripts_give_lammps_errors() {
+    let cases: &[(&str, &str, usize)] = &[
+        ("frobnicate 1 2\n", "Unknown command: frobnicate 1 2", 1),
+        ("units si extra\n", "Illegal units command", 1),
+        ("variable a equal 1 2\n", "Illegal variable command", 1),
+        (
+            "print ${nope}\n",
+            "Substitution for illegal variable nope",
+            1,
+        ),
+        ("print $(1+)\n", "Invalid syntax in variable formula", 1),
+        (
+            "timestep abc\n",
+            "Expected floating point parameter instead of 'abc'",
+            1,
+        ),
+        (
+            "thermo 1.5\n",
+            "Expected integer parameter instead of '1.5'",
+            1,
+        ),
+        (
+            "variable s string \"unbalanced\n",
+            "Unbalanced quotes in input line",
+            1,
+        ),
+        (
+            "variable x equal 1/0\nprint ${x}\n",
+            "Divide by 0 in variable formula",
+            2,
+        ),
+        (
+            "thermo_style custom step bogus\n",
+            "Unknown keyword 'bogus' in thermo_style custom command",
+            1,
+        ),
+        (
+            "atom_style atomic\n",
+            "Atom style atomic is valid in LAMMPS but not supported by lmpgran",
+            1,
+        ),
+        ("units real\n", "not supported by lmpgran", 1),
+        (
+            "region r sphere 0 0 0 1\n",
+            "Region style sphere is valid in LAMMPS but not supported",
+            1,
+        ),
+        ("region r block 0 1 0 1\n", "Illegal region command", 1),
+        (
+            "region r block 1 0 0 1 0 1\n",
+            "Illegal region block command",
+            1,
+        ),
+        (
+            "run 10\n",
+            "Run command before simulation box is defined",
+            1,
+        ),
+        (
+            "create_atoms 1 random 10 1 nope\n",
+            "Create_atoms command before simulation box is defined",
+            1,
+        ),
+    ];
+    for (k, (script, msg, line)) in cases.iter().enumerate() {
+        let (code, text, _) = run_script(&format!("err{k}"), script);
+        assert_eq!(code, 1, "script {script:?} gave exit {code}: {text}");
+        assert!(
+            text.contains(msg),
+            "script {script:?}: expected '{msg}' in:\n{text}"
+        );
+        assert!(
+            text.contains(&format!("in.test:{line})")),
+            "script {script:?}: no line {line} in:\n{text}"
+        );
+        assert!(!text.contains("panicked"), "{text}");
+    }
+    // Errors that need a box first.
+    let after_box: &[(&str, &str)] = &[
+        (
+            "fix 1 all nvt temp 1 1 1\n",
+            "Fix style nvt is valid in LAMMPS but not supported by lmpgran",
+        ),
+        (
+            "fix 1 all bogus/style\n",
+            "Unrecognized fix style 'bogus/style'",
+        ),
+        (
+            "pair_style lj/cut 2.5\n",
+            "Unrecognized pair style 'lj/cut'",
+        ),
+        (
+            "pair_style gran/hertz/history 1 NULL 1 NULL 0.5\n",
+            "Illegal pair_style command",
+        ),
+        (
+            "fix w all wall/gran/region hertz/history 1 NULL 1 NULL 0.5 1 region nope\n",
+            "Region ID for fix wall/gran/region does not exist",
+        ),
+        ("unfix 7\n", "Could not find fix ID to delete"),
+        (
+            "dump d all custom 10 x.dump id bogus\n",
+            "Invalid attribute bogus in dump custom command",
+        ),
+        (
+            "dump d all atom 10 x.dump\n",
+            "Dump style atom is valid in LAMMPS but not supported",
+        ),
+        (
+            "create_atoms 1 random 10 1 nope\n",
+            "Create_atoms region ID does not exist",
+        ),
+        (
+            "create_box 1 box\n",
+            "Cannot create_box after simulation box is defined",
+        ),
+        (
+            "fix g all gravity 1 vector 0 0 0\n",
+            "zero direction vector",
+        ),
+        (
+            "pair_style gran/hertz/history 1 NULL 1 NULL 0.5 1\nrun 1\n",
+            "All pair coeffs are not set",
+        ),
+    ];
+    for (k, (script, msg)) in after_box.iter().enumerate() {
+        let (code, text, _) = run_script(&format!("errbox{k}"), &format!("{PRELUDE}{script}"));
+        assert_eq!(code, 1, "script {script:?} gave exit {code}: {text}");
+        assert!(
+            text.contains(msg),
+            "script {script:?}: expected '{msg}' in:\n{text}"
+        );
+        assert!(!text.contains("panicked"), "{text}");
+    }
+}
+
+#[test]
+fn lost_atoms_are_an_error_by_default_and_a_warning_with_lost_warn() {
+    let body = "pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\nneighbor 0.2 bin\ncomm_modify vel yes\n\
+                create_atoms 1 single 5 5 0.3\nset type 1 diameter 0.5 density 1\nfix 1 all nve/sphere\n\
+                fix g all gravity 9.8 vector 0 0 -1\ntimestep 0.001\nthermo 100\n";
+    let (code, text, _) = run_script("lost_error", &format!("{PRELUDE}{body}run 1000\n"));
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("ERROR: Lost atoms: original 1 current 0"),
+        "{text}"
+    );
+    let (code, text, _) = run_script(
+        "lost_warn",
+        &format!("{PRELUDE}{body}thermo_modify lost warn\nrun 1000\n"),
+    );
+    assert_eq!(code, 0, "{text}");
+    assert!(
+        text.contains("WARNING: Lost atoms: original 1 current 0"),
+        "{text}"
+    );
+}
+
+#[test]
+fn garbage_input_never_panics() {
+    let inputs = [
+        "$",
+        "${",
+        "$(",
+        "$((1)",
+        "\"\"\"",
+        "'",
+        "variable",
+        "variable a",
+        "variable a loop",
+        "region",
+        "region a block",
+        "region a union 1 b",
+        "dump",
+        "fix",
+        "fix a",
+        "set",
+        "set type",
+        "run",
+        "run -5",
+        "print",
+        "thermo_modify format",
+        "dump_modify",
+        "neigh_modify every",
+        "boundary p",
+        "boundary x y z",
+        "create_atoms",
+        "pair_coeff",
+        "variable a equal ((((",
+        "variable a equal 1\nprint $(v_a:%d)",
+        "variable a atom x\nprint ${a}",
+        "&",
+        "print \"a\"b",
+        "include /nonexistent",
+        "log /nonexistent/dir/x",
+        "\u{00e9}\u{00e9}",
+        "print $(count(all))",
+    ];
+    for (k, s) in inputs.iter().enumerate() {
+        let (code, text, _) = run_script(&format!("garbage{k}"), s);
+        assert!(code == 0 || code == 1, "input {s:?} exit {code}: {text}");
+        assert!(!text.contains("panicked"), "input {s:?}: {text}");
+    }
+}

@@ -1,0 +1,132 @@
+//! The thesis scene (appendix A.1, runs shortened) against Debian LAMMPS:
+//! the step-0 frame line by line, positions over 4000 steps against
+//! LAMMPS's own 1-vs-2-rank divergence, and the thermo table.
+
+mod common;
+use common::*;
+use lmpgran::diff::{compare, read_dump};
+
+#[test]
+fn thesis_first_4000_steps_match_lammps() {
+    let case = golden("thesis/a1_3000");
+    let dir = scratch("thesis_golden");
+    std::fs::copy(case.join("in.lmp"), dir.join("in.lmp")).unwrap();
+    let out = lmpgran(&dir, &["-in", "in.lmp", "-screen", "none"]);
+    assert!(
+        out.status.success(),
+        "lmpgran failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    // 1. Step 0 of the thesis's own dump, default formats: every line equal
+    //    when sorted by id, except at most 0.1% differing in a force's last digit.
+    let ours = read_text_frames(&dir.join("CAbox_pour20d.dump"));
+    let theirs = read_text_frames_gz(&case.join("lmp1/CAbox_pour20d.dump.gz"));
+    let (h0, mut a0) = ours[0].clone();
+    let (g0, mut b0) = theirs[0].clone();
+    assert_eq!(h0, g0, "dump header");
+    let id = |l: &String| l.split_whitespace().last().unwrap().parse::<i64>().unwrap();
+    a0.sort_by_key(id);
+    b0.sort_by_key(id);
+    assert_eq!(a0.len(), 30000);
+    let mut differing = 0;
+    for (a, b) in a0.iter().zip(&b0) {
+        if a != b {
+            differing += 1;
+            let (wa, wb): (Vec<&str>, Vec<&str>) = (
+                a.split_whitespace().collect(),
+                b.split_whitespace().collect(),
+            );
+            for k in 0..wa.len() {
+                if wa[k] != wb[k] {
+                    assert!(k == 5 || k == 6, "only fy, fz may differ: {a} vs {b}");
+                }
+            }
+        }
+    }
+    assert!(
+        differing * 1000 <= a0.len(),
+        "{differing} lines differ at step 0"
+    );
+
+    // 2. Positions with 17 digits: error at most 10x LAMMPS 1-vs-2-rank.
+    let fa = read_dump(dir.join("fine.dump").to_str().unwrap()).unwrap();
+    let fb = read_dump(case.join("lmp1/fine.dump.gz").to_str().unwrap()).unwrap();
+    let ours_vs_lammps = compare(&fa, &fb, false, 1.0).unwrap();
+    let floor = divergence(&case);
+    assert_eq!(ours_vs_lammps.len(), floor.len());
+    for (d, (step, noise)) in ours_vs_lammps.iter().zip(&floor) {
+        assert_eq!(d.step, *step);
+        assert_eq!(d.matched, 30000);
+        let limit = 10.0 * noise.max(1e-12);
+        println!(
+            "step {:5}: lmpgran vs LAMMPS {:.3e}, LAMMPS 1 vs 2 ranks {:.3e}",
+            d.step, d.max_pos, noise
+        );
+        assert!(
+            d.max_pos <= limit,
+            "step {}: error {:e} > 10 x {:e}",
+            d.step,
+            d.max_pos,
+            noise
+        );
+    }
+
+    // 3. Thermo rows: step, atoms and kinetic energy printed identically.
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    let ref_log = std::fs::read_to_string(case.join("lmp1/log.lammps")).unwrap();
+    let (r, g) = (thermo_rows(&log), thermo_rows(&ref_log));
+    assert_eq!(r.len(), g.len());
+    for (a, b) in r.iter().zip(&g) {
+        assert_eq!((&a[0], &a[2], &a[3]), (&b[0], &b[2], &b[3]), "thermo row");
+    }
+}
+
+fn divergence(case: &std::path::Path) -> Vec<(i64, f64)> {
+    let text = std::fs::read_to_string(case.join("divergence.json")).unwrap();
+    text.split('{')
+        .skip(1)
+        .map(|obj| {
+            let field = |k: &str| {
+                let s = &obj[obj.find(&format!("\"{k}\":")).unwrap() + k.len() + 3..];
+                s[..s.find([',', '}']).unwrap()].to_string()
+            };
+            (
+                field("step").parse().unwrap(),
+                field("max_pos").parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+type TextFrame = (Vec<String>, Vec<String>);
+
+fn split_frames(text: &str) -> Vec<TextFrame> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < lines.len() {
+        let n: usize = lines[i + 3].parse().unwrap();
+        let head = lines[i..i + 9].iter().map(|s| s.to_string()).collect();
+        let body = lines[i + 9..i + 9 + n]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        out.push((head, body));
+        i += 9 + n;
+    }
+    out
+}
+
+fn read_text_frames(p: &std::path::Path) -> Vec<TextFrame> {
+    split_frames(&std::fs::read_to_string(p).unwrap())
+}
+
+fn read_text_frames_gz(p: &std::path::Path) -> Vec<TextFrame> {
+    use std::io::Read;
+    let mut s = String::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(p).unwrap())
+        .read_to_string(&mut s)
+        .unwrap();
+    split_frames(&s)
+}
