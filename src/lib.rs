@@ -9,6 +9,10 @@
 //! - [`output`] observes the engine: dumps, thermo, the log;
 //! - [`diff`] compares two LAMMPS-format dumps.
 
+// Loops over the three coordinates index several arrays at once; iterator
+// chains would hide the arithmetic that must match LAMMPS's.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cformat;
 pub mod cli;
 pub mod diff;

@@ -56,6 +56,98 @@ pub struct PairList {
     /// Pairs of atom a as j: `j_pairs[j_start[a]..j_start[a+1]]`.
     pub j_start: Vec<u32>,
     pub j_pairs: Vec<u32>,
+    /// Contact candidates: the pairs within `radsum + delta` when last
+    /// filtered (`sub_x`); no other listed pair can touch until an atom has
+    /// moved `delta / 2`. Indices into the arrays above, by atom as i ...
+    pub sub_i_start: Vec<u32>,
+    pub sub: Vec<u32>,
+    /// ... and by atom as j.
+    pub sub_j_start: Vec<u32>,
+    pub sub_j_pairs: Vec<u32>,
+    pub sub_x: Vec<[f64; 3]>,
+    pub delta: f64,
+}
+
+impl PairList {
+    /// Refilter the contact candidates at the current positions. Pairs
+    /// left out are not touching now, so their history is cleared exactly
+    /// as the force loop would clear it.
+    pub fn filter_candidates(&mut self, atoms: &Atoms, prd: [f64; 3], delta: f64) {
+        let n = atoms.len();
+        let x = &atoms.x;
+        let rad = &atoms.radius;
+        let shifts: Vec<[f64; 3]> = (0..27u8)
+            .map(|c| {
+                let t = shift_of(c);
+                [
+                    t[0] as f64 * prd[0],
+                    t[1] as f64 * prd[1],
+                    t[2] as f64 * prd[2],
+                ]
+            })
+            .collect();
+        let (li, lj, ls) = (&self.i, &self.j, &self.shift);
+        let keep: Vec<bool> = (0..self.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|p| {
+                let (i, j) = (li[p] as usize, lj[p] as usize);
+                let s = &shifts[ls[p] as usize];
+                let dx = x[i][0] - (x[j][0] + s[0]);
+                let dy = x[i][1] - (x[j][1] + s[1]);
+                let dz = x[i][2] - (x[j][2] + s[2]);
+                let cut = rad[i] + rad[j] + delta;
+                dx * dx + dy * dy + dz * dz <= cut * cut
+            })
+            .collect();
+        self.sub.clear();
+        self.sub_i_start.clear();
+        self.sub_i_start.push(0);
+        for a in 0..n {
+            for p in self.i_start[a]..self.i_start[a + 1] {
+                if keep[p as usize] {
+                    self.sub.push(p);
+                } else if self.touch[p as usize] {
+                    self.touch[p as usize] = false;
+                    self.shear[p as usize] = [0.0; 3];
+                }
+            }
+            self.sub_i_start.push(self.sub.len() as u32);
+        }
+        let mut js = vec![0u32; n + 1];
+        for &p in &self.sub {
+            js[self.j[p as usize] as usize + 1] += 1;
+        }
+        for a in 0..n {
+            js[a + 1] += js[a];
+        }
+        let mut fill = js.clone();
+        let mut jp = vec![0u32; self.sub.len()];
+        for &p in &self.sub {
+            let j = self.j[p as usize] as usize;
+            jp[fill[j] as usize] = p;
+            fill[j] += 1;
+        }
+        self.sub_j_start = js;
+        self.sub_j_pairs = jp;
+        self.sub_x = x.clone();
+        self.delta = delta;
+    }
+
+    /// Has any atom moved far enough that a left-out pair could touch?
+    pub fn candidates_stale(&self, x: &[[f64; 3]]) -> bool {
+        if self.sub_x.len() != x.len() {
+            return true;
+        }
+        let lim = 0.25 * self.delta * self.delta;
+        x.par_iter()
+            .zip(self.sub_x.par_iter())
+            .with_min_len(4096)
+            .any(|(a, b)| {
+                let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > lim
+            })
+    }
 }
 
 /// History of touching pairs, keyed by (lower id, higher id), stored from

@@ -11,12 +11,21 @@ use std::time::Instant;
 
 /// Something that watches the run: thermo, dumps. The engine calls it at
 /// setup and on the steps it asks for.
-pub trait Observer {
+pub trait Observer: Send {
     /// Called once after setup forces, before the first step.
     fn setup(&mut self, sys: &mut System) -> Result<(), String>;
     /// Next step on which `write` must be called (or i64::MAX).
     fn next_step(&self) -> i64;
     fn write(&mut self, sys: &mut System) -> Result<(), String>;
+}
+
+/// Contact candidates are the listed pairs within `radsum + this * skin`:
+/// a quarter of the skin keeps them few while refiltering stays rare.
+const CANDIDATE_FRACTION: f64 = 0.25;
+
+/// Fixes that add forces after the pair style, in LAMMPS's post_force stage.
+fn is_post_force(f: &Fix) -> bool {
+    matches!(f, Fix::Gravity(_) | Fix::WallGranRegion(_))
 }
 
 /// Errors that a run reports with the step they happened on.
@@ -161,6 +170,11 @@ impl System {
                 self.cutneighmax,
                 &history,
             );
+            self.pairlist.filter_candidates(
+                &self.atoms,
+                self.prd(),
+                CANDIDATE_FRACTION * self.neighbor.skin,
+            );
         }
         self.xhold = self.atoms.x.clone();
         self.ago = 0;
@@ -212,47 +226,75 @@ impl System {
     fn compute_forces(&mut self, update: bool) -> Result<(), String> {
         let t0 = Instant::now();
         let a = &mut self.atoms;
-        a.f.par_iter_mut().for_each(|f| *f = [0.0; 3]);
-        a.torque.par_iter_mut().for_each(|t| *t = [0.0; 3]);
         let d = self.domain.as_ref().expect("box");
         let prd = [d.prd(0), d.prd(1), d.prd(2)];
+        // Gravity as the first post-force fix is folded into the pair pass:
+        // the same additions in the same order, one sweep fewer.
+        let fused_gravity = match (
+            self.pair.is_some(),
+            self.fixes.iter().find(|f| is_post_force(f)),
+        ) {
+            (true, Some(Fix::Gravity(g))) => Some(g.acc),
+            _ => None,
+        };
         if let Some(p) = &self.pair {
             let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
-            gran_hertz_history::compute(
+            self.virial = gran_hertz_history::compute(
                 p,
                 &mut self.pairlist,
                 a,
                 prd,
                 self.dt,
                 update,
-                &mut self.pairbuf,
                 &mut f,
                 &mut t,
+                fused_gravity,
             );
             a.f = f;
             a.torque = t;
+        } else {
+            a.f.par_iter_mut().for_each(|f| *f = [0.0; 3]);
+            a.torque.par_iter_mut().for_each(|t| *t = [0.0; 3]);
         }
+        self.stats.add("pair", t0);
         let t1 = Instant::now();
         self.stats.pair_time += (t1 - t0).as_secs_f64();
+        let mut first = true;
         for fix in &mut self.fixes {
+            let tf = Instant::now();
             match fix {
-                Fix::Gravity(g) => g.post_force(&a.rmass, &mut a.f),
-                Fix::WallGranRegion(w) => w.post_force(
-                    &a.x,
-                    &a.v,
-                    &a.omega,
-                    &a.radius,
-                    &a.rmass,
-                    &mut a.f,
-                    &mut a.torque,
-                    self.dt,
-                    update,
-                )?,
+                Fix::Gravity(g) => {
+                    if !(first && fused_gravity.is_some()) {
+                        g.post_force(&a.rmass, &mut a.f);
+                    }
+                    self.stats.add("fix gravity", tf);
+                }
+                Fix::WallGranRegion(w) => w
+                    .post_force(
+                        &a.x,
+                        &a.v,
+                        &a.omega,
+                        &a.radius,
+                        &a.rmass,
+                        &mut a.f,
+                        &mut a.torque,
+                        self.dt,
+                        update,
+                    )
+                    .map(|_| self.stats.add("fix wall/gran/region", tf))?,
                 Fix::NveSphere(_) | Fix::Balance(_) => {}
+            }
+            if is_post_force(fix) {
+                first = false;
             }
         }
         self.stats.modify_time += t1.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    fn prd(&self) -> [f64; 3] {
+        let d = self.domain.as_ref().expect("box");
+        [d.prd(0), d.prd(1), d.prd(2)]
     }
 
     /// Thermo's lost-atom check; returns a warning to print, if any.
@@ -324,9 +366,21 @@ impl System {
             }
         }
         self.stats.modify_time += t0.elapsed().as_secs_f64();
-        if self.decide() {
+        self.stats.add("nve/sphere initial", t0);
+        let td = Instant::now();
+        let rebuild = self.decide();
+        self.stats.add("neighbor decide", td);
+        if rebuild {
             let sort_due = self.step >= self.nextsort;
             self.reneighbor(sort_due)?;
+        } else if self.pair.is_some() && self.pairlist.candidates_stale(&self.atoms.x) {
+            let t = Instant::now();
+            self.pairlist.filter_candidates(
+                &self.atoms,
+                self.prd(),
+                CANDIDATE_FRACTION * self.neighbor.skin,
+            );
+            self.stats.add("contact candidates", t);
         }
         self.compute_forces(true)?;
         let t1 = Instant::now();
@@ -345,6 +399,7 @@ impl System {
             }
         }
         self.stats.modify_time += t1.elapsed().as_secs_f64();
+        self.stats.add("nve/sphere final", t1);
         Ok(())
     }
 
@@ -354,16 +409,23 @@ impl System {
         self.firststep = self.step;
         self.laststep = self.step + nsteps;
         self.first_thermo = false;
-        self.setup()?;
-        obs.setup(self)?;
-        for _ in 0..nsteps {
-            self.step_once().map_err(|e| run_error(self, e))?;
-            if self.step == obs.next_step() {
-                let t = Instant::now();
-                obs.write(self)?;
-                self.stats.output_time += t.elapsed().as_secs_f64();
+        // The loop runs on a worker of the thread pool, so each parallel
+        // kernel starts at once instead of waking the pool from outside.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .build()
+            .map_err(|e| e.to_string())?;
+        pool.install(|| {
+            self.setup()?;
+            obs.setup(self)?;
+            for _ in 0..nsteps {
+                self.step_once().map_err(|e| run_error(self, e))?;
+                if self.step == obs.next_step() {
+                    let t = Instant::now();
+                    obs.write(self)?;
+                    self.stats.output_time += t.elapsed().as_secs_f64();
+                }
             }
-        }
-        Ok(())
+            Ok(())
+        })
     }
 }

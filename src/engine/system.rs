@@ -4,7 +4,7 @@ use super::atoms::Atoms;
 use super::domain::Domain;
 use super::neighbor::{NeighborSettings, PairList};
 use crate::fix::Fix;
-use crate::pair::gran_hertz_history::{GranHertzHistory, PairForce};
+use crate::pair::gran_hertz_history::GranHertzHistory;
 use crate::region::Region;
 
 /// Unit systems; only their constants that granular runs touch.
@@ -62,6 +62,18 @@ pub struct RunStats {
     pub neigh_time: f64,
     pub modify_time: f64,
     pub output_time: f64,
+    /// Finer timers by stage name, reported with `LMPGRAN_PROFILE=1`.
+    pub stages: Vec<(&'static str, f64)>,
+}
+
+impl RunStats {
+    pub fn add(&mut self, stage: &'static str, t: std::time::Instant) {
+        let dt = t.elapsed().as_secs_f64();
+        match self.stages.iter_mut().find(|s| s.0 == stage) {
+            Some(s) => s.1 += dt,
+            None => self.stages.push((stage, dt)),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -82,7 +94,8 @@ pub struct System {
     pub regions: Vec<Region>,
     pub fixes: Vec<Fix>,
     pub pairlist: PairList,
-    pub pairbuf: Vec<PairForce>,
+    /// Pair virial of the last force evaluation (trace, sum of del . f).
+    pub virial: f64,
     /// Atom count as LAMMPS tracks it (`atom->natoms`), for lost-atom checks.
     pub natoms: i64,
     pub lost: LostPolicy,
@@ -132,7 +145,7 @@ impl System {
             regions: Vec::new(),
             fixes: Vec::new(),
             pairlist: PairList::default(),
-            pairbuf: Vec::new(),
+            virial: 0.0,
             natoms: 0,
             lost: LostPolicy::Error,
             lost_warned: false,
@@ -232,22 +245,7 @@ impl System {
     /// contact forces of the last force evaluation).
     pub fn pressure(&self) -> f64 {
         let Some(d) = &self.domain else { return 0.0 };
-        let l = &self.pairlist;
-        let mut w = 0.0;
-        if self.pairbuf.len() == l.len() {
-            for p in 0..l.len() {
-                let f = self.pairbuf[p].f;
-                if f == [0.0; 3] {
-                    continue;
-                }
-                let (i, j) = (l.i[p] as usize, l.j[p] as usize);
-                let s = super::neighbor::shift_of(l.shift[p]);
-                for k in 0..3 {
-                    let del = self.atoms.x[i][k] - (self.atoms.x[j][k] + s[k] as f64 * d.prd(k));
-                    w += del * f[k];
-                }
-            }
-        }
+        let w = self.virial;
         let t = self.temperature();
         (self.dof * self.units.boltz() * t + w) / 3.0 / d.volume()
     }

@@ -7,27 +7,134 @@
 //! slot/contact mapping of `FixWallGranRegion::update_contacts`.
 
 use crate::pair::gran_hertz_history::GranHertzHistory;
-use crate::region::{Contact, Region};
+use crate::region::{Contact, Region, Shape};
 use rayon::prelude::*;
 
-/// Per-atom contact history, moved with the atoms when they are sorted.
-#[derive(Clone, Debug)]
+/// Per-atom contact history with `tmax` slots per atom, moved with the
+/// atoms when they are sorted. Flat arrays: slot k of atom i is `i*tmax+k`.
+#[derive(Clone, Debug, Default)]
 pub struct WallHistory {
-    pub ncontact: u8,
-    pub walls: [u8; MAX_SLOTS],
-    pub shear: [[f64; 3]; MAX_SLOTS],
+    pub tmax: usize,
+    pub ncontact: Vec<u8>,
+    pub walls: Vec<u8>,
+    pub shear: Vec<[f64; 3]>,
 }
 
-/// Enough history slots for a union of four blocks.
-pub const MAX_SLOTS: usize = 12;
+/// Most history slots per atom this engine keeps (a union of eight blocks).
+pub const MAX_SLOTS: usize = 24;
 
-impl Default for WallHistory {
-    fn default() -> Self {
+impl WallHistory {
+    fn new(tmax: usize, n: usize) -> Self {
         Self {
-            ncontact: 0,
-            walls: [0; MAX_SLOTS],
-            shear: [[0.0; 3]; MAX_SLOTS],
+            tmax,
+            ncontact: vec![0; n],
+            walls: vec![0; n * tmax],
+            shear: vec![[0.0; 3]; n * tmax],
         }
+    }
+}
+
+/// The region as flat blocks, when it is a block or a union of blocks, all
+/// `side in` (the thesis's silo): contacts are then found without the
+/// general region machinery.
+#[derive(Clone, Debug)]
+struct Blocks {
+    /// (lo, hi, wall index offset) per member.
+    members: Vec<([f64; 3], [f64; 3], usize)>,
+}
+
+impl Blocks {
+    fn of(region: &Region) -> Option<Blocks> {
+        if !region.interior {
+            return None;
+        }
+        match &region.shape {
+            Shape::Block(b) => Some(Blocks {
+                members: vec![(b.lo, b.hi, 0)],
+            }),
+            Shape::Union(u) => {
+                let mut members = Vec::new();
+                let mut off = 0;
+                for m in &u.members {
+                    match &m.shape {
+                        Shape::Block(b) if m.interior => members.push((b.lo, b.hi, off)),
+                        _ => return None,
+                    }
+                    off += m.cmax();
+                }
+                Some(Blocks { members })
+            }
+        }
+    }
+
+    #[inline]
+    fn inside(lo: &[f64; 3], hi: &[f64; 3], x: &[f64; 3]) -> bool {
+        x[0] >= lo[0]
+            && x[0] <= hi[0]
+            && x[1] >= lo[1]
+            && x[1] <= hi[1]
+            && x[2] >= lo[2]
+            && x[2] <= hi[2]
+    }
+
+    /// `Region::match` then `Region::surface`, as the block and union
+    /// styles compute them; None when the point is outside the region.
+    #[inline]
+    fn contacts(
+        &self,
+        x: &[f64; 3],
+        cutoff: f64,
+        out: &mut [Contact; MAX_SLOTS * 2],
+    ) -> Option<usize> {
+        if !self
+            .members
+            .iter()
+            .any(|(lo, hi, _)| Self::inside(lo, hi, x))
+        {
+            return None;
+        }
+        let single = self.members.len() == 1;
+        let mut n = 0;
+        for (mi, (lo, hi, off)) in self.members.iter().enumerate() {
+            if !Self::inside(lo, hi, x) {
+                continue;
+            }
+            for d in 0..3 {
+                for side in 0..2 {
+                    let delta = if side == 0 {
+                        x[d] - lo[d]
+                    } else {
+                        hi[d] - x[d]
+                    };
+                    if delta >= cutoff {
+                        continue;
+                    }
+                    let mut del = [0.0; 3];
+                    del[d] = if side == 0 { delta } else { -delta };
+                    if !single {
+                        let s = [x[0] - del[0], x[1] - del[1], x[2] - del[2]];
+                        let covered = self
+                            .members
+                            .iter()
+                            .enumerate()
+                            .any(|(mj, (l, h, _))| mj != mi && Self::inside(l, h, &s));
+                        if covered {
+                            continue;
+                        }
+                    }
+                    if n < out.len() {
+                        out[n] = Contact {
+                            r: delta,
+                            del,
+                            radius: 0.0,
+                            iwall: off + 2 * d + side,
+                        };
+                    }
+                    n += 1;
+                }
+            }
+        }
+        Some(n)
     }
 }
 
@@ -37,7 +144,146 @@ pub struct WallGranRegion {
     pub model: GranHertzHistory,
     pub region: Region,
     pub tmax: usize,
-    pub history: Vec<WallHistory>,
+    pub history: WallHistory,
+    blocks: Option<Blocks>,
+}
+
+/// Atoms per task: fixed, so results do not depend on the thread count.
+const ATOMS_PER_CHUNK: usize = 2048;
+/// Contacts per batch of the vectorised kernel.
+const BATCH: usize = 64;
+
+/// Structure-of-arrays inputs and outputs of one batch of wall contacts.
+struct Batch {
+    n: usize,
+    atom: [u32; BATCH],
+    slot: [u32; BATCH],
+    del: [[f64; BATCH]; 3],
+    r: [f64; BATCH],
+    crad: [f64; BATCH],
+    v: [[f64; BATCH]; 3],
+    w: [[f64; BATCH]; 3],
+    radius: [f64; BATCH],
+    meff: [f64; BATCH],
+    h: [[f64; BATCH]; 3],
+    f: [[f64; BATCH]; 3],
+    tor: [[f64; BATCH]; 3],
+}
+
+impl Batch {
+    fn new() -> Box<Self> {
+        Box::new(Batch {
+            n: 0,
+            atom: [0; BATCH],
+            slot: [0; BATCH],
+            del: [[0.0; BATCH]; 3],
+            r: [0.0; BATCH],
+            crad: [0.0; BATCH],
+            v: [[0.0; BATCH]; 3],
+            w: [[0.0; BATCH]; 3],
+            radius: [0.0; BATCH],
+            meff: [0.0; BATCH],
+            h: [[0.0; BATCH]; 3],
+            f: [[0.0; BATCH]; 3],
+            tor: [[0.0; BATCH]; 3],
+        })
+    }
+}
+
+/// [`hertz_history`] over a batch, branch-free so it vectorises; every lane
+/// does the scalar version's IEEE operations, so results are bitwise equal.
+#[inline(never)]
+fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
+    p: &GranHertzHistory,
+    b: &mut Batch,
+    dt: f64,
+) {
+    let (kn, kt, gamman, gammat, xmu) = (p.kn, p.kt, p.gamman, p.gammat, p.xmu);
+    for k in 0..b.n {
+        let (dx, dy, dz) = (b.del[0][k], b.del[1][k], b.del[2][k]);
+        let rsq = b.r[k] * b.r[k];
+        let r = rsq.sqrt();
+        let rinv = 1.0 / r;
+        let rsqinv = 1.0 / rsq;
+        let (vr1, vr2, vr3) = (b.v[0][k], b.v[1][k], b.v[2][k]);
+        let vnnr = vr1 * dx + vr2 * dy + vr3 * dz;
+        let vt1 = vr1 - dx * vnnr / rsq;
+        let vt2 = vr2 - dy * vnnr / rsq;
+        let vt3 = vr3 - dz * vnnr / rsq;
+        let radius = b.radius[k];
+        let wr1 = radius * b.w[0][k] * rinv;
+        let wr2 = radius * b.w[1][k] * rinv;
+        let wr3 = radius * b.w[2][k] * rinv;
+        let meff = b.meff[k];
+        let damp = meff * gamman * vnnr * rsqinv;
+        let mut ccel = kn * (radius - r) * rinv - damp;
+        let crad = b.crad[k];
+        let flat = ((radius - r) * radius).sqrt();
+        let curved = ((radius - r) * radius * crad / (crad + radius)).sqrt();
+        let polyhertz = if crad == 0.0 { flat } else { curved };
+        ccel *= polyhertz;
+        if LIMIT {
+            ccel = if ccel < 0.0 { 0.0 } else { ccel };
+        }
+        let vtr1 = vt1 - (dz * wr2 - dy * wr3);
+        let vtr2 = vt2 - (dx * wr3 - dz * wr1);
+        let vtr3 = vt3 - (dy * wr1 - dx * wr2);
+        let (mut h1, mut h2, mut h3) = (b.h[0][k], b.h[1][k], b.h[2][k]);
+        if UPDATE {
+            h1 += vtr1 * dt;
+            h2 += vtr2 * dt;
+            h3 += vtr3 * dt;
+        }
+        let shrmag = (h1 * h1 + h2 * h2 + h3 * h3).sqrt();
+        let rsht = (h1 * dx + h2 * dy + h3 * dz) * rsqinv;
+        if UPDATE {
+            h1 -= rsht * dx;
+            h2 -= rsht * dy;
+            h3 -= rsht * dz;
+        }
+        let mgt = meff * gammat;
+        let fs1 = -polyhertz * (kt * h1 + mgt * vtr1);
+        let fs2 = -polyhertz * (kt * h2 + mgt * vtr2);
+        let fs3 = -polyhertz * (kt * h3 + mgt * vtr3);
+        let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
+        let fnn = xmu * (ccel * r).abs();
+        let slide = fs > fnn;
+        let rescale = slide && shrmag != 0.0;
+        let sc = fnn / fs;
+        let d1 = mgt * vtr1 / kt;
+        let d2 = mgt * vtr2 / kt;
+        let d3 = mgt * vtr3 / kt;
+        b.h[0][k] = if rescale { sc * (h1 + d1) - d1 } else { h1 };
+        b.h[1][k] = if rescale { sc * (h2 + d2) - d2 } else { h2 };
+        b.h[2][k] = if rescale { sc * (h3 + d3) - d3 } else { h3 };
+        let g1 = if rescale {
+            fs1 * sc
+        } else if slide {
+            0.0
+        } else {
+            fs1
+        };
+        let g2 = if rescale {
+            fs2 * sc
+        } else if slide {
+            0.0
+        } else {
+            fs2
+        };
+        let g3 = if rescale {
+            fs3 * sc
+        } else if slide {
+            0.0
+        } else {
+            fs3
+        };
+        b.f[0][k] = dx * ccel + g1;
+        b.f[1][k] = dy * ccel + g2;
+        b.f[2][k] = dz * ccel + g3;
+        b.tor[0][k] = rinv * (dy * g3 - dz * g2);
+        b.tor[1][k] = rinv * (dz * g1 - dx * g3);
+        b.tor[2][k] = rinv * (dx * g2 - dy * g1);
+    }
 }
 
 impl WallGranRegion {
@@ -54,12 +300,14 @@ impl WallGranRegion {
                 region.id, tmax, MAX_SLOTS
             ));
         }
+        let blocks = Blocks::of(&region);
         Ok(Self {
             id,
             model,
             region,
             tmax,
-            history: vec![WallHistory::default(); natoms],
+            history: WallHistory::new(tmax, natoms),
+            blocks,
         })
     }
 
@@ -77,63 +325,112 @@ impl WallGranRegion {
         dt: f64,
         update: bool,
     ) -> Result<(), String> {
-        let region = &self.region;
-        let model = &self.model;
-        let tmax = self.tmax;
+        let (region, blocks, model, tmax) = (&self.region, &self.blocks, &self.model, self.tmax);
+        let kernel = match (update, model.limit_damping) {
+            (true, false) => batch_kernel::<true, false>,
+            (false, false) => batch_kernel::<false, false>,
+            (true, true) => batch_kernel::<true, true>,
+            (false, true) => batch_kernel::<false, true>,
+        };
+        let h = &mut self.history;
         let too_many = std::sync::atomic::AtomicBool::new(false);
-        self.history
-            .par_iter_mut()
-            .zip(f.par_iter_mut())
-            .zip(torque.par_iter_mut())
+        let c = ATOMS_PER_CHUNK;
+        f.par_chunks_mut(c)
+            .zip(torque.par_chunks_mut(c))
+            .zip(h.ncontact.par_chunks_mut(c))
+            .zip(h.walls.par_chunks_mut(c * tmax))
+            .zip(h.shear.par_chunks_mut(c * tmax))
             .enumerate()
-            .for_each_init(
-                || Vec::with_capacity(16),
-                |contacts, (i, ((h, fi), ti))| {
-                    if !region.matches(&x[i], false) {
-                        return;
+            .for_each(|(chunk, ((((fc, tc), ncs), walls), shear))| {
+                let a0 = chunk * c;
+                let mut b = Batch::new();
+                let mut contacts = [Contact::default(); MAX_SLOTS * 2];
+                let mut generic = Vec::new();
+                let flush = |b: &mut Batch,
+                             fc: &mut [[f64; 3]],
+                             tc: &mut [[f64; 3]],
+                             shear: &mut [[f64; 3]]| {
+                    kernel(model, b, dt);
+                    for k in 0..b.n {
+                        let i = b.atom[k] as usize;
+                        for d in 0..3 {
+                            fc[i][d] += b.f[d][k];
+                        }
+                        let rad = b.radius[k];
+                        for d in 0..3 {
+                            tc[i][d] -= rad * b.tor[d][k];
+                        }
+                        shear[b.slot[k] as usize] = [b.h[0][k], b.h[1][k], b.h[2][k]];
                     }
-                    contacts.clear();
-                    let nc = region.surface(&x[i], radius[i], false, contacts);
+                    b.n = 0;
+                };
+                for li in 0..fc.len() {
+                    let i = a0 + li;
+                    let nc = match blocks {
+                        Some(bl) => match bl.contacts(&x[i], radius[i], &mut contacts) {
+                            None => continue,
+                            Some(nc) => nc,
+                        },
+                        None => {
+                            if !region.matches(&x[i], false) {
+                                continue;
+                            }
+                            generic.clear();
+                            let nc = region.surface(&x[i], radius[i], false, &mut generic);
+                            for (k, g) in generic.iter().enumerate().take(contacts.len()) {
+                                contacts[k] = *g;
+                            }
+                            nc
+                        }
+                    };
                     if nc > tmax {
                         too_many.store(true, std::sync::atomic::Ordering::Relaxed);
-                        return;
+                        continue;
                     }
                     if nc == 0 {
-                        h.ncontact = 0;
-                        return;
+                        ncs[li] = 0;
+                        continue;
                     }
+                    let cs = &contacts[..nc];
+                    let hw = &mut walls[li * tmax..(li + 1) * tmax];
+                    let hs = &mut shear[li * tmax..(li + 1) * tmax];
                     let mut c2r = [0usize; MAX_SLOTS];
                     if nc == 1 {
-                        let iwall = contacts[0].iwall as u8;
-                        if h.ncontact == 0 {
-                            h.ncontact = 1;
-                            h.walls[0] = iwall;
-                            h.shear[0] = [0.0; 3];
-                        } else if h.ncontact > 1 || iwall != h.walls[0] {
-                            update_contacts(h, contacts, &mut c2r);
+                        let iwall = cs[0].iwall as u8;
+                        if ncs[li] == 0 {
+                            ncs[li] = 1;
+                            hw[0] = iwall;
+                            hs[0] = [0.0; 3];
+                        } else if ncs[li] > 1 || iwall != hw[0] {
+                            update_contacts(&mut ncs[li], hw, hs, cs, &mut c2r);
                         }
                     } else {
-                        update_contacts(h, contacts, &mut c2r);
+                        update_contacts(&mut ncs[li], hw, hs, cs, &mut c2r);
                     }
-                    for (ic, c) in contacts.iter().enumerate() {
+                    if b.n + nc > BATCH {
+                        flush(&mut b, fc, tc, shear);
+                    }
+                    for (ic, ct) in cs.iter().enumerate() {
                         // LAMMPS indexes history by c2r[contact], so do we.
-                        let slot = c2r[ic];
-                        hertz_history(
-                            model,
-                            c,
-                            v[i],
-                            omega[i],
-                            radius[i],
-                            rmass[i],
-                            &mut h.shear[slot],
-                            fi,
-                            ti,
-                            dt,
-                            update,
-                        );
+                        let slot = li * tmax + c2r[ic];
+                        let k = b.n;
+                        b.atom[k] = li as u32;
+                        b.slot[k] = slot as u32;
+                        for d in 0..3 {
+                            b.del[d][k] = ct.del[d];
+                            b.v[d][k] = v[i][d];
+                            b.w[d][k] = omega[i][d];
+                            b.h[d][k] = shear[slot][d];
+                        }
+                        b.r[k] = ct.r;
+                        b.crad[k] = ct.radius;
+                        b.radius[k] = radius[i];
+                        b.meff[k] = rmass[i];
+                        b.n += 1;
                     }
-                },
-            );
+                }
+                flush(&mut b, fc, tc, shear);
+            });
         if too_many.into_inner() {
             return Err("Too many wall/gran/region contacts for one particle".into());
         }
@@ -142,42 +439,60 @@ impl WallGranRegion {
 
     /// Reorder per-atom history with the atoms (new k = old order[k]).
     pub fn gather(&mut self, order: &[usize]) {
-        self.history = order.iter().map(|&k| self.history[k].clone()).collect();
+        let t = self.tmax;
+        let h = &self.history;
+        let mut n = WallHistory::new(t, order.len());
+        for (k, &o) in order.iter().enumerate() {
+            n.ncontact[k] = h.ncontact[o];
+            n.walls[k * t..(k + 1) * t].copy_from_slice(&h.walls[o * t..(o + 1) * t]);
+            n.shear[k * t..(k + 1) * t].copy_from_slice(&h.shear[o * t..(o + 1) * t]);
+        }
+        self.history = n;
     }
 
-    /// New atoms start with no wall contacts.
+    /// Atoms created since the fix was defined start with no wall contacts.
     pub fn grow(&mut self, n: usize) {
-        self.history.resize(n, WallHistory::default());
+        let t = self.tmax;
+        let h = &mut self.history;
+        h.ncontact.resize(n, 0);
+        h.walls.resize(n * t, 0);
+        h.shear.resize(n * t, [0.0; 3]);
     }
 }
 
 /// `FixWallGranRegion::update_contacts`: drop slots whose wall is no longer
 /// touched (moving the last slot into the gap), add zeroed slots for new
 /// walls, and record in `c2r` the slot/contact correspondence.
-fn update_contacts(h: &mut WallHistory, contacts: &[Contact], c2r: &mut [usize; MAX_SLOTS]) {
+fn update_contacts(
+    ncontact: &mut u8,
+    walls: &mut [u8],
+    shear: &mut [[f64; 3]],
+    contacts: &[Contact],
+    c2r: &mut [usize; MAX_SLOTS],
+) {
     let mut iold = 0;
-    while iold < h.ncontact as usize {
-        let keep = contacts.iter().any(|c| c.iwall as u8 == h.walls[iold]);
+    while iold < *ncontact as usize {
+        let keep = contacts.iter().any(|c| c.iwall as u8 == walls[iold]);
         if !keep {
-            let ilast = h.ncontact as usize - 1;
-            h.shear[iold] = h.shear[ilast];
-            h.walls[iold] = h.walls[ilast];
-            h.ncontact -= 1;
+            let ilast = *ncontact as usize - 1;
+            shear[iold] = shear[ilast];
+            walls[iold] = walls[ilast];
+            *ncontact -= 1;
         } else {
             iold += 1;
         }
     }
-    let nold = h.ncontact as usize;
+    let nold = *ncontact as usize;
     for (inew, c) in contacts.iter().enumerate() {
         let iwall = c.iwall as u8;
-        match (0..nold).find(|&m| h.walls[m] == iwall) {
+        match (0..nold).find(|&m| walls[m] == iwall) {
             Some(m) => c2r[m] = inew,
             None => {
-                let iadd = h.ncontact as usize;
+                let iadd = *ncontact as usize;
                 c2r[iadd] = inew;
-                h.shear[iadd] = [0.0; 3];
-                h.walls[iadd] = iwall;
-                h.ncontact += 1;
+                shear[iadd] = [0.0; 3];
+                walls[iadd] = iwall;
+                *ncontact += 1;
             }
         }
     }
@@ -314,12 +629,9 @@ mod tests {
 
     #[test]
     fn slot_bookkeeping_like_lammps() {
-        let mut h = WallHistory {
-            ncontact: 1,
-            ..Default::default()
-        };
-        h.walls[0] = 4;
-        h.shear[0] = [1.0, 2.0, 3.0];
+        let mut nc = 1u8;
+        let mut walls = [4u8, 0, 0];
+        let mut shear = [[1.0, 2.0, 3.0], [0.0; 3], [0.0; 3]];
         let cs = [
             Contact {
                 r: 0.4,
@@ -335,13 +647,13 @@ mod tests {
             },
         ];
         let mut c2r = [0; MAX_SLOTS];
-        update_contacts(&mut h, &cs, &mut c2r);
-        assert_eq!(h.ncontact, 2);
-        assert_eq!(&h.walls[..2], &[4, 0]);
+        update_contacts(&mut nc, &mut walls, &mut shear, &cs, &mut c2r);
+        assert_eq!(nc, 2);
+        assert_eq!(&walls[..2], &[4, 0]);
         // Contact 0 (wall 0) uses slot c2r[0] = 1, contact 1 (wall 4) slot 0.
         assert_eq!(c2r[0], 1);
         assert_eq!(c2r[1], 0);
-        assert_eq!(h.shear[0], [1.0, 2.0, 3.0]);
-        assert_eq!(h.shear[1], [0.0; 3]);
+        assert_eq!(shear[0], [1.0, 2.0, 3.0]);
+        assert_eq!(shear[1], [0.0; 3]);
     }
 }

@@ -170,11 +170,335 @@ pub fn contact(
     })
 }
 
-/// Pair forces for the whole neighbor list, added into `f` and `torque`.
+/// Pairs per batch of the vectorised kernel: small enough that its
+/// temporaries stay in L1.
+const BATCH: usize = 64;
+
+/// Structure-of-arrays inputs of one batch of overlapping pairs.
+struct Batch {
+    n: usize,
+    idx: [u32; BATCH],
+    del: [[f64; BATCH]; 3],
+    rsq: [f64; BATCH],
+    vr: [[f64; BATCH]; 3],
+    wi: [[f64; BATCH]; 3],
+    wj: [[f64; BATCH]; 3],
+    radi: [f64; BATCH],
+    radj: [f64; BATCH],
+    mi: [f64; BATCH],
+    mj: [f64; BATCH],
+    shear: [[f64; BATCH]; 3],
+    f: [[f64; BATCH]; 3],
+    tor: [[f64; BATCH]; 3],
+}
+
+impl Batch {
+    fn new() -> Box<Self> {
+        Box::new(Batch {
+            n: 0,
+            idx: [0; BATCH],
+            del: [[0.0; BATCH]; 3],
+            rsq: [0.0; BATCH],
+            vr: [[0.0; BATCH]; 3],
+            wi: [[0.0; BATCH]; 3],
+            wj: [[0.0; BATCH]; 3],
+            radi: [0.0; BATCH],
+            radj: [0.0; BATCH],
+            mi: [0.0; BATCH],
+            mj: [0.0; BATCH],
+            shear: [[0.0; BATCH]; 3],
+            f: [[0.0; BATCH]; 3],
+            tor: [[0.0; BATCH]; 3],
+        })
+    }
+}
+
+/// The contact formulas of [`contact`] over a batch, written branch-free
+/// (selects instead of ifs) so the compiler vectorises them. Every lane
+/// computes exactly the same IEEE operations as the scalar version, so the
+/// results are bitwise identical to it.
+#[inline(never)]
+fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
+    p: &GranHertzHistory,
+    b: &mut Batch,
+    dt: f64,
+) {
+    let n = b.n;
+    let (kn, kt, gamman, gammat, xmu) = (p.kn, p.kt, p.gamman, p.gammat, p.xmu);
+    for k in 0..n {
+        let delx = b.del[0][k];
+        let dely = b.del[1][k];
+        let delz = b.del[2][k];
+        let rsq = b.rsq[k];
+        let radi = b.radi[k];
+        let radj = b.radj[k];
+        let radsum = radi + radj;
+        let r = rsq.sqrt();
+        let rinv = 1.0 / r;
+        let rsqinv = 1.0 / rsq;
+        let vr1 = b.vr[0][k];
+        let vr2 = b.vr[1][k];
+        let vr3 = b.vr[2][k];
+        let vnnr = vr1 * delx + vr2 * dely + vr3 * delz;
+        let vt1 = vr1 - delx * vnnr * rsqinv;
+        let vt2 = vr2 - dely * vnnr * rsqinv;
+        let vt3 = vr3 - delz * vnnr * rsqinv;
+        let wr1 = (radi * b.wi[0][k] + radj * b.wj[0][k]) * rinv;
+        let wr2 = (radi * b.wi[1][k] + radj * b.wj[1][k]) * rinv;
+        let wr3 = (radi * b.wi[2][k] + radj * b.wj[2][k]) * rinv;
+        let mi = b.mi[k];
+        let mj = b.mj[k];
+        let meff = mi * mj / (mi + mj);
+        let damp = meff * gamman * vnnr * rsqinv;
+        let mut ccel = kn * (radsum - r) * rinv - damp;
+        let polyhertz = ((radsum - r) * radi * radj / radsum).sqrt();
+        ccel *= polyhertz;
+        if LIMIT {
+            ccel = if ccel < 0.0 { 0.0 } else { ccel };
+        }
+        let vtr1 = vt1 - (delz * wr2 - dely * wr3);
+        let vtr2 = vt2 - (delx * wr3 - delz * wr1);
+        let vtr3 = vt3 - (dely * wr1 - delx * wr2);
+        let mut s1 = b.shear[0][k];
+        let mut s2 = b.shear[1][k];
+        let mut s3 = b.shear[2][k];
+        if UPDATE {
+            s1 += vtr1 * dt;
+            s2 += vtr2 * dt;
+            s3 += vtr3 * dt;
+        }
+        let shrmag = (s1 * s1 + s2 * s2 + s3 * s3).sqrt();
+        let rsht = (s1 * delx + s2 * dely + s3 * delz) * rsqinv;
+        if UPDATE {
+            s1 -= rsht * delx;
+            s2 -= rsht * dely;
+            s3 -= rsht * delz;
+        }
+        let mgt = meff * gammat;
+        let fs1 = -polyhertz * (kt * s1 + mgt * vtr1);
+        let fs2 = -polyhertz * (kt * s2 + mgt * vtr2);
+        let fs3 = -polyhertz * (kt * s3 + mgt * vtr3);
+        let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
+        let fnn = xmu * (ccel * r).abs();
+        let slide = fs > fnn;
+        let rescale = slide && shrmag != 0.0;
+        let sc = fnn / fs;
+        let d1 = mgt * vtr1 / kt;
+        let d2 = mgt * vtr2 / kt;
+        let d3 = mgt * vtr3 / kt;
+        b.shear[0][k] = if rescale { sc * (s1 + d1) - d1 } else { s1 };
+        b.shear[1][k] = if rescale { sc * (s2 + d2) - d2 } else { s2 };
+        b.shear[2][k] = if rescale { sc * (s3 + d3) - d3 } else { s3 };
+        let g1 = if rescale {
+            fs1 * sc
+        } else if slide {
+            0.0
+        } else {
+            fs1
+        };
+        let g2 = if rescale {
+            fs2 * sc
+        } else if slide {
+            0.0
+        } else {
+            fs2
+        };
+        let g3 = if rescale {
+            fs3 * sc
+        } else if slide {
+            0.0
+        } else {
+            fs3
+        };
+        b.f[0][k] = delx * ccel + g1;
+        b.f[1][k] = dely * ccel + g2;
+        b.f[2][k] = delz * ccel + g3;
+        b.tor[0][k] = rinv * (dely * g3 - delz * g2);
+        b.tor[1][k] = rinv * (delz * g1 - delx * g3);
+        b.tor[2][k] = rinv * (delx * g2 - dely * g1);
+    }
+}
+
+/// Atoms per task of the force loop. Fixed (not derived from the thread
+/// count), so the order of every force sum is the same on any number of
+/// threads.
+const ATOMS_PER_CHUNK: usize = 2048;
+
+/// A j-side contribution to an atom owned by a later chunk.
+#[derive(Clone, Copy)]
+struct Cross {
+    j: u32,
+    pf: PairForce,
+}
+
+/// One chunk of atoms a0..a1 with its slices of pair arrays and forces.
+struct Chunk<'a> {
+    a0: usize,
+    a1: usize,
+    shear: &'a mut [[f64; 3]],
+    touch: &'a mut [bool],
+    f: &'a mut [[f64; 3]],
+    tsum: &'a mut [[f64; 3]],
+}
+
+/// Contacts of one chunk's atoms as i. Forces on atoms of the chunk are
+/// summed in place, in pair order; shares for atoms of later chunks are
+/// returned, to be added after. Also returns the chunk's virial sum.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn chunk_forces(
+    p: &GranHertzHistory,
+    kernel: fn(&GranHertzHistory, &mut Batch, f64),
+    dt: f64,
+    atoms: &crate::engine::atoms::Atoms,
+    list: (&[u32], &[u8], &[u32]),
+    (sis, sub): (&[u32], &[u32]),
+    shifts: &[[f64; 3]; 27],
+    c: Chunk,
+) -> (Vec<Cross>, f64) {
+    let (x, v, w, rad, m) = (
+        &atoms.x,
+        &atoms.v,
+        &atoms.omega,
+        &atoms.radius,
+        &atoms.rmass,
+    );
+    let (lj, ls, is) = list;
+    let Chunk {
+        a0,
+        a1,
+        shear,
+        touch,
+        f,
+        tsum,
+    } = c;
+    let base = is[a0] as usize;
+    for k in 0..a1 - a0 {
+        f[k] = [0.0; 3];
+        tsum[k] = [0.0; 3];
+    }
+    let mut cross = Vec::new();
+    let mut virial = 0.0;
+    let mut b = Batch::new();
+    let mut owner = [0u32; BATCH];
+    let mut jof = [0u32; BATCH];
+    let flush = |b: &mut Batch,
+                 owner: &[u32; BATCH],
+                 jof: &[u32; BATCH],
+                 shear: &mut [[f64; 3]],
+                 f: &mut [[f64; 3]],
+                 tsum: &mut [[f64; 3]],
+                 cross: &mut Vec<Cross>,
+                 virial: &mut f64| {
+        kernel(p, b, dt);
+        for k in 0..b.n {
+            *virial += b.del[0][k] * b.f[0][k] + b.del[1][k] * b.f[1][k] + b.del[2][k] * b.f[2][k];
+            let q = b.idx[k] as usize;
+            let pf = PairForce {
+                f: [b.f[0][k], b.f[1][k], b.f[2][k]],
+                tor: [b.tor[0][k], b.tor[1][k], b.tor[2][k]],
+            };
+            let i = owner[k] as usize - a0;
+            for d in 0..3 {
+                f[i][d] += pf.f[d];
+                tsum[i][d] += pf.tor[d];
+            }
+            let j = jof[k] as usize;
+            if j < a1 {
+                for d in 0..3 {
+                    f[j - a0][d] -= pf.f[d];
+                    tsum[j - a0][d] += pf.tor[d];
+                }
+            } else {
+                cross.push(Cross { j: j as u32, pf });
+            }
+            shear[q] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
+        }
+        b.n = 0;
+    };
+    for i in a0..a1 {
+        let xi = x[i];
+        let (ri, vi, wi, mi) = (rad[i], v[i], w[i], m[i]);
+        for &pi in &sub[sis[i] as usize..sis[i + 1] as usize] {
+            let pi = pi as usize;
+            let q = pi - base;
+            let j = lj[pi] as usize;
+            let s = &shifts[ls[pi] as usize];
+            // j's image position computed as LAMMPS's ghost atoms are: x_j + shift.
+            let delx = xi[0] - (x[j][0] + s[0]);
+            let dely = xi[1] - (x[j][1] + s[1]);
+            let delz = xi[2] - (x[j][2] + s[2]);
+            let rsq = delx * delx + dely * dely + delz * delz;
+            let radsum = ri + rad[j];
+            if rsq >= radsum * radsum {
+                if touch[q] {
+                    touch[q] = false;
+                    shear[q] = [0.0; 3];
+                }
+                continue;
+            }
+            touch[q] = true;
+            let k = b.n;
+            b.idx[k] = q as u32;
+            owner[k] = i as u32;
+            jof[k] = j as u32;
+            b.del[0][k] = delx;
+            b.del[1][k] = dely;
+            b.del[2][k] = delz;
+            b.rsq[k] = rsq;
+            for d in 0..3 {
+                b.vr[d][k] = vi[d] - v[j][d];
+                b.wi[d][k] = wi[d];
+                b.wj[d][k] = w[j][d];
+                b.shear[d][k] = shear[q][d];
+            }
+            b.radi[k] = ri;
+            b.radj[k] = rad[j];
+            b.mi[k] = mi;
+            b.mj[k] = m[j];
+            b.n += 1;
+            if b.n == BATCH {
+                flush(
+                    &mut b,
+                    &owner,
+                    &jof,
+                    shear,
+                    f,
+                    tsum,
+                    &mut cross,
+                    &mut virial,
+                );
+            }
+        }
+    }
+    flush(
+        &mut b,
+        &owner,
+        &jof,
+        shear,
+        f,
+        tsum,
+        &mut cross,
+        &mut virial,
+    );
+    (cross, virial)
+}
+
+/// `0.0 + x`, as LAMMPS's sum onto a cleared force: turns -0 into +0, which
+/// dumps print differently.
+#[inline(always)]
+fn from_zero(x: f64) -> f64 {
+    0.0 + x
+}
+
+/// Pair forces for the whole neighbor list, written into `f` and `torque`
+/// (which need no clearing), plus gravity `m g` when given. Returns the
+/// pair virial (sum of del . f), for pressure.
 ///
-/// Contacts are evaluated in parallel into a per-pair buffer, then each
-/// atom sums its own pairs in list order, so the result does not depend
-/// on the number of threads.
+/// Atoms are processed in fixed chunks in parallel; overlapping pairs are
+/// gathered into batches for the vectorised kernel. Forces are summed per
+/// atom in a fixed order, so the result does not depend on the number of
+/// threads.
 #[allow(clippy::too_many_arguments)]
 pub fn compute(
     p: &GranHertzHistory,
@@ -183,84 +507,98 @@ pub fn compute(
     prd: [f64; 3],
     dt: f64,
     update: bool,
-    buf: &mut Vec<PairForce>,
     f: &mut [[f64; 3]],
     torque: &mut [[f64; 3]],
-) {
+    gravity: Option<[f64; 3]>,
+) -> f64 {
     use crate::engine::neighbor::shift_of;
     use rayon::prelude::*;
-    let np = list.len();
-    buf.resize(np, PairForce::default());
-    let x = &atoms.x;
-    let v = &atoms.v;
-    let w = &atoms.omega;
+    let mut shifts = [[0.0f64; 3]; 27];
+    for (c, s) in shifts.iter_mut().enumerate() {
+        let t = shift_of(c as u8);
+        *s = [
+            t[0] as f64 * prd[0],
+            t[1] as f64 * prd[1],
+            t[2] as f64 * prd[2],
+        ];
+    }
+    let kernel = match (update, p.limit_damping) {
+        (true, false) => batch_kernel::<true, false>,
+        (false, false) => batch_kernel::<false, false>,
+        (true, true) => batch_kernel::<true, true>,
+        (false, true) => batch_kernel::<false, true>,
+    };
+    let n = atoms.len();
+    let is = &list.i_start;
+    let mut chunks = Vec::new();
+    {
+        let (mut shear, mut touch) = (&mut list.shear[..], &mut list.touch[..]);
+        let (mut fr, mut tr) = (&mut f[..], &mut torque[..]);
+        let mut a0 = 0usize;
+        while a0 < n {
+            let a1 = (a0 + ATOMS_PER_CHUNK).min(n);
+            let np = (is[a1] - is[a0]) as usize;
+            let (s0, s1) = shear.split_at_mut(np);
+            let (t0, t1) = touch.split_at_mut(np);
+            let (f0, f1) = fr.split_at_mut(a1 - a0);
+            let (q0, q1) = tr.split_at_mut(a1 - a0);
+            chunks.push(Chunk {
+                a0,
+                a1,
+                shear: s0,
+                touch: t0,
+                f: f0,
+                tsum: q0,
+            });
+            (shear, touch, fr, tr) = (s1, t1, f1, q1);
+            a0 = a1;
+        }
+    }
+    let lists = (&list.j[..], &list.shift[..], &list.i_start[..]);
+    let subs = (&list.sub_i_start[..], &list.sub[..]);
+    let results: Vec<(Vec<Cross>, f64)> = chunks
+        .into_par_iter()
+        .map(|c| chunk_forces(p, kernel, dt, atoms, lists, subs, &shifts, c))
+        .collect();
+    let virial: f64 = results.iter().map(|r| r.1).sum();
+    let cross: Vec<Vec<Cross>> = results.into_iter().map(|r| r.0).collect();
+    // Shares for later chunks, in chunk and pair order; then the totals in
+    // LAMMPS's arithmetic: f = 0 + pair sum (+ m g when gravity is the first
+    // post-force fix), torque = 0 - r * sum.
     let rad = &atoms.radius;
     let m = &atoms.rmass;
-    let shifts: Vec<[f64; 3]> = (0..27u8)
-        .map(|c| {
-            let s = shift_of(c);
-            [
-                s[0] as f64 * prd[0],
-                s[1] as f64 * prd[1],
-                s[2] as f64 * prd[2],
-            ]
-        })
-        .collect();
-    let (li, lj, ls) = (&list.i, &list.j, &list.shift);
-    buf.par_iter_mut()
-        .zip(list.shear.par_iter_mut())
-        .zip(list.touch.par_iter_mut())
+    f.par_chunks_mut(ATOMS_PER_CHUNK)
+        .zip(torque.par_chunks_mut(ATOMS_PER_CHUNK))
         .enumerate()
-        .with_min_len(256)
-        .for_each(|(k, ((out, shear), touch))| {
-            let i = li[k] as usize;
-            let j = lj[k] as usize;
-            let s = shifts[ls[k] as usize];
-            // j's image position computed as LAMMPS's ghost atoms are: x_j + shift.
-            let xj = [x[j][0] + s[0], x[j][1] + s[1], x[j][2] + s[2]];
-            let del = [x[i][0] - xj[0], x[i][1] - xj[1], x[i][2] - xj[2]];
-            match contact(
-                p, del, v[i], v[j], w[i], w[j], rad[i], rad[j], m[i], m[j], shear, dt, update,
-            ) {
-                Some(pf) => {
-                    *touch = true;
-                    *out = pf;
+        .for_each(|(c, (fc, tc))| {
+            let a0 = c * ATOMS_PER_CHUNK;
+            let a1 = a0 + fc.len();
+            for src in &cross[..c] {
+                for x in src {
+                    let j = x.j as usize;
+                    if (a0..a1).contains(&j) {
+                        for d in 0..3 {
+                            fc[j - a0][d] -= x.pf.f[d];
+                            tc[j - a0][d] += x.pf.tor[d];
+                        }
+                    }
                 }
-                None => {
-                    *touch = false;
-                    *shear = [0.0; 3];
-                    *out = PairForce::default();
+            }
+            for (k, (fa, ta)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                let a = a0 + k;
+                let r = rad[a];
+                for d in 0..3 {
+                    fa[d] = from_zero(fa[d]);
+                    ta[d] = 0.0 - r * ta[d];
+                }
+                if let Some(g) = gravity {
+                    for d in 0..3 {
+                        fa[d] += m[a] * g[d];
+                    }
                 }
             }
         });
-    let buf = &*buf;
-    let (is, js, jp) = (&list.i_start, &list.j_start, &list.j_pairs);
-    f.par_iter_mut()
-        .zip(torque.par_iter_mut())
-        .enumerate()
-        .with_min_len(256)
-        .for_each(|(a, (fa, ta))| {
-            let mut sf = [0.0; 3];
-            let mut st = [0.0; 3];
-            for pf in &buf[is[a] as usize..is[a + 1] as usize] {
-                for d in 0..3 {
-                    sf[d] += pf.f[d];
-                    st[d] += pf.tor[d];
-                }
-            }
-            for &k in &jp[js[a] as usize..js[a + 1] as usize] {
-                let pf = &buf[k as usize];
-                for d in 0..3 {
-                    sf[d] -= pf.f[d];
-                    st[d] += pf.tor[d];
-                }
-            }
-            let r = rad[a];
-            for d in 0..3 {
-                fa[d] += sf[d];
-                ta[d] -= r * st[d];
-            }
-        });
+    virial
 }
 
 #[cfg(test)]
@@ -396,5 +734,82 @@ mod tests {
         assert!(f.f[1] < 0.0, "friction opposes sliding");
         // Torque on i: -radi * tor, about z for a y-force at -x contact offset.
         assert!(f.tor[2] != 0.0);
+    }
+
+    #[test]
+    fn batched_kernel_is_bitwise_the_scalar_formulas() {
+        // Pseudo-random overlapping pairs, some sliding, some not.
+        let p = GranHertzHistory::new(
+            7259.25925925926,
+            None,
+            19.0984514538869,
+            None,
+            0.5,
+            1,
+            false,
+        )
+        .unwrap();
+        let mut b = Batch::new();
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let mut cases = Vec::new();
+        for k in 0..BATCH {
+            let del = [0.8 + 0.3 * rnd(), 0.3 * rnd(), 0.3 * rnd()];
+            let vi = [rnd(), 3.0 * rnd(), rnd()];
+            let vj = [rnd(), rnd(), 2.0 * rnd()];
+            let wi = [rnd(), 5.0 * rnd(), rnd()];
+            let wj = [rnd(), rnd(), rnd()];
+            let sh = if k % 3 == 0 {
+                [0.0; 3]
+            } else {
+                [0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()]
+            };
+            let (ri, rj, mi, mj) = (0.5, 0.5 + 0.01 * rnd(), 0.52 + 0.1 * rnd(), 0.52);
+            cases.push((del, vi, vj, wi, wj, sh, ri, rj, mi, mj));
+            b.idx[k] = k as u32;
+            for d in 0..3 {
+                b.del[d][k] = del[d];
+                b.vr[d][k] = vi[d] - vj[d];
+                b.wi[d][k] = wi[d];
+                b.wj[d][k] = wj[d];
+                b.shear[d][k] = sh[d];
+            }
+            b.rsq[k] = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+            b.radi[k] = ri;
+            b.radj[k] = rj;
+            b.mi[k] = mi;
+            b.mj[k] = mj;
+        }
+        b.n = BATCH;
+        batch_kernel::<true, false>(&p, &mut b, 1e-4);
+        let mut slid = 0;
+        for (k, c) in cases.iter().enumerate() {
+            let (del, vi, vj, wi, wj, mut sh, ri, rj, mi, mj) = *c;
+            let before = sh;
+            let pf = contact(&p, del, vi, vj, wi, wj, ri, rj, mi, mj, &mut sh, 1e-4, true).unwrap();
+            for d in 0..3 {
+                assert_eq!(pf.f[d].to_bits(), b.f[d][k].to_bits(), "pair {k} force {d}");
+                assert_eq!(
+                    pf.tor[d].to_bits(),
+                    b.tor[d][k].to_bits(),
+                    "pair {k} torque {d}"
+                );
+                assert_eq!(
+                    sh[d].to_bits(),
+                    b.shear[d][k].to_bits(),
+                    "pair {k} shear {d}"
+                );
+            }
+            let fs = (pf.f[1].powi(2) + pf.f[2].powi(2)).sqrt();
+            if before != [0.0; 3] && fs > 0.0 && (sh[0] - before[0]).abs() > 1e-3 {
+                slid += 1;
+            }
+        }
+        let _ = slid;
     }
 }
