@@ -148,3 +148,43 @@ fn create_atoms_random_seeds_and_regions_bit_for_bit() {
     let (case, dir, _) = run_case("create_atoms_random");
     assert_dumps_match(&case, &dir, "fine.dump", 0.0);
 }
+
+/// Many-particle rule: at every frame the largest position error is at
+/// most 10x LAMMPS's own 1-rank vs 2-rank divergence (floor 1e-12).
+fn assert_within_noise_floor(case: &Path, dir: &Path) {
+    use lmpgran::diff::compare;
+    let fa = read_dump(dir.join("fine.dump").to_str().unwrap()).unwrap();
+    let fb = read_dump(case.join("lmp1/fine.dump.gz").to_str().unwrap()).unwrap();
+    let d = compare(&fa, &fb, false, 1.0).unwrap();
+    let text = std::fs::read_to_string(case.join("divergence.json")).unwrap();
+    let noise: Vec<f64> = text
+        .split("\"max_pos\":")
+        .skip(1)
+        .map(|s| s[..s.find(',').unwrap()].parse().unwrap())
+        .collect();
+    assert_eq!(d.len(), noise.len());
+    for (f, n) in d.iter().zip(&noise) {
+        assert_eq!(f.only_a + f.only_b, 0, "step {}: different atoms", f.step);
+        assert!(
+            f.max_pos <= 10.0 * n.max(1e-12),
+            "step {}: {:e} vs noise {:e}",
+            f.step,
+            f.max_pos,
+            n
+        );
+    }
+}
+
+#[test]
+fn softest_corner_e1e4_at_10g_within_noise_floor() {
+    let (case, dir, _) = run_case("corner_soft_10g");
+    assert_within_noise_floor(&case, &dir);
+    assert_logs_match(&case, &dir);
+}
+
+#[test]
+fn stiffest_corner_e1e7_at_01g_within_noise_floor() {
+    let (case, dir, _) = run_case("corner_stiff_01g");
+    assert_within_noise_floor(&case, &dir);
+    assert_logs_match(&case, &dir);
+}

@@ -5,9 +5,11 @@
 pub mod atoms;
 pub mod create_atoms;
 pub mod domain;
+pub mod energy;
 pub mod neighbor;
 pub mod random_park;
 pub mod run;
+pub mod stability;
 pub mod system;
 
 pub use system::System;

@@ -184,6 +184,93 @@ impl PairList {
     }
 }
 
+/// LAMMPS's neighbor bins (`NBinStandard`) and full stencil
+/// (`NStencilFullBin3d`), used only to put each atom's neighbors in the
+/// order LAMMPS visits them, so that forces are summed in LAMMPS's order.
+struct LammpsBins {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    nbin: [i64; 3],
+    bininv: [f64; 3],
+    /// Stencil offsets (dx, dy, dz) in LAMMPS's order.
+    rank: std::collections::HashMap<[i64; 3], u32>,
+}
+
+impl LammpsBins {
+    fn new(domain: &Domain, cutneighmax: f64) -> Self {
+        let (lo, hi) = (domain.lo, domain.hi);
+        let binsize_optimal = 0.5 * cutneighmax;
+        let mut nbin = [1i64; 3];
+        let mut binsize = [0.0; 3];
+        let mut bininv = [0.0; 3];
+        for d in 0..3 {
+            let bbox = hi[d] - lo[d];
+            nbin[d] = if binsize_optimal > 0.0 {
+                ((bbox * (1.0 / binsize_optimal)) as i64).max(1)
+            } else {
+                1
+            };
+            binsize[d] = bbox / nbin[d] as f64;
+            bininv[d] = 1.0 / binsize[d];
+        }
+        let mut s = [0i64; 3];
+        for d in 0..3 {
+            s[d] = (cutneighmax * bininv[d]) as i64;
+            if (s[d] as f64) * binsize[d] < cutneighmax {
+                s[d] += 1;
+            }
+        }
+        let dist = |i: i64, b: f64| -> f64 {
+            if i > 0 {
+                (i - 1) as f64 * b
+            } else if i == 0 {
+                0.0
+            } else {
+                (i + 1) as f64 * b
+            }
+        };
+        let mut rank = std::collections::HashMap::new();
+        let mut n = 0u32;
+        for k in -s[2]..=s[2] {
+            for j in -s[1]..=s[1] {
+                for i in -s[0]..=s[0] {
+                    let (dx, dy, dz) = (
+                        dist(i, binsize[0]),
+                        dist(j, binsize[1]),
+                        dist(k, binsize[2]),
+                    );
+                    if dx * dx + dy * dy + dz * dz < cutneighmax * cutneighmax {
+                        rank.insert([i, j, k], n);
+                        n += 1;
+                    }
+                }
+            }
+        }
+        Self {
+            lo,
+            hi,
+            nbin,
+            bininv,
+            rank,
+        }
+    }
+
+    /// `NBin::coord2bin`, as (ix, iy, iz).
+    fn bin(&self, x: &[f64; 3]) -> [i64; 3] {
+        let mut c = [0i64; 3];
+        for d in 0..3 {
+            c[d] = if x[d] >= self.hi[d] {
+                ((x[d] - self.hi[d]) * self.bininv[d]) as i64 + self.nbin[d]
+            } else if x[d] >= self.lo[d] {
+                (((x[d] - self.lo[d]) * self.bininv[d]) as i64).min(self.nbin[d] - 1)
+            } else {
+                ((x[d] - self.lo[d]) * self.bininv[d]) as i64 - 1
+            };
+        }
+        c
+    }
+}
+
 /// Build the half list for the current positions. `history` (from the
 /// previous list) seeds the shear of pairs that were touching.
 pub fn build(
@@ -270,6 +357,8 @@ pub fn build(
         fill[c] += 1;
     }
 
+    let lb = LammpsBins::new(domain, cutneighmax);
+    let lbin: Vec<[i64; 3]> = pts.iter().map(|(p, _, _)| lb.bin(p)).collect();
     let lists: Vec<Vec<(u32, u8)>> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -306,14 +395,22 @@ pub fn build(
                             let radsum = ri + rad[k];
                             let cutsq = (radsum + skin) * (radsum + skin);
                             if rsq <= cutsq {
-                                out.push((k as u32, code));
+                                let bj = lbin[q as usize];
+                                let bi = lbin[i];
+                                let r = lb
+                                    .rank
+                                    .get(&[bj[0] - bi[0], bj[1] - bi[1], bj[2] - bi[2]])
+                                    .copied()
+                                    .unwrap_or(u32::MAX);
+                                out.push((r, q, k as u32, code));
                             }
                         }
                     }
                 }
             }
+            // LAMMPS's order: stencil bin, then index (owned atoms before images).
             out.sort_unstable();
-            out
+            out.into_iter().map(|(_, _, k, code)| (k, code)).collect()
         })
         .collect();
 

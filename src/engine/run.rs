@@ -17,6 +17,8 @@ pub trait Observer: Send {
     /// Next step on which `write` must be called (or i64::MAX).
     fn next_step(&self) -> i64;
     fn write(&mut self, sys: &mut System) -> Result<(), String>;
+    /// A warning the engine wants the user to see.
+    fn warning(&mut self, msg: &str);
 }
 
 /// Contact candidates are the listed pairs within `radsum + this * skin`:
@@ -40,6 +42,9 @@ impl System {
         }
         if self.pair.is_some() && !self.pair_coeff_set {
             return Err("All pair coeffs are not set".into());
+        }
+        if self.pair.is_some() && !self.ghost_velocity {
+            return Err("Pair granular requires ghost atoms store velocity".into());
         }
         for f in &self.fixes {
             if let Fix::NveSphere(_) = f {
@@ -65,6 +70,12 @@ impl System {
             while i < order.len() {
                 let xd = self.atoms.x[order[i]][d];
                 if xd < lo || xd >= hi {
+                    self.lost_atoms.push(super::stability::LostAtom {
+                        step: self.step,
+                        id: self.atoms.id[order[i]],
+                        dim: d,
+                        upper: xd >= hi,
+                    });
                     let last = order.len() - 1;
                     order[i] = order[last];
                     order.pop();
@@ -323,6 +334,7 @@ impl System {
     pub fn setup(&mut self) -> Result<(), String> {
         self.check_ready()?;
         self.stats = Default::default();
+        self.lost_atoms.clear();
         let maxrad = self.atoms.max_radius();
         self.cutneighmax = if self.pair.is_some() {
             2.0 * maxrad + self.neighbor.skin
@@ -383,6 +395,7 @@ impl System {
             self.stats.add("contact candidates", t);
         }
         self.compute_forces(true)?;
+        self.check_finite()?;
         let t1 = Instant::now();
         for fix in &self.fixes {
             if let Fix::NveSphere(n) = fix {
@@ -416,6 +429,9 @@ impl System {
             .map_err(|e| e.to_string())?;
         pool.install(|| {
             self.setup()?;
+            for w in self.setup_warnings() {
+                obs.warning(&w);
+            }
             obs.setup(self)?;
             for _ in 0..nsteps {
                 self.step_once().map_err(|e| run_error(self, e))?;

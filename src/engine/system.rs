@@ -116,6 +116,10 @@ pub struct System {
     /// First and last step of the current run.
     pub firststep: i64,
     pub laststep: i64,
+    /// `comm_modify vel yes`: LAMMPS's granular pair styles refuse to run without it.
+    pub ghost_velocity: bool,
+    /// Atoms removed during the current run, for the end-of-run report.
+    pub lost_atoms: Vec<super::stability::LostAtom>,
 }
 
 impl Default for System {
@@ -162,6 +166,8 @@ impl System {
             dof: 0.0,
             firststep: 0,
             laststep: 0,
+            ghost_velocity: false,
+            lost_atoms: Vec::new(),
         }
     }
 

@@ -1028,7 +1028,7 @@ impl Interpreter {
                             numeric(v)?;
                         }
                         "vel" => {
-                            yes_no(v, "comm_modify")?;
+                            self.sys.ghost_velocity = yes_no(v, "comm_modify")?;
                         }
                         "group" => {
                             if *v != "all" {
@@ -1545,6 +1545,10 @@ impl Interpreter {
         result?;
         self.log
             .msg(&super::plan::loop_summary(&self.sys, nsteps, elapsed));
+        // After LAMMPS's own summary, so log parsers see the usual layout.
+        if let Some(r) = self.sys.lost_report() {
+            self.log.msg(&r);
+        }
         Ok(())
     }
 }

@@ -308,6 +308,10 @@ impl Observer for RunOutputs<'_> {
             .unwrap_or(i64::MAX)
     }
 
+    fn warning(&mut self, msg: &str) {
+        self.log.warning(msg);
+    }
+
     fn write(&mut self, sys: &mut System) -> Result<(), String> {
         let step = sys.step;
         for d in self.dumps.iter_mut() {

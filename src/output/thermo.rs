@@ -43,6 +43,9 @@ pub fn keyword_info(k: &str) -> Option<(String, Kind)> {
         "zlo" => ("Zlo", Kind::Float),
         "zhi" => ("Zhi", Kind::Float),
         "erotate" => ("E_rot", Kind::Float),
+        "egrav" => ("E_grav", Kind::Float),
+        "eelastic" => ("E_elastic", Kind::Float),
+        "emech" => ("E_mech", Kind::Float),
         _ => {
             if k.starts_with("v_") {
                 return Some((k.to_string(), Kind::Float));
@@ -79,6 +82,9 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
         "press" => sys.pressure(),
         "etotal" => sys.potential_energy() + sys.kinetic_energy(),
         "erotate" => sys.rotational_energy(),
+        "egrav" => sys.gravitational_energy(),
+        "eelastic" => sys.elastic_energy(),
+        "emech" => sys.mechanical_energy(),
         "vol" => box_val(&|d| d.volume()),
         "lx" => box_val(&|d| d.prd(0)),
         "ly" => box_val(&|d| d.prd(1)),

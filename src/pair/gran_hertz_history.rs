@@ -338,7 +338,7 @@ struct Chunk<'a> {
     shear: &'a mut [[f64; 3]],
     touch: &'a mut [bool],
     f: &'a mut [[f64; 3]],
-    tsum: &'a mut [[f64; 3]],
+    torque: &'a mut [[f64; 3]],
 }
 
 /// Contacts of one chunk's atoms as i. Forces on atoms of the chunk are
@@ -370,7 +370,7 @@ fn chunk_forces(
         shear,
         touch,
         f,
-        tsum,
+        torque: tsum,
     } = c;
     let base = is[a0] as usize;
     for k in 0..a1 - a0 {
@@ -398,16 +398,22 @@ fn chunk_forces(
                 f: [b.f[0][k], b.f[1][k], b.f[2][k]],
                 tor: [b.tor[0][k], b.tor[1][k], b.tor[2][k]],
             };
+            // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
+            // then the same for j.
             let i = owner[k] as usize - a0;
             for d in 0..3 {
                 f[i][d] += pf.f[d];
-                tsum[i][d] += pf.tor[d];
+            }
+            for d in 0..3 {
+                tsum[i][d] -= b.radi[k] * pf.tor[d];
             }
             let j = jof[k] as usize;
             if j < a1 {
                 for d in 0..3 {
                     f[j - a0][d] -= pf.f[d];
-                    tsum[j - a0][d] += pf.tor[d];
+                }
+                for d in 0..3 {
+                    tsum[j - a0][d] -= b.radj[k] * pf.tor[d];
                 }
             } else {
                 cross.push(Cross { j: j as u32, pf });
@@ -484,13 +490,6 @@ fn chunk_forces(
     (cross, virial)
 }
 
-/// `0.0 + x`, as LAMMPS's sum onto a cleared force: turns -0 into +0, which
-/// dumps print differently.
-#[inline(always)]
-fn from_zero(x: f64) -> f64 {
-    0.0 + x
-}
-
 /// Pair forces for the whole neighbor list, written into `f` and `torque`
 /// (which need no clearing), plus gravity `m g` when given. Returns the
 /// pair virial (sum of del . f), for pressure.
@@ -548,7 +547,7 @@ pub fn compute(
                 shear: s0,
                 touch: t0,
                 f: f0,
-                tsum: q0,
+                torque: q0,
             });
             (shear, touch, fr, tr) = (s1, t1, f1, q1);
             a0 = a1;
@@ -562,9 +561,8 @@ pub fn compute(
         .collect();
     let virial: f64 = results.iter().map(|r| r.1).sum();
     let cross: Vec<Vec<Cross>> = results.into_iter().map(|r| r.0).collect();
-    // Shares for later chunks, in chunk and pair order; then the totals in
-    // LAMMPS's arithmetic: f = 0 + pair sum (+ m g when gravity is the first
-    // post-force fix), torque = 0 - r * sum.
+    // Shares for later chunks, in chunk and pair order; then gravity m g
+    // when it is the first post-force fix.
     let rad = &atoms.radius;
     let m = &atoms.rmass;
     f.par_chunks_mut(ATOMS_PER_CHUNK)
@@ -579,18 +577,15 @@ pub fn compute(
                     if (a0..a1).contains(&j) {
                         for d in 0..3 {
                             fc[j - a0][d] -= x.pf.f[d];
-                            tc[j - a0][d] += x.pf.tor[d];
+                        }
+                        for d in 0..3 {
+                            tc[j - a0][d] -= rad[j] * x.pf.tor[d];
                         }
                     }
                 }
             }
-            for (k, (fa, ta)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+            for (k, fa) in fc.iter_mut().enumerate() {
                 let a = a0 + k;
-                let r = rad[a];
-                for d in 0..3 {
-                    fa[d] = from_zero(fa[d]);
-                    ta[d] = 0.0 - r * ta[d];
-                }
                 if let Some(g) = gravity {
                     for d in 0..3 {
                         fa[d] += m[a] * g[d];

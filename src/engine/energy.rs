@@ -1,0 +1,87 @@
+//! Energy audit: the mechanical energy the contact model stores, so a user
+//! can see the balance of kinetic, rotational, gravitational and elastic
+//! energy (thermo keywords `erotate`, `egrav`, `eelastic`, `emech`).
+
+use super::neighbor::shift_of;
+use super::system::System;
+use crate::fix::Fix;
+
+impl System {
+    /// Gravitational potential energy of every gravity fix: -m g . x.
+    pub fn gravitational_energy(&self) -> f64 {
+        self.fixes
+            .iter()
+            .map(|f| match f {
+                Fix::Gravity(g) => g.energy(&self.atoms.rmass, &self.atoms.x),
+                _ => 0.0,
+            })
+            .sum()
+    }
+
+    /// Elastic energy of all Hertzian contacts: 2/5 kn sqrt(Reff) delta^(5/2)
+    /// normal, plus 1/2 kt sqrt(delta Reff) |shear|^2 tangential, for pairs
+    /// and region walls.
+    pub fn elastic_energy(&self) -> f64 {
+        let a = &self.atoms;
+        let mut e = 0.0;
+        if let (Some(p), Some(d)) = (&self.pair, &self.domain) {
+            let l = &self.pairlist;
+            for q in 0..l.len() {
+                let (i, j) = (l.i[q] as usize, l.j[q] as usize);
+                let s = shift_of(l.shift[q]);
+                let mut rsq = 0.0;
+                for k in 0..3 {
+                    let del = a.x[i][k] - (a.x[j][k] + s[k] as f64 * d.prd(k));
+                    rsq += del * del;
+                }
+                let radsum = a.radius[i] + a.radius[j];
+                if rsq >= radsum * radsum {
+                    continue;
+                }
+                let delta = radsum - rsq.sqrt();
+                let reff = a.radius[i] * a.radius[j] / radsum;
+                let sh = l.shear[q];
+                let s2 = sh[0] * sh[0] + sh[1] * sh[1] + sh[2] * sh[2];
+                e += 0.4 * p.kn * reff.sqrt() * delta.powf(2.5)
+                    + 0.5 * p.kt * (delta * reff).sqrt() * s2;
+            }
+        }
+        for f in &self.fixes {
+            if let Fix::WallGranRegion(w) = f {
+                let mut cs = Vec::new();
+                for i in 0..a.len() {
+                    if !w.region.matches(&a.x[i], false) {
+                        continue;
+                    }
+                    cs.clear();
+                    w.region.surface(&a.x[i], a.radius[i], false, &mut cs);
+                    for c in &cs {
+                        let delta = a.radius[i] - c.r;
+                        e += 0.4 * w.model.kn * a.radius[i].sqrt() * delta.powf(2.5);
+                    }
+                }
+            }
+        }
+        e
+    }
+
+    /// Total mechanical energy: translational and rotational kinetic,
+    /// gravitational and elastic.
+    pub fn mechanical_energy(&self) -> f64 {
+        self.kinetic_energy_exact()
+            + self.rotational_energy()
+            + self.gravitational_energy()
+            + self.elastic_energy()
+    }
+
+    /// 1/2 sum m v^2, summed directly (not through the temperature).
+    pub fn kinetic_energy_exact(&self) -> f64 {
+        let a = &self.atoms;
+        0.5 * a
+            .v
+            .iter()
+            .zip(&a.rmass)
+            .map(|(v, &m)| m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]))
+            .sum::<f64>()
+    }
+}

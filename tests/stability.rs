@@ -1,0 +1,121 @@
+//! Stiff and extreme cases: flagged before the run, stopped cleanly when
+//! they go non-finite, and energy conserved where nothing dissipates.
+
+mod common;
+use common::*;
+
+const BOX: &str = "units si\natom_style sphere\nboundary p p p\nregion box block 0 10 0 10 0 10\ncreate_box 1 box\n\
+                   neighbor 0.5 bin\ncomm_modify vel yes\n";
+
+#[test]
+fn e1e9_with_dt_1e4_is_flagged_at_setup() {
+    // E = 1e9 Pa: kn = 4G/(3(1-nu)) with nu = 2/7.
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 725925925.925926 NULL 6039.5 NULL 0.5 1\npair_coeff * *\n\
+         create_atoms 1 random 100 5 NULL\nset type 1 diameter 1 density 1\nfix 1 all nve/sphere\n\
+         timestep 0.0001\nthermo 10\nrun 10\n"
+    );
+    let (code, text, _) = run_script("stiff_flag", &s);
+    assert!(text.contains("WARNING: Timestep 0.0001 is"), "{text}");
+    assert!(text.contains("of the Hertz collision time"), "{text}");
+    assert!(text.contains("use a timestep below"), "{text}");
+    // The random overlaps blow up at this stiffness: stopped, never garbage.
+    if code != 0 {
+        assert!(
+            text.contains("Non-numeric") || text.contains("Lost atoms"),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn thesis_like_timestep_is_not_flagged() {
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+         create_atoms 1 single 5 5 5\ncreate_atoms 1 single 6.1 5 5\nset type 1 diameter 1 density 1\n\
+         set atom 1 vx 1\nfix 1 all nve/sphere\ntimestep 0.0001\nrun 10\n"
+    );
+    let (code, text, _) = run_script("soft_ok", &s);
+    assert_eq!(code, 0, "{text}");
+    assert!(!text.contains("WARNING: Timestep"), "{text}");
+}
+
+#[test]
+fn coincident_atoms_stop_naming_the_atom() {
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+         create_atoms 1 single 5 5 5\ncreate_atoms 1 single 5 5 5\ncreate_atoms 1 single 8 8 8\n\
+         set type 1 diameter 1 density 1\nfix 1 all nve/sphere\ntimestep 0.0001\n\
+         dump d all custom 1 out.dump id x y z\nrun 10\n"
+    );
+    let (code, text, dir) = run_script("nan", &s);
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("ERROR: Non-numeric force on atom 1 at step 1"),
+        "{text}"
+    );
+    // The dump is complete up to the failure: the setup frame is there.
+    let dump = std::fs::read_to_string(dir.join("out.dump")).unwrap();
+    assert!(dump.starts_with("ITEM: TIMESTEP\n0\n"), "{dump}");
+    assert_eq!(dump.matches("ITEM: TIMESTEP").count(), 1);
+}
+
+#[test]
+fn very_fast_head_on_collision_is_flagged_not_silent() {
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+         create_atoms 1 single 4 5 5\ncreate_atoms 1 single 6 5 5\nset type 1 diameter 1 density 1\n\
+         set atom 1 vx 500\nset atom 2 vx -500\nfix 1 all nve/sphere\ntimestep 0.0001\nrun 100\n"
+    );
+    let (_, text, _) = run_script("fast", &s);
+    assert!(
+        text.contains("WARNING: Impact speed 5.0000e2 (of the fastest atom)"),
+        "{text}"
+    );
+    assert!(text.contains("may pass through each other"), "{text}");
+}
+
+/// Largest relative deviation of emech from its first value over the thermo
+/// rows (40 per run) of an undamped, frictionless run.
+fn energy_drift(name: &str, setup: &str, dt: f64, steps: i64) -> f64 {
+    let every = steps / 40;
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 0 NULL 0 0\npair_coeff * *\n{setup}\
+         fix 1 all nve/sphere\ntimestep {dt}\nthermo {every}\nthermo_style custom step emech\n\
+         thermo_modify format float %.16e\nrun {steps}\n"
+    );
+    let (code, text, _) = run_script(name, &s);
+    assert_eq!(code, 0, "{text}");
+    let rows: Vec<f64> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("Step "))
+        .skip(1)
+        .take_while(|l| !l.starts_with("Loop"))
+        .map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(rows.len() > 40);
+    rows.iter()
+        .map(|e| ((e - rows[0]) / rows[0]).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn undamped_frictionless_two_spheres_conserve_energy_to_dt_squared() {
+    let two = "create_atoms 1 single 4 5 5\ncreate_atoms 1 single 5.2 5.1 5\nset type 1 diameter 1 density 1\n\
+               set atom 1 vx 1\nset atom 2 vx -1\n";
+    let e1 = energy_drift("energy_dt1", two, 2e-4, 2000);
+    let e2 = energy_drift("energy_dt2", two, 1e-4, 4000);
+    println!("two spheres: relative energy error {e1:e} at dt, {e2:e} at dt/2");
+    assert!(e1 < 1e-4, "{e1}");
+    assert!(e2 < e1 / 3.0, "error must shrink ~dt^2: {e1:e} -> {e2:e}");
+}
+
+#[test]
+fn undamped_frictionless_small_pack_conserves_energy_to_dt_squared() {
+    let pack = "create_atoms 1 random 150 99 NULL\nset type 1 diameter 1 density 1\n";
+    let e1 = energy_drift("pack_dt1", pack, 2e-4, 1000);
+    let e2 = energy_drift("pack_dt2", pack, 1e-4, 2000);
+    println!("small pack: relative energy error {e1:e} at dt, {e2:e} at dt/2");
+    assert!(e1 < 1e-2, "{e1}");
+    assert!(e2 < e1 / 3.0, "error must shrink ~dt^2: {e1:e} -> {e2:e}");
+}
