@@ -192,8 +192,10 @@ struct LammpsBins {
     hi: [f64; 3],
     nbin: [i64; 3],
     bininv: [f64; 3],
-    /// Stencil offsets (dx, dy, dz) in LAMMPS's order.
-    rank: std::collections::HashMap<[i64; 3], u32>,
+    /// Position of each stencil offset (dx, dy, dz) in LAMMPS's order,
+    /// indexed by `slot`; u32::MAX where the stencil has no such bin.
+    rank: Vec<u32>,
+    reach: [i64; 3],
 }
 
 impl LammpsBins {
@@ -229,7 +231,10 @@ impl LammpsBins {
                 (i + 1) as f64 * b
             }
         };
-        let mut rank = std::collections::HashMap::new();
+        let mut rank = vec![u32::MAX; ((2 * s[0] + 1) * (2 * s[1] + 1) * (2 * s[2] + 1)) as usize];
+        let slot = |i: i64, j: i64, k: i64| {
+            ((i + s[0]) + (2 * s[0] + 1) * ((j + s[1]) + (2 * s[1] + 1) * (k + s[2]))) as usize
+        };
         let mut n = 0u32;
         for k in -s[2]..=s[2] {
             for j in -s[1]..=s[1] {
@@ -240,7 +245,7 @@ impl LammpsBins {
                         dist(k, binsize[2]),
                     );
                     if dx * dx + dy * dy + dz * dz < cutneighmax * cutneighmax {
-                        rank.insert([i, j, k], n);
+                        rank[slot(i, j, k)] = n;
                         n += 1;
                     }
                 }
@@ -252,7 +257,20 @@ impl LammpsBins {
             nbin,
             bininv,
             rank,
+            reach: s,
         }
+    }
+
+    /// Stencil position of the bin offset between two atoms' bins.
+    fn rank_of(&self, bi: [i64; 3], bj: [i64; 3]) -> u32 {
+        let s = self.reach;
+        let d = [bj[0] - bi[0], bj[1] - bi[1], bj[2] - bi[2]];
+        if (0..3).any(|k| d[k].abs() > s[k]) {
+            return u32::MAX;
+        }
+        self.rank[((d[0] + s[0])
+            + (2 * s[0] + 1) * ((d[1] + s[1]) + (2 * s[1] + 1) * (d[2] + s[2])))
+            as usize]
     }
 
     /// `NBin::coord2bin`, as (ix, iy, iz).
@@ -397,11 +415,7 @@ pub fn build(
                             if rsq <= cutsq {
                                 let bj = lbin[q as usize];
                                 let bi = lbin[i];
-                                let r = lb
-                                    .rank
-                                    .get(&[bj[0] - bi[0], bj[1] - bi[1], bj[2] - bi[2]])
-                                    .copied()
-                                    .unwrap_or(u32::MAX);
+                                let r = lb.rank_of(bi, bj);
                                 out.push((r, q, k as u32, code));
                             }
                         }
