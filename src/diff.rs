@@ -260,7 +260,7 @@ struct DiffArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
-    /// Timestep size, to print simulated time.
+    /// Timestep size, to print simulated time (a dump holds only steps).
     #[arg(long, default_value_t = 0.0)]
     dt: f64,
     /// Particle diameter, the unit of position errors.
@@ -288,9 +288,9 @@ pub fn cli(args: &[String]) -> i32 {
                     .iter()
                     .map(|r| {
                         format!(
-                            "{{\"step\":{},\"time\":{:e},\"matched\":{},\"only_a\":{},\"only_b\":{},\"max_pos\":{:e},\"rms_pos\":{:e},\"max_vel\":{}}}",
+                            "{{\"step\":{},\"time\":{},\"matched\":{},\"only_a\":{},\"only_b\":{},\"max_pos\":{:e},\"rms_pos\":{:e},\"max_vel\":{}}}",
                             r.step,
-                            r.step as f64 * a.dt,
+                            if a.dt > 0.0 { format!("{:e}", r.step as f64 * a.dt) } else { "null".into() },
                             r.matched,
                             r.only_a,
                             r.only_b,
@@ -315,9 +315,13 @@ pub fn cli(args: &[String]) -> i32 {
                 );
                 for r in &d {
                     println!(
-                        "{:>10} {:>12.6e} {:>8} {:>7} {:>7} {:>12.4e} {:>12.4e} {:>12}",
+                        "{:>10} {:>12} {:>8} {:>7} {:>7} {:>12.4e} {:>12.4e} {:>12}",
                         r.step,
-                        r.step as f64 * a.dt,
+                        if a.dt > 0.0 {
+                            format!("{:.6e}", r.step as f64 * a.dt)
+                        } else {
+                            "-".into()
+                        },
                         r.matched,
                         r.only_a,
                         r.only_b,

@@ -188,3 +188,20 @@ fn stiffest_corner_e1e7_at_01g_within_noise_floor() {
     assert_within_noise_floor(&case, &dir);
     assert_logs_match(&case, &dir);
 }
+
+#[test]
+fn gz_dump_is_the_text_dump_compressed() {
+    use std::io::Read;
+    let script = "units si\natom_style sphere\nboundary p p f\nregion box block 0 10 0 10 0 10\ncreate_box 1 box\n\
+                  create_atoms 1 random 50 7 NULL\nset type 1 diameter 1 density 1\n\
+                  dump a all custom 1 plain.dump id x y z radius\ndump b all custom 1 packed.dump.gz id x y z radius\nrun 0\n";
+    let (code, text, dir) = run_script("gz", script);
+    assert_eq!(code, 0, "{text}");
+    let plain = std::fs::read_to_string(dir.join("plain.dump")).unwrap();
+    let mut unpacked = String::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(dir.join("packed.dump.gz")).unwrap())
+        .read_to_string(&mut unpacked)
+        .unwrap();
+    assert_eq!(plain, unpacked);
+    assert_eq!(plain.lines().count(), 9 + 50);
+}
