@@ -73,6 +73,9 @@ fn very_fast_head_on_collision_is_flagged_not_silent() {
         "{text}"
     );
     assert!(text.contains("may pass through each other"), "{text}");
+    // And while running: the pair is reported when it passes the limit.
+    assert!(text.contains("WARNING: Atoms 1 and 2 overlap by"), "{text}");
+    assert!(text.contains("radii while approaching at step"), "{text}");
 }
 
 /// Largest relative deviation of emech from its first value over the thermo

@@ -250,7 +250,7 @@ impl System {
         };
         if let Some(p) = &self.pair {
             let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
-            self.virial = gran_hertz_history::compute(
+            let (virial, deep) = gran_hertz_history::compute(
                 p,
                 &mut self.pairlist,
                 a,
@@ -261,6 +261,15 @@ impl System {
                 &mut t,
                 fused_gravity,
             );
+            self.virial = virial;
+            if let (Some(d), true, false) = (deep, update, self.deep_warned) {
+                // LAMMPS carries on (dense random starts recover), so warn once.
+                self.deep_warned = true;
+                self.pending_warnings.push(format!(
+                    "Atoms {} and {} overlap by {:.3} radii while approaching at step {}: spheres may pass through each other (an impact too fast for this stiffness, or a timestep too large)",
+                    a.id[d.i], a.id[d.j], d.overlap, self.step
+                ));
+            }
             a.f = f;
             a.torque = t;
         } else {
@@ -335,6 +344,7 @@ impl System {
         self.check_ready()?;
         self.stats = Default::default();
         self.lost_atoms.clear();
+        self.deep_warned = false;
         let maxrad = self.atoms.max_radius();
         self.cutneighmax = if self.pair.is_some() {
             2.0 * maxrad + self.neighbor.skin

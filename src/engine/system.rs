@@ -120,6 +120,9 @@ pub struct System {
     pub ghost_velocity: bool,
     /// Atoms removed during the current run, for the end-of-run report.
     pub lost_atoms: Vec<super::stability::LostAtom>,
+    /// Warnings raised during a run, printed at the next output.
+    pub pending_warnings: Vec<String>,
+    pub deep_warned: bool,
 }
 
 impl Default for System {
@@ -168,6 +171,8 @@ impl System {
             laststep: 0,
             ghost_velocity: false,
             lost_atoms: Vec::new(),
+            pending_warnings: Vec::new(),
+            deep_warned: false,
         }
     }
 

@@ -1541,6 +1541,9 @@ impl Interpreter {
         let t0 = std::time::Instant::now();
         let result = sys.run(nsteps, &mut outs);
         let elapsed = t0.elapsed().as_secs_f64();
+        for w in std::mem::take(&mut self.sys.pending_warnings) {
+            self.log.warning(&w);
+        }
         self.log.flush_all();
         result?;
         self.log

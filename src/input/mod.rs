@@ -266,6 +266,9 @@ impl EqualVariables for VarView<'_> {
 
 impl RunOutputs<'_> {
     fn thermo_row(&mut self, sys: &mut System) -> Result<(), String> {
+        for w in std::mem::take(&mut sys.pending_warnings) {
+            self.log.warning(&w);
+        }
         if let Some(w) = sys.lost_check()? {
             self.log.warning(&w);
         }

@@ -324,6 +324,18 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
 /// threads.
 const ATOMS_PER_CHUNK: usize = 2048;
 
+/// Overlap (in units of the smaller radius) beyond which an approaching
+/// pair is taken to be passing through: the Hertz model no longer holds.
+pub const MAX_APPROACH_OVERLAP: f64 = 1.0;
+
+/// The first pair found approaching with an overlap beyond the limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DeepContact {
+    pub i: usize,
+    pub j: usize,
+    pub overlap: f64,
+}
+
 /// A j-side contribution to an atom owned by a later chunk.
 #[derive(Clone, Copy)]
 struct Cross {
@@ -355,7 +367,7 @@ fn chunk_forces(
     (sis, sub): (&[u32], &[u32]),
     shifts: &[[f64; 3]; 27],
     c: Chunk,
-) -> (Vec<Cross>, f64) {
+) -> (Vec<Cross>, f64, Option<DeepContact>) {
     let (x, v, w, rad, m) = (
         &atoms.x,
         &atoms.v,
@@ -379,6 +391,7 @@ fn chunk_forces(
     }
     let mut cross = Vec::new();
     let mut virial = 0.0;
+    let mut deep = None;
     let mut b = Batch::new();
     let mut owner = [0u32; BATCH];
     let mut jof = [0u32; BATCH];
@@ -389,10 +402,27 @@ fn chunk_forces(
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
                  cross: &mut Vec<Cross>,
-                 virial: &mut f64| {
+                 virial: &mut f64,
+                 deep: &mut Option<DeepContact>| {
         kernel(p, b, dt);
         for k in 0..b.n {
             *virial += b.del[0][k] * b.f[0][k] + b.del[1][k] * b.f[1][k] + b.del[2][k] * b.f[2][k];
+            // Approaching pairs overlapping by more than MAX_APPROACH_OVERLAP
+            // of the smaller radius are passing through each other.
+            let (ri, rj) = (b.radi[k], b.radj[k]);
+            let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
+            if deep.is_none() && b.rsq[k] < thr * thr {
+                let vnnr =
+                    b.vr[0][k] * b.del[0][k] + b.vr[1][k] * b.del[1][k] + b.vr[2][k] * b.del[2][k];
+                if vnnr < 0.0 {
+                    let overlap = (ri + rj - b.rsq[k].sqrt()) / ri.min(rj);
+                    *deep = Some(DeepContact {
+                        i: owner[k] as usize,
+                        j: jof[k] as usize,
+                        overlap,
+                    });
+                }
+            }
             let q = b.idx[k] as usize;
             let pf = PairForce {
                 f: [b.f[0][k], b.f[1][k], b.f[2][k]],
@@ -473,6 +503,7 @@ fn chunk_forces(
                     tsum,
                     &mut cross,
                     &mut virial,
+                    &mut deep,
                 );
             }
         }
@@ -486,13 +517,15 @@ fn chunk_forces(
         tsum,
         &mut cross,
         &mut virial,
+        &mut deep,
     );
-    (cross, virial)
+    (cross, virial, deep)
 }
 
 /// Pair forces for the whole neighbor list, written into `f` and `torque`
 /// (which need no clearing), plus gravity `m g` when given. Returns the
-/// pair virial (sum of del . f), for pressure.
+/// pair virial (sum of del . f), for pressure, and the first pair found
+/// passing through each other, if any.
 ///
 /// Atoms are processed in fixed chunks in parallel; overlapping pairs are
 /// gathered into batches for the vectorised kernel. Forces are summed per
@@ -509,7 +542,7 @@ pub fn compute(
     f: &mut [[f64; 3]],
     torque: &mut [[f64; 3]],
     gravity: Option<[f64; 3]>,
-) -> f64 {
+) -> (f64, Option<DeepContact>) {
     use crate::engine::neighbor::shift_of;
     use rayon::prelude::*;
     let mut shifts = [[0.0f64; 3]; 27];
@@ -555,11 +588,12 @@ pub fn compute(
     }
     let lists = (&list.j[..], &list.shift[..], &list.i_start[..]);
     let subs = (&list.sub_i_start[..], &list.sub[..]);
-    let results: Vec<(Vec<Cross>, f64)> = chunks
+    let results: Vec<(Vec<Cross>, f64, Option<DeepContact>)> = chunks
         .into_par_iter()
         .map(|c| chunk_forces(p, kernel, dt, atoms, lists, subs, &shifts, c))
         .collect();
     let virial: f64 = results.iter().map(|r| r.1).sum();
+    let deep = results.iter().find_map(|r| r.2);
     let cross: Vec<Vec<Cross>> = results.into_iter().map(|r| r.0).collect();
     // Shares for later chunks, in chunk and pair order; then gravity m g
     // when it is the first post-force fix.
@@ -593,7 +627,7 @@ pub fn compute(
                 }
             }
         });
-    virial
+    (virial, deep)
 }
 
 #[cfg(test)]

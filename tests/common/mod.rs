@@ -56,8 +56,12 @@ pub fn thermo_rows(log: &str) -> Vec<Vec<String>> {
             inside = true;
             continue;
         }
-        if l.starts_with("Loop time") || l.starts_with("WARNING") || l.starts_with("ERROR") {
+        if l.starts_with("Loop time") || l.starts_with("ERROR") {
             inside = false;
+            continue;
+        }
+        // Warnings may interrupt a thermo table, as in LAMMPS's logs.
+        if l.starts_with("WARNING") {
             continue;
         }
         if inside {
