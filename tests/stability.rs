@@ -122,3 +122,24 @@ fn undamped_frictionless_small_pack_conserves_energy_to_dt_squared() {
     assert!(e1 < 1e-2, "{e1}");
     assert!(e2 < e1 / 3.0, "error must shrink ~dt^2: {e1:e} -> {e2:e}");
 }
+
+#[test]
+fn energy_growth_with_no_source_stops_the_run() {
+    // E = 1e9, undamped, dt = 1e-3: the contact is not resolved and the
+    // collision creates energy; the first thermo row after it stops the run.
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 725925925.925926 NULL 0 NULL 0 0\npair_coeff * *\n\
+         create_atoms 1 single 4 5 5\ncreate_atoms 1 single 5.05 5 5\nset type 1 diameter 1 density 1\n\
+         set atom 1 vx 1\nset atom 2 vx -1\nfix 1 all nve/sphere\ntimestep 0.001\nthermo 1\nrun 100\n"
+    );
+    let (code, text, _) = run_script("energy_growth", &s);
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("ERROR: Mechanical energy grew from 5.235988e-1"),
+        "{text}"
+    );
+    assert!(
+        text.contains("with no energy source - simulation unstable (fastest atom"),
+        "{text}"
+    );
+}

@@ -70,11 +70,24 @@ impl System {
             while i < order.len() {
                 let xd = self.atoms.x[order[i]][d];
                 if xd < lo || xd >= hi {
+                    let exit = self
+                        .fixes
+                        .iter()
+                        .filter_map(|f| {
+                            if let Fix::WallGranRegion(w) = f {
+                                w.history.exit.get(order[i]).copied()
+                            } else {
+                                None
+                            }
+                        })
+                        .max()
+                        .unwrap_or(0);
                     self.lost_atoms.push(super::stability::LostAtom {
                         step: self.step,
                         id: self.atoms.id[order[i]],
                         dim: d,
                         upper: xd >= hi,
+                        exit,
                     });
                     let last = order.len() - 1;
                     order[i] = order[last];
@@ -345,6 +358,7 @@ impl System {
         self.stats = Default::default();
         self.lost_atoms.clear();
         self.deep_warned = false;
+        self.energy_ref = None;
         let maxrad = self.atoms.max_radius();
         self.cutneighmax = if self.pair.is_some() {
             2.0 * maxrad + self.neighbor.skin

@@ -19,6 +19,8 @@ pub struct LostAtom {
     pub id: i64,
     pub dim: usize,
     pub upper: bool,
+    /// How it had left a wall region before: through an opening or a wall.
+    pub exit: u8,
 }
 
 /// Duration of an undamped Hertzian collision F = K delta^(3/2) between
@@ -238,32 +240,90 @@ impl System {
         Ok(())
     }
 
+    /// Energy audit at an output step: stop when the mechanical energy has
+    /// grown by more than half its magnitude since its lowest value in this
+    /// run with nothing to supply it (walls are static; atoms lost since
+    /// reset the reference, since they take their energy with them).
+    pub fn check_energy_growth(&mut self) -> Result<(), String> {
+        let e = self.mechanical_energy();
+        let scale = self.kinetic_energy_exact()
+            + self.rotational_energy()
+            + self.elastic_energy()
+            + self.gravitational_energy().abs();
+        let n = self.atoms.len();
+        let step = self.step;
+        match self.energy_ref {
+            Some((emin, escale, s0, n0)) if n0 == n => {
+                if e < emin {
+                    self.energy_ref = Some((e, scale, step, n));
+                } else if e - emin > 0.5 * escale.max(f64::MIN_POSITIVE) {
+                    let a = &self.atoms;
+                    let (mut fast, mut vmax) = (0usize, -1.0f64);
+                    for i in 0..n {
+                        let v = a.v[i];
+                        let s = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                        if s > vmax {
+                            vmax = s;
+                            fast = i;
+                        }
+                    }
+                    let hint = match self.collision_time() {
+                        Some((tcol, _, _)) => format!(
+                            "timestep {} is {:.3} of the collision time {:.3e}",
+                            crate::cformat::g(self.dt),
+                            self.dt / tcol,
+                            tcol
+                        ),
+                        None => "timestep too large".into(),
+                    };
+                    return Err(format!(
+                        "Mechanical energy grew from {emin:.6e} at step {s0} to {e:.6e} at step {step} with no energy source - simulation unstable (fastest atom {} at speed {:.4e}; likely cause: {hint})",
+                        a.id[fast],
+                        vmax.sqrt()
+                    ));
+                }
+            }
+            _ => self.energy_ref = Some((e, scale, step, n)),
+        }
+        Ok(())
+    }
+
     /// "N atoms lost: ..." summary of this run's losses, if any.
     pub fn lost_report(&self) -> Option<String> {
         if self.lost_atoms.is_empty() {
             return None;
         }
         let l = &self.lost_atoms;
-        let mut by_face: Vec<(usize, bool, usize, i64, i64)> = Vec::new();
+        let mut by_face: Vec<(usize, bool, usize, i64, i64, usize, usize)> = Vec::new();
         for x in l {
+            let (o, w) = (
+                (x.exit == crate::fix::wall_gran_region::EXIT_OPENING) as usize,
+                (x.exit == crate::fix::wall_gran_region::EXIT_WALL) as usize,
+            );
             match by_face.iter_mut().find(|b| b.0 == x.dim && b.1 == x.upper) {
                 Some(b) => {
                     b.2 += 1;
                     b.3 = b.3.min(x.step);
                     b.4 = b.4.max(x.step);
+                    b.5 += o;
+                    b.6 += w;
                 }
-                None => by_face.push((x.dim, x.upper, 1, x.step, x.step)),
+                None => by_face.push((x.dim, x.upper, 1, x.step, x.step, o, w)),
             }
         }
         let mut s = format!("lmpgran: {} atoms lost in this run:\n", l.len());
-        for (dim, upper, n, first, last) in by_face {
+        for (dim, upper, n, first, last, opening, wall) in by_face {
             let face = format!(
                 "{}{}",
                 ["x", "y", "z"][dim],
                 if upper { "hi" } else { "lo" }
             );
+            let mut why = String::new();
+            if opening + wall > 0 {
+                why = format!(" ({opening} had left the wall region through an opening, {wall} through a wall)");
+            }
             s.push_str(&format!(
-                "  {n} left through the fixed {face} boundary, steps {first} to {last}\n"
+                "  {n} left through the fixed {face} boundary, steps {first} to {last}{why}\n"
             ));
         }
         Some(s)

@@ -123,6 +123,8 @@ pub struct System {
     /// Warnings raised during a run, printed at the next output.
     pub pending_warnings: Vec<String>,
     pub deep_warned: bool,
+    /// Lowest mechanical energy of this run: (energy, its scale, step, atoms).
+    pub energy_ref: Option<(f64, f64, i64, usize)>,
 }
 
 impl Default for System {
@@ -173,6 +175,7 @@ impl System {
             lost_atoms: Vec::new(),
             pending_warnings: Vec::new(),
             deep_warned: false,
+            energy_ref: None,
         }
     }
 

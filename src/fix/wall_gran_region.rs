@@ -18,7 +18,15 @@ pub struct WallHistory {
     pub ncontact: Vec<u8>,
     pub walls: Vec<u8>,
     pub shear: Vec<[f64; 3]>,
+    /// How each atom last left the region: 0 never (or still inside),
+    /// EXIT_OPENING through an opening of a union, EXIT_WALL through a wall.
+    pub exit: Vec<u8>,
+    /// Was the atom inside the region at the last evaluation?
+    pub inside: Vec<bool>,
 }
+
+pub const EXIT_OPENING: u8 = 1;
+pub const EXIT_WALL: u8 = 2;
 
 /// Most history slots per atom this engine keeps (a union of eight blocks).
 pub const MAX_SLOTS: usize = 24;
@@ -30,6 +38,8 @@ impl WallHistory {
             ncontact: vec![0; n],
             walls: vec![0; n * tmax],
             shear: vec![[0.0; 3]; n * tmax],
+            exit: vec![0; n],
+            inside: vec![false; n],
         }
     }
 }
@@ -64,6 +74,35 @@ impl Blocks {
                 }
                 Some(Blocks { members })
             }
+        }
+    }
+
+    /// How a point just outside the region left it: through the member
+    /// surface nearest to it, an opening if another member covers that
+    /// surface point, else a wall.
+    fn exit_kind(&self, x: &[f64; 3]) -> u8 {
+        let mut best = (f64::INFINITY, [0.0; 3], 0usize);
+        for (m, (lo, hi, _)) in self.members.iter().enumerate() {
+            let p = [
+                x[0].clamp(lo[0], hi[0]),
+                x[1].clamp(lo[1], hi[1]),
+                x[2].clamp(lo[2], hi[2]),
+            ];
+            let d = (0..3).map(|k| (x[k] - p[k]).powi(2)).sum::<f64>();
+            if d < best.0 {
+                best = (d, p, m);
+            }
+        }
+        let (_, p, m) = best;
+        let covered = self
+            .members
+            .iter()
+            .enumerate()
+            .any(|(o, (l, h, _))| o != m && Self::inside(l, h, &p));
+        if covered {
+            EXIT_OPENING
+        } else {
+            EXIT_WALL
         }
     }
 
@@ -340,97 +379,110 @@ impl WallGranRegion {
             .zip(h.ncontact.par_chunks_mut(c))
             .zip(h.walls.par_chunks_mut(c * tmax))
             .zip(h.shear.par_chunks_mut(c * tmax))
+            .zip(h.inside.par_chunks_mut(c))
+            .zip(h.exit.par_chunks_mut(c))
             .enumerate()
-            .for_each(|(chunk, ((((fc, tc), ncs), walls), shear))| {
-                let a0 = chunk * c;
-                let mut b = Batch::new();
-                let mut contacts = [Contact::default(); MAX_SLOTS * 2];
-                let mut generic = Vec::new();
-                let flush = |b: &mut Batch,
-                             fc: &mut [[f64; 3]],
-                             tc: &mut [[f64; 3]],
-                             shear: &mut [[f64; 3]]| {
-                    kernel(model, b, dt);
-                    for k in 0..b.n {
-                        let i = b.atom[k] as usize;
-                        for d in 0..3 {
-                            fc[i][d] += b.f[d][k];
-                        }
-                        let rad = b.radius[k];
-                        for d in 0..3 {
-                            tc[i][d] -= rad * b.tor[d][k];
-                        }
-                        shear[b.slot[k] as usize] = [b.h[0][k], b.h[1][k], b.h[2][k]];
-                    }
-                    b.n = 0;
-                };
-                for li in 0..fc.len() {
-                    let i = a0 + li;
-                    let nc = match blocks {
-                        Some(bl) => match bl.contacts(&x[i], radius[i], &mut contacts) {
-                            None => continue,
-                            Some(nc) => nc,
-                        },
-                        None => {
-                            if !region.matches(&x[i], false) {
-                                continue;
+            .for_each(
+                |(chunk, ((((((fc, tc), ncs), walls), shear), inside), exit))| {
+                    let a0 = chunk * c;
+                    let mut b = Batch::new();
+                    let mut contacts = [Contact::default(); MAX_SLOTS * 2];
+                    let mut generic = Vec::new();
+                    let flush = |b: &mut Batch,
+                                 fc: &mut [[f64; 3]],
+                                 tc: &mut [[f64; 3]],
+                                 shear: &mut [[f64; 3]]| {
+                        kernel(model, b, dt);
+                        for k in 0..b.n {
+                            let i = b.atom[k] as usize;
+                            for d in 0..3 {
+                                fc[i][d] += b.f[d][k];
                             }
-                            generic.clear();
-                            let nc = region.surface(&x[i], radius[i], false, &mut generic);
-                            for (k, g) in generic.iter().enumerate().take(contacts.len()) {
-                                contacts[k] = *g;
+                            let rad = b.radius[k];
+                            for d in 0..3 {
+                                tc[i][d] -= rad * b.tor[d][k];
                             }
-                            nc
+                            shear[b.slot[k] as usize] = [b.h[0][k], b.h[1][k], b.h[2][k]];
                         }
+                        b.n = 0;
                     };
-                    if nc > tmax {
-                        too_many.store(true, std::sync::atomic::Ordering::Relaxed);
-                        continue;
-                    }
-                    if nc == 0 {
-                        ncs[li] = 0;
-                        continue;
-                    }
-                    let cs = &contacts[..nc];
-                    let hw = &mut walls[li * tmax..(li + 1) * tmax];
-                    let hs = &mut shear[li * tmax..(li + 1) * tmax];
-                    let mut c2r = [0usize; MAX_SLOTS];
-                    if nc == 1 {
-                        let iwall = cs[0].iwall as u8;
-                        if ncs[li] == 0 {
-                            ncs[li] = 1;
-                            hw[0] = iwall;
-                            hs[0] = [0.0; 3];
-                        } else if ncs[li] > 1 || iwall != hw[0] {
+                    for li in 0..fc.len() {
+                        let i = a0 + li;
+                        let nc = match blocks {
+                            Some(bl) => match bl.contacts(&x[i], radius[i], &mut contacts) {
+                                None => {
+                                    if inside[li] {
+                                        inside[li] = false;
+                                        exit[li] = bl.exit_kind(&x[i]);
+                                    }
+                                    continue;
+                                }
+                                Some(nc) => {
+                                    inside[li] = true;
+                                    nc
+                                }
+                            },
+                            None => {
+                                if !region.matches(&x[i], false) {
+                                    continue;
+                                }
+                                generic.clear();
+                                let nc = region.surface(&x[i], radius[i], false, &mut generic);
+                                for (k, g) in generic.iter().enumerate().take(contacts.len()) {
+                                    contacts[k] = *g;
+                                }
+                                nc
+                            }
+                        };
+                        if nc > tmax {
+                            too_many.store(true, std::sync::atomic::Ordering::Relaxed);
+                            continue;
+                        }
+                        if nc == 0 {
+                            ncs[li] = 0;
+                            continue;
+                        }
+                        let cs = &contacts[..nc];
+                        let hw = &mut walls[li * tmax..(li + 1) * tmax];
+                        let hs = &mut shear[li * tmax..(li + 1) * tmax];
+                        let mut c2r = [0usize; MAX_SLOTS];
+                        if nc == 1 {
+                            let iwall = cs[0].iwall as u8;
+                            if ncs[li] == 0 {
+                                ncs[li] = 1;
+                                hw[0] = iwall;
+                                hs[0] = [0.0; 3];
+                            } else if ncs[li] > 1 || iwall != hw[0] {
+                                update_contacts(&mut ncs[li], hw, hs, cs, &mut c2r);
+                            }
+                        } else {
                             update_contacts(&mut ncs[li], hw, hs, cs, &mut c2r);
                         }
-                    } else {
-                        update_contacts(&mut ncs[li], hw, hs, cs, &mut c2r);
-                    }
-                    if b.n + nc > BATCH {
-                        flush(&mut b, fc, tc, shear);
-                    }
-                    for (ic, ct) in cs.iter().enumerate() {
-                        // LAMMPS indexes history by c2r[contact], so do we.
-                        let slot = li * tmax + c2r[ic];
-                        let k = b.n;
-                        b.atom[k] = li as u32;
-                        b.slot[k] = slot as u32;
-                        for d in 0..3 {
-                            b.del[d][k] = ct.del[d];
-                            b.v[d][k] = v[i][d];
-                            b.w[d][k] = omega[i][d];
-                            b.h[d][k] = shear[slot][d];
+                        if b.n + nc > BATCH {
+                            flush(&mut b, fc, tc, shear);
                         }
-                        b.r[k] = ct.r;
-                        b.crad[k] = ct.radius;
-                        b.radius[k] = radius[i];
-                        b.meff[k] = rmass[i];
-                        b.n += 1;
+                        for (ic, ct) in cs.iter().enumerate() {
+                            // LAMMPS indexes history by c2r[contact], so do we.
+                            let slot = li * tmax + c2r[ic];
+                            let k = b.n;
+                            b.atom[k] = li as u32;
+                            b.slot[k] = slot as u32;
+                            for d in 0..3 {
+                                b.del[d][k] = ct.del[d];
+                                b.v[d][k] = v[i][d];
+                                b.w[d][k] = omega[i][d];
+                                b.h[d][k] = shear[slot][d];
+                            }
+                            b.r[k] = ct.r;
+                            b.crad[k] = ct.radius;
+                            b.radius[k] = radius[i];
+                            b.meff[k] = rmass[i];
+                            b.n += 1;
+                        }
                     }
-                }
-                flush(&mut b, fc, tc, shear);
-            });
+                    flush(&mut b, fc, tc, shear);
+                },
+            );
         if too_many.into_inner() {
             return Err("Too many wall/gran/region contacts for one particle".into());
         }
@@ -446,6 +498,8 @@ impl WallGranRegion {
             n.ncontact[k] = h.ncontact[o];
             n.walls[k * t..(k + 1) * t].copy_from_slice(&h.walls[o * t..(o + 1) * t]);
             n.shear[k * t..(k + 1) * t].copy_from_slice(&h.shear[o * t..(o + 1) * t]);
+            n.exit[k] = h.exit[o];
+            n.inside[k] = h.inside[o];
         }
         self.history = n;
     }
@@ -457,6 +511,8 @@ impl WallGranRegion {
         h.ncontact.resize(n, 0);
         h.walls.resize(n * t, 0);
         h.shear.resize(n * t, [0.0; 3]);
+        h.exit.resize(n, 0);
+        h.inside.resize(n, false);
     }
 }
 

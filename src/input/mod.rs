@@ -272,6 +272,7 @@ impl RunOutputs<'_> {
         if let Some(w) = sys.lost_check()? {
             self.log.warning(&w);
         }
+        sys.check_energy_growth()?;
         let row = self.thermo.row(sys, &VarView(self.vars))?;
         self.log.msg(&row);
         if self.thermo.flush {
