@@ -143,3 +143,36 @@ fn energy_growth_with_no_source_stops_the_run() {
         "{text}"
     );
 }
+
+#[test]
+fn damped_collision_reports_dissipated_energy() {
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+         create_atoms 1 single 4 5 5\ncreate_atoms 1 single 5.2 5 5\nset type 1 diameter 1 density 1\n\
+         set atom 1 vx 1\nset atom 2 vx -1\nfix 1 all nve/sphere\ntimestep 0.0001\nthermo 4000\n\
+         thermo_style custom step ke emech edissip\nthermo_modify format float %.10e\nrun 4000\n"
+    );
+    let (code, text, _) = run_script("dissip", &s);
+    assert_eq!(code, 0, "{text}");
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("Step "))
+        .skip(1)
+        .take_while(|l| !l.starts_with("Loop"))
+        .map(|l| {
+            l.split_whitespace()
+                .skip(1)
+                .map(|w| w.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    let (first, last) = (&rows[0], &rows[rows.len() - 1]);
+    assert_eq!(first[2], 0.0);
+    // The thesis's gamma_n uses LAMMPS's log(), which is base 10, so the
+    // restitution is weaker than the 0.66 it names: about 0.92 of the
+    // kinetic energy survives the collision (0.96 in velocity).
+    let kept = last[0] / first[0];
+    assert!((0.90..0.94).contains(&kept), "kept {kept}");
+    assert!(last[2] > 0.05 * first[1]);
+    assert!((last[2] - (first[1] - last[1])).abs() < 1e-9 * first[1]);
+}

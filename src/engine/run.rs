@@ -378,6 +378,7 @@ impl System {
         self.reneighbor(true)?;
         self.stats.neighbor_builds = 0;
         self.compute_forces(false)?;
+        self.emech_start = self.mechanical_energy();
         Ok(())
     }
 

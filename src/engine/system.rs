@@ -125,6 +125,8 @@ pub struct System {
     pub deep_warned: bool,
     /// Lowest mechanical energy of this run: (energy, its scale, step, atoms).
     pub energy_ref: Option<(f64, f64, i64, usize)>,
+    /// Mechanical energy at the start of the run, for `edissip`.
+    pub emech_start: f64,
 }
 
 impl Default for System {
@@ -176,6 +178,7 @@ impl System {
             pending_warnings: Vec::new(),
             deep_warned: false,
             energy_ref: None,
+            emech_start: 0.0,
         }
     }
 

@@ -46,6 +46,7 @@ pub fn keyword_info(k: &str) -> Option<(String, Kind)> {
         "egrav" => ("E_grav", Kind::Float),
         "eelastic" => ("E_elastic", Kind::Float),
         "emech" => ("E_mech", Kind::Float),
+        "edissip" => ("E_dissip", Kind::Float),
         _ => {
             if k.starts_with("v_") {
                 return Some((k.to_string(), Kind::Float));
@@ -85,6 +86,7 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
         "egrav" => sys.gravitational_energy(),
         "eelastic" => sys.elastic_energy(),
         "emech" => sys.mechanical_energy(),
+        "edissip" => sys.emech_start - sys.mechanical_energy(),
         "vol" => box_val(&|d| d.volume()),
         "lx" => box_val(&|d| d.prd(0)),
         "ly" => box_val(&|d| d.prd(1)),
