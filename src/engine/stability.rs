@@ -23,6 +23,18 @@ pub struct LostAtom {
     pub exit: u8,
 }
 
+/// What the collision estimates need: the stiffest contact (a sphere on a
+/// flat wall, K = kn sqrt(r), meff = m of the lightest atom) and the speeds
+/// of free fall over the atoms' height and of the fastest atom.
+struct Impact {
+    kn: f64,
+    k: f64,
+    rmin: f64,
+    mmin: f64,
+    v_fall: f64,
+    v_now: f64,
+}
+
 /// Duration of an undamped Hertzian collision F = K delta^(3/2) between
 /// effective mass `m` at impact speed `v`: 2.94 delta_max / v with
 /// delta_max = (5 m v^2 / 4K)^(2/5).
@@ -32,31 +44,19 @@ pub fn hertz_collision_time(k: f64, m: f64, v: f64) -> f64 {
 }
 
 impl System {
-    /// The Hertz collision time of the scene and the impact speed it
-    /// assumes: the largest of the speed gained falling over the atoms'
-    /// height under gravity, the speed the largest initial overlap releases,
-    /// and the fastest atom now.
-    pub fn collision_time(&self) -> Option<(f64, f64, &'static str)> {
-        self.collision().map(|c| (c.0, c.1, c.2))
-    }
-
-    /// Collision time, impact speed, its cause, and the largest overlap
-    /// that speed produces, relative to the smallest radius.
-    fn collision(&self) -> Option<(f64, f64, &'static str, f64)> {
+    fn impact(&self) -> Option<Impact> {
         let a = &self.atoms;
         if a.is_empty() {
             return None;
         }
-        let kn = match (
-            &self.pair,
-            self.fixes.iter().find_map(|f| {
-                if let Fix::WallGranRegion(w) = f {
-                    Some(w.model.kn)
-                } else {
-                    None
-                }
-            }),
-        ) {
+        let wall_kn = self.fixes.iter().find_map(|f| {
+            if let Fix::WallGranRegion(w) = f {
+                Some(w.model.kn)
+            } else {
+                None
+            }
+        });
+        let kn = match (&self.pair, wall_kn) {
             (Some(p), Some(w)) => p.kn.max(w),
             (Some(p), None) => p.kn,
             (None, Some(w)) => w,
@@ -64,8 +64,6 @@ impl System {
         };
         let rmin = a.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let mmin = a.rmass.iter().cloned().fold(f64::INFINITY, f64::min);
-        // Stiffest: a sphere on a flat wall, K = kn sqrt(r), meff = m.
-        let k = kn * rmin.sqrt();
         let g: f64 = self
             .fixes
             .iter()
@@ -88,14 +86,41 @@ impl System {
             a.v.iter()
                 .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
                 .fold(0.0, f64::max);
+        Some(Impact {
+            kn,
+            k: kn * rmin.sqrt(),
+            rmin,
+            mmin,
+            v_fall,
+            v_now,
+        })
+    }
+
+    /// The Hertz collision time of the scene and the impact speed it
+    /// assumes: the largest of the speed gained falling over the atoms'
+    /// height under gravity, the speed the largest initial overlap releases,
+    /// and the fastest atom now.
+    pub fn collision_time(&self) -> Option<(f64, f64, &'static str)> {
+        self.collision().map(|c| (c.0, c.1, c.2))
+    }
+
+    /// Collision time, impact speed, its cause, and the largest overlap
+    /// that speed produces, relative to the smallest radius.
+    fn collision(&self) -> Option<(f64, f64, &'static str, f64)> {
+        let Impact {
+            kn,
+            k,
+            rmin,
+            mmin,
+            v_fall,
+            v_now,
+        } = self.impact()?;
+        let a = &self.atoms;
         // Largest overlap in the current pair list, released into kinetic energy.
         let mut dmax: f64 = 0.0;
         let l = &self.pairlist;
         if let Some(d) = &self.domain {
             for q in 0..l.len() {
-                if !l.touch[q] && l.shear[q] == [0.0; 3] {
-                    // Not necessarily untouched: check the distance.
-                }
                 let (i, j) = (l.i[q] as usize, l.j[q] as usize);
                 let s = super::neighbor::shift_of(l.shift[q]);
                 let mut rsq = 0.0;
@@ -154,42 +179,14 @@ impl System {
 
     /// Largest overlap (in radii) an impact at the fall or current speed makes.
     fn impact_overlap(&self) -> Option<(f64, &'static str, f64)> {
-        let a = &self.atoms;
-        let (_, _, _, _) = self.collision()?;
-        let kn = self.pair.as_ref().map(|p| p.kn).or_else(|| {
-            self.fixes.iter().find_map(|f| {
-                if let Fix::WallGranRegion(w) = f {
-                    Some(w.model.kn)
-                } else {
-                    None
-                }
-            })
-        })?;
-        let rmin = a.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-        let mmin = a.rmass.iter().cloned().fold(f64::INFINITY, f64::min);
-        let k = kn * rmin.sqrt();
-        let g: f64 = self
-            .fixes
-            .iter()
-            .filter_map(|f| {
-                if let Fix::Gravity(g) = f {
-                    Some(g.acc)
-                } else {
-                    None
-                }
-            })
-            .map(|acc| (acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]).sqrt())
-            .sum();
-        let (zlo, zhi) =
-            a.x.iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-                    (l.min(x[2]), h.max(x[2]))
-                });
-        let v_fall = (2.0 * g * (zhi - zlo).max(0.0)).sqrt();
-        let v_now =
-            a.v.iter()
-                .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
-                .fold(0.0, f64::max);
+        let Impact {
+            k,
+            rmin,
+            mmin,
+            v_fall,
+            v_now,
+            ..
+        } = self.impact()?;
         let (v, why) = if v_now > v_fall {
             (v_now, "of the fastest atom")
         } else {

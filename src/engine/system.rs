@@ -208,39 +208,29 @@ impl System {
         self.dt = dt;
     }
 
-    /// Translational kinetic energy as thermo's `ke`: through the
-    /// temperature compute with its degrees of freedom, like LAMMPS.
-    pub fn kinetic_energy(&self) -> f64 {
-        let boltz = self.units.boltz();
-        let mvv: f64 = self
-            .atoms
+    /// Sum of m v^2 over atoms, as `ComputeTemp` accumulates it.
+    fn mvv(&self) -> f64 {
+        self.atoms
             .v
             .iter()
             .zip(&self.atoms.rmass)
             .map(|(v, &m)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * m)
-            .sum();
-        let dof = self.dof;
-        if dof <= 0.0 {
-            return 0.0;
-        }
-        let tfactor = 1.0 / (dof * boltz);
-        let t = mvv * tfactor;
-        t * (0.5 * dof * boltz)
+            .sum()
     }
 
+    /// Temperature as `compute temp`, with the degrees of freedom fixed at
+    /// run setup.
     pub fn temperature(&self) -> f64 {
-        let boltz = self.units.boltz();
         if self.dof <= 0.0 {
             return 0.0;
         }
-        let mvv: f64 = self
-            .atoms
-            .v
-            .iter()
-            .zip(&self.atoms.rmass)
-            .map(|(v, &m)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * m)
-            .sum();
-        mvv * (1.0 / (self.dof * boltz))
+        self.mvv() * (1.0 / (self.dof * self.units.boltz()))
+    }
+
+    /// Translational kinetic energy as thermo's `ke`: through the
+    /// temperature compute with its degrees of freedom, like LAMMPS.
+    pub fn kinetic_energy(&self) -> f64 {
+        self.temperature() * (0.5 * self.dof * self.units.boltz())
     }
 
     /// Rotational kinetic energy of solid spheres.

@@ -6,7 +6,7 @@
 //! atom, matched to the current contacts by wall index, including the
 //! slot/contact mapping of `FixWallGranRegion::update_contacts`.
 
-use crate::pair::gran_hertz_history::GranHertzHistory;
+use crate::pair::gran_hertz_history::{tangential, GranHertzHistory};
 use crate::region::{Contact, Region, Shape};
 use rayon::prelude::*;
 
@@ -237,7 +237,7 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
     b: &mut Batch,
     dt: f64,
 ) {
-    let (kn, kt, gamman, gammat, xmu) = (p.kn, p.kt, p.gamman, p.gammat, p.xmu);
+    let (kn, gamman) = (p.kn, p.gamman);
     for k in 0..b.n {
         let (dx, dy, dz) = (b.del[0][k], b.del[1][k], b.del[2][k]);
         let rsq = b.r[k] * b.r[k];
@@ -267,61 +267,24 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
         let vtr1 = vt1 - (dz * wr2 - dy * wr3);
         let vtr2 = vt2 - (dx * wr3 - dz * wr1);
         let vtr3 = vt3 - (dy * wr1 - dx * wr2);
-        let (mut h1, mut h2, mut h3) = (b.h[0][k], b.h[1][k], b.h[2][k]);
-        if UPDATE {
-            h1 += vtr1 * dt;
-            h2 += vtr2 * dt;
-            h3 += vtr3 * dt;
+        let (h, f, tor) = tangential::<UPDATE>(
+            p,
+            [dx, dy, dz],
+            r,
+            rinv,
+            rsqinv,
+            [vtr1, vtr2, vtr3],
+            [b.h[0][k], b.h[1][k], b.h[2][k]],
+            meff,
+            polyhertz,
+            ccel,
+            dt,
+        );
+        for d in 0..3 {
+            b.h[d][k] = h[d];
+            b.f[d][k] = f[d];
+            b.tor[d][k] = tor[d];
         }
-        let shrmag = (h1 * h1 + h2 * h2 + h3 * h3).sqrt();
-        let rsht = (h1 * dx + h2 * dy + h3 * dz) * rsqinv;
-        if UPDATE {
-            h1 -= rsht * dx;
-            h2 -= rsht * dy;
-            h3 -= rsht * dz;
-        }
-        let mgt = meff * gammat;
-        let fs1 = -polyhertz * (kt * h1 + mgt * vtr1);
-        let fs2 = -polyhertz * (kt * h2 + mgt * vtr2);
-        let fs3 = -polyhertz * (kt * h3 + mgt * vtr3);
-        let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
-        let fnn = xmu * (ccel * r).abs();
-        let slide = fs > fnn;
-        let rescale = slide && shrmag != 0.0;
-        let sc = fnn / fs;
-        let d1 = mgt * vtr1 / kt;
-        let d2 = mgt * vtr2 / kt;
-        let d3 = mgt * vtr3 / kt;
-        b.h[0][k] = if rescale { sc * (h1 + d1) - d1 } else { h1 };
-        b.h[1][k] = if rescale { sc * (h2 + d2) - d2 } else { h2 };
-        b.h[2][k] = if rescale { sc * (h3 + d3) - d3 } else { h3 };
-        let g1 = if rescale {
-            fs1 * sc
-        } else if slide {
-            0.0
-        } else {
-            fs1
-        };
-        let g2 = if rescale {
-            fs2 * sc
-        } else if slide {
-            0.0
-        } else {
-            fs2
-        };
-        let g3 = if rescale {
-            fs3 * sc
-        } else if slide {
-            0.0
-        } else {
-            fs3
-        };
-        b.f[0][k] = dx * ccel + g1;
-        b.f[1][k] = dy * ccel + g2;
-        b.f[2][k] = dz * ccel + g3;
-        b.tor[0][k] = rinv * (dy * g3 - dz * g2);
-        b.tor[1][k] = rinv * (dz * g1 - dx * g3);
-        b.tor[2][k] = rinv * (dx * g2 - dy * g1);
     }
 }
 

@@ -213,6 +213,78 @@ impl Batch {
     }
 }
 
+/// The tangential part LAMMPS's pair and wall `hertz_history` share: shear
+/// history advanced and rotated into the tangent plane, spring plus damping
+/// force, Coulomb cap rescaling the history; then the total force and the
+/// torque term `rinv * (del x fs)`. Branch-free (selects), so batch loops
+/// that inline it vectorise; the same IEEE operations as [`contact`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn tangential<const UPDATE: bool>(
+    p: &GranHertzHistory,
+    del: [f64; 3],
+    r: f64,
+    rinv: f64,
+    rsqinv: f64,
+    vtr: [f64; 3],
+    shear: [f64; 3],
+    meff: f64,
+    polyhertz: f64,
+    ccel: f64,
+    dt: f64,
+) -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let (kt, gammat, xmu) = (p.kt, p.gammat, p.xmu);
+    let [delx, dely, delz] = del;
+    let [vtr1, vtr2, vtr3] = vtr;
+    let [mut s1, mut s2, mut s3] = shear;
+    if UPDATE {
+        s1 += vtr1 * dt;
+        s2 += vtr2 * dt;
+        s3 += vtr3 * dt;
+    }
+    let shrmag = (s1 * s1 + s2 * s2 + s3 * s3).sqrt();
+    let rsht = (s1 * delx + s2 * dely + s3 * delz) * rsqinv;
+    if UPDATE {
+        s1 -= rsht * delx;
+        s2 -= rsht * dely;
+        s3 -= rsht * delz;
+    }
+    let mgt = meff * gammat;
+    let fs1 = -polyhertz * (kt * s1 + mgt * vtr1);
+    let fs2 = -polyhertz * (kt * s2 + mgt * vtr2);
+    let fs3 = -polyhertz * (kt * s3 + mgt * vtr3);
+    let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
+    let fnn = xmu * (ccel * r).abs();
+    let slide = fs > fnn;
+    let rescale = slide && shrmag != 0.0;
+    let sc = fnn / fs;
+    let d1 = mgt * vtr1 / kt;
+    let d2 = mgt * vtr2 / kt;
+    let d3 = mgt * vtr3 / kt;
+    let sh = [
+        if rescale { sc * (s1 + d1) - d1 } else { s1 },
+        if rescale { sc * (s2 + d2) - d2 } else { s2 },
+        if rescale { sc * (s3 + d3) - d3 } else { s3 },
+    ];
+    let cap = |fsk: f64| {
+        if rescale {
+            fsk * sc
+        } else if slide {
+            0.0
+        } else {
+            fsk
+        }
+    };
+    let (g1, g2, g3) = (cap(fs1), cap(fs2), cap(fs3));
+    let f = [delx * ccel + g1, dely * ccel + g2, delz * ccel + g3];
+    let tor = [
+        rinv * (dely * g3 - delz * g2),
+        rinv * (delz * g1 - delx * g3),
+        rinv * (delx * g2 - dely * g1),
+    ];
+    (sh, f, tor)
+}
+
 /// The contact formulas of [`contact`] over a batch, written branch-free
 /// (selects instead of ifs) so the compiler vectorises them. Every lane
 /// computes exactly the same IEEE operations as the scalar version, so the
@@ -224,7 +296,7 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
     dt: f64,
 ) {
     let n = b.n;
-    let (kn, kt, gamman, gammat, xmu) = (p.kn, p.kt, p.gamman, p.gammat, p.xmu);
+    let (kn, gamman) = (p.kn, p.gamman);
     for k in 0..n {
         let delx = b.del[0][k];
         let dely = b.del[1][k];
@@ -259,63 +331,24 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
         let vtr1 = vt1 - (delz * wr2 - dely * wr3);
         let vtr2 = vt2 - (delx * wr3 - delz * wr1);
         let vtr3 = vt3 - (dely * wr1 - delx * wr2);
-        let mut s1 = b.shear[0][k];
-        let mut s2 = b.shear[1][k];
-        let mut s3 = b.shear[2][k];
-        if UPDATE {
-            s1 += vtr1 * dt;
-            s2 += vtr2 * dt;
-            s3 += vtr3 * dt;
+        let (sh, f, tor) = tangential::<UPDATE>(
+            p,
+            [delx, dely, delz],
+            r,
+            rinv,
+            rsqinv,
+            [vtr1, vtr2, vtr3],
+            [b.shear[0][k], b.shear[1][k], b.shear[2][k]],
+            meff,
+            polyhertz,
+            ccel,
+            dt,
+        );
+        for d in 0..3 {
+            b.shear[d][k] = sh[d];
+            b.f[d][k] = f[d];
+            b.tor[d][k] = tor[d];
         }
-        let shrmag = (s1 * s1 + s2 * s2 + s3 * s3).sqrt();
-        let rsht = (s1 * delx + s2 * dely + s3 * delz) * rsqinv;
-        if UPDATE {
-            s1 -= rsht * delx;
-            s2 -= rsht * dely;
-            s3 -= rsht * delz;
-        }
-        let mgt = meff * gammat;
-        let fs1 = -polyhertz * (kt * s1 + mgt * vtr1);
-        let fs2 = -polyhertz * (kt * s2 + mgt * vtr2);
-        let fs3 = -polyhertz * (kt * s3 + mgt * vtr3);
-        let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
-        let fnn = xmu * (ccel * r).abs();
-        let slide = fs > fnn;
-        let rescale = slide && shrmag != 0.0;
-        let sc = fnn / fs;
-        let d1 = mgt * vtr1 / kt;
-        let d2 = mgt * vtr2 / kt;
-        let d3 = mgt * vtr3 / kt;
-        b.shear[0][k] = if rescale { sc * (s1 + d1) - d1 } else { s1 };
-        b.shear[1][k] = if rescale { sc * (s2 + d2) - d2 } else { s2 };
-        b.shear[2][k] = if rescale { sc * (s3 + d3) - d3 } else { s3 };
-        let g1 = if rescale {
-            fs1 * sc
-        } else if slide {
-            0.0
-        } else {
-            fs1
-        };
-        let g2 = if rescale {
-            fs2 * sc
-        } else if slide {
-            0.0
-        } else {
-            fs2
-        };
-        let g3 = if rescale {
-            fs3 * sc
-        } else if slide {
-            0.0
-        } else {
-            fs3
-        };
-        b.f[0][k] = delx * ccel + g1;
-        b.f[1][k] = dely * ccel + g2;
-        b.f[2][k] = delz * ccel + g3;
-        b.tor[0][k] = rinv * (dely * g3 - delz * g2);
-        b.tor[1][k] = rinv * (delz * g1 - delx * g3);
-        b.tor[2][k] = rinv * (delx * g2 - dely * g1);
     }
 }
 
