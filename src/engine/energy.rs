@@ -74,6 +74,21 @@ impl System {
             + self.elastic_energy()
     }
 
+    /// Kinetic (translational and rotational) and gravitational energy of
+    /// one atom: what it takes with it when it is lost.
+    pub fn atom_energy(&self, i: usize) -> f64 {
+        let a = &self.atoms;
+        let (v, w, m, r) = (a.v[i], a.omega[i], a.rmass[i], a.radius[i]);
+        let mut e = 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            + 0.5 * 0.4 * m * r * r * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+        for f in &self.fixes {
+            if let Fix::Gravity(g) = f {
+                e -= m * (g.acc[0] * a.x[i][0] + g.acc[1] * a.x[i][1] + g.acc[2] * a.x[i][2]);
+            }
+        }
+        e
+    }
+
     /// 1/2 sum m v^2, summed directly (not through the temperature).
     pub fn kinetic_energy_exact(&self) -> f64 {
         let a = &self.atoms;

@@ -70,6 +70,7 @@ impl System {
             while i < order.len() {
                 let xd = self.atoms.x[order[i]][d];
                 if xd < lo || xd >= hi {
+                    self.energy_lost += self.atom_energy(order[i]);
                     let exit = self
                         .fixes
                         .iter()
@@ -359,6 +360,7 @@ impl System {
         self.lost_atoms.clear();
         self.deep_warned = false;
         self.energy_ref = None;
+        self.energy_lost = 0.0;
         let maxrad = self.atoms.max_radius();
         self.cutneighmax = if self.pair.is_some() {
             2.0 * maxrad + self.neighbor.skin

@@ -237,12 +237,12 @@ impl System {
         Ok(())
     }
 
-    /// Energy audit at an output step: stop when the mechanical energy has
-    /// grown by more than half its magnitude since its lowest value in this
-    /// run with nothing to supply it (walls are static; atoms lost since
-    /// reset the reference, since they take their energy with them).
+    /// Energy audit at an output step: stop when the mechanical energy (plus
+    /// what lost atoms carried off) has grown by more than half its
+    /// magnitude since its lowest value in this run, with nothing to supply
+    /// it (walls are static, gravity is part of the energy).
     pub fn check_energy_growth(&mut self) -> Result<(), String> {
-        let e = self.mechanical_energy();
+        let e = self.mechanical_energy() + self.energy_lost;
         let scale = self.kinetic_energy_exact()
             + self.rotational_energy()
             + self.elastic_energy()
@@ -250,7 +250,7 @@ impl System {
         let n = self.atoms.len();
         let step = self.step;
         match self.energy_ref {
-            Some((emin, escale, s0, n0)) if n0 == n => {
+            Some((emin, escale, s0, _)) => {
                 if e < emin {
                     self.energy_ref = Some((e, scale, step, n));
                 } else if e - emin > 0.5 * escale.max(f64::MIN_POSITIVE) {
@@ -280,7 +280,7 @@ impl System {
                     ));
                 }
             }
-            _ => self.energy_ref = Some((e, scale, step, n)),
+            None => self.energy_ref = Some((e, scale, step, n)),
         }
         Ok(())
     }

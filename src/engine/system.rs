@@ -127,6 +127,8 @@ pub struct System {
     pub energy_ref: Option<(f64, f64, i64, usize)>,
     /// Mechanical energy at the start of the run, for `edissip`.
     pub emech_start: f64,
+    /// Mechanical energy carried off by atoms lost in this run.
+    pub energy_lost: f64,
 }
 
 impl Default for System {
@@ -179,6 +181,7 @@ impl System {
             deep_warned: false,
             energy_ref: None,
             emech_start: 0.0,
+            energy_lost: 0.0,
         }
     }
 

@@ -47,6 +47,7 @@ pub fn keyword_info(k: &str) -> Option<(String, Kind)> {
         "eelastic" => ("E_elastic", Kind::Float),
         "emech" => ("E_mech", Kind::Float),
         "edissip" => ("E_dissip", Kind::Float),
+        "elost" => ("E_lost", Kind::Float),
         _ => {
             if k.starts_with("v_") {
                 return Some((k.to_string(), Kind::Float));
@@ -86,7 +87,8 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
         "egrav" => sys.gravitational_energy(),
         "eelastic" => sys.elastic_energy(),
         "emech" => sys.mechanical_energy(),
-        "edissip" => sys.emech_start - sys.mechanical_energy(),
+        "edissip" => sys.emech_start - sys.mechanical_energy() - sys.energy_lost,
+        "elost" => sys.energy_lost,
         "vol" => box_val(&|d| d.volume()),
         "lx" => box_val(&|d| d.prd(0)),
         "ly" => box_val(&|d| d.prd(1)),
