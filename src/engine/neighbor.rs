@@ -184,6 +184,9 @@ impl PairList {
     }
 }
 
+/// One chunk's neighbors, (j, image shift) flat, and its per-atom counts.
+type ChunkNeighbors = (Vec<(u32, u8)>, Vec<u32>);
+
 /// LAMMPS's neighbor bins (`NBinStandard`) and full stencil
 /// (`NStencilFullBin3d`), used only to put each atom's neighbors in the
 /// order LAMMPS visits them, so that forces are summed in LAMMPS's order.
@@ -376,55 +379,65 @@ pub fn build(
     }
 
     let lb = LammpsBins::new(domain, cutneighmax);
-    let lbin: Vec<[i64; 3]> = pts.iter().map(|(p, _, _)| lb.bin(p)).collect();
-    let lists: Vec<Vec<(u32, u8)>> = (0..n)
+    let lbin: Vec<[i64; 3]> = pts.par_iter().map(|(p, _, _)| lb.bin(p)).collect();
+    // Neighbors of each atom, built in chunks of atoms (one flat vector
+    // and the per-atom counts per chunk, not one allocation per atom).
+    const CHUNK: usize = 1024;
+    let chunks: Vec<ChunkNeighbors> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
-        .map(|i| {
-            let xi = x[i];
-            let ri = rad[i];
-            let ci = cell_of(&xi);
+        .map(|c| {
+            let mut nbrs = Vec::with_capacity(CHUNK * 4);
+            let mut counts = Vec::with_capacity(CHUNK);
             let mut out = Vec::new();
-            for dz in -1i64..=1 {
-                let cz = ci[2] as i64 + dz;
-                if cz < 0 || cz >= nc[2] as i64 {
-                    continue;
-                }
-                for dy in -1i64..=1 {
-                    let cy = ci[1] as i64 + dy;
-                    if cy < 0 || cy >= nc[1] as i64 {
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                out.clear();
+                let xi = x[i];
+                let ri = rad[i];
+                let ci = cell_of(&xi);
+                for dz in -1i64..=1 {
+                    let cz = ci[2] as i64 + dz;
+                    if cz < 0 || cz >= nc[2] as i64 {
                         continue;
                     }
-                    for dx in -1i64..=1 {
-                        let cx = ci[0] as i64 + dx;
-                        if cx < 0 || cx >= nc[0] as i64 {
+                    for dy in -1i64..=1 {
+                        let cy = ci[1] as i64 + dy;
+                        if cy < 0 || cy >= nc[1] as i64 {
                             continue;
                         }
-                        let c = flat([cx as usize, cy as usize, cz as usize]);
-                        for &q in &order[count[c] as usize..count[c + 1] as usize] {
-                            let (p, k, code) = pts[q as usize];
-                            let k = k as usize;
-                            if k < i || (k == i && code <= 13) {
+                        for dx in -1i64..=1 {
+                            let cx = ci[0] as i64 + dx;
+                            if cx < 0 || cx >= nc[0] as i64 {
                                 continue;
                             }
-                            let delx = xi[0] - p[0];
-                            let dely = xi[1] - p[1];
-                            let delz = xi[2] - p[2];
-                            let rsq = delx * delx + dely * dely + delz * delz;
-                            let radsum = ri + rad[k];
-                            let cutsq = (radsum + skin) * (radsum + skin);
-                            if rsq <= cutsq {
-                                let bj = lbin[q as usize];
-                                let bi = lbin[i];
-                                let r = lb.rank_of(bi, bj);
-                                out.push((r, q, k as u32, code));
+                            let c = flat([cx as usize, cy as usize, cz as usize]);
+                            for &q in &order[count[c] as usize..count[c + 1] as usize] {
+                                let (p, k, code) = pts[q as usize];
+                                let k = k as usize;
+                                if k < i || (k == i && code <= 13) {
+                                    continue;
+                                }
+                                let delx = xi[0] - p[0];
+                                let dely = xi[1] - p[1];
+                                let delz = xi[2] - p[2];
+                                let rsq = delx * delx + dely * dely + delz * delz;
+                                let radsum = ri + rad[k];
+                                let cutsq = (radsum + skin) * (radsum + skin);
+                                if rsq <= cutsq {
+                                    let bj = lbin[q as usize];
+                                    let bi = lbin[i];
+                                    let r = lb.rank_of(bi, bj);
+                                    out.push((r, q, k as u32, code));
+                                }
                             }
                         }
                     }
                 }
+                // LAMMPS's order: stencil bin, then index (owned atoms before images).
+                out.sort_unstable();
+                nbrs.extend(out.iter().map(|&(_, _, k, code)| (k, code)));
+                counts.push(out.len() as u32);
             }
-            // LAMMPS's order: stencil bin, then index (owned atoms before images).
-            out.sort_unstable();
-            out.into_iter().map(|(_, _, k, code)| (k, code)).collect()
+            (nbrs, counts)
         })
         .collect();
 
@@ -433,27 +446,61 @@ pub fn build(
         ..Default::default()
     };
     list.i_start.push(0);
-    for (i, l) in lists.iter().enumerate() {
-        for &(k, code) in l {
-            list.i.push(i as u32);
+    let total: usize = chunks.iter().map(|c| c.0.len()).sum();
+    list.i.reserve(total);
+    list.j.reserve(total);
+    list.shift.reserve(total);
+    let mut i = 0u32;
+    for (flat, counts) in &chunks {
+        for &(k, code) in flat {
             list.j.push(k);
             list.shift.push(code);
         }
-        list.i_start.push(list.i.len() as u32);
+        for &c in counts {
+            list.i.extend(std::iter::repeat_n(i, c as usize));
+            list.i_start.push(list.i.len() as u32);
+            i += 1;
+        }
     }
     let np = list.len();
+    // Where each lower id's entries start in the sorted history (ids are
+    // dense in practice; otherwise fall back to binary search).
+    let maxid = history.last().map(|e| e.0 .0).unwrap_or(0).max(0) as usize;
+    let dense = maxid <= 4 * n + 1024;
+    let mut first = Vec::new();
+    if dense {
+        first = vec![u32::MAX; maxid + 2];
+        for (k, e) in history.iter().enumerate().rev() {
+            first[e.0 .0 as usize] = k as u32;
+        }
+    }
+    let find = |key: (i64, i64)| -> Option<[f64; 3]> {
+        if dense {
+            let a = key.0 as usize;
+            if key.0 < 0 || a >= first.len() || first[a] == u32::MAX {
+                return None;
+            }
+            history[first[a] as usize..]
+                .iter()
+                .take_while(|e| e.0 .0 == key.0)
+                .find(|e| e.0 == key)
+                .map(|e| e.1)
+        } else {
+            history
+                .binary_search_by_key(&key, |e| e.0)
+                .ok()
+                .map(|h| history[h].1)
+        }
+    };
     list.shear = (0..np)
         .into_par_iter()
         .map(|p| {
             let a = atoms.id[list.i[p] as usize];
             let b = atoms.id[list.j[p] as usize];
             let (key, sign) = if a < b { ((a, b), 1.0) } else { ((b, a), -1.0) };
-            match history.binary_search_by_key(&key, |e| e.0) {
-                Ok(h) => {
-                    let s = history[h].1;
-                    [sign * s[0], sign * s[1], sign * s[2]]
-                }
-                Err(_) => [0.0; 3],
+            match find(key) {
+                Some(s) => [sign * s[0], sign * s[1], sign * s[2]],
+                None => [0.0; 3],
             }
         })
         .collect();

@@ -167,7 +167,9 @@ impl System {
                 b.pre_exchange(self.step);
             }
         }
+        let th = Instant::now();
         let history = self.pairlist.history_by_ids(&self.atoms.id);
+        self.stats.add("rebuild: history", th);
         let domain = self.domain.clone().expect("box");
         if self
             .atoms
@@ -183,11 +185,14 @@ impl System {
                 .zip(a.image.par_iter_mut())
                 .for_each(|(x, im)| domain.wrap(x, im));
         }
+        let tx = Instant::now();
         self.exchange();
         if sort_due && self.sortfreq > 0 {
             self.sort_atoms();
         }
+        self.stats.add("rebuild: wrap, exchange, sort", tx);
         if self.pair.is_some() {
+            let tb = Instant::now();
             self.pairlist = neighbor::build(
                 &self.atoms,
                 &domain,
@@ -195,6 +200,7 @@ impl System {
                 self.cutneighmax,
                 &history,
             );
+            self.stats.add("rebuild: pair list", tb);
             self.pairlist.filter_candidates(
                 &self.atoms,
                 self.prd(),
