@@ -229,8 +229,8 @@ impl Batch {
     }
 }
 
-/// [`hertz_history`] over a batch, branch-free so it vectorises; every lane
-/// does the scalar version's IEEE operations, so results are bitwise equal.
+/// `FixWallGran::hertz_history` over a batch, branch-free so it vectorises; every lane
+/// does the IEEE operations of LAMMPS's scalar code, in its order.
 #[inline(never)]
 fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
     p: &GranHertzHistory,
@@ -517,109 +517,6 @@ fn update_contacts(
     }
 }
 
-/// `FixWallGran::hertz_history` for one sphere-surface contact.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn hertz_history(
-    p: &GranHertzHistory,
-    c: &Contact,
-    v: [f64; 3],
-    omega: [f64; 3],
-    radius: f64,
-    meff: f64,
-    history: &mut [f64; 3],
-    f: &mut [f64; 3],
-    torque: &mut [f64; 3],
-    dt: f64,
-    update: bool,
-) {
-    let [dx, dy, dz] = c.del;
-    let rsq = c.r * c.r;
-    let r = rsq.sqrt();
-    let rinv = 1.0 / r;
-    let rsqinv = 1.0 / rsq;
-
-    // Static walls: the wall velocity is zero.
-    let vr1 = v[0];
-    let vr2 = v[1];
-    let vr3 = v[2];
-    let vnnr = vr1 * dx + vr2 * dy + vr3 * dz;
-    let vn1 = dx * vnnr / rsq;
-    let vn2 = dy * vnnr / rsq;
-    let vn3 = dz * vnnr / rsq;
-    let vt1 = vr1 - vn1;
-    let vt2 = vr2 - vn2;
-    let vt3 = vr3 - vn3;
-
-    let wr1 = radius * omega[0] * rinv;
-    let wr2 = radius * omega[1] * rinv;
-    let wr3 = radius * omega[2] * rinv;
-
-    let damp = meff * p.gamman * vnnr * rsqinv;
-    let mut ccel = p.kn * (radius - r) * rinv - damp;
-    let polyhertz = if c.radius == 0.0 {
-        ((radius - r) * radius).sqrt()
-    } else {
-        ((radius - r) * radius * c.radius / (c.radius + radius)).sqrt()
-    };
-    ccel *= polyhertz;
-    if p.limit_damping && ccel < 0.0 {
-        ccel = 0.0;
-    }
-
-    let vtr1 = vt1 - (dz * wr2 - dy * wr3);
-    let vtr2 = vt2 - (dx * wr3 - dz * wr1);
-    let vtr3 = vt3 - (dy * wr1 - dx * wr2);
-
-    if update {
-        history[0] += vtr1 * dt;
-        history[1] += vtr2 * dt;
-        history[2] += vtr3 * dt;
-    }
-    let shrmag =
-        (history[0] * history[0] + history[1] * history[1] + history[2] * history[2]).sqrt();
-    let rsht = (history[0] * dx + history[1] * dy + history[2] * dz) * rsqinv;
-    if update {
-        history[0] -= rsht * dx;
-        history[1] -= rsht * dy;
-        history[2] -= rsht * dz;
-    }
-
-    let mgt = meff * p.gammat;
-    let mut fs1 = -polyhertz * (p.kt * history[0] + mgt * vtr1);
-    let mut fs2 = -polyhertz * (p.kt * history[1] + mgt * vtr2);
-    let mut fs3 = -polyhertz * (p.kt * history[2] + mgt * vtr3);
-
-    let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
-    let fnn = p.xmu * (ccel * r).abs();
-    if fs > fnn {
-        if shrmag != 0.0 {
-            let s = fnn / fs;
-            history[0] = s * (history[0] + mgt * vtr1 / p.kt) - mgt * vtr1 / p.kt;
-            history[1] = s * (history[1] + mgt * vtr2 / p.kt) - mgt * vtr2 / p.kt;
-            history[2] = s * (history[2] + mgt * vtr3 / p.kt) - mgt * vtr3 / p.kt;
-            fs1 *= s;
-            fs2 *= s;
-            fs3 *= s;
-        } else {
-            fs1 = 0.0;
-            fs2 = 0.0;
-            fs3 = 0.0;
-        }
-    }
-
-    f[0] += dx * ccel + fs1;
-    f[1] += dy * ccel + fs2;
-    f[2] += dz * ccel + fs3;
-
-    let tor1 = rinv * (dy * fs3 - dz * fs2);
-    let tor2 = rinv * (dz * fs1 - dx * fs3);
-    let tor3 = rinv * (dx * fs2 - dy * fs1);
-    torque[0] -= radius * tor1;
-    torque[1] -= radius * tor2;
-    torque[2] -= radius * tor3;
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -627,23 +524,47 @@ mod tests {
     #[test]
     fn resting_sphere_on_flat_wall() {
         let p = GranHertzHistory::new(1.0e4, None, 0.0, None, 0.5, 1, false).unwrap();
-        let c = Contact {
-            r: 0.45,
-            del: [0.0, 0.0, 0.45],
-            radius: 0.0,
-            iwall: 4,
-        };
-        let mut f = [0.0; 3];
-        let mut t = [0.0; 3];
-        let mut h = [0.0; 3];
-        hertz_history(
-            &p, &c, [0.0; 3], [0.0; 3], 0.5, 1.0, &mut h, &mut f, &mut t, 1e-4, true,
-        );
+        let mut b = Batch::new();
+        b.n = 1;
+        b.del[2][0] = 0.45;
+        b.r[0] = 0.45;
+        b.radius[0] = 0.5;
+        b.meff[0] = 1.0;
+        batch_kernel::<true, false>(&p, &mut b, 1e-4);
         // F = kn * delta * sqrt(delta * R) for a flat wall.
         let delta: f64 = 0.05;
         let expect = 1.0e4 * delta * (delta * 0.5).sqrt();
-        assert!((f[2] - expect).abs() < 1e-12 * expect);
-        assert_eq!(t, [0.0; 3]);
+        assert!((b.f[2][0] - expect).abs() < 1e-12 * expect);
+        assert_eq!([b.f[0][0], b.f[1][0]], [0.0; 2]);
+        assert_eq!([b.tor[0][0], b.tor[1][0], b.tor[2][0]], [0.0; 3]);
+    }
+
+    #[test]
+    fn spinning_sphere_on_wall_feels_friction_against_its_spin() {
+        // A sphere on a floor (del = +z) spinning with omega_y = 2: its
+        // bottom point moves at omega x r = (-1, 0, 0). Friction opposes
+        // that slip (force along +x, capped at mu |Fn|) and its torque
+        // opposes the spin.
+        let p = GranHertzHistory::new(1.0e4, None, 10.0, None, 0.5, 1, false).unwrap();
+        let mut b = Batch::new();
+        b.n = 1;
+        b.del[2][0] = 0.45;
+        b.r[0] = 0.45;
+        b.radius[0] = 0.5;
+        b.meff[0] = 0.52;
+        b.w[1][0] = 2.0;
+        for _ in 0..100 {
+            batch_kernel::<true, false>(&p, &mut b, 1e-4);
+        }
+        let fnormal = b.f[2][0];
+        let ft = b.f[0][0].hypot(b.f[1][0]);
+        assert!(
+            ft > 0.0 && ft <= 0.5 * fnormal * (1.0 + 1e-12),
+            "{ft} vs {fnormal}"
+        );
+        assert!(b.f[0][0] > 0.0);
+        // The fix applies torque -= radius * tor, so tor_y > 0 slows omega_y.
+        assert!(b.tor[1][0] > 0.0);
     }
 
     #[test]
