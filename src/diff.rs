@@ -339,3 +339,78 @@ pub fn cli(args: &[String]) -> i32 {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(step: i64, cols: &[&str], rows: Vec<Vec<f64>>) -> Frame {
+        Frame {
+            step,
+            columns: cols.iter().map(|s| s.to_string()).collect(),
+            rows,
+        }
+    }
+
+    #[test]
+    fn errors_by_id_and_by_position() {
+        let a = vec![
+            frame(
+                0,
+                &["id", "x", "y", "z"],
+                vec![vec![1.0, 0.0, 0.0, 0.0], vec![2.0, 1.0, 0.0, 0.0]],
+            ),
+            frame(
+                10,
+                &["id", "x", "y", "z"],
+                vec![vec![1.0, 0.5, 0.0, 0.0], vec![2.0, 1.0, 0.0, 0.0]],
+            ),
+        ];
+        // Same atoms numbered the other way round, one moved by 1e-3 at step 10.
+        let b = vec![
+            frame(
+                0,
+                &["id", "x", "y", "z"],
+                vec![vec![7.0, 1.0, 0.0, 0.0], vec![9.0, 0.0, 0.0, 1e-9]],
+            ),
+            frame(
+                10,
+                &["id", "x", "y", "z"],
+                vec![vec![7.0, 1.0, 0.0, 0.0], vec![9.0, 0.501, 0.0, 0.0]],
+            ),
+        ];
+        let d = compare(&a, &b, true, 2.0).unwrap();
+        assert_eq!(d.len(), 2);
+        assert_eq!(d[1].matched, 2);
+        assert!((d[1].max_pos - 0.0005).abs() < 1e-12, "{}", d[1].max_pos);
+        // By id nothing matches: every atom is only in A or only in B.
+        let d = compare(&a, &b, false, 1.0).unwrap();
+        assert_eq!((d[0].matched, d[0].only_a, d[0].only_b), (0, 2, 2));
+    }
+
+    #[test]
+    fn incomparable_dumps_are_errors() {
+        let a = vec![frame(
+            0,
+            &["id", "x", "y", "z"],
+            vec![vec![1.0, 0.0, 0.0, 0.0]],
+        )];
+        let b = vec![frame(
+            5,
+            &["id", "x", "y", "z"],
+            vec![vec![1.0, 0.0, 0.0, 0.0]],
+        )];
+        assert!(compare(&a, &b, false, 1.0)
+            .unwrap_err()
+            .contains("no timestep in common"));
+        let c = vec![frame(0, &["id", "vx"], vec![vec![1.0, 0.0]])];
+        assert!(compare(&a, &c, false, 1.0)
+            .unwrap_err()
+            .contains("no x y z"));
+        let e = vec![frame(0, &["x", "y", "z"], vec![vec![0.0, 0.0, 0.0]])];
+        assert!(compare(&a, &e, false, 1.0)
+            .unwrap_err()
+            .contains("no id column"));
+        assert!(read_dump("/nonexistent.dump").is_err());
+    }
+}
