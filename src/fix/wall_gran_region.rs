@@ -261,19 +261,14 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
         let curved = ((radius - r) * radius * crad / (crad + radius)).sqrt();
         let polyhertz = if crad == 0.0 { flat } else { curved };
         ccel *= polyhertz;
-        if LIMIT {
-            ccel = if ccel < 0.0 { 0.0 } else { ccel };
-        }
-        let vtr1 = vt1 - (dz * wr2 - dy * wr3);
-        let vtr2 = vt2 - (dx * wr3 - dz * wr1);
-        let vtr3 = vt3 - (dy * wr1 - dx * wr2);
-        let (h, f, tor) = tangential::<UPDATE>(
+        let (h, f, tor) = tangential::<UPDATE, LIMIT>(
             p,
             [dx, dy, dz],
             r,
             rinv,
             rsqinv,
-            [vtr1, vtr2, vtr3],
+            [vt1, vt2, vt3],
+            [wr1, wr2, wr3],
             [b.h[0][k], b.h[1][k], b.h[2][k]],
             meff,
             polyhertz,

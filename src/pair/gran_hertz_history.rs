@@ -213,29 +213,39 @@ impl Batch {
     }
 }
 
-/// The tangential part LAMMPS's pair and wall `hertz_history` share: shear
-/// history advanced and rotated into the tangent plane, spring plus damping
-/// force, Coulomb cap rescaling the history; then the total force and the
-/// torque term `rinv * (del x fs)`. Branch-free (selects), so batch loops
-/// that inline it vectorise; the same IEEE operations as [`contact`].
+/// What LAMMPS's pair and wall `hertz_history` share once the normal force
+/// `ccel` (Hertz spring and damping, times `polyhertz`) is known: the
+/// `limit_damping` clamp, the relative velocity at the contact
+/// `vt - del x wr`, shear history advanced and rotated into the tangent
+/// plane, spring plus damping force, Coulomb cap rescaling the history; then
+/// the total force and the torque term `rinv * (del x fs)`. Branch-free
+/// (selects), so batch loops that inline it vectorise; the same IEEE
+/// operations as [`contact`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn tangential<const UPDATE: bool>(
+pub(crate) fn tangential<const UPDATE: bool, const LIMIT: bool>(
     p: &GranHertzHistory,
     del: [f64; 3],
     r: f64,
     rinv: f64,
     rsqinv: f64,
-    vtr: [f64; 3],
+    vt: [f64; 3],
+    wr: [f64; 3],
     shear: [f64; 3],
     meff: f64,
     polyhertz: f64,
-    ccel: f64,
+    mut ccel: f64,
     dt: f64,
 ) -> ([f64; 3], [f64; 3], [f64; 3]) {
     let (kt, gammat, xmu) = (p.kt, p.gammat, p.xmu);
     let [delx, dely, delz] = del;
-    let [vtr1, vtr2, vtr3] = vtr;
+    if LIMIT {
+        ccel = if ccel < 0.0 { 0.0 } else { ccel };
+    }
+    let [wr1, wr2, wr3] = wr;
+    let vtr1 = vt[0] - (delz * wr2 - dely * wr3);
+    let vtr2 = vt[1] - (delx * wr3 - delz * wr1);
+    let vtr3 = vt[2] - (dely * wr1 - delx * wr2);
     let [mut s1, mut s2, mut s3] = shear;
     if UPDATE {
         s1 += vtr1 * dt;
@@ -325,19 +335,14 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
         let mut ccel = kn * (radsum - r) * rinv - damp;
         let polyhertz = ((radsum - r) * radi * radj / radsum).sqrt();
         ccel *= polyhertz;
-        if LIMIT {
-            ccel = if ccel < 0.0 { 0.0 } else { ccel };
-        }
-        let vtr1 = vt1 - (delz * wr2 - dely * wr3);
-        let vtr2 = vt2 - (delx * wr3 - delz * wr1);
-        let vtr3 = vt3 - (dely * wr1 - delx * wr2);
-        let (sh, f, tor) = tangential::<UPDATE>(
+        let (sh, f, tor) = tangential::<UPDATE, LIMIT>(
             p,
             [delx, dely, delz],
             r,
             rinv,
             rsqinv,
-            [vtr1, vtr2, vtr3],
+            [vt1, vt2, vt3],
+            [wr1, wr2, wr3],
             [b.shear[0][k], b.shear[1][k], b.shear[2][k]],
             meff,
             polyhertz,
@@ -376,6 +381,15 @@ struct Cross {
     pf: PairForce,
 }
 
+/// What one chunk's force loop hands back: j-side shares for later chunks,
+/// its virial sum, and the first pair found passing through each other.
+#[derive(Default)]
+struct ChunkOut {
+    cross: Vec<Cross>,
+    virial: f64,
+    deep: Option<DeepContact>,
+}
+
 /// One chunk of atoms a0..a1 with its slices of pair arrays and forces.
 struct Chunk<'a> {
     a0: usize,
@@ -388,7 +402,7 @@ struct Chunk<'a> {
 
 /// Contacts of one chunk's atoms as i. Forces on atoms of the chunk are
 /// summed in place, in pair order; shares for atoms of later chunks are
-/// returned, to be added after. Also returns the chunk's virial sum.
+/// returned, to be added after, with the chunk's virial sum.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn chunk_forces(
@@ -400,7 +414,7 @@ fn chunk_forces(
     (sis, sub): (&[u32], &[u32]),
     shifts: &[[f64; 3]; 27],
     c: Chunk,
-) -> (Vec<Cross>, f64, Option<DeepContact>) {
+) -> ChunkOut {
     let (x, v, w, rad, m) = (
         &atoms.x,
         &atoms.v,
@@ -422,9 +436,7 @@ fn chunk_forces(
         f[k] = [0.0; 3];
         tsum[k] = [0.0; 3];
     }
-    let mut cross = Vec::new();
-    let mut virial = 0.0;
-    let mut deep = None;
+    let mut res = ChunkOut::default();
     let mut b = Batch::new();
     let mut owner = [0u32; BATCH];
     let mut jof = [0u32; BATCH];
@@ -434,22 +446,21 @@ fn chunk_forces(
                  shear: &mut [[f64; 3]],
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
-                 cross: &mut Vec<Cross>,
-                 virial: &mut f64,
-                 deep: &mut Option<DeepContact>| {
+                 res: &mut ChunkOut| {
         kernel(p, b, dt);
         for k in 0..b.n {
-            *virial += b.del[0][k] * b.f[0][k] + b.del[1][k] * b.f[1][k] + b.del[2][k] * b.f[2][k];
+            res.virial +=
+                b.del[0][k] * b.f[0][k] + b.del[1][k] * b.f[1][k] + b.del[2][k] * b.f[2][k];
             // Approaching pairs overlapping by more than MAX_APPROACH_OVERLAP
             // of the smaller radius are passing through each other.
             let (ri, rj) = (b.radi[k], b.radj[k]);
             let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
-            if deep.is_none() && b.rsq[k] < thr * thr {
+            if res.deep.is_none() && b.rsq[k] < thr * thr {
                 let vnnr =
                     b.vr[0][k] * b.del[0][k] + b.vr[1][k] * b.del[1][k] + b.vr[2][k] * b.del[2][k];
                 if vnnr < 0.0 {
                     let overlap = (ri + rj - b.rsq[k].sqrt()) / ri.min(rj);
-                    *deep = Some(DeepContact {
+                    res.deep = Some(DeepContact {
                         i: owner[k] as usize,
                         j: jof[k] as usize,
                         overlap,
@@ -479,7 +490,7 @@ fn chunk_forces(
                     tsum[j - a0][d] -= b.radj[k] * pf.tor[d];
                 }
             } else {
-                cross.push(Cross { j: j as u32, pf });
+                res.cross.push(Cross { j: j as u32, pf });
             }
             shear[q] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
         }
@@ -527,32 +538,12 @@ fn chunk_forces(
             b.mj[k] = m[j];
             b.n += 1;
             if b.n == BATCH {
-                flush(
-                    &mut b,
-                    &owner,
-                    &jof,
-                    shear,
-                    f,
-                    tsum,
-                    &mut cross,
-                    &mut virial,
-                    &mut deep,
-                );
+                flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
             }
         }
     }
-    flush(
-        &mut b,
-        &owner,
-        &jof,
-        shear,
-        f,
-        tsum,
-        &mut cross,
-        &mut virial,
-        &mut deep,
-    );
-    (cross, virial, deep)
+    flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
+    res
 }
 
 /// Pair forces for the whole neighbor list, written into `f` and `torque`
@@ -621,13 +612,13 @@ pub fn compute(
     }
     let lists = (&list.j[..], &list.shift[..], &list.i_start[..]);
     let subs = (&list.sub_i_start[..], &list.sub[..]);
-    let results: Vec<(Vec<Cross>, f64, Option<DeepContact>)> = chunks
+    let results: Vec<ChunkOut> = chunks
         .into_par_iter()
         .map(|c| chunk_forces(p, kernel, dt, atoms, lists, subs, &shifts, c))
         .collect();
-    let virial: f64 = results.iter().map(|r| r.1).sum();
-    let deep = results.iter().find_map(|r| r.2);
-    let cross: Vec<Vec<Cross>> = results.into_iter().map(|r| r.0).collect();
+    let virial: f64 = results.iter().map(|r| r.virial).sum();
+    let deep = results.iter().find_map(|r| r.deep);
+    let cross: Vec<Vec<Cross>> = results.into_iter().map(|r| r.cross).collect();
     // Shares for later chunks, in chunk and pair order; then gravity m g
     // when it is the first post-force fix.
     let rad = &atoms.radius;
