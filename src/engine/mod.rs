@@ -13,3 +13,8 @@ pub mod stability;
 pub mod system;
 
 pub use system::System;
+
+/// Atoms per parallel task in the force and integration sweeps. Fixed, not
+/// derived from the thread count, so that every sum is formed in the same
+/// order on any number of threads.
+pub const CHUNK: usize = 2048;

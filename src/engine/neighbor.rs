@@ -134,20 +134,26 @@ impl PairList {
         self.delta = delta;
     }
 
-    /// Has any atom moved far enough that a left-out pair could touch?
-    pub fn candidates_stale(&self, x: &[[f64; 3]]) -> bool {
-        if self.sub_x.len() != x.len() {
-            return true;
-        }
-        let lim = 0.25 * self.delta * self.delta;
-        x.par_iter()
-            .zip(self.sub_x.par_iter())
-            .with_min_len(4096)
-            .any(|(a, b)| {
-                let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > lim
-            })
+    /// Largest distance at which every left-out pair is still apart.
+    pub fn stale_distance(&self) -> f64 {
+        0.5 * self.delta
     }
+}
+
+/// Largest squared displacement of any atom from `reference`, computed as
+/// `Neighbor::check_distance` does (infinite when the lengths differ).
+pub fn max_d2(x: &[[f64; 3]], reference: &[[f64; 3]]) -> f64 {
+    if x.len() != reference.len() {
+        return f64::INFINITY;
+    }
+    x.par_iter()
+        .zip(reference.par_iter())
+        .with_min_len(4096)
+        .map(|(a, b)| {
+            let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        })
+        .reduce(|| 0.0, f64::max)
 }
 
 /// History of touching pairs, keyed by (lower id, higher id), stored from

@@ -25,11 +25,6 @@ pub trait Observer: Send {
 /// a quarter of the skin keeps them few while refiltering stays rare.
 const CANDIDATE_FRACTION: f64 = 0.25;
 
-/// Fixes that add forces after the pair style, in LAMMPS's post_force stage.
-fn is_post_force(f: &Fix) -> bool {
-    matches!(f, Fix::Gravity(_) | Fix::WallGranRegion(_))
-}
-
 /// Errors that a run reports with the step they happened on.
 pub fn run_error(sys: &System, msg: impl Into<String>) -> String {
     format!("{} (step {})", msg.into(), sys.step)
@@ -207,14 +202,18 @@ impl System {
                 CANDIDATE_FRACTION * self.neighbor.skin,
             );
         }
-        self.xhold = self.atoms.x.clone();
+        self.xhold.clone_from(&self.atoms.x);
+        self.moved_since_build = 0.0;
+        self.moved_since_filter = 0.0;
         self.ago = 0;
         self.stats.neighbor_builds += 1;
         self.stats.neigh_time += t0.elapsed().as_secs_f64();
         Ok(())
     }
 
-    /// `Neighbor::decide` with `check_distance`.
+    /// `Neighbor::decide` with `check_distance`. The exact distance check
+    /// (against `xhold`) runs only when the bound on the displacement
+    /// reaches the trigger; below it the check cannot fire.
     fn decide(&mut self) -> bool {
         for f in &self.fixes {
             if let Fix::Balance(b) = f {
@@ -232,20 +231,17 @@ impl System {
             if !nb.check {
                 return true;
             }
-            let trigger = 0.25 * nb.skin * nb.skin;
-            let moved = self
-                .atoms
-                .x
-                .par_iter()
-                .zip(self.xhold.par_iter())
-                .any(|(x, h)| {
-                    let dx = x[0] - h[0];
-                    let dy = x[1] - h[1];
-                    let dz = x[2] - h[2];
-                    dx * dx + dy * dy + dz * dz > trigger
-                });
+            let half_skin = 0.5 * nb.skin;
+            if self.moved_since_build * (1.0 + 1e-9) < half_skin {
+                return false;
+            }
+            let d2 = neighbor::max_d2(&self.atoms.x, &self.xhold);
+            let moved = d2 > half_skin * half_skin;
             if moved && self.ago == nb.every.max(nb.delay) {
                 self.stats.dangerous_builds += 1;
+            }
+            if !moved {
+                self.moved_since_build = d2.sqrt();
             }
             moved
         } else {
@@ -253,82 +249,204 @@ impl System {
         }
     }
 
-    /// Pair forces, then post-force fixes in definition order.
-    fn compute_forces(&mut self, update: bool) -> Result<(), String> {
+    /// Refilter the contact candidates if some atom may have moved far
+    /// enough for a left-out pair to touch (exact check past the bound).
+    fn refresh_candidates(&mut self) {
+        let lim = self.pairlist.stale_distance();
+        if self.moved_since_filter * (1.0 + 1e-9) < lim {
+            return;
+        }
+        let d2 = neighbor::max_d2(&self.atoms.x, &self.pairlist.sub_x);
+        if d2 > lim * lim {
+            let t = Instant::now();
+            self.pairlist.filter_candidates(
+                &self.atoms,
+                self.prd(),
+                CANDIDATE_FRACTION * self.neighbor.skin,
+            );
+            self.moved_since_filter = 0.0;
+            self.stats.add("contact candidates", t);
+        } else {
+            self.moved_since_filter = d2.sqrt();
+        }
+    }
+
+    /// Pair forces, then, chunk by chunk of atoms, the post-force fixes in
+    /// definition order and (when `integrate`) the second half-step, and
+    /// (when `next_initial`) the next step's first half-step: one sweep
+    /// over the atoms after the pair pass, with the same operations per
+    /// atom, in the same order, as separate passes would do.
+    fn compute_forces(
+        &mut self,
+        update: bool,
+        integrate: bool,
+        next_initial: bool,
+    ) -> Result<(), String> {
+        use super::CHUNK;
+        use crate::fix::nve_sphere::{final_chunk, initial_chunk, HalfStep, Moved};
+        use crate::fix::wall_gran_region::{AtomsChunk, WallChunk, WallParams};
         let t0 = Instant::now();
-        let a = &mut self.atoms;
         let d = self.domain.as_ref().expect("box");
         let prd = [d.prd(0), d.prd(1), d.prd(2)];
-        // Gravity as the first post-force fix is folded into the pair pass:
-        // the same additions in the same order, one sweep fewer.
-        let fused_gravity = match (
-            self.pair.is_some(),
-            self.fixes.iter().find(|f| is_post_force(f)),
-        ) {
-            (true, Some(Fix::Gravity(g))) => Some(g.acc),
-            _ => None,
-        };
-        if let Some(p) = &self.pair {
-            let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
-            let (virial, deep) = gran_hertz_history::compute(
-                p,
-                &mut self.pairlist,
-                a,
-                prd,
-                self.dt,
-                update,
-                &mut f,
-                &mut t,
-                fused_gravity,
-            );
-            self.virial = virial;
-            if let (Some(d), true, false) = (deep, update, self.deep_warned) {
-                // LAMMPS carries on (dense random starts recover), so warn once.
-                self.deep_warned = true;
-                self.pending_warnings.push(format!(
-                    "Atoms {} and {} overlap by {:.3} radii while approaching at step {}: spheres may pass through each other (an impact too fast for this stiffness, or a timestep too large)",
-                    a.id[d.i], a.id[d.j], d.overlap, self.step
-                ));
+        let dt = self.dt;
+        let a = &mut self.atoms;
+        let pass = match &self.pair {
+            Some(p) => {
+                let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
+                let pass = gran_hertz_history::compute(
+                    p,
+                    &mut self.pairlist,
+                    a,
+                    prd,
+                    dt,
+                    update,
+                    &mut f,
+                    &mut t,
+                );
+                (a.f, a.torque) = (f, t);
+                self.virial = pass.virial;
+                if let (Some(d), true, false) = (pass.deep, update, self.deep_warned) {
+                    // LAMMPS carries on (dense random starts recover), so warn once.
+                    self.deep_warned = true;
+                    self.pending_warnings.push(format!(
+                        "Atoms {} and {} overlap by {:.3} radii while approaching at step {}: spheres may pass through each other (an impact too fast for this stiffness, or a timestep too large)",
+                        a.id[d.i], a.id[d.j], d.overlap, self.step
+                    ));
+                }
+                Some(pass)
             }
-            a.f = f;
-            a.torque = t;
-        } else {
-            a.f.par_iter_mut().for_each(|f| *f = [0.0; 3]);
-            a.torque.par_iter_mut().for_each(|t| *t = [0.0; 3]);
-        }
+            None => {
+                a.f.par_iter_mut().for_each(|f| *f = [0.0; 3]);
+                a.torque.par_iter_mut().for_each(|t| *t = [0.0; 3]);
+                None
+            }
+        };
         self.stats.add("pair", t0);
         let t1 = Instant::now();
         self.stats.pair_time += (t1 - t0).as_secs_f64();
-        let mut first = true;
+
+        enum Post<'a> {
+            Gravity(&'a crate::fix::Gravity),
+            Wall(WallParams<'a>),
+        }
+        struct Job<'a> {
+            c: usize,
+            x: &'a mut [[f64; 3]],
+            v: &'a mut [[f64; 3]],
+            w: &'a mut [[f64; 3]],
+            f: &'a mut [[f64; 3]],
+            t: &'a mut [[f64; 3]],
+            walls: Vec<WallChunk<'a>>,
+        }
+        let nve = self
+            .fixes
+            .iter()
+            .filter(|f| matches!(f, Fix::NveSphere(_)))
+            .count();
+        let (radius, rmass) = (&a.radius, &a.rmass);
+        let mut jobs: Vec<Job> =
+            a.x.chunks_mut(CHUNK)
+                .zip(a.v.chunks_mut(CHUNK))
+                .zip(a.omega.chunks_mut(CHUNK))
+                .zip(a.f.chunks_mut(CHUNK))
+                .zip(a.torque.chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(c, ((((x, v), w), f), t))| Job {
+                    c,
+                    x,
+                    v,
+                    w,
+                    f,
+                    t,
+                    walls: Vec::new(),
+                })
+                .collect();
+        let mut post = Vec::new();
         for fix in &mut self.fixes {
-            let tf = Instant::now();
             match fix {
-                Fix::Gravity(g) => {
-                    if !(first && fused_gravity.is_some()) {
-                        g.post_force(&a.rmass, &mut a.f);
+                Fix::Gravity(g) => post.push(Post::Gravity(g)),
+                Fix::WallGranRegion(w) => {
+                    let (params, history) = w.parts();
+                    for (job, hc) in jobs.iter_mut().zip(history.chunks_mut()) {
+                        job.walls.push(hc);
                     }
-                    self.stats.add("fix gravity", tf);
+                    post.push(Post::Wall(params));
                 }
-                Fix::WallGranRegion(w) => w
-                    .post_force(
-                        &a.x,
-                        &a.v,
-                        &a.omega,
-                        &a.radius,
-                        &a.rmass,
-                        &mut a.f,
-                        &mut a.torque,
-                        self.dt,
-                        update,
-                    )
-                    .map(|_| self.stats.add("fix wall/gran/region", tf))?,
                 Fix::NveSphere(_) | Fix::Balance(_) => {}
             }
-            if is_post_force(fix) {
-                first = false;
-            }
         }
+        let h = HalfStep::new(dt);
+        let pass = &pass;
+        // Per chunk: wall contacts within the region's limit, a non-finite
+        // force or velocity, and the next first half-step's top speed
+        // (summed over nve fixes) and position check.
+        let results: Vec<(bool, bool, f64, bool)> = jobs
+            .into_par_iter()
+            .map(|job| {
+                let Job {
+                    c,
+                    x,
+                    v,
+                    w,
+                    f,
+                    t,
+                    walls,
+                } = job;
+                let r = c * CHUNK..c * CHUNK + x.len();
+                let (rad, m) = (&radius[r.clone()], &rmass[r]);
+                if let Some(pass) = pass {
+                    pass.finish_chunk(c, f, t, radius);
+                }
+                let mut ok = true;
+                let mut walls = walls.into_iter();
+                for p in &post {
+                    match p {
+                        Post::Gravity(g) => g.post_force(m, f),
+                        Post::Wall(wp) => {
+                            let hc = walls.next().expect("one history view per wall");
+                            let ac = AtomsChunk {
+                                x,
+                                v,
+                                omega: w,
+                                radius: rad,
+                                rmass: m,
+                            };
+                            ok &= wp.post_force_chunk(ac, hc, f, t, dt, update);
+                        }
+                    }
+                }
+                let (mut bad, mut speed, mut nonfinite) = (false, 0.0, false);
+                if integrate {
+                    for _ in 0..nve {
+                        bad |= final_chunk(&h, (v, w), (f, t, rad, m));
+                    }
+                    if next_initial && !bad {
+                        for _ in 0..nve {
+                            let mc = initial_chunk(&h, (x, v, w), (f, t, rad, m));
+                            speed += mc.vmax2.sqrt();
+                            nonfinite |= mc.nonfinite;
+                        }
+                    }
+                }
+                (ok, bad, speed, nonfinite)
+            })
+            .collect();
+        if results.iter().any(|r| !r.0) {
+            return Err("Too many wall/gran/region contacts for one particle".into());
+        }
+        let bad = results.iter().any(|r| r.1);
+        if integrate && next_initial && !bad {
+            let speed = results.iter().map(|r| r.2).fold(0.0, f64::max);
+            self.pending_initial = Some(Moved {
+                vmax2: speed * speed,
+                nonfinite: results.iter().any(|r| r.3),
+            });
+        }
+        self.stats.add("fixes and integration", t1);
         self.stats.modify_time += t1.elapsed().as_secs_f64();
+        if bad || (integrate && nve == 0) {
+            self.check_finite()?;
+        }
         Ok(())
     }
 
@@ -383,22 +501,29 @@ impl System {
                 w.grow(self.atoms.len());
             }
         }
+        self.pending_initial = None;
+        let d = self.domain.as_ref().expect("box");
+        let xmax = (0..3)
+            .map(|k| d.lo[k].abs().max(d.hi[k].abs()) + d.prd(k))
+            .fold(1.0, f64::max);
+        self.move_slack = 8.0 * f64::EPSILON * xmax;
         self.reneighbor(true)?;
         self.stats.neighbor_builds = 0;
-        self.compute_forces(false)?;
+        self.compute_forces(false, false, false)?;
         self.emech_start = self.mechanical_energy();
         Ok(())
     }
 
-    /// One velocity-Verlet step.
-    pub fn step_once(&mut self) -> Result<(), String> {
-        self.step += 1;
+    /// The first half-step of every nve/sphere fix, as its own sweep;
+    /// returns the speed bound (summed over fixes) and the finiteness flag.
+    fn initial_integrate(&mut self) -> crate::fix::nve_sphere::Moved {
         let dt = self.dt;
-        let t0 = Instant::now();
+        let mut moved = crate::fix::nve_sphere::Moved::default();
+        let mut speed = 0.0;
         for fix in &self.fixes {
             if let Fix::NveSphere(n) = fix {
                 let a = &mut self.atoms;
-                n.initial_integrate(
+                let m = n.initial_integrate(
                     dt,
                     &mut a.x,
                     &mut a.v,
@@ -408,45 +533,43 @@ impl System {
                     &a.radius,
                     &a.rmass,
                 );
+                speed += m.vmax2.sqrt();
+                moved.nonfinite |= m.nonfinite;
             }
         }
+        moved.vmax2 = speed * speed;
+        moved
+    }
+
+    /// One velocity-Verlet step. With `fuse_next`, the next step's first
+    /// half-step is done in this step's final sweep (allowed when nothing
+    /// looks at the atoms in between: no output on this step, not the last).
+    pub fn step_once(&mut self, fuse_next: bool) -> Result<(), String> {
+        self.step += 1;
+        let t0 = Instant::now();
+        let moved = match self.pending_initial.take() {
+            Some(m) => m,
+            None => self.initial_integrate(),
+        };
+        // Each atom moved at most dt * (its speed) this step, plus rounding.
+        let travel = self.dt.abs() * moved.vmax2.sqrt() * (1.0 + 1e-12) + self.move_slack;
+        self.moved_since_build += travel;
+        self.moved_since_filter += travel;
         self.stats.modify_time += t0.elapsed().as_secs_f64();
         self.stats.add("nve/sphere initial", t0);
+        if moved.nonfinite {
+            self.check_finite()?;
+        }
         let td = Instant::now();
         let rebuild = self.decide();
         self.stats.add("neighbor decide", td);
         if rebuild {
             let sort_due = self.step >= self.nextsort;
             self.reneighbor(sort_due)?;
-        } else if self.pair.is_some() && self.pairlist.candidates_stale(&self.atoms.x) {
-            let t = Instant::now();
-            self.pairlist.filter_candidates(
-                &self.atoms,
-                self.prd(),
-                CANDIDATE_FRACTION * self.neighbor.skin,
-            );
-            self.stats.add("contact candidates", t);
+        } else if self.pair.is_some() {
+            self.refresh_candidates();
         }
-        self.compute_forces(true)?;
-        self.check_finite()?;
-        let t1 = Instant::now();
-        for fix in &self.fixes {
-            if let Fix::NveSphere(n) = fix {
-                let a = &mut self.atoms;
-                n.final_integrate(
-                    dt,
-                    &mut a.v,
-                    &mut a.omega,
-                    &a.f,
-                    &a.torque,
-                    &a.radius,
-                    &a.rmass,
-                );
-            }
-        }
-        self.stats.modify_time += t1.elapsed().as_secs_f64();
-        self.stats.add("nve/sphere final", t1);
-        Ok(())
+        self.compute_forces(true, true, fuse_next)
     }
 
     /// `run N`: setup, then N steps, calling the observer where it asks.
@@ -467,7 +590,10 @@ impl System {
             }
             obs.setup(self)?;
             for _ in 0..nsteps {
-                self.step_once().map_err(|e| run_error(self, e))?;
+                // Fuse the next first half-step unless this step is output
+                // (or the run's last): output must see the completed step.
+                let fuse = self.step + 1 != obs.next_step() && self.step + 1 < self.laststep;
+                self.step_once(fuse).map_err(|e| run_error(self, e))?;
                 if self.step == obs.next_step() {
                     let t = Instant::now();
                     obs.write(self)?;

@@ -129,6 +129,18 @@ pub struct System {
     pub emech_start: f64,
     /// Mechanical energy carried off by atoms lost in this run.
     pub energy_lost: f64,
+    /// Upper bounds on how far any atom has moved since the last list
+    /// build (`xhold`) and since the last contact-candidate filter, summed
+    /// from each step's top speed; exact checks run only when a bound
+    /// reaches its trigger.
+    pub moved_since_build: f64,
+    pub moved_since_filter: f64,
+    /// Rounding slack per step of a position update (a few ulps of the
+    /// largest coordinate), added to the bounds above.
+    pub move_slack: f64,
+    /// The current step's first half-step, when the previous step's
+    /// sweep already did it.
+    pub pending_initial: Option<crate::fix::nve_sphere::Moved>,
 }
 
 impl Default for System {
@@ -182,6 +194,10 @@ impl System {
             energy_ref: None,
             emech_start: 0.0,
             energy_lost: 0.0,
+            moved_since_build: 0.0,
+            moved_since_filter: 0.0,
+            move_slack: 0.0,
+            pending_initial: None,
         }
     }
 

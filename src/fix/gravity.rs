@@ -1,7 +1,5 @@
 //! `fix ID group gravity magnitude vector x y z` (also chute/spherical).
 
-use rayon::prelude::*;
-
 #[derive(Clone, Debug)]
 pub struct Gravity {
     pub id: String,
@@ -47,11 +45,11 @@ impl Gravity {
 
     pub fn post_force(&self, rmass: &[f64], f: &mut [[f64; 3]]) {
         let a = self.acc;
-        f.par_iter_mut().zip(rmass.par_iter()).for_each(|(f, &m)| {
+        for (f, &m) in f.iter_mut().zip(rmass) {
             f[0] += m * a[0];
             f[1] += m * a[1];
             f[2] += m * a[2];
-        });
+        }
     }
 
     /// Gravitational potential energy, as `FixGravity::compute_scalar`.

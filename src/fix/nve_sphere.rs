@@ -1,6 +1,13 @@
 //! `fix ID group nve/sphere`: velocity-Verlet for translation and rotation
 //! of solid spheres (moment of inertia 0.4 m r^2), as `FixNVESphere`.
+//!
+//! The half-steps work on one chunk of atoms at a time, so the run loop can
+//! do them in the same sweep as the wall forces; they also do the per-step
+//! checks that would otherwise sweep the atoms again: the fastest speed (a
+//! bound on how far atoms have moved, for the neighbor-list triggers) and
+//! whether anything has gone non-finite.
 
+use crate::engine::CHUNK;
 use rayon::prelude::*;
 
 #[derive(Clone, Debug)]
@@ -10,7 +17,127 @@ pub struct NveSphere {
 
 const INERTIA: f64 = 0.4;
 
+/// The step factors of `FixNVESphere::init`.
+#[derive(Clone, Copy, Debug)]
+pub struct HalfStep {
+    dtv: f64,
+    dtf: f64,
+    dtfrotate: f64,
+}
+
+impl HalfStep {
+    pub fn new(dt: f64) -> Self {
+        let dtf = 0.5 * dt;
+        Self {
+            dtv: dt,
+            dtf,
+            dtfrotate: dtf / INERTIA,
+        }
+    }
+}
+
+/// What a first half-step saw: the largest squared speed after the kick
+/// (each atom moved by at most `dt` times that speed) and whether a
+/// position became non-finite.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Moved {
+    pub vmax2: f64,
+    pub nonfinite: bool,
+}
+
+impl Moved {
+    pub fn merge(a: Moved, b: Moved) -> Moved {
+        Moved {
+            vmax2: a.vmax2.max(b.vmax2),
+            nonfinite: a.nonfinite || b.nonfinite,
+        }
+    }
+}
+
+/// Per-atom state a first half-step advances: position, velocity, spin.
+pub type State<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f64; 3]]);
+
+/// Per-atom inputs of a half-step: force, torque, radius, mass.
+pub type Inputs<'a> = (&'a [[f64; 3]], &'a [[f64; 3]], &'a [f64], &'a [f64]);
+
+/// First half-step of one chunk: kick, drift, spin kick.
+pub fn initial_chunk(h: &HalfStep, (x, v, w): State, (f, torque, radius, rmass): Inputs) -> Moved {
+    let (mut vmax2, mut bad) = (0.0f64, false);
+    for k in 0..x.len() {
+        // Locals, written back whole: reading back halves of just-stored
+        // vectors would stall store forwarding.
+        let dtfm = h.dtf / rmass[k];
+        let (fk, tk) = (f[k], torque[k]);
+        let vk = v[k];
+        let vn = [
+            vk[0] + dtfm * fk[0],
+            vk[1] + dtfm * fk[1],
+            vk[2] + dtfm * fk[2],
+        ];
+        let xk = x[k];
+        let xn = [
+            xk[0] + h.dtv * vn[0],
+            xk[1] + h.dtv * vn[1],
+            xk[2] + h.dtv * vn[2],
+        ];
+        let dtirotate = h.dtfrotate / (radius[k] * radius[k] * rmass[k]);
+        let wk = w[k];
+        w[k] = [
+            wk[0] + dtirotate * tk[0],
+            wk[1] + dtirotate * tk[1],
+            wk[2] + dtirotate * tk[2],
+        ];
+        v[k] = vn;
+        x[k] = xn;
+        // A plain compare (not f64::max) keeps the loop-carried chain
+        // short; a NaN speed is caught by the position test below.
+        let s = vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2];
+        vmax2 = if s > vmax2 { s } else { vmax2 };
+        bad |= !(xn[0] + xn[1] + xn[2]).is_finite();
+    }
+    Moved {
+        vmax2,
+        nonfinite: bad,
+    }
+}
+
+/// Second half-step of one chunk. An atom whose force or velocity is not
+/// finite is left as it is, so that the error report sees what went wrong;
+/// returns whether there was one.
+pub fn final_chunk(
+    h: &HalfStep,
+    (v, w): (&mut [[f64; 3]], &mut [[f64; 3]]),
+    (f, torque, radius, rmass): Inputs,
+) -> bool {
+    let mut bad = false;
+    for k in 0..v.len() {
+        let (fk, tk, vk) = (f[k], torque[k], v[k]);
+        // A finite sum proves every term finite; only then is the full test needed.
+        let ok = (fk[0] + fk[1] + fk[2] + vk[0] + vk[1] + vk[2]).is_finite()
+            || fk.iter().chain(vk.iter()).all(|c| c.is_finite());
+        if !ok {
+            bad = true;
+            continue;
+        }
+        let dtfm = h.dtf / rmass[k];
+        v[k] = [
+            vk[0] + dtfm * fk[0],
+            vk[1] + dtfm * fk[1],
+            vk[2] + dtfm * fk[2],
+        ];
+        let dtirotate = h.dtfrotate / (radius[k] * radius[k] * rmass[k]);
+        let wk = w[k];
+        w[k] = [
+            wk[0] + dtirotate * tk[0],
+            wk[1] + dtirotate * tk[1],
+            wk[2] + dtirotate * tk[2],
+        ];
+    }
+    bad
+}
+
 impl NveSphere {
+    /// First half-step (`FixNVESphere::initial_integrate`) of all atoms.
     #[allow(clippy::too_many_arguments)]
     pub fn initial_integrate(
         &self,
@@ -22,29 +149,30 @@ impl NveSphere {
         torque: &[[f64; 3]],
         radius: &[f64],
         rmass: &[f64],
-    ) {
-        let dtv = dt;
-        let dtf = 0.5 * dt;
-        let dtfrotate = dtf / INERTIA;
-        x.par_iter_mut()
-            .zip(v.par_iter_mut())
-            .zip(omega.par_iter_mut())
+    ) -> Moved {
+        let h = HalfStep::new(dt);
+        x.par_chunks_mut(CHUNK)
+            .zip(v.par_chunks_mut(CHUNK))
+            .zip(omega.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(i, ((x, v), w))| {
-                let dtfm = dtf / rmass[i];
-                v[0] += dtfm * f[i][0];
-                v[1] += dtfm * f[i][1];
-                v[2] += dtfm * f[i][2];
-                x[0] += dtv * v[0];
-                x[1] += dtv * v[1];
-                x[2] += dtv * v[2];
-                let dtirotate = dtfrotate / (radius[i] * radius[i] * rmass[i]);
-                w[0] += dtirotate * torque[i][0];
-                w[1] += dtirotate * torque[i][1];
-                w[2] += dtirotate * torque[i][2];
-            });
+            .map(|(c, ((xc, vc), wc))| {
+                let r = c * CHUNK..c * CHUNK + xc.len();
+                initial_chunk(
+                    &h,
+                    (xc, vc, wc),
+                    (
+                        &f[r.clone()],
+                        &torque[r.clone()],
+                        &radius[r.clone()],
+                        &rmass[r],
+                    ),
+                )
+            })
+            .reduce(Moved::default, Moved::merge)
     }
 
+    /// Second half-step (`FixNVESphere::final_integrate`) of all atoms;
+    /// true when some force or velocity was not finite.
     #[allow(clippy::too_many_arguments)]
     pub fn final_integrate(
         &self,
@@ -55,21 +183,24 @@ impl NveSphere {
         torque: &[[f64; 3]],
         radius: &[f64],
         rmass: &[f64],
-    ) {
-        let dtf = 0.5 * dt;
-        let dtfrotate = dtf / INERTIA;
-        v.par_iter_mut()
-            .zip(omega.par_iter_mut())
+    ) -> bool {
+        let h = HalfStep::new(dt);
+        v.par_chunks_mut(CHUNK)
+            .zip(omega.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(i, (v, w))| {
-                let dtfm = dtf / rmass[i];
-                v[0] += dtfm * f[i][0];
-                v[1] += dtfm * f[i][1];
-                v[2] += dtfm * f[i][2];
-                let dtirotate = dtfrotate / (radius[i] * radius[i] * rmass[i]);
-                w[0] += dtirotate * torque[i][0];
-                w[1] += dtirotate * torque[i][1];
-                w[2] += dtirotate * torque[i][2];
-            });
+            .map(|(c, (vc, wc))| {
+                let r = c * CHUNK..c * CHUNK + vc.len();
+                final_chunk(
+                    &h,
+                    (vc, wc),
+                    (
+                        &f[r.clone()],
+                        &torque[r.clone()],
+                        &radius[r.clone()],
+                        &rmass[r],
+                    ),
+                )
+            })
+            .reduce(|| false, |a, b| a || b)
     }
 }

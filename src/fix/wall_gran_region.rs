@@ -6,18 +6,21 @@
 //! atom, matched to the current contacts by wall index, including the
 //! slot/contact mapping of `FixWallGranRegion::update_contacts`.
 
+use crate::engine::CHUNK;
 use crate::pair::gran_hertz_history::{tangential, GranHertzHistory};
 use crate::region::{Contact, Region, Shape};
-use rayon::prelude::*;
 
 /// Per-atom contact history with `tmax` slots per atom, moved with the
-/// atoms when they are sorted. Flat arrays: slot k of atom i is `i*tmax+k`.
+/// atoms when they are sorted. Slots are stored by chunk of atoms
+/// ([`CHUNK`]) and, inside a chunk, slot-major: slot k of the chunk's atom
+/// li is at `k * CHUNK + li`. Most atoms touch one wall, so a sweep reads
+/// slot 0 of consecutive atoms from consecutive memory.
 #[derive(Clone, Debug, Default)]
 pub struct WallHistory {
     pub tmax: usize,
     pub ncontact: Vec<u8>,
-    pub walls: Vec<u8>,
-    pub shear: Vec<[f64; 3]>,
+    walls: Vec<u8>,
+    shear: Vec<[f64; 3]>,
     /// How each atom last left the region: 0 never (or still inside),
     /// EXIT_OPENING through an opening of a union, EXIT_WALL through a wall.
     pub exit: Vec<u8>,
@@ -31,16 +34,54 @@ pub const EXIT_WALL: u8 = 2;
 /// Most history slots per atom this engine keeps (a union of eight blocks).
 pub const MAX_SLOTS: usize = 24;
 
+/// One chunk's share of a [`WallHistory`].
+pub struct WallChunk<'a> {
+    ncontact: &'a mut [u8],
+    walls: &'a mut [u8],
+    shear: &'a mut [[f64; 3]],
+    inside: &'a mut [bool],
+    exit: &'a mut [u8],
+}
+
 impl WallHistory {
     fn new(tmax: usize, n: usize) -> Self {
+        let padded = n.div_ceil(CHUNK) * CHUNK * tmax;
         Self {
             tmax,
             ncontact: vec![0; n],
-            walls: vec![0; n * tmax],
-            shear: vec![[0.0; 3]; n * tmax],
+            walls: vec![0; padded],
+            shear: vec![[0.0; 3]; padded],
             exit: vec![0; n],
             inside: vec![false; n],
         }
+    }
+
+    /// Storage index of slot k of atom i.
+    fn at(&self, i: usize, k: usize) -> usize {
+        (i / CHUNK) * CHUNK * self.tmax + k * CHUNK + i % CHUNK
+    }
+
+    /// Shear history of atom i's slot k (tests and diagnostics).
+    pub fn shear_of(&self, i: usize, k: usize) -> [f64; 3] {
+        self.shear[self.at(i, k)]
+    }
+
+    /// The per-chunk views, in chunk order.
+    pub fn chunks_mut(&mut self) -> impl Iterator<Item = WallChunk<'_>> {
+        let t = self.tmax.max(1);
+        self.ncontact
+            .chunks_mut(CHUNK)
+            .zip(self.walls.chunks_mut(CHUNK * t))
+            .zip(self.shear.chunks_mut(CHUNK * t))
+            .zip(self.inside.chunks_mut(CHUNK))
+            .zip(self.exit.chunks_mut(CHUNK))
+            .map(|((((ncontact, walls), shear), inside), exit)| WallChunk {
+                ncontact,
+                walls,
+                shear,
+                inside,
+                exit,
+            })
     }
 }
 
@@ -118,6 +159,8 @@ impl Blocks {
 
     /// `Region::match` then `Region::surface`, as the block and union
     /// styles compute them; None when the point is outside the region.
+    /// The faces are tested branch-free (a bit mask of the faces within
+    /// `cutoff`), so the usual one contact costs one predictable branch.
     #[inline]
     fn contacts(
         &self,
@@ -125,55 +168,65 @@ impl Blocks {
         cutoff: f64,
         out: &mut [Contact; MAX_SLOTS * 2],
     ) -> Option<usize> {
-        if !self
-            .members
-            .iter()
-            .any(|(lo, hi, _)| Self::inside(lo, hi, x))
-        {
-            return None;
-        }
         let single = self.members.len() == 1;
         let mut n = 0;
+        let mut any = false;
         for (mi, (lo, hi, off)) in self.members.iter().enumerate() {
-            if !Self::inside(lo, hi, x) {
+            // Distance to each face, in LAMMPS's face order (xlo xhi ylo ...).
+            let d = [
+                x[0] - lo[0],
+                hi[0] - x[0],
+                x[1] - lo[1],
+                hi[1] - x[1],
+                x[2] - lo[2],
+                hi[2] - x[2],
+            ];
+            let mut inside = true;
+            let mut near = 0u32;
+            for (k, &dk) in d.iter().enumerate() {
+                inside &= dk >= 0.0;
+                near |= ((dk < cutoff) as u32) << k;
+            }
+            if !inside {
                 continue;
             }
-            for d in 0..3 {
-                for side in 0..2 {
-                    let delta = if side == 0 {
-                        x[d] - lo[d]
-                    } else {
-                        hi[d] - x[d]
-                    };
-                    if delta >= cutoff {
+            any = true;
+            while near != 0 {
+                let k = near.trailing_zeros() as usize;
+                near &= near - 1;
+                let (dim, side) = (k / 2, k % 2);
+                let delta = d[k];
+                let signed = if side == 0 { delta } else { -delta };
+                // Built by selects, not an indexed store: a partial store
+                // read back whole stalls store forwarding.
+                let del = [
+                    if dim == 0 { signed } else { 0.0 },
+                    if dim == 1 { signed } else { 0.0 },
+                    if dim == 2 { signed } else { 0.0 },
+                ];
+                if !single {
+                    let s = [x[0] - del[0], x[1] - del[1], x[2] - del[2]];
+                    let covered = self
+                        .members
+                        .iter()
+                        .enumerate()
+                        .any(|(mj, (l, h, _))| mj != mi && Self::inside(l, h, &s));
+                    if covered {
                         continue;
                     }
-                    let mut del = [0.0; 3];
-                    del[d] = if side == 0 { delta } else { -delta };
-                    if !single {
-                        let s = [x[0] - del[0], x[1] - del[1], x[2] - del[2]];
-                        let covered = self
-                            .members
-                            .iter()
-                            .enumerate()
-                            .any(|(mj, (l, h, _))| mj != mi && Self::inside(l, h, &s));
-                        if covered {
-                            continue;
-                        }
-                    }
-                    if n < out.len() {
-                        out[n] = Contact {
-                            r: delta,
-                            del,
-                            radius: 0.0,
-                            iwall: off + 2 * d + side,
-                        };
-                    }
-                    n += 1;
                 }
+                if n < out.len() {
+                    out[n] = Contact {
+                        r: delta,
+                        del,
+                        radius: 0.0,
+                        iwall: off + k,
+                    };
+                }
+                n += 1;
             }
         }
-        Some(n)
+        any.then_some(n)
     }
 }
 
@@ -187,8 +240,6 @@ pub struct WallGranRegion {
     blocks: Option<Blocks>,
 }
 
-/// Atoms per task: fixed, so results do not depend on the thread count.
-const ATOMS_PER_CHUNK: usize = 2048;
 /// Contacts per batch of the vectorised kernel.
 const BATCH: usize = 64;
 
@@ -229,10 +280,15 @@ impl Batch {
     }
 }
 
-/// `FixWallGran::hertz_history` over a batch, branch-free so it vectorises; every lane
-/// does the IEEE operations of LAMMPS's scalar code, in its order.
+/// `FixWallGran::hertz_history` over a batch, branch-free so it vectorises;
+/// every lane does the IEEE operations of LAMMPS's scalar code, in its
+/// order. With `AXIS` every contact is with a flat face normal to an axis
+/// (block regions): `del` then has one non-zero component, so the two
+/// vanishing `del_k * vnnr / rsq` are `del_k * vnnr` exactly and the
+/// curved-surface factor is never needed; `sqrt(r * r)` is `r` exactly in
+/// binary floating point.
 #[inline(never)]
-fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
+fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
     p: &GranHertzHistory,
     b: &mut Batch,
     dt: f64,
@@ -241,14 +297,22 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
     for k in 0..b.n {
         let (dx, dy, dz) = (b.del[0][k], b.del[1][k], b.del[2][k]);
         let rsq = b.r[k] * b.r[k];
-        let r = rsq.sqrt();
+        let r = if AXIS { b.r[k] } else { rsq.sqrt() };
         let rinv = 1.0 / r;
         let rsqinv = 1.0 / rsq;
         let (vr1, vr2, vr3) = (b.v[0][k], b.v[1][k], b.v[2][k]);
         let vnnr = vr1 * dx + vr2 * dy + vr3 * dz;
-        let vt1 = vr1 - dx * vnnr / rsq;
-        let vt2 = vr2 - dy * vnnr / rsq;
-        let vt3 = vr3 - dz * vnnr / rsq;
+        let (vt1, vt2, vt3) = if AXIS {
+            let dn = (dx + dy + dz) * vnnr / rsq;
+            let vn = |d: f64| if d == 0.0 { d * vnnr } else { dn };
+            (vr1 - vn(dx), vr2 - vn(dy), vr3 - vn(dz))
+        } else {
+            (
+                vr1 - dx * vnnr / rsq,
+                vr2 - dy * vnnr / rsq,
+                vr3 - dz * vnnr / rsq,
+            )
+        };
         let radius = b.radius[k];
         let wr1 = radius * b.w[0][k] * rinv;
         let wr2 = radius * b.w[1][k] * rinv;
@@ -256,10 +320,18 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
         let meff = b.meff[k];
         let damp = meff * gamman * vnnr * rsqinv;
         let mut ccel = kn * (radius - r) * rinv - damp;
-        let crad = b.crad[k];
         let flat = ((radius - r) * radius).sqrt();
-        let curved = ((radius - r) * radius * crad / (crad + radius)).sqrt();
-        let polyhertz = if crad == 0.0 { flat } else { curved };
+        let polyhertz = if AXIS {
+            flat
+        } else {
+            let crad = b.crad[k];
+            let curved = ((radius - r) * radius * crad / (crad + radius)).sqrt();
+            if crad == 0.0 {
+                flat
+            } else {
+                curved
+            }
+        };
         ccel *= polyhertz;
         let (h, f, tor) = tangential::<UPDATE, LIMIT>(
             p,
@@ -281,6 +353,38 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
             b.tor[d][k] = tor[d];
         }
     }
+}
+
+type Kernel = fn(&GranHertzHistory, &mut Batch, f64);
+
+fn kernel_for(update: bool, limit: bool, axis: bool) -> Kernel {
+    match (update, limit, axis) {
+        (true, false, true) => batch_kernel::<true, false, true>,
+        (false, false, true) => batch_kernel::<false, false, true>,
+        (true, true, true) => batch_kernel::<true, true, true>,
+        (false, true, true) => batch_kernel::<false, true, true>,
+        (true, false, false) => batch_kernel::<true, false, false>,
+        (false, false, false) => batch_kernel::<false, false, false>,
+        (true, true, false) => batch_kernel::<true, true, false>,
+        (false, true, false) => batch_kernel::<false, true, false>,
+    }
+}
+
+/// The atoms of one chunk, as the wall reads them.
+pub struct AtomsChunk<'a> {
+    pub x: &'a [[f64; 3]],
+    pub v: &'a [[f64; 3]],
+    pub omega: &'a [[f64; 3]],
+    pub radius: &'a [f64],
+    pub rmass: &'a [f64],
+}
+
+/// What the wall needs besides its history, borrowed apart from it.
+pub struct WallParams<'a> {
+    model: &'a GranHertzHistory,
+    region: &'a Region,
+    blocks: &'a Option<Blocks>,
+    tmax: usize,
 }
 
 impl WallGranRegion {
@@ -308,143 +412,17 @@ impl WallGranRegion {
         })
     }
 
-    /// Add wall forces and torques. `update` is false during run setup.
-    #[allow(clippy::too_many_arguments)]
-    pub fn post_force(
-        &mut self,
-        x: &[[f64; 3]],
-        v: &[[f64; 3]],
-        omega: &[[f64; 3]],
-        radius: &[f64],
-        rmass: &[f64],
-        f: &mut [[f64; 3]],
-        torque: &mut [[f64; 3]],
-        dt: f64,
-        update: bool,
-    ) -> Result<(), String> {
-        let (region, blocks, model, tmax) = (&self.region, &self.blocks, &self.model, self.tmax);
-        let kernel = match (update, model.limit_damping) {
-            (true, false) => batch_kernel::<true, false>,
-            (false, false) => batch_kernel::<false, false>,
-            (true, true) => batch_kernel::<true, true>,
-            (false, true) => batch_kernel::<false, true>,
-        };
-        let h = &mut self.history;
-        let too_many = std::sync::atomic::AtomicBool::new(false);
-        let c = ATOMS_PER_CHUNK;
-        f.par_chunks_mut(c)
-            .zip(torque.par_chunks_mut(c))
-            .zip(h.ncontact.par_chunks_mut(c))
-            .zip(h.walls.par_chunks_mut(c * tmax))
-            .zip(h.shear.par_chunks_mut(c * tmax))
-            .zip(h.inside.par_chunks_mut(c))
-            .zip(h.exit.par_chunks_mut(c))
-            .enumerate()
-            .for_each(
-                |(chunk, ((((((fc, tc), ncs), walls), shear), inside), exit))| {
-                    let a0 = chunk * c;
-                    let mut b = Batch::new();
-                    let mut contacts = [Contact::default(); MAX_SLOTS * 2];
-                    let mut generic = Vec::new();
-                    let flush = |b: &mut Batch,
-                                 fc: &mut [[f64; 3]],
-                                 tc: &mut [[f64; 3]],
-                                 shear: &mut [[f64; 3]]| {
-                        kernel(model, b, dt);
-                        for k in 0..b.n {
-                            let i = b.atom[k] as usize;
-                            for d in 0..3 {
-                                fc[i][d] += b.f[d][k];
-                            }
-                            let rad = b.radius[k];
-                            for d in 0..3 {
-                                tc[i][d] -= rad * b.tor[d][k];
-                            }
-                            shear[b.slot[k] as usize] = [b.h[0][k], b.h[1][k], b.h[2][k]];
-                        }
-                        b.n = 0;
-                    };
-                    for li in 0..fc.len() {
-                        let i = a0 + li;
-                        let nc = match blocks {
-                            Some(bl) => match bl.contacts(&x[i], radius[i], &mut contacts) {
-                                None => {
-                                    if inside[li] {
-                                        inside[li] = false;
-                                        exit[li] = bl.exit_kind(&x[i]);
-                                    }
-                                    continue;
-                                }
-                                Some(nc) => {
-                                    inside[li] = true;
-                                    nc
-                                }
-                            },
-                            None => {
-                                if !region.matches(&x[i], false) {
-                                    continue;
-                                }
-                                generic.clear();
-                                let nc = region.surface(&x[i], radius[i], false, &mut generic);
-                                for (k, g) in generic.iter().enumerate().take(contacts.len()) {
-                                    contacts[k] = *g;
-                                }
-                                nc
-                            }
-                        };
-                        if nc > tmax {
-                            too_many.store(true, std::sync::atomic::Ordering::Relaxed);
-                            continue;
-                        }
-                        if nc == 0 {
-                            ncs[li] = 0;
-                            continue;
-                        }
-                        let cs = &contacts[..nc];
-                        let hw = &mut walls[li * tmax..(li + 1) * tmax];
-                        let hs = &mut shear[li * tmax..(li + 1) * tmax];
-                        let mut c2r = [0usize; MAX_SLOTS];
-                        if nc == 1 {
-                            let iwall = cs[0].iwall as u8;
-                            if ncs[li] == 0 {
-                                ncs[li] = 1;
-                                hw[0] = iwall;
-                                hs[0] = [0.0; 3];
-                            } else if ncs[li] > 1 || iwall != hw[0] {
-                                update_contacts(&mut ncs[li], hw, hs, cs, &mut c2r);
-                            }
-                        } else {
-                            update_contacts(&mut ncs[li], hw, hs, cs, &mut c2r);
-                        }
-                        if b.n + nc > BATCH {
-                            flush(&mut b, fc, tc, shear);
-                        }
-                        for (ic, ct) in cs.iter().enumerate() {
-                            // LAMMPS indexes history by c2r[contact], so do we.
-                            let slot = li * tmax + c2r[ic];
-                            let k = b.n;
-                            b.atom[k] = li as u32;
-                            b.slot[k] = slot as u32;
-                            for d in 0..3 {
-                                b.del[d][k] = ct.del[d];
-                                b.v[d][k] = v[i][d];
-                                b.w[d][k] = omega[i][d];
-                                b.h[d][k] = shear[slot][d];
-                            }
-                            b.r[k] = ct.r;
-                            b.crad[k] = ct.radius;
-                            b.radius[k] = radius[i];
-                            b.meff[k] = rmass[i];
-                            b.n += 1;
-                        }
-                    }
-                    flush(&mut b, fc, tc, shear);
-                },
-            );
-        if too_many.into_inner() {
-            return Err("Too many wall/gran/region contacts for one particle".into());
-        }
-        Ok(())
+    /// The parameters and the history, borrowed separately.
+    pub fn parts(&mut self) -> (WallParams<'_>, &mut WallHistory) {
+        (
+            WallParams {
+                model: &self.model,
+                region: &self.region,
+                blocks: &self.blocks,
+                tmax: self.tmax,
+            },
+            &mut self.history,
+        )
     }
 
     /// Reorder per-atom history with the atoms (new k = old order[k]).
@@ -454,8 +432,11 @@ impl WallGranRegion {
         let mut n = WallHistory::new(t, order.len());
         for (k, &o) in order.iter().enumerate() {
             n.ncontact[k] = h.ncontact[o];
-            n.walls[k * t..(k + 1) * t].copy_from_slice(&h.walls[o * t..(o + 1) * t]);
-            n.shear[k * t..(k + 1) * t].copy_from_slice(&h.shear[o * t..(o + 1) * t]);
+            for s in 0..t {
+                let (to, from) = (n.at(k, s), h.at(o, s));
+                n.walls[to] = h.walls[from];
+                n.shear[to] = h.shear[from];
+            }
             n.exit[k] = h.exit[o];
             n.inside[k] = h.inside[o];
         }
@@ -463,14 +444,162 @@ impl WallGranRegion {
     }
 
     /// Atoms created since the fix was defined start with no wall contacts.
+    /// (A slot's place depends only on the atom index, so this only extends.)
     pub fn grow(&mut self, n: usize) {
-        let t = self.tmax;
         let h = &mut self.history;
         h.ncontact.resize(n, 0);
-        h.walls.resize(n * t, 0);
-        h.shear.resize(n * t, [0.0; 3]);
         h.exit.resize(n, 0);
         h.inside.resize(n, false);
+        let padded = n.div_ceil(CHUNK) * CHUNK * self.tmax;
+        h.walls.resize(padded, 0);
+        h.shear.resize(padded, [0.0; 3]);
+    }
+}
+
+impl WallParams<'_> {
+    /// Add wall forces and torques to one chunk of atoms (`fc`, `tc`), in
+    /// atom and contact order. `update` is false during run setup. Returns
+    /// false when an atom has more contacts than the region allows.
+    #[allow(clippy::too_many_arguments)]
+    pub fn post_force_chunk(
+        &self,
+        a: AtomsChunk,
+        h: WallChunk,
+        fc: &mut [[f64; 3]],
+        tc: &mut [[f64; 3]],
+        dt: f64,
+        update: bool,
+    ) -> bool {
+        let (region, blocks, model, tmax) = (self.region, self.blocks, self.model, self.tmax);
+        let kernel = kernel_for(update, model.limit_damping, blocks.is_some());
+        let WallChunk {
+            ncontact: ncs,
+            walls,
+            shear,
+            inside,
+            exit,
+        } = h;
+        let mut ok = true;
+        let mut b = Batch::new();
+        let mut contacts = [Contact::default(); MAX_SLOTS * 2];
+        let mut generic = Vec::new();
+        let flush =
+            |b: &mut Batch, fc: &mut [[f64; 3]], tc: &mut [[f64; 3]], shear: &mut [[f64; 3]]| {
+                kernel(model, b, dt);
+                for k in 0..b.n {
+                    let i = b.atom[k] as usize;
+                    for d in 0..3 {
+                        fc[i][d] += b.f[d][k];
+                    }
+                    let rad = b.radius[k];
+                    for d in 0..3 {
+                        tc[i][d] -= rad * b.tor[d][k];
+                    }
+                    shear[b.slot[k] as usize] = [b.h[0][k], b.h[1][k], b.h[2][k]];
+                }
+                b.n = 0;
+            };
+        for li in 0..fc.len() {
+            let xi = &a.x[li];
+            let nc = match blocks {
+                Some(bl) => match bl.contacts(xi, a.radius[li], &mut contacts) {
+                    None => {
+                        if inside[li] {
+                            inside[li] = false;
+                            exit[li] = bl.exit_kind(xi);
+                        }
+                        continue;
+                    }
+                    Some(nc) => {
+                        inside[li] = true;
+                        nc
+                    }
+                },
+                None => {
+                    if !region.matches(xi, false) {
+                        continue;
+                    }
+                    generic.clear();
+                    let nc = region.surface(xi, a.radius[li], false, &mut generic);
+                    for (k, g) in generic.iter().enumerate().take(contacts.len()) {
+                        contacts[k] = *g;
+                    }
+                    nc
+                }
+            };
+            if nc > tmax {
+                ok = false;
+                continue;
+            }
+            if nc == 0 {
+                ncs[li] = 0;
+                continue;
+            }
+            let cs = &contacts[..nc];
+            let mut slots = Slots {
+                walls: &mut *walls,
+                shear: &mut *shear,
+                li,
+            };
+            let mut c2r = [0usize; MAX_SLOTS];
+            if nc == 1 {
+                let iwall = cs[0].iwall as u8;
+                if ncs[li] == 0 {
+                    ncs[li] = 1;
+                    slots.set(0, iwall, [0.0; 3]);
+                } else if ncs[li] > 1 || iwall != slots.wall(0) {
+                    update_contacts(&mut ncs[li], &mut slots, cs, &mut c2r);
+                }
+            } else {
+                update_contacts(&mut ncs[li], &mut slots, cs, &mut c2r);
+            }
+            if b.n + nc > BATCH {
+                flush(&mut b, fc, tc, shear);
+            }
+            let (v, w) = (a.v[li], a.omega[li]);
+            for (ic, ct) in cs.iter().enumerate() {
+                // LAMMPS indexes history by c2r[contact], so do we.
+                let slot = c2r[ic] * CHUNK + li;
+                let k = b.n;
+                b.atom[k] = li as u32;
+                b.slot[k] = slot as u32;
+                for d in 0..3 {
+                    b.del[d][k] = ct.del[d];
+                    b.v[d][k] = v[d];
+                    b.w[d][k] = w[d];
+                    b.h[d][k] = shear[slot][d];
+                }
+                b.r[k] = ct.r;
+                b.crad[k] = ct.radius;
+                b.radius[k] = a.radius[li];
+                b.meff[k] = a.rmass[li];
+                b.n += 1;
+            }
+        }
+        flush(&mut b, fc, tc, shear);
+        ok
+    }
+}
+
+/// One atom's history slots inside its chunk's slot-major arrays.
+struct Slots<'a> {
+    walls: &'a mut [u8],
+    shear: &'a mut [[f64; 3]],
+    li: usize,
+}
+
+impl Slots<'_> {
+    fn wall(&self, k: usize) -> u8 {
+        self.walls[k * CHUNK + self.li]
+    }
+    fn set(&mut self, k: usize, wall: u8, shear: [f64; 3]) {
+        self.walls[k * CHUNK + self.li] = wall;
+        self.shear[k * CHUNK + self.li] = shear;
+    }
+    fn copy(&mut self, to: usize, from: usize) {
+        let (t, f) = (to * CHUNK + self.li, from * CHUNK + self.li);
+        self.walls[t] = self.walls[f];
+        self.shear[t] = self.shear[f];
     }
 }
 
@@ -479,18 +608,16 @@ impl WallGranRegion {
 /// walls, and record in `c2r` the slot/contact correspondence.
 fn update_contacts(
     ncontact: &mut u8,
-    walls: &mut [u8],
-    shear: &mut [[f64; 3]],
+    slots: &mut Slots,
     contacts: &[Contact],
     c2r: &mut [usize; MAX_SLOTS],
 ) {
     let mut iold = 0;
     while iold < *ncontact as usize {
-        let keep = contacts.iter().any(|c| c.iwall as u8 == walls[iold]);
+        let keep = contacts.iter().any(|c| c.iwall as u8 == slots.wall(iold));
         if !keep {
             let ilast = *ncontact as usize - 1;
-            shear[iold] = shear[ilast];
-            walls[iold] = walls[ilast];
+            slots.copy(iold, ilast);
             *ncontact -= 1;
         } else {
             iold += 1;
@@ -499,13 +626,12 @@ fn update_contacts(
     let nold = *ncontact as usize;
     for (inew, c) in contacts.iter().enumerate() {
         let iwall = c.iwall as u8;
-        match (0..nold).find(|&m| walls[m] == iwall) {
+        match (0..nold).find(|&m| slots.wall(m) == iwall) {
             Some(m) => c2r[m] = inew,
             None => {
                 let iadd = *ncontact as usize;
                 c2r[iadd] = inew;
-                shear[iadd] = [0.0; 3];
-                walls[iadd] = iwall;
+                slots.set(iadd, iwall, [0.0; 3]);
                 *ncontact += 1;
             }
         }
@@ -525,7 +651,7 @@ mod tests {
         b.r[0] = 0.45;
         b.radius[0] = 0.5;
         b.meff[0] = 1.0;
-        batch_kernel::<true, false>(&p, &mut b, 1e-4);
+        batch_kernel::<true, false, false>(&p, &mut b, 1e-4);
         // F = kn * delta * sqrt(delta * R) for a flat wall.
         let delta: f64 = 0.05;
         let expect = 1.0e4 * delta * (delta * 0.5).sqrt();
@@ -549,7 +675,7 @@ mod tests {
         b.meff[0] = 0.52;
         b.w[1][0] = 2.0;
         for _ in 0..100 {
-            batch_kernel::<true, false>(&p, &mut b, 1e-4);
+            batch_kernel::<true, false, false>(&p, &mut b, 1e-4);
         }
         let fnormal = b.f[2][0];
         let ft = b.f[0][0].hypot(b.f[1][0]);
@@ -564,9 +690,13 @@ mod tests {
 
     #[test]
     fn slot_bookkeeping_like_lammps() {
+        // Atom 5 of a chunk, with three slots stored CHUNK apart.
+        let li = 5;
+        let mut walls = vec![0u8; 3 * CHUNK];
+        let mut shear = vec![[0.0; 3]; 3 * CHUNK];
+        walls[li] = 4;
+        shear[li] = [1.0, 2.0, 3.0];
         let mut nc = 1u8;
-        let mut walls = [4u8, 0, 0];
-        let mut shear = [[1.0, 2.0, 3.0], [0.0; 3], [0.0; 3]];
         let cs = [
             Contact {
                 r: 0.4,
@@ -582,13 +712,95 @@ mod tests {
             },
         ];
         let mut c2r = [0; MAX_SLOTS];
-        update_contacts(&mut nc, &mut walls, &mut shear, &cs, &mut c2r);
+        let mut slots = Slots {
+            walls: &mut walls,
+            shear: &mut shear,
+            li,
+        };
+        update_contacts(&mut nc, &mut slots, &cs, &mut c2r);
         assert_eq!(nc, 2);
-        assert_eq!(&walls[..2], &[4, 0]);
+        assert_eq!((walls[li], walls[CHUNK + li]), (4, 0));
         // Contact 0 (wall 0) uses slot c2r[0] = 1, contact 1 (wall 4) slot 0.
         assert_eq!(c2r[0], 1);
         assert_eq!(c2r[1], 0);
-        assert_eq!(shear[0], [1.0, 2.0, 3.0]);
-        assert_eq!(shear[1], [0.0; 3]);
+        assert_eq!(shear[li], [1.0, 2.0, 3.0]);
+        assert_eq!(shear[CHUNK + li], [0.0; 3]);
+        // Neighbouring atoms' slots are untouched.
+        assert_eq!(walls[li + 1], 0);
+    }
+
+    #[test]
+    fn axis_kernel_is_bitwise_the_general_one() {
+        let p = GranHertzHistory::new(
+            7259.25925925926,
+            None,
+            19.0984514538869,
+            None,
+            0.5,
+            1,
+            false,
+        )
+        .unwrap();
+        let mut seed = 987654321u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let (mut a, mut g) = (Batch::new(), Batch::new());
+        for k in 0..BATCH {
+            let axis = k % 3;
+            let r = 0.5 - 0.2 * (rnd() + 0.5);
+            for b in [&mut *a, &mut *g] {
+                b.del[axis][k] = if k % 2 == 0 { r } else { -r };
+                b.r[k] = r;
+                b.radius[k] = 0.5;
+                b.meff[k] = 0.52;
+            }
+            let (v, w, h) = (
+                [rnd(), rnd(), if k % 5 == 0 { 0.0 } else { rnd() }],
+                [rnd(), 3.0 * rnd(), rnd()],
+                [0.01 * rnd(), 0.01 * rnd(), 0.0],
+            );
+            for b in [&mut *a, &mut *g] {
+                for d in 0..3 {
+                    b.v[d][k] = v[d];
+                    b.w[d][k] = w[d];
+                    b.h[d][k] = if d == axis { 0.0 } else { h[d] };
+                }
+            }
+        }
+        a.n = BATCH;
+        g.n = BATCH;
+        for _ in 0..3 {
+            batch_kernel::<true, false, true>(&p, &mut a, 1e-4);
+            batch_kernel::<true, false, false>(&p, &mut g, 1e-4);
+        }
+        for k in 0..BATCH {
+            for d in 0..3 {
+                assert_eq!(a.f[d][k].to_bits(), g.f[d][k].to_bits(), "force {k} {d}");
+                assert_eq!(
+                    a.tor[d][k].to_bits(),
+                    g.tor[d][k].to_bits(),
+                    "torque {k} {d}"
+                );
+                assert_eq!(a.h[d][k].to_bits(), g.h[d][k].to_bits(), "history {k} {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn square_root_of_a_square_is_exact() {
+        // What the axis kernel relies on, over many magnitudes.
+        let mut seed = 42u64;
+        for _ in 0..1_000_000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let m = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            let r = m * 2f64.powi((seed % 60) as i32 - 30);
+            assert_eq!((r * r).sqrt().to_bits(), r.to_bits(), "{r:e}");
+        }
     }
 }

@@ -357,10 +357,7 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
     }
 }
 
-/// Atoms per task of the force loop. Fixed (not derived from the thread
-/// count), so the order of every force sum is the same on any number of
-/// threads.
-const ATOMS_PER_CHUNK: usize = 2048;
+use crate::engine::CHUNK as ATOMS_PER_CHUNK;
 
 /// Overlap (in units of the smaller radius) beyond which an approaching
 /// pair is taken to be passing through: the Hertz model no longer holds.
@@ -546,15 +543,43 @@ fn chunk_forces(
     res
 }
 
-/// Pair forces for the whole neighbor list, written into `f` and `torque`
-/// (which need no clearing), plus gravity `m g` when given. Returns the
-/// pair virial (sum of del . f), for pressure, and the first pair found
-/// passing through each other, if any.
-///
-/// Atoms are processed in fixed chunks in parallel; overlapping pairs are
-/// gathered into batches for the vectorised kernel. Forces are summed per
-/// atom in a fixed order, so the result does not depend on the number of
-/// threads.
+/// The result of the pair sweep: j-side shares that belong to atoms of
+/// later chunks (still to be added), the pair virial (sum of del . f, for
+/// pressure) and the first pair found passing through each other, if any.
+pub struct PairPass {
+    cross: Vec<Vec<Cross>>,
+    pub virial: f64,
+    pub deep: Option<DeepContact>,
+}
+
+impl PairPass {
+    /// Add the deferred shares of chunk `c` (atoms from `c * CHUNK`), in
+    /// chunk and pair order. After this the chunk's pair forces are complete.
+    pub fn finish_chunk(&self, c: usize, fc: &mut [[f64; 3]], tc: &mut [[f64; 3]], rad: &[f64]) {
+        let a0 = c * ATOMS_PER_CHUNK;
+        let a1 = a0 + fc.len();
+        for src in &self.cross[..c.min(self.cross.len())] {
+            for x in src {
+                let j = x.j as usize;
+                if (a0..a1).contains(&j) {
+                    for d in 0..3 {
+                        fc[j - a0][d] -= x.pf.f[d];
+                    }
+                    for d in 0..3 {
+                        tc[j - a0][d] -= rad[j] * x.pf.tor[d];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Pair forces of the whole neighbor list, written into `f` and `torque`
+/// (which need no clearing) except for the shares [`PairPass::finish_chunk`]
+/// adds later. Atoms are processed in fixed chunks in parallel; overlapping
+/// pairs are gathered into batches for the vectorised kernel. Forces are
+/// summed per atom in a fixed order, so the result does not depend on the
+/// number of threads.
 #[allow(clippy::too_many_arguments)]
 pub fn compute(
     p: &GranHertzHistory,
@@ -565,8 +590,7 @@ pub fn compute(
     update: bool,
     f: &mut [[f64; 3]],
     torque: &mut [[f64; 3]],
-    gravity: Option<[f64; 3]>,
-) -> (f64, Option<DeepContact>) {
+) -> PairPass {
     use crate::engine::neighbor::shift_of;
     use rayon::prelude::*;
     let mut shifts = [[0.0f64; 3]; 27];
@@ -616,42 +640,11 @@ pub fn compute(
         .into_par_iter()
         .map(|c| chunk_forces(p, kernel, dt, atoms, lists, subs, &shifts, c))
         .collect();
-    let virial: f64 = results.iter().map(|r| r.virial).sum();
-    let deep = results.iter().find_map(|r| r.deep);
-    let cross: Vec<Vec<Cross>> = results.into_iter().map(|r| r.cross).collect();
-    // Shares for later chunks, in chunk and pair order; then gravity m g
-    // when it is the first post-force fix.
-    let rad = &atoms.radius;
-    let m = &atoms.rmass;
-    f.par_chunks_mut(ATOMS_PER_CHUNK)
-        .zip(torque.par_chunks_mut(ATOMS_PER_CHUNK))
-        .enumerate()
-        .for_each(|(c, (fc, tc))| {
-            let a0 = c * ATOMS_PER_CHUNK;
-            let a1 = a0 + fc.len();
-            for src in &cross[..c] {
-                for x in src {
-                    let j = x.j as usize;
-                    if (a0..a1).contains(&j) {
-                        for d in 0..3 {
-                            fc[j - a0][d] -= x.pf.f[d];
-                        }
-                        for d in 0..3 {
-                            tc[j - a0][d] -= rad[j] * x.pf.tor[d];
-                        }
-                    }
-                }
-            }
-            for (k, fa) in fc.iter_mut().enumerate() {
-                let a = a0 + k;
-                if let Some(g) = gravity {
-                    for d in 0..3 {
-                        fa[d] += m[a] * g[d];
-                    }
-                }
-            }
-        });
-    (virial, deep)
+    PairPass {
+        virial: results.iter().map(|r| r.virial).sum(),
+        deep: results.iter().find_map(|r| r.deep),
+        cross: results.into_iter().map(|r| r.cross).collect(),
+    }
 }
 
 #[cfg(test)]
