@@ -53,19 +53,16 @@ pub struct PairList {
     pub touch: Vec<bool>,
     /// Pairs of atom a as i: `i_start[a]..i_start[a+1]`.
     pub i_start: Vec<u32>,
-    /// Pairs of atom a as j: `j_pairs[j_start[a]..j_start[a+1]]`.
-    pub j_start: Vec<u32>,
-    pub j_pairs: Vec<u32>,
     /// Contact candidates: the pairs within `radsum + delta` when last
     /// filtered (`sub_x`); no other listed pair can touch until an atom has
-    /// moved `delta / 2`. Indices into the arrays above, by atom as i ...
+    /// moved `delta / 2`. Indices into the arrays above, by atom as i.
     pub sub_i_start: Vec<u32>,
     pub sub: Vec<u32>,
-    /// ... and by atom as j.
-    pub sub_j_start: Vec<u32>,
-    pub sub_j_pairs: Vec<u32>,
     pub sub_x: Vec<[f64; 3]>,
     pub delta: f64,
+    /// (radius, mass) when every atom has the same ones, found at the
+    /// build (neither changes during a run), so kernels can use constants.
+    pub uniform: Option<(f64, f64)>,
 }
 
 impl PairList {
@@ -114,23 +111,7 @@ impl PairList {
             }
             self.sub_i_start.push(self.sub.len() as u32);
         }
-        let mut js = vec![0u32; n + 1];
-        for &p in &self.sub {
-            js[self.j[p as usize] as usize + 1] += 1;
-        }
-        for a in 0..n {
-            js[a + 1] += js[a];
-        }
-        let mut fill = js.clone();
-        let mut jp = vec![0u32; self.sub.len()];
-        for &p in &self.sub {
-            let j = self.j[p as usize] as usize;
-            jp[fill[j] as usize] = p;
-            fill[j] += 1;
-        }
-        self.sub_j_start = js;
-        self.sub_j_pairs = jp;
-        self.sub_x = x.clone();
+        self.sub_x.clone_from(x);
         self.delta = delta;
     }
 
@@ -510,29 +491,20 @@ pub fn build(
             }
         })
         .collect();
+    list.uniform = match (rad.first(), atoms.rmass.first()) {
+        (Some(&r0), Some(&m0))
+            if rad.iter().all(|&r| r == r0) && atoms.rmass.iter().all(|&m| m == m0) =>
+        {
+            Some((r0, m0))
+        }
+        _ => None,
+    };
     list.touch = list
         .shear
         .iter()
         .map(|s| s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0)
         .collect();
 
-    // Reverse index: pairs by j, in pair order.
-    let mut js = vec![0u32; n + 1];
-    for &j in &list.j {
-        js[j as usize + 1] += 1;
-    }
-    for a in 0..n {
-        js[a + 1] += js[a];
-    }
-    let mut fillj = js.clone();
-    let mut jp = vec![0u32; np];
-    for p in 0..np {
-        let j = list.j[p] as usize;
-        jp[fillj[j] as usize] = p as u32;
-        fillj[j] += 1;
-    }
-    list.j_start = js;
-    list.j_pairs = jp;
     list
 }
 

@@ -252,7 +252,9 @@ pub(crate) fn tangential<const UPDATE: bool, const LIMIT: bool>(
         s2 += vtr2 * dt;
         s3 += vtr3 * dt;
     }
-    let shrmag = (s1 * s1 + s2 * s2 + s3 * s3).sqrt();
+    // LAMMPS tests `shrmag != 0` with shrmag = sqrt(|s|^2); the square
+    // root is non-zero exactly when its argument is, so it is not taken.
+    let shr2 = s1 * s1 + s2 * s2 + s3 * s3;
     let rsht = (s1 * delx + s2 * dely + s3 * delz) * rsqinv;
     if UPDATE {
         s1 -= rsht * delx;
@@ -266,7 +268,7 @@ pub(crate) fn tangential<const UPDATE: bool, const LIMIT: bool>(
     let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
     let fnn = xmu * (ccel * r).abs();
     let slide = fs > fnn;
-    let rescale = slide && shrmag != 0.0;
+    let rescale = slide && shr2 != 0.0;
     let sc = fnn / fs;
     let d1 = mgt * vtr1 / kt;
     let d2 = mgt * vtr2 / kt;
@@ -295,13 +297,49 @@ pub(crate) fn tangential<const UPDATE: bool, const LIMIT: bool>(
     (sh, f, tor)
 }
 
+/// Radii and masses the batch kernel may take as constants: when every
+/// atom has the same radius and mass, `meff` is one value (the same
+/// IEEE operations give the same double) and, when `radsum` is a power of
+/// two, dividing by it is exactly multiplying by its reciprocal.
+#[derive(Clone, Copy, Debug)]
+struct Uniform {
+    rad: f64,
+    radsum: f64,
+    radsum_inv: f64,
+    meff: f64,
+}
+
+impl Uniform {
+    fn new(r0: f64, m0: f64) -> Uniform {
+        let radsum = r0 + r0;
+        Uniform {
+            rad: r0,
+            radsum,
+            radsum_inv: 1.0 / radsum,
+            meff: m0 * m0 / (m0 + m0),
+        }
+    }
+
+    fn radsum_is_power_of_two(&self) -> bool {
+        let b = self.radsum.to_bits();
+        self.radsum.is_normal() && self.radsum > 0.0 && b & ((1u64 << 52) - 1) == 0
+    }
+}
+
+/// How the kernel gets radii and masses: per pair (`PER_PAIR`), uniform,
+/// or uniform with a power-of-two radius sum.
+const PER_PAIR: u8 = 0;
+const UNIFORM: u8 = 1;
+const UNIFORM_POW2: u8 = 2;
+
 /// The contact formulas of [`contact`] over a batch, written branch-free
 /// (selects instead of ifs) so the compiler vectorises them. Every lane
 /// computes exactly the same IEEE operations as the scalar version, so the
 /// results are bitwise identical to it.
 #[inline(never)]
-fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
+fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
     p: &GranHertzHistory,
+    u: &Uniform,
     b: &mut Batch,
     dt: f64,
 ) {
@@ -312,9 +350,11 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
         let dely = b.del[1][k];
         let delz = b.del[2][k];
         let rsq = b.rsq[k];
-        let radi = b.radi[k];
-        let radj = b.radj[k];
-        let radsum = radi + radj;
+        let (radi, radj, radsum) = if RADII == PER_PAIR {
+            (b.radi[k], b.radj[k], b.radi[k] + b.radj[k])
+        } else {
+            (u.rad, u.rad, u.radsum)
+        };
         let r = rsq.sqrt();
         let rinv = 1.0 / r;
         let rsqinv = 1.0 / rsq;
@@ -328,12 +368,20 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
         let wr1 = (radi * b.wi[0][k] + radj * b.wj[0][k]) * rinv;
         let wr2 = (radi * b.wi[1][k] + radj * b.wj[1][k]) * rinv;
         let wr3 = (radi * b.wi[2][k] + radj * b.wj[2][k]) * rinv;
-        let mi = b.mi[k];
-        let mj = b.mj[k];
-        let meff = mi * mj / (mi + mj);
+        let meff = if RADII == PER_PAIR {
+            let (mi, mj) = (b.mi[k], b.mj[k]);
+            mi * mj / (mi + mj)
+        } else {
+            u.meff
+        };
         let damp = meff * gamman * vnnr * rsqinv;
         let mut ccel = kn * (radsum - r) * rinv - damp;
-        let polyhertz = ((radsum - r) * radi * radj / radsum).sqrt();
+        let t = (radsum - r) * radi * radj;
+        let polyhertz = if RADII == UNIFORM_POW2 {
+            (t * u.radsum_inv).sqrt()
+        } else {
+            (t / radsum).sqrt()
+        };
         ccel *= polyhertz;
         let (sh, f, tor) = tangential::<UPDATE, LIMIT>(
             p,
@@ -354,6 +402,26 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool>(
             b.f[d][k] = f[d];
             b.tor[d][k] = tor[d];
         }
+    }
+}
+
+type Kernel = fn(&GranHertzHistory, &Uniform, &mut Batch, f64);
+
+fn kernel_for(update: bool, limit: bool, radii: u8) -> Kernel {
+    macro_rules! pick {
+        ($r:expr) => {
+            match (update, limit) {
+                (true, false) => batch_kernel::<true, false, { $r }>,
+                (false, false) => batch_kernel::<false, false, { $r }>,
+                (true, true) => batch_kernel::<true, true, { $r }>,
+                (false, true) => batch_kernel::<false, true, { $r }>,
+            }
+        };
+    }
+    match radii {
+        UNIFORM => pick!(UNIFORM),
+        UNIFORM_POW2 => pick!(UNIFORM_POW2),
+        _ => pick!(PER_PAIR),
     }
 }
 
@@ -404,7 +472,7 @@ struct Chunk<'a> {
 #[allow(clippy::too_many_arguments)]
 fn chunk_forces(
     p: &GranHertzHistory,
-    kernel: fn(&GranHertzHistory, &mut Batch, f64),
+    (kernel, uniform): (Kernel, Option<Uniform>),
     dt: f64,
     atoms: &crate::engine::atoms::Atoms,
     list: (&[u32], &[u8], &[u32]),
@@ -429,10 +497,15 @@ fn chunk_forces(
         torque: tsum,
     } = c;
     let base = is[a0] as usize;
-    for k in 0..a1 - a0 {
-        f[k] = [0.0; 3];
-        tsum[k] = [0.0; 3];
-    }
+    f.fill([0.0; 3]);
+    tsum.fill([0.0; 3]);
+    let u = uniform.unwrap_or(Uniform {
+        rad: 0.0,
+        radsum: 0.0,
+        radsum_inv: 0.0,
+        meff: 0.0,
+    });
+    let per_pair = uniform.is_none();
     let mut res = ChunkOut::default();
     let mut b = Batch::new();
     let mut owner = [0u32; BATCH];
@@ -444,52 +517,72 @@ fn chunk_forces(
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
                  res: &mut ChunkOut| {
-        kernel(p, b, dt);
+        kernel(p, &u, b, dt);
+        // Atom i's own sums run in registers: its pairs are consecutive
+        // and nothing else adds to it meanwhile, so the additions are the
+        // same, in the same order, as LAMMPS's `f[i] += ...`.
+        let mut cur = usize::MAX;
+        let (mut fi, mut ti) = ([0.0f64; 3], [0.0f64; 3]);
         for k in 0..b.n {
-            res.virial +=
-                b.del[0][k] * b.f[0][k] + b.del[1][k] * b.f[1][k] + b.del[2][k] * b.f[2][k];
+            let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
+            let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
+            let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
+            res.virial += del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
+            let (ri, rj) = if per_pair {
+                (b.radi[k], b.radj[k])
+            } else {
+                (u.rad, u.rad)
+            };
             // Approaching pairs overlapping by more than MAX_APPROACH_OVERLAP
             // of the smaller radius are passing through each other.
-            let (ri, rj) = (b.radi[k], b.radj[k]);
             let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
-            if res.deep.is_none() && b.rsq[k] < thr * thr {
-                let vnnr =
-                    b.vr[0][k] * b.del[0][k] + b.vr[1][k] * b.del[1][k] + b.vr[2][k] * b.del[2][k];
+            if b.rsq[k] < thr * thr && res.deep.is_none() {
+                let vnnr = b.vr[0][k] * del[0] + b.vr[1][k] * del[1] + b.vr[2][k] * del[2];
                 if vnnr < 0.0 {
-                    let overlap = (ri + rj - b.rsq[k].sqrt()) / ri.min(rj);
                     res.deep = Some(DeepContact {
                         i: owner[k] as usize,
                         j: jof[k] as usize,
-                        overlap,
+                        overlap: (ri + rj - b.rsq[k].sqrt()) / ri.min(rj),
                     });
                 }
             }
-            let q = b.idx[k] as usize;
-            let pf = PairForce {
-                f: [b.f[0][k], b.f[1][k], b.f[2][k]],
-                tor: [b.tor[0][k], b.tor[1][k], b.tor[2][k]],
-            };
+            let i = owner[k] as usize - a0;
+            if i != cur {
+                if cur != usize::MAX {
+                    f[cur] = fi;
+                    tsum[cur] = ti;
+                }
+                cur = i;
+                (fi, ti) = (f[i], tsum[i]);
+            }
             // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
             // then the same for j.
-            let i = owner[k] as usize - a0;
             for d in 0..3 {
-                f[i][d] += pf.f[d];
+                fi[d] += pf[d];
             }
             for d in 0..3 {
-                tsum[i][d] -= b.radi[k] * pf.tor[d];
+                ti[d] -= ri * tor[d];
             }
             let j = jof[k] as usize;
             if j < a1 {
+                let jl = j - a0;
                 for d in 0..3 {
-                    f[j - a0][d] -= pf.f[d];
+                    f[jl][d] -= pf[d];
                 }
                 for d in 0..3 {
-                    tsum[j - a0][d] -= b.radj[k] * pf.tor[d];
+                    tsum[jl][d] -= rj * tor[d];
                 }
             } else {
-                res.cross.push(Cross { j: j as u32, pf });
+                res.cross.push(Cross {
+                    j: j as u32,
+                    pf: PairForce { f: pf, tor },
+                });
             }
-            shear[q] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
+            shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
+        }
+        if cur != usize::MAX {
+            f[cur] = fi;
+            tsum[cur] = ti;
         }
         b.n = 0;
     };
@@ -502,9 +595,10 @@ fn chunk_forces(
             let j = lj[pi] as usize;
             let s = &shifts[ls[pi] as usize];
             // j's image position computed as LAMMPS's ghost atoms are: x_j + shift.
-            let delx = xi[0] - (x[j][0] + s[0]);
-            let dely = xi[1] - (x[j][1] + s[1]);
-            let delz = xi[2] - (x[j][2] + s[2]);
+            let xj = x[j];
+            let delx = xi[0] - (xj[0] + s[0]);
+            let dely = xi[1] - (xj[1] + s[1]);
+            let delz = xi[2] - (xj[2] + s[2]);
             let rsq = delx * delx + dely * dely + delz * delz;
             let radsum = ri + rad[j];
             if rsq >= radsum * radsum {
@@ -523,16 +617,19 @@ fn chunk_forces(
             b.del[1][k] = dely;
             b.del[2][k] = delz;
             b.rsq[k] = rsq;
+            let (vj, wj, sq) = (v[j], w[j], shear[q]);
             for d in 0..3 {
-                b.vr[d][k] = vi[d] - v[j][d];
+                b.vr[d][k] = vi[d] - vj[d];
                 b.wi[d][k] = wi[d];
-                b.wj[d][k] = w[j][d];
-                b.shear[d][k] = shear[q][d];
+                b.wj[d][k] = wj[d];
+                b.shear[d][k] = sq[d];
             }
-            b.radi[k] = ri;
-            b.radj[k] = rad[j];
-            b.mi[k] = mi;
-            b.mj[k] = m[j];
+            if per_pair {
+                b.radi[k] = ri;
+                b.radj[k] = rad[j];
+                b.mi[k] = mi;
+                b.mj[k] = m[j];
+            }
             b.n += 1;
             if b.n == BATCH {
                 flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
@@ -602,12 +699,13 @@ pub fn compute(
             t[2] as f64 * prd[2],
         ];
     }
-    let kernel = match (update, p.limit_damping) {
-        (true, false) => batch_kernel::<true, false>,
-        (false, false) => batch_kernel::<false, false>,
-        (true, true) => batch_kernel::<true, true>,
-        (false, true) => batch_kernel::<false, true>,
+    let uniform = list.uniform.map(|(r0, m0)| Uniform::new(r0, m0));
+    let radii = match uniform {
+        Some(u) if u.radsum_is_power_of_two() => UNIFORM_POW2,
+        Some(_) => UNIFORM,
+        None => PER_PAIR,
     };
+    let kernel = (kernel_for(update, p.limit_damping, radii), uniform);
     let n = atoms.len();
     let is = &list.i_start;
     let mut chunks = Vec::new();
@@ -832,7 +930,7 @@ mod tests {
             b.mj[k] = mj;
         }
         b.n = BATCH;
-        batch_kernel::<true, false>(&p, &mut b, 1e-4);
+        batch_kernel::<true, false, PER_PAIR>(&p, &Uniform::new(0.5, 1.0), &mut b, 1e-4);
         let mut slid = 0;
         for (k, c) in cases.iter().enumerate() {
             let (del, vi, vj, wi, wj, mut sh, ri, rj, mi, mj) = *c;
@@ -857,5 +955,72 @@ mod tests {
             }
         }
         let _ = slid;
+    }
+
+    #[test]
+    fn uniform_kernels_are_bitwise_the_scalar_formulas() {
+        // Same radius and mass everywhere: radsum 1.0 (a power of two, the
+        // division becomes a product) and 1.2 (it stays a division).
+        let p = GranHertzHistory::new(
+            7259.25925925926,
+            None,
+            19.0984514538869,
+            None,
+            0.5,
+            1,
+            false,
+        )
+        .unwrap();
+        for (r0, m0, radii) in [(0.5, 0.5236, UNIFORM_POW2), (0.6, 0.9, UNIFORM)] {
+            let u = Uniform::new(r0, m0);
+            assert_eq!(u.radsum_is_power_of_two(), radii == UNIFORM_POW2);
+            let mut b = Batch::new();
+            let mut seed = 777u64;
+            let mut rnd = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+            };
+            let mut cases = Vec::new();
+            for k in 0..BATCH {
+                let del = [2.0 * r0 * (0.85 + 0.2 * rnd()), 0.3 * rnd(), 0.3 * rnd()];
+                let (vi, vj) = ([rnd(), 3.0 * rnd(), rnd()], [rnd(), rnd(), 2.0 * rnd()]);
+                let (wi, wj) = ([rnd(), 5.0 * rnd(), rnd()], [rnd(), rnd(), rnd()]);
+                let sh = [0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()];
+                cases.push((del, vi, vj, wi, wj, sh));
+                for d in 0..3 {
+                    b.del[d][k] = del[d];
+                    b.vr[d][k] = vi[d] - vj[d];
+                    b.wi[d][k] = wi[d];
+                    b.wj[d][k] = wj[d];
+                    b.shear[d][k] = sh[d];
+                }
+                b.rsq[k] = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+            }
+            b.n = BATCH;
+            kernel_for(true, false, radii)(&p, &u, &mut b, 1e-4);
+            for (k, &(del, vi, vj, wi, wj, mut sh)) in cases.iter().enumerate() {
+                let pf = contact(&p, del, vi, vj, wi, wj, r0, r0, m0, m0, &mut sh, 1e-4, true)
+                    .expect("overlapping");
+                for d in 0..3 {
+                    assert_eq!(
+                        pf.f[d].to_bits(),
+                        b.f[d][k].to_bits(),
+                        "r0 {r0} pair {k} force {d}"
+                    );
+                    assert_eq!(
+                        pf.tor[d].to_bits(),
+                        b.tor[d][k].to_bits(),
+                        "r0 {r0} pair {k} torque {d}"
+                    );
+                    assert_eq!(
+                        sh[d].to_bits(),
+                        b.shear[d][k].to_bits(),
+                        "r0 {r0} pair {k} shear {d}"
+                    );
+                }
+            }
+        }
     }
 }
