@@ -971,7 +971,7 @@ mod tests {
             false,
         )
         .unwrap();
-        for (r0, m0, radii) in [(0.5, 0.5236, UNIFORM_POW2), (0.6, 0.9, UNIFORM)] {
+        for (r0, m0, radii) in [(0.5, 0.52, UNIFORM_POW2), (0.6, 0.9, UNIFORM)] {
             let u = Uniform::new(r0, m0);
             assert_eq!(u.radsum_is_power_of_two(), radii == UNIFORM_POW2);
             let mut b = Batch::new();
