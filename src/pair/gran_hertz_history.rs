@@ -600,15 +600,18 @@ fn chunk_forces(
             let dely = xi[1] - (xj[1] + s[1]);
             let delz = xi[2] - (xj[2] + s[2]);
             let rsq = delx * delx + dely * dely + delz * delz;
-            let radsum = ri + rad[j];
-            if rsq >= radsum * radsum {
-                if touch[q] {
-                    touch[q] = false;
-                    shear[q] = [0.0; 3];
-                }
-                continue;
-            }
-            touch[q] = true;
+            let rj = rad[j];
+            let radsum = ri + rj;
+            // Branch-free: about a third of the candidates do not touch, in
+            // no predictable pattern. Every candidate is written to the
+            // next batch slot; only touching ones advance the count. A pair
+            // that stopped touching loses its history, as in LAMMPS.
+            let touching = rsq < radsum * radsum;
+            let sq = shear[q];
+            let was = touch[q];
+            touch[q] = touching;
+            let cleared = !touching && was;
+            shear[q] = if cleared { [0.0; 3] } else { sq };
             let k = b.n;
             b.idx[k] = q as u32;
             owner[k] = i as u32;
@@ -617,7 +620,7 @@ fn chunk_forces(
             b.del[1][k] = dely;
             b.del[2][k] = delz;
             b.rsq[k] = rsq;
-            let (vj, wj, sq) = (v[j], w[j], shear[q]);
+            let (vj, wj) = (v[j], w[j]);
             for d in 0..3 {
                 b.vr[d][k] = vi[d] - vj[d];
                 b.wi[d][k] = wi[d];
@@ -626,11 +629,11 @@ fn chunk_forces(
             }
             if per_pair {
                 b.radi[k] = ri;
-                b.radj[k] = rad[j];
+                b.radj[k] = rj;
                 b.mi[k] = mi;
                 b.mj[k] = m[j];
             }
-            b.n += 1;
+            b.n += touching as usize;
             if b.n == BATCH {
                 flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
             }
