@@ -413,7 +413,8 @@ pub fn build(
                                     let bj = lbin[q as usize];
                                     let bi = lbin[i];
                                     let r = lb.rank_of(bi, bj);
-                                    out.push((r, q, k as u32, code));
+                                    // One integer key: stencil rank, then point index.
+                                    out.push(((r as u64) << 32) | q as u64);
                                 }
                             }
                         }
@@ -421,7 +422,10 @@ pub fn build(
                 }
                 // LAMMPS's order: stencil bin, then index (owned atoms before images).
                 out.sort_unstable();
-                nbrs.extend(out.iter().map(|&(_, _, k, code)| (k, code)));
+                nbrs.extend(out.iter().map(|&key| {
+                    let (_, k, code) = pts[(key & 0xffff_ffff) as usize];
+                    (k, code)
+                }));
                 counts.push(out.len() as u32);
             }
             (nbrs, counts)

@@ -159,6 +159,35 @@ impl Blocks {
 
     /// `Region::match` then `Region::surface`, as the block and union
     /// styles compute them; None when the point is outside the region.
+    /// The common case of a one-block region: the point is inside and
+    /// within `cutoff` of exactly one face. Returns the face (LAMMPS's wall
+    /// index) and the distance to it.
+    #[inline]
+    fn single_face(&self, x: &[f64; 3], cutoff: f64) -> Option<(usize, f64)> {
+        let [(lo, hi, _)] = self.members.as_slice() else {
+            return None;
+        };
+        let d = [
+            x[0] - lo[0],
+            hi[0] - x[0],
+            x[1] - lo[1],
+            hi[1] - x[1],
+            x[2] - lo[2],
+            hi[2] - x[2],
+        ];
+        let mut inside = true;
+        let mut near = 0u32;
+        for (k, &dk) in d.iter().enumerate() {
+            inside &= dk >= 0.0;
+            near |= ((dk < cutoff) as u32) << k;
+        }
+        if !inside || near.count_ones() != 1 {
+            return None;
+        }
+        let k = near.trailing_zeros() as usize;
+        Some((k, d[k]))
+    }
+
     /// The faces are tested branch-free (a bit mask of the faces within
     /// `cutoff`), so the usual one contact costs one predictable branch.
     #[inline]
@@ -501,6 +530,36 @@ impl WallParams<'_> {
             };
         for li in 0..fc.len() {
             let xi = &a.x[li];
+            // Fast path: one block, one face, the same one as last step, so
+            // the history keeps slot 0 and nothing needs bookkeeping.
+            if let Some((face, delta)) = blocks
+                .as_ref()
+                .and_then(|bl| bl.single_face(xi, a.radius[li]))
+            {
+                if ncs[li] == 1 && walls[li] == face as u8 {
+                    inside[li] = true;
+                    if b.n == BATCH {
+                        flush(&mut b, fc, tc, shear);
+                    }
+                    let (dim, signed) = (face / 2, if face % 2 == 0 { delta } else { -delta });
+                    let (v, w) = (a.v[li], a.omega[li]);
+                    let k = b.n;
+                    b.atom[k] = li as u32;
+                    b.slot[k] = li as u32;
+                    for d in 0..3 {
+                        b.del[d][k] = if d == dim { signed } else { 0.0 };
+                        b.v[d][k] = v[d];
+                        b.w[d][k] = w[d];
+                        b.h[d][k] = shear[li][d];
+                    }
+                    b.r[k] = delta;
+                    b.crad[k] = 0.0;
+                    b.radius[k] = a.radius[li];
+                    b.meff[k] = a.rmass[li];
+                    b.n += 1;
+                    continue;
+                }
+            }
             let nc = match blocks {
                 Some(bl) => match bl.contacts(xi, a.radius[li], &mut contacts) {
                     None => {
