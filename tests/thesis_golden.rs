@@ -1,6 +1,7 @@
 //! The thesis scene (appendix A.1, runs shortened) against Debian LAMMPS:
 //! the step-0 frame line by line, positions over 4000 steps against
-//! LAMMPS's own 1-vs-2-rank divergence, and the thermo table.
+//! LAMMPS's own 1-vs-2-rank divergence, the thermo table, and (stronger
+//! than the criteria) both dumps byte for byte.
 
 mod common;
 use common::*;
@@ -80,6 +81,17 @@ fn thesis_first_4000_steps_match_lammps() {
     for (a, b) in r.iter().zip(&g) {
         assert_eq!((&a[0], &a[2], &a[3]), (&b[0], &b[2], &b[3]), "thermo row");
     }
+
+    // 4. Beyond the criteria: every force is summed in LAMMPS's order, so
+    //    both dumps, every frame (30000 atoms, through the outlet opening),
+    //    are LAMMPS's byte for byte.
+    for name in ["CAbox_pour20d.dump", "fine.dump"] {
+        let ours = std::fs::read_to_string(dir.join(name)).unwrap();
+        let theirs = gunzip(&case.join(format!("lmp1/{name}.gz")));
+        let first = ours.lines().zip(theirs.lines()).position(|(a, b)| a != b);
+        assert_eq!(first, None, "{name}: first differing line (0-based)");
+        assert_eq!(ours.len(), theirs.len(), "{name}: length");
+    }
 }
 
 fn divergence(case: &std::path::Path) -> Vec<(i64, f64)> {
@@ -122,11 +134,15 @@ fn read_text_frames(p: &std::path::Path) -> Vec<TextFrame> {
     split_frames(&std::fs::read_to_string(p).unwrap())
 }
 
-fn read_text_frames_gz(p: &std::path::Path) -> Vec<TextFrame> {
+fn gunzip(p: &std::path::Path) -> String {
     use std::io::Read;
     let mut s = String::new();
     flate2::read::GzDecoder::new(std::fs::File::open(p).unwrap())
         .read_to_string(&mut s)
         .unwrap();
-    split_frames(&s)
+    s
+}
+
+fn read_text_frames_gz(p: &std::path::Path) -> Vec<TextFrame> {
+    split_frames(&gunzip(p))
 }

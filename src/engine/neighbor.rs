@@ -55,9 +55,20 @@ pub struct PairList {
     pub i_start: Vec<u32>,
     /// Contact candidates: the pairs within `radsum + delta` when last
     /// filtered (`sub_x`); no other listed pair can touch until an atom has
-    /// moved `delta / 2`. Indices into the arrays above, by atom as i.
+    /// moved `delta / 2`. Indices into the arrays above, by atom as i
+    /// (candidate c of atom a is at `sub_i_start[a] <= c < sub_i_start[a+1]`).
     pub sub_i_start: Vec<u32>,
     pub sub: Vec<u32>,
+    /// Candidates by atom as j: `sub_j[sub_j_start[a]..sub_j_start[a+1]]`
+    /// are candidate positions, increasing, so in the order LAMMPS's loop
+    /// over i reaches them.
+    pub sub_j_start: Vec<u32>,
+    pub sub_j: Vec<u32>,
+    /// What the last pair pass found per candidate: whether it touches
+    /// and, if so, its force on i and torque term (`PairForce`), for the
+    /// per-atom sums in LAMMPS's order.
+    pub live: Vec<bool>,
+    pub contrib: Vec<[f64; 6]>,
     pub sub_x: Vec<[f64; 3]>,
     pub delta: f64,
     /// (radius, mass) when every atom has the same ones, found at the
@@ -111,6 +122,26 @@ impl PairList {
             }
             self.sub_i_start.push(self.sub.len() as u32);
         }
+        let nsub = self.sub.len();
+        let mut js = vec![0u32; n + 1];
+        for &p in &self.sub {
+            js[self.j[p as usize] as usize + 1] += 1;
+        }
+        for a in 0..n {
+            js[a + 1] += js[a];
+        }
+        let mut fill = js.clone();
+        self.sub_j.clear();
+        self.sub_j.resize(nsub, 0);
+        for (c, &p) in self.sub.iter().enumerate() {
+            let j = self.j[p as usize] as usize;
+            self.sub_j[fill[j] as usize] = c as u32;
+            fill[j] += 1;
+        }
+        self.sub_j_start = js;
+        self.live.clear();
+        self.live.resize(nsub, false);
+        self.contrib.resize(nsub, [0.0; 6]);
         self.sub_x.clone_from(x);
         self.delta = delta;
     }

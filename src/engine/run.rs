@@ -290,20 +290,9 @@ impl System {
         let prd = [d.prd(0), d.prd(1), d.prd(2)];
         let dt = self.dt;
         let a = &mut self.atoms;
-        let pass = match &self.pair {
+        let pair = match &self.pair {
             Some(p) => {
-                let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
-                let pass = gran_hertz_history::compute(
-                    p,
-                    &mut self.pairlist,
-                    a,
-                    prd,
-                    dt,
-                    update,
-                    &mut f,
-                    &mut t,
-                );
-                (a.f, a.torque) = (f, t);
+                let pass = gran_hertz_history::compute(p, &mut self.pairlist, a, prd, dt, update);
                 self.virial = pass.virial;
                 if let (Some(d), true, false) = (pass.deep, update, self.deep_warned) {
                     // LAMMPS carries on (dense random starts recover), so warn once.
@@ -313,13 +302,9 @@ impl System {
                         a.id[d.i], a.id[d.j], d.overlap, self.step
                     ));
                 }
-                Some(pass)
+                true
             }
-            None => {
-                a.f.par_iter_mut().for_each(|f| *f = [0.0; 3]);
-                a.torque.par_iter_mut().for_each(|t| *t = [0.0; 3]);
-                None
-            }
+            None => false,
         };
         self.stats.add("pair", t0);
         let t1 = Instant::now();
@@ -376,7 +361,7 @@ impl System {
             }
         }
         let h = HalfStep::new(dt);
-        let pass = &pass;
+        let list = &self.pairlist;
         // Per chunk: wall contacts within the region's limit, a non-finite
         // force or velocity, and the next first half-step's top speed
         // (summed over nve fixes) and position check.
@@ -394,8 +379,11 @@ impl System {
                 } = job;
                 let r = c * CHUNK..c * CHUNK + x.len();
                 let (rad, m) = (&radius[r.clone()], &rmass[r]);
-                if let Some(pass) = pass {
-                    pass.finish_chunk(c, f, t, radius);
+                if pair {
+                    gran_hertz_history::sum_chunk(list, c * CHUNK, radius, f, t);
+                } else {
+                    f.fill([0.0; 3]);
+                    t.fill([0.0; 3]);
                 }
                 let mut ok = true;
                 let mut walls = walls.into_iter();

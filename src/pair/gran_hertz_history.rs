@@ -439,35 +439,28 @@ pub struct DeepContact {
     pub overlap: f64,
 }
 
-/// A j-side contribution to an atom owned by a later chunk.
-#[derive(Clone, Copy)]
-struct Cross {
-    j: u32,
-    pf: PairForce,
-}
-
-/// What one chunk's force loop hands back: j-side shares for later chunks,
-/// its virial sum, and the first pair found passing through each other.
+/// What one chunk's force loop hands back: its virial sum and the first
+/// pair found passing through each other.
 #[derive(Default)]
 struct ChunkOut {
-    cross: Vec<Cross>,
     virial: f64,
     deep: Option<DeepContact>,
 }
 
-/// One chunk of atoms a0..a1 with its slices of pair arrays and forces.
+/// One chunk of atoms a0..a1 (as i) with its slices of the pair arrays
+/// (`shear`, `touch`, by listed pair) and of the per-candidate results.
 struct Chunk<'a> {
     a0: usize,
     a1: usize,
     shear: &'a mut [[f64; 3]],
     touch: &'a mut [bool],
-    f: &'a mut [[f64; 3]],
-    torque: &'a mut [[f64; 3]],
+    live: &'a mut [bool],
+    contrib: &'a mut [[f64; 6]],
 }
 
-/// Contacts of one chunk's atoms as i. Forces on atoms of the chunk are
-/// summed in place, in pair order; shares for atoms of later chunks are
-/// returned, to be added after, with the chunk's virial sum.
+/// Contacts of one chunk's atoms as i: each candidate's force and torque
+/// term (or that it does not touch) go to `contrib`/`live`, for
+/// [`sum_chunk`] to add up per atom afterwards.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn chunk_forces(
@@ -493,12 +486,11 @@ fn chunk_forces(
         a1,
         shear,
         touch,
-        f,
-        torque: tsum,
+        live,
+        contrib,
     } = c;
     let base = is[a0] as usize;
-    f.fill([0.0; 3]);
-    tsum.fill([0.0; 3]);
+    let cbase = sis[a0] as usize;
     let u = uniform.unwrap_or(Uniform {
         rad: 0.0,
         radsum: 0.0,
@@ -508,25 +500,19 @@ fn chunk_forces(
     let per_pair = uniform.is_none();
     let mut res = ChunkOut::default();
     let mut b = Batch::new();
+    // Per batch lane: candidate position (chunk-local), atoms i and j.
+    let mut cand = [0u32; BATCH];
     let mut owner = [0u32; BATCH];
     let mut jof = [0u32; BATCH];
     let flush = |b: &mut Batch,
-                 owner: &[u32; BATCH],
-                 jof: &[u32; BATCH],
+                 (cand, owner, jof): (&[u32; BATCH], &[u32; BATCH], &[u32; BATCH]),
                  shear: &mut [[f64; 3]],
-                 f: &mut [[f64; 3]],
-                 tsum: &mut [[f64; 3]],
+                 contrib: &mut [[f64; 6]],
                  res: &mut ChunkOut| {
         kernel(p, &u, b, dt);
-        // Atom i's own sums run in registers: its pairs are consecutive
-        // and nothing else adds to it meanwhile, so the additions are the
-        // same, in the same order, as LAMMPS's `f[i] += ...`.
-        let mut cur = usize::MAX;
-        let (mut fi, mut ti) = ([0.0f64; 3], [0.0f64; 3]);
         for k in 0..b.n {
             let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
             let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
-            let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
             res.virial += del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
             let (ri, rj) = if per_pair {
                 (b.radi[k], b.radj[k])
@@ -546,51 +532,17 @@ fn chunk_forces(
                     });
                 }
             }
-            let i = owner[k] as usize - a0;
-            if i != cur {
-                if cur != usize::MAX {
-                    f[cur] = fi;
-                    tsum[cur] = ti;
-                }
-                cur = i;
-                (fi, ti) = (f[i], tsum[i]);
-            }
-            // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
-            // then the same for j.
-            for d in 0..3 {
-                fi[d] += pf[d];
-            }
-            for d in 0..3 {
-                ti[d] -= ri * tor[d];
-            }
-            let j = jof[k] as usize;
-            if j < a1 {
-                let jl = j - a0;
-                for d in 0..3 {
-                    f[jl][d] -= pf[d];
-                }
-                for d in 0..3 {
-                    tsum[jl][d] -= rj * tor[d];
-                }
-            } else {
-                res.cross.push(Cross {
-                    j: j as u32,
-                    pf: PairForce { f: pf, tor },
-                });
-            }
+            contrib[cand[k] as usize] =
+                [pf[0], pf[1], pf[2], b.tor[0][k], b.tor[1][k], b.tor[2][k]];
             shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
-        }
-        if cur != usize::MAX {
-            f[cur] = fi;
-            tsum[cur] = ti;
         }
         b.n = 0;
     };
     for i in a0..a1 {
         let xi = x[i];
         let (ri, vi, wi, mi) = (rad[i], v[i], w[i], m[i]);
-        for &pi in &sub[sis[i] as usize..sis[i + 1] as usize] {
-            let pi = pi as usize;
+        for cpos in sis[i] as usize..sis[i + 1] as usize {
+            let pi = sub[cpos] as usize;
             let q = pi - base;
             let j = lj[pi] as usize;
             let s = &shifts[ls[pi] as usize];
@@ -610,10 +562,12 @@ fn chunk_forces(
             let sq = shear[q];
             let was = touch[q];
             touch[q] = touching;
+            live[cpos - cbase] = touching;
             let cleared = !touching && was;
             shear[q] = if cleared { [0.0; 3] } else { sq };
             let k = b.n;
             b.idx[k] = q as u32;
+            cand[k] = (cpos - cbase) as u32;
             owner[k] = i as u32;
             jof[k] = j as u32;
             b.del[0][k] = delx;
@@ -635,52 +589,70 @@ fn chunk_forces(
             }
             b.n += touching as usize;
             if b.n == BATCH {
-                flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
+                flush(&mut b, (&cand, &owner, &jof), shear, contrib, &mut res);
             }
         }
     }
-    flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
+    flush(&mut b, (&cand, &owner, &jof), shear, contrib, &mut res);
     res
 }
 
-/// The result of the pair sweep: j-side shares that belong to atoms of
-/// later chunks (still to be added), the pair virial (sum of del . f, for
+/// The result of the pair sweep: the pair virial (sum of del . f, for
 /// pressure) and the first pair found passing through each other, if any.
 pub struct PairPass {
-    cross: Vec<Vec<Cross>>,
     pub virial: f64,
     pub deep: Option<DeepContact>,
 }
 
-impl PairPass {
-    /// Add the deferred shares of chunk `c` (atoms from `c * CHUNK`), in
-    /// chunk and pair order. After this the chunk's pair forces are complete.
-    pub fn finish_chunk(&self, c: usize, fc: &mut [[f64; 3]], tc: &mut [[f64; 3]], rad: &[f64]) {
-        let a0 = c * ATOMS_PER_CHUNK;
-        let a1 = a0 + fc.len();
-        for src in &self.cross[..c.min(self.cross.len())] {
-            for x in src {
-                let j = x.j as usize;
-                if (a0..a1).contains(&j) {
-                    for d in 0..3 {
-                        fc[j - a0][d] -= x.pf.f[d];
-                    }
-                    for d in 0..3 {
-                        tc[j - a0][d] -= rad[j] * x.pf.tor[d];
-                    }
-                }
+/// Pair forces and torques of atoms `a0 ..`, summed from the last pass's
+/// per-candidate results in exactly LAMMPS's order: its loop over i adds
+/// each pair to i and subtracts it from j as it goes, so an atom first
+/// receives its shares as j (from lower i, in list order), then its own
+/// pairs as i. Gathering in that order makes the sums independent of how
+/// the atoms are split among threads.
+pub fn sum_chunk(
+    list: &crate::engine::neighbor::PairList,
+    a0: usize,
+    rad: &[f64],
+    fc: &mut [[f64; 3]],
+    tc: &mut [[f64; 3]],
+) {
+    let (sj, jl, si) = (&list.sub_j_start, &list.sub_j, &list.sub_i_start);
+    let (live, contrib) = (&list.live, &list.contrib);
+    for (k, (fa, ta)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+        let a = a0 + k;
+        let ra = rad[a];
+        let (mut f, mut t) = ([0.0f64; 3], [0.0f64; 3]);
+        // Selects, not branches: whether a candidate touches is not
+        // predictable. x - (+0) and x + (-0) are x exactly, for every x.
+        for &c in &jl[sj[a] as usize..sj[a + 1] as usize] {
+            let (on, pf) = (live[c as usize], &contrib[c as usize]);
+            for d in 0..3 {
+                f[d] -= if on { pf[d] } else { 0.0 };
+            }
+            for d in 0..3 {
+                t[d] -= if on { ra * pf[3 + d] } else { 0.0 };
             }
         }
+        for c in si[a] as usize..si[a + 1] as usize {
+            let (on, pf) = (live[c], &contrib[c]);
+            for d in 0..3 {
+                f[d] += if on { pf[d] } else { -0.0 };
+            }
+            for d in 0..3 {
+                t[d] -= if on { ra * pf[3 + d] } else { 0.0 };
+            }
+        }
+        *fa = f;
+        *ta = t;
     }
 }
 
-/// Pair forces of the whole neighbor list, written into `f` and `torque`
-/// (which need no clearing) except for the shares [`PairPass::finish_chunk`]
-/// adds later. Atoms are processed in fixed chunks in parallel; overlapping
-/// pairs are gathered into batches for the vectorised kernel. Forces are
-/// summed per atom in a fixed order, so the result does not depend on the
-/// number of threads.
-#[allow(clippy::too_many_arguments)]
+/// The pair pass over the whole neighbor list: per-candidate forces into
+/// the list's `contrib`/`live` (summed per atom later by [`sum_chunk`]) and
+/// shear history advanced. Atoms are processed in fixed chunks in
+/// parallel; overlapping pairs are gathered into batches for the
+/// vectorised kernel.
 pub fn compute(
     p: &GranHertzHistory,
     list: &mut crate::engine::neighbor::PairList,
@@ -688,8 +660,6 @@ pub fn compute(
     prd: [f64; 3],
     dt: f64,
     update: bool,
-    f: &mut [[f64; 3]],
-    torque: &mut [[f64; 3]],
 ) -> PairPass {
     use crate::engine::neighbor::shift_of;
     use rayon::prelude::*;
@@ -710,28 +680,29 @@ pub fn compute(
     };
     let kernel = (kernel_for(update, p.limit_damping, radii), uniform);
     let n = atoms.len();
-    let is = &list.i_start;
+    let (is, sis) = (&list.i_start, &list.sub_i_start);
     let mut chunks = Vec::new();
     {
         let (mut shear, mut touch) = (&mut list.shear[..], &mut list.touch[..]);
-        let (mut fr, mut tr) = (&mut f[..], &mut torque[..]);
+        let (mut live, mut contrib) = (&mut list.live[..], &mut list.contrib[..]);
         let mut a0 = 0usize;
         while a0 < n {
             let a1 = (a0 + ATOMS_PER_CHUNK).min(n);
             let np = (is[a1] - is[a0]) as usize;
+            let nc = (sis[a1] - sis[a0]) as usize;
             let (s0, s1) = shear.split_at_mut(np);
             let (t0, t1) = touch.split_at_mut(np);
-            let (f0, f1) = fr.split_at_mut(a1 - a0);
-            let (q0, q1) = tr.split_at_mut(a1 - a0);
+            let (l0, l1) = live.split_at_mut(nc);
+            let (c0, c1) = contrib.split_at_mut(nc);
             chunks.push(Chunk {
                 a0,
                 a1,
                 shear: s0,
                 touch: t0,
-                f: f0,
-                torque: q0,
+                live: l0,
+                contrib: c0,
             });
-            (shear, touch, fr, tr) = (s1, t1, f1, q1);
+            (shear, touch, live, contrib) = (s1, t1, l1, c1);
             a0 = a1;
         }
     }
@@ -744,7 +715,6 @@ pub fn compute(
     PairPass {
         virial: results.iter().map(|r| r.virial).sum(),
         deep: results.iter().find_map(|r| r.deep),
-        cross: results.into_iter().map(|r| r.cross).collect(),
     }
 }
 
