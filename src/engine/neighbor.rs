@@ -59,16 +59,11 @@ pub struct PairList {
     /// (candidate c of atom a is at `sub_i_start[a] <= c < sub_i_start[a+1]`).
     pub sub_i_start: Vec<u32>,
     pub sub: Vec<u32>,
-    /// Candidates by atom as j: `sub_j[sub_j_start[a]..sub_j_start[a+1]]`
-    /// are candidate positions, increasing, so in the order LAMMPS's loop
-    /// over i reaches them.
-    pub sub_j_start: Vec<u32>,
-    pub sub_j: Vec<u32>,
-    /// What the last pair pass found per candidate: whether it touches
-    /// and, if so, its force on i and torque term (`PairForce`), for the
-    /// per-atom sums in LAMMPS's order.
-    pub live: Vec<bool>,
-    pub contrib: Vec<[f64; 6]>,
+    /// Per chunk of atoms (`CHUNK`), the candidates whose i lies in an
+    /// earlier chunk and whose j lies in this one, in candidate order:
+    /// `halo[halo_start[c]..halo_start[c+1]]`.
+    pub halo_start: Vec<u32>,
+    pub halo: Vec<u32>,
     pub sub_x: Vec<[f64; 3]>,
     pub delta: f64,
     /// (radius, mass) when every atom has the same ones, found at the
@@ -122,26 +117,25 @@ impl PairList {
             }
             self.sub_i_start.push(self.sub.len() as u32);
         }
-        let nsub = self.sub.len();
-        let mut js = vec![0u32; n + 1];
-        for &p in &self.sub {
-            js[self.j[p as usize] as usize + 1] += 1;
-        }
-        for a in 0..n {
-            js[a + 1] += js[a];
-        }
-        let mut fill = js.clone();
-        self.sub_j.clear();
-        self.sub_j.resize(nsub, 0);
+        let chunk = super::CHUNK;
+        let nchunks = n.div_ceil(chunk);
+        let mut per: Vec<Vec<u32>> = vec![Vec::new(); nchunks];
         for (c, &p) in self.sub.iter().enumerate() {
-            let j = self.j[p as usize] as usize;
-            self.sub_j[fill[j] as usize] = c as u32;
-            fill[j] += 1;
+            let (ci, cj) = (
+                self.i[p as usize] as usize / chunk,
+                self.j[p as usize] as usize / chunk,
+            );
+            if cj != ci {
+                per[cj].push(c as u32);
+            }
         }
-        self.sub_j_start = js;
-        self.live.clear();
-        self.live.resize(nsub, false);
-        self.contrib.resize(nsub, [0.0; 6]);
+        self.halo_start.clear();
+        self.halo_start.push(0);
+        self.halo.clear();
+        for h in per {
+            self.halo.extend(h);
+            self.halo_start.push(self.halo.len() as u32);
+        }
         self.sub_x.clone_from(x);
         self.delta = delta;
     }

@@ -290,9 +290,20 @@ impl System {
         let prd = [d.prd(0), d.prd(1), d.prd(2)];
         let dt = self.dt;
         let a = &mut self.atoms;
-        let pair = match &self.pair {
+        let pass = match &self.pair {
             Some(p) => {
-                let pass = gran_hertz_history::compute(p, &mut self.pairlist, a, prd, dt, update);
+                let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
+                let pass = gran_hertz_history::compute(
+                    p,
+                    &mut self.pairlist,
+                    a,
+                    prd,
+                    dt,
+                    update,
+                    &mut f,
+                    &mut t,
+                );
+                (a.f, a.torque) = (f, t);
                 self.virial = pass.virial;
                 if let (Some(d), true, false) = (pass.deep, update, self.deep_warned) {
                     // LAMMPS carries on (dense random starts recover), so warn once.
@@ -302,9 +313,9 @@ impl System {
                         a.id[d.i], a.id[d.j], d.overlap, self.step
                     ));
                 }
-                true
+                Some(pass)
             }
-            None => false,
+            None => None,
         };
         self.stats.add("pair", t0);
         let t1 = Instant::now();
@@ -361,7 +372,7 @@ impl System {
             }
         }
         let h = HalfStep::new(dt);
-        let list = &self.pairlist;
+        let pass = &pass;
         // Per chunk: wall contacts within the region's limit, a non-finite
         // force or velocity, and the next first half-step's top speed
         // (summed over nve fixes) and position check.
@@ -379,9 +390,7 @@ impl System {
                 } = job;
                 let r = c * CHUNK..c * CHUNK + x.len();
                 let (rad, m) = (&radius[r.clone()], &rmass[r]);
-                if pair {
-                    gran_hertz_history::sum_chunk(list, c * CHUNK, radius, f, t);
-                } else {
+                if pass.is_none() {
                     f.fill([0.0; 3]);
                     t.fill([0.0; 3]);
                 }

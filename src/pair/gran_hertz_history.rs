@@ -447,20 +447,27 @@ struct ChunkOut {
     deep: Option<DeepContact>,
 }
 
-/// One chunk of atoms a0..a1 (as i) with its slices of the pair arrays
-/// (`shear`, `touch`, by listed pair) and of the per-candidate results.
+/// One chunk of atoms a0..a1 with its slices of pair arrays and forces,
+/// and its halo: the candidates (i in an earlier chunk, j in this one)
+/// with their shear history as it was before this pass.
 struct Chunk<'a> {
     a0: usize,
     a1: usize,
     shear: &'a mut [[f64; 3]],
     touch: &'a mut [bool],
-    live: &'a mut [bool],
-    contrib: &'a mut [[f64; 6]],
+    f: &'a mut [[f64; 3]],
+    torque: &'a mut [[f64; 3]],
+    halo: &'a [u32],
+    halo_shear: &'a [[f64; 3]],
 }
 
-/// Contacts of one chunk's atoms as i: each candidate's force and torque
-/// term (or that it does not touch) go to `contrib`/`live`, for
-/// [`sum_chunk`] to add up per atom afterwards.
+/// Contacts of one chunk's atoms, summed in place in exactly LAMMPS's
+/// order. LAMMPS's loop over i adds each pair to i and subtracts it from j
+/// as it goes, so an atom first receives its shares as j from lower i,
+/// then its own pairs. Shares from atoms of earlier chunks therefore come
+/// first: the chunk computes those halo pairs itself (the same operations
+/// on the same inputs as the owning chunk, so the same bits), keeping only
+/// their j side; the owning chunk keeps their history and i side.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn chunk_forces(
@@ -468,7 +475,7 @@ fn chunk_forces(
     (kernel, uniform): (Kernel, Option<Uniform>),
     dt: f64,
     atoms: &crate::engine::atoms::Atoms,
-    list: (&[u32], &[u8], &[u32]),
+    list: (&[u32], &[u32], &[u8], &[u32]),
     (sis, sub): (&[u32], &[u32]),
     shifts: &[[f64; 3]; 27],
     c: Chunk,
@@ -480,17 +487,20 @@ fn chunk_forces(
         &atoms.radius,
         &atoms.rmass,
     );
-    let (lj, ls, is) = list;
+    let (li, lj, ls, is) = list;
     let Chunk {
         a0,
         a1,
         shear,
         touch,
-        live,
-        contrib,
+        f,
+        torque: tsum,
+        halo,
+        halo_shear,
     } = c;
     let base = is[a0] as usize;
-    let cbase = sis[a0] as usize;
+    f.fill([0.0; 3]);
+    tsum.fill([0.0; 3]);
     let u = uniform.unwrap_or(Uniform {
         rad: 0.0,
         radsum: 0.0,
@@ -500,19 +510,25 @@ fn chunk_forces(
     let per_pair = uniform.is_none();
     let mut res = ChunkOut::default();
     let mut b = Batch::new();
-    // Per batch lane: candidate position (chunk-local), atoms i and j.
-    let mut cand = [0u32; BATCH];
     let mut owner = [0u32; BATCH];
     let mut jof = [0u32; BATCH];
     let flush = |b: &mut Batch,
-                 (cand, owner, jof): (&[u32; BATCH], &[u32; BATCH], &[u32; BATCH]),
+                 owner: &[u32; BATCH],
+                 jof: &[u32; BATCH],
                  shear: &mut [[f64; 3]],
-                 contrib: &mut [[f64; 6]],
+                 f: &mut [[f64; 3]],
+                 tsum: &mut [[f64; 3]],
                  res: &mut ChunkOut| {
         kernel(p, &u, b, dt);
+        // Atom i's own sums run in registers: its pairs are consecutive
+        // and nothing else adds to it meanwhile, so the additions are the
+        // same, in the same order, as LAMMPS's `f[i] += ...`.
+        let mut cur = usize::MAX;
+        let (mut fi, mut ti) = ([0.0f64; 3], [0.0f64; 3]);
         for k in 0..b.n {
             let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
             let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
+            let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
             res.virial += del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
             let (ri, rj) = if per_pair {
                 (b.radi[k], b.radj[k])
@@ -532,17 +548,108 @@ fn chunk_forces(
                     });
                 }
             }
-            contrib[cand[k] as usize] =
-                [pf[0], pf[1], pf[2], b.tor[0][k], b.tor[1][k], b.tor[2][k]];
+            let i = owner[k] as usize - a0;
+            if i != cur {
+                if cur != usize::MAX {
+                    f[cur] = fi;
+                    tsum[cur] = ti;
+                }
+                cur = i;
+                (fi, ti) = (f[i], tsum[i]);
+            }
+            // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
+            // then the same for j.
+            for d in 0..3 {
+                fi[d] += pf[d];
+            }
+            for d in 0..3 {
+                ti[d] -= ri * tor[d];
+            }
+            let j = jof[k] as usize;
+            if j < a1 {
+                let jl = j - a0;
+                for d in 0..3 {
+                    f[jl][d] -= pf[d];
+                }
+                for d in 0..3 {
+                    tsum[jl][d] -= rj * tor[d];
+                }
+            }
+            // (j in a later chunk: that chunk adds this share, as halo.)
             shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
+        }
+        if cur != usize::MAX {
+            f[cur] = fi;
+            tsum[cur] = ti;
         }
         b.n = 0;
     };
+    // The halo first: j-side shares from atoms of earlier chunks.
+    let mut b_halo = Batch::new();
+    let mut jh = [0u32; BATCH];
+    let mut rjh = [0f64; BATCH];
+    let flush_halo = |b: &mut Batch,
+                      jh: &[u32; BATCH],
+                      rjh: &[f64; BATCH],
+                      f: &mut [[f64; 3]],
+                      tsum: &mut [[f64; 3]]| {
+        kernel(p, &u, b, dt);
+        for k in 0..b.n {
+            let jl = jh[k] as usize - a0;
+            for d in 0..3 {
+                f[jl][d] -= b.f[d][k];
+            }
+            for d in 0..3 {
+                tsum[jl][d] -= rjh[k] * b.tor[d][k];
+            }
+        }
+        b.n = 0;
+    };
+    for (&cpos, &sq) in halo.iter().zip(halo_shear) {
+        let pi = sub[cpos as usize] as usize;
+        let (i, j) = (li[pi] as usize, lj[pi] as usize);
+        let s = &shifts[ls[pi] as usize];
+        let (xi, xj) = (x[i], x[j]);
+        let delx = xi[0] - (xj[0] + s[0]);
+        let dely = xi[1] - (xj[1] + s[1]);
+        let delz = xi[2] - (xj[2] + s[2]);
+        let rsq = delx * delx + dely * dely + delz * delz;
+        let radsum = rad[i] + rad[j];
+        if rsq >= radsum * radsum {
+            continue;
+        }
+        let b = &mut b_halo;
+        let k = b.n;
+        jh[k] = j as u32;
+        rjh[k] = rad[j];
+        b.del[0][k] = delx;
+        b.del[1][k] = dely;
+        b.del[2][k] = delz;
+        b.rsq[k] = rsq;
+        let (vi, vj, wi, wj) = (v[i], v[j], w[i], w[j]);
+        for d in 0..3 {
+            b.vr[d][k] = vi[d] - vj[d];
+            b.wi[d][k] = wi[d];
+            b.wj[d][k] = wj[d];
+            b.shear[d][k] = sq[d];
+        }
+        if per_pair {
+            b.radi[k] = rad[i];
+            b.radj[k] = rad[j];
+            b.mi[k] = m[i];
+            b.mj[k] = m[j];
+        }
+        b.n += 1;
+        if b.n == BATCH {
+            flush_halo(b, &jh, &rjh, f, tsum);
+        }
+    }
+    flush_halo(&mut b_halo, &jh, &rjh, f, tsum);
     for i in a0..a1 {
         let xi = x[i];
         let (ri, vi, wi, mi) = (rad[i], v[i], w[i], m[i]);
-        for cpos in sis[i] as usize..sis[i + 1] as usize {
-            let pi = sub[cpos] as usize;
+        for &pi in &sub[sis[i] as usize..sis[i + 1] as usize] {
+            let pi = pi as usize;
             let q = pi - base;
             let j = lj[pi] as usize;
             let s = &shifts[ls[pi] as usize];
@@ -562,12 +669,10 @@ fn chunk_forces(
             let sq = shear[q];
             let was = touch[q];
             touch[q] = touching;
-            live[cpos - cbase] = touching;
             let cleared = !touching && was;
             shear[q] = if cleared { [0.0; 3] } else { sq };
             let k = b.n;
             b.idx[k] = q as u32;
-            cand[k] = (cpos - cbase) as u32;
             owner[k] = i as u32;
             jof[k] = j as u32;
             b.del[0][k] = delx;
@@ -589,11 +694,11 @@ fn chunk_forces(
             }
             b.n += touching as usize;
             if b.n == BATCH {
-                flush(&mut b, (&cand, &owner, &jof), shear, contrib, &mut res);
+                flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
             }
         }
     }
-    flush(&mut b, (&cand, &owner, &jof), shear, contrib, &mut res);
+    flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
     res
 }
 
@@ -604,55 +709,12 @@ pub struct PairPass {
     pub deep: Option<DeepContact>,
 }
 
-/// Pair forces and torques of atoms `a0 ..`, summed from the last pass's
-/// per-candidate results in exactly LAMMPS's order: its loop over i adds
-/// each pair to i and subtracts it from j as it goes, so an atom first
-/// receives its shares as j (from lower i, in list order), then its own
-/// pairs as i. Gathering in that order makes the sums independent of how
-/// the atoms are split among threads.
-pub fn sum_chunk(
-    list: &crate::engine::neighbor::PairList,
-    a0: usize,
-    rad: &[f64],
-    fc: &mut [[f64; 3]],
-    tc: &mut [[f64; 3]],
-) {
-    let (sj, jl, si) = (&list.sub_j_start, &list.sub_j, &list.sub_i_start);
-    let (live, contrib) = (&list.live, &list.contrib);
-    for (k, (fa, ta)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
-        let a = a0 + k;
-        let ra = rad[a];
-        let (mut f, mut t) = ([0.0f64; 3], [0.0f64; 3]);
-        // Selects, not branches: whether a candidate touches is not
-        // predictable. x - (+0) and x + (-0) are x exactly, for every x.
-        for &c in &jl[sj[a] as usize..sj[a + 1] as usize] {
-            let (on, pf) = (live[c as usize], &contrib[c as usize]);
-            for d in 0..3 {
-                f[d] -= if on { pf[d] } else { 0.0 };
-            }
-            for d in 0..3 {
-                t[d] -= if on { ra * pf[3 + d] } else { 0.0 };
-            }
-        }
-        for c in si[a] as usize..si[a + 1] as usize {
-            let (on, pf) = (live[c], &contrib[c]);
-            for d in 0..3 {
-                f[d] += if on { pf[d] } else { -0.0 };
-            }
-            for d in 0..3 {
-                t[d] -= if on { ra * pf[3 + d] } else { 0.0 };
-            }
-        }
-        *fa = f;
-        *ta = t;
-    }
-}
-
-/// The pair pass over the whole neighbor list: per-candidate forces into
-/// the list's `contrib`/`live` (summed per atom later by [`sum_chunk`]) and
-/// shear history advanced. Atoms are processed in fixed chunks in
+/// Pair forces for the whole neighbor list, written into `f` and `torque`
+/// (which need no clearing). Atoms are processed in fixed chunks in
 /// parallel; overlapping pairs are gathered into batches for the
-/// vectorised kernel.
+/// vectorised kernel. Every atom's sums are formed in LAMMPS's order, so
+/// the result depends neither on the number of threads nor on the chunks.
+#[allow(clippy::too_many_arguments)]
 pub fn compute(
     p: &GranHertzHistory,
     list: &mut crate::engine::neighbor::PairList,
@@ -660,6 +722,8 @@ pub fn compute(
     prd: [f64; 3],
     dt: f64,
     update: bool,
+    f: &mut [[f64; 3]],
+    torque: &mut [[f64; 3]],
 ) -> PairPass {
     use crate::engine::neighbor::shift_of;
     use rayon::prelude::*;
@@ -680,33 +744,43 @@ pub fn compute(
     };
     let kernel = (kernel_for(update, p.limit_damping, radii), uniform);
     let n = atoms.len();
-    let (is, sis) = (&list.i_start, &list.sub_i_start);
+    let is = &list.i_start;
+    // Halo history as it is before this pass (the owning chunks update it).
+    let halo_shear: Vec<[f64; 3]> = list
+        .halo
+        .iter()
+        .map(|&c| list.shear[list.sub[c as usize] as usize])
+        .collect();
+    let (hs, halo) = (&list.halo_start, &list.halo);
     let mut chunks = Vec::new();
     {
         let (mut shear, mut touch) = (&mut list.shear[..], &mut list.touch[..]);
-        let (mut live, mut contrib) = (&mut list.live[..], &mut list.contrib[..]);
+        let (mut fr, mut tr) = (&mut f[..], &mut torque[..]);
         let mut a0 = 0usize;
         while a0 < n {
             let a1 = (a0 + ATOMS_PER_CHUNK).min(n);
             let np = (is[a1] - is[a0]) as usize;
-            let nc = (sis[a1] - sis[a0]) as usize;
             let (s0, s1) = shear.split_at_mut(np);
             let (t0, t1) = touch.split_at_mut(np);
-            let (l0, l1) = live.split_at_mut(nc);
-            let (c0, c1) = contrib.split_at_mut(nc);
+            let (f0, f1) = fr.split_at_mut(a1 - a0);
+            let (q0, q1) = tr.split_at_mut(a1 - a0);
+            let c = a0 / ATOMS_PER_CHUNK;
+            let h = hs[c] as usize..hs[c + 1] as usize;
             chunks.push(Chunk {
                 a0,
                 a1,
                 shear: s0,
                 touch: t0,
-                live: l0,
-                contrib: c0,
+                f: f0,
+                torque: q0,
+                halo: &halo[h.clone()],
+                halo_shear: &halo_shear[h],
             });
-            (shear, touch, live, contrib) = (s1, t1, l1, c1);
+            (shear, touch, fr, tr) = (s1, t1, f1, q1);
             a0 = a1;
         }
     }
-    let lists = (&list.j[..], &list.shift[..], &list.i_start[..]);
+    let lists = (&list.i[..], &list.j[..], &list.shift[..], &list.i_start[..]);
     let subs = (&list.sub_i_start[..], &list.sub[..]);
     let results: Vec<ChunkOut> = chunks
         .into_par_iter()
