@@ -213,6 +213,36 @@ impl Batch {
     }
 }
 
+impl Batch {
+    /// Lane k's inputs: separation and its square, velocities and spins
+    /// of i and j, shear history, and (when not uniform) radii and masses.
+    #[inline(always)]
+    fn set_lane(
+        &mut self,
+        k: usize,
+        (del, rsq): ([f64; 3], f64),
+        (vi, vj): ([f64; 3], [f64; 3]),
+        (wi, wj): ([f64; 3], [f64; 3]),
+        shear: [f64; 3],
+        radii_masses: Option<[f64; 4]>,
+    ) {
+        for d in 0..3 {
+            self.del[d][k] = del[d];
+            self.vr[d][k] = vi[d] - vj[d];
+            self.wi[d][k] = wi[d];
+            self.wj[d][k] = wj[d];
+            self.shear[d][k] = shear[d];
+        }
+        self.rsq[k] = rsq;
+        if let Some([ri, rj, mi, mj]) = radii_masses {
+            self.radi[k] = ri;
+            self.radj[k] = rj;
+            self.mi[k] = mi;
+            self.mj[k] = mj;
+        }
+    }
+}
+
 /// What LAMMPS's pair and wall `hertz_history` share once the normal force
 /// `ccel` (Hertz spring and damping, times `polyhertz`) is known: the
 /// `limit_damping` clamp, the relative velocity at the contact
@@ -622,23 +652,15 @@ fn chunk_forces(
         let k = b.n;
         jh[k] = j as u32;
         rjh[k] = rad[j];
-        b.del[0][k] = delx;
-        b.del[1][k] = dely;
-        b.del[2][k] = delz;
-        b.rsq[k] = rsq;
-        let (vi, vj, wi, wj) = (v[i], v[j], w[i], w[j]);
-        for d in 0..3 {
-            b.vr[d][k] = vi[d] - vj[d];
-            b.wi[d][k] = wi[d];
-            b.wj[d][k] = wj[d];
-            b.shear[d][k] = sq[d];
-        }
-        if per_pair {
-            b.radi[k] = rad[i];
-            b.radj[k] = rad[j];
-            b.mi[k] = m[i];
-            b.mj[k] = m[j];
-        }
+        let rm = per_pair.then(|| [rad[i], rad[j], m[i], m[j]]);
+        b.set_lane(
+            k,
+            ([delx, dely, delz], rsq),
+            (v[i], v[j]),
+            (w[i], w[j]),
+            sq,
+            rm,
+        );
         b.n += 1;
         if b.n == BATCH {
             flush_halo(b, &jh, &rjh, f, tsum);
@@ -675,23 +697,8 @@ fn chunk_forces(
             b.idx[k] = q as u32;
             owner[k] = i as u32;
             jof[k] = j as u32;
-            b.del[0][k] = delx;
-            b.del[1][k] = dely;
-            b.del[2][k] = delz;
-            b.rsq[k] = rsq;
-            let (vj, wj) = (v[j], w[j]);
-            for d in 0..3 {
-                b.vr[d][k] = vi[d] - vj[d];
-                b.wi[d][k] = wi[d];
-                b.wj[d][k] = wj[d];
-                b.shear[d][k] = sq[d];
-            }
-            if per_pair {
-                b.radi[k] = ri;
-                b.radj[k] = rj;
-                b.mi[k] = mi;
-                b.mj[k] = m[j];
-            }
+            let rm = per_pair.then(|| [ri, rj, mi, m[j]]);
+            b.set_lane(k, ([delx, dely, delz], rsq), (vi, v[j]), (wi, w[j]), sq, rm);
             b.n += touching as usize;
             if b.n == BATCH {
                 flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
