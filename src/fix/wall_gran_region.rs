@@ -159,11 +159,12 @@ impl Blocks {
 
     /// `Region::match` then `Region::surface`, as the block and union
     /// styles compute them; None when the point is outside the region.
-    /// The common case of a one-block region: the point is inside and
-    /// within `cutoff` of exactly one face. Returns the face (LAMMPS's wall
-    /// index) and the distance to it.
+    /// The common cases of a one-block region: `Some(None)` when the point
+    /// is inside and near no face, `Some(Some((face, distance)))` when it is
+    /// inside and within `cutoff` of exactly one face (LAMMPS's wall index);
+    /// `None` otherwise (outside, several faces, or a union).
     #[inline]
-    fn single_face(&self, x: &[f64; 3], cutoff: f64) -> Option<(usize, f64)> {
+    fn single_face(&self, x: &[f64; 3], cutoff: f64) -> Option<Option<(usize, f64)>> {
         let [(lo, hi, _)] = self.members.as_slice() else {
             return None;
         };
@@ -181,11 +182,14 @@ impl Blocks {
             inside &= dk >= 0.0;
             near |= ((dk < cutoff) as u32) << k;
         }
-        if !inside || near.count_ones() != 1 {
-            return None;
+        match (inside, near.count_ones()) {
+            (true, 0) => Some(None),
+            (true, 1) => {
+                let k = near.trailing_zeros() as usize;
+                Some(Some((k, d[k])))
+            }
+            _ => None,
         }
-        let k = near.trailing_zeros() as usize;
-        Some((k, d[k]))
     }
 
     /// The faces are tested branch-free (a bit mask of the faces within
@@ -530,13 +534,19 @@ impl WallParams<'_> {
             };
         for li in 0..fc.len() {
             let xi = &a.x[li];
-            // Fast path: one block, one face, the same one as last step, so
-            // the history keeps slot 0 and nothing needs bookkeeping.
-            if let Some((face, delta)) = blocks
+            // Fast paths for one block: no face near (no contact), or one
+            // face, the same one as last step, so the history keeps slot 0
+            // and nothing needs bookkeeping.
+            match blocks
                 .as_ref()
                 .and_then(|bl| bl.single_face(xi, a.radius[li]))
             {
-                if ncs[li] == 1 && walls[li] == face as u8 {
+                Some(None) => {
+                    inside[li] = true;
+                    ncs[li] = 0;
+                    continue;
+                }
+                Some(Some((face, delta))) if ncs[li] == 1 && walls[li] == face as u8 => {
                     inside[li] = true;
                     if b.n == BATCH {
                         flush(&mut b, fc, tc, shear);
@@ -559,6 +569,7 @@ impl WallParams<'_> {
                     b.n += 1;
                     continue;
                 }
+                _ => {}
             }
             let nc = match blocks {
                 Some(bl) => match bl.contacts(xi, a.radius[li], &mut contacts) {
