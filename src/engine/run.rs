@@ -293,12 +293,15 @@ impl System {
         let pass = match &self.pair {
             Some(p) => {
                 let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
+                // Only a step that nothing observes before the next one
+                // (fused with it) can skip the virial that pressure needs.
+                let virial = !(integrate && next_initial);
                 let pass = gran_hertz_history::compute(
                     p,
                     &mut self.pairlist,
                     a,
                     prd,
-                    dt,
+                    (dt, virial),
                     update,
                     &mut f,
                     &mut t,

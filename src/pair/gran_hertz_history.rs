@@ -181,8 +181,8 @@ struct Batch {
     del: [[f64; BATCH]; 3],
     rsq: [f64; BATCH],
     vr: [[f64; BATCH]; 3],
-    wi: [[f64; BATCH]; 3],
-    wj: [[f64; BATCH]; 3],
+    /// `radi * omega_i + radj * omega_j`, the first step of LAMMPS's `wr`.
+    wsum: [[f64; BATCH]; 3],
     radi: [f64; BATCH],
     radj: [f64; BATCH],
     mi: [f64; BATCH],
@@ -200,8 +200,7 @@ impl Batch {
             del: [[0.0; BATCH]; 3],
             rsq: [0.0; BATCH],
             vr: [[0.0; BATCH]; 3],
-            wi: [[0.0; BATCH]; 3],
-            wj: [[0.0; BATCH]; 3],
+            wsum: [[0.0; BATCH]; 3],
             radi: [0.0; BATCH],
             radj: [0.0; BATCH],
             mi: [0.0; BATCH],
@@ -214,27 +213,26 @@ impl Batch {
 }
 
 impl Batch {
-    /// Lane k's inputs: separation and its square, velocities and spins
-    /// of i and j, shear history, and (when not uniform) radii and masses.
+    /// Lane k's inputs: separation and its square, velocities, spins and
+    /// radii of i and j, shear history, and (when not uniform) the masses.
     #[inline(always)]
     fn set_lane(
         &mut self,
         k: usize,
         (del, rsq): ([f64; 3], f64),
         (vi, vj): ([f64; 3], [f64; 3]),
-        (wi, wj): ([f64; 3], [f64; 3]),
+        (wi, wj, ri, rj): ([f64; 3], [f64; 3], f64, f64),
         shear: [f64; 3],
-        radii_masses: Option<[f64; 4]>,
+        masses: Option<(f64, f64)>,
     ) {
         for d in 0..3 {
             self.del[d][k] = del[d];
             self.vr[d][k] = vi[d] - vj[d];
-            self.wi[d][k] = wi[d];
-            self.wj[d][k] = wj[d];
+            self.wsum[d][k] = ri * wi[d] + rj * wj[d];
             self.shear[d][k] = shear[d];
         }
         self.rsq[k] = rsq;
-        if let Some([ri, rj, mi, mj]) = radii_masses {
+        if let Some((mi, mj)) = masses {
             self.radi[k] = ri;
             self.radj[k] = rj;
             self.mi[k] = mi;
@@ -395,9 +393,9 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
         let vt1 = vr1 - delx * vnnr * rsqinv;
         let vt2 = vr2 - dely * vnnr * rsqinv;
         let vt3 = vr3 - delz * vnnr * rsqinv;
-        let wr1 = (radi * b.wi[0][k] + radj * b.wj[0][k]) * rinv;
-        let wr2 = (radi * b.wi[1][k] + radj * b.wj[1][k]) * rinv;
-        let wr3 = (radi * b.wi[2][k] + radj * b.wj[2][k]) * rinv;
+        let wr1 = b.wsum[0][k] * rinv;
+        let wr2 = b.wsum[1][k] * rinv;
+        let wr3 = b.wsum[2][k] * rinv;
         let meff = if RADII == PER_PAIR {
             let (mi, mj) = (b.mi[k], b.mj[k]);
             mi * mj / (mi + mj)
@@ -503,7 +501,7 @@ struct Chunk<'a> {
 fn chunk_forces(
     p: &GranHertzHistory,
     (kernel, uniform): (Kernel, Option<Uniform>),
-    dt: f64,
+    (dt, virial): (f64, bool),
     atoms: &crate::engine::atoms::Atoms,
     list: (&[u32], &[u32], &[u8], &[u32]),
     (sis, sub): (&[u32], &[u32]),
@@ -538,6 +536,10 @@ fn chunk_forces(
         meff: 0.0,
     });
     let per_pair = uniform.is_none();
+    let deep2 = {
+        let thr = u.rad + u.rad - MAX_APPROACH_OVERLAP * u.rad;
+        thr * thr
+    };
     let mut res = ChunkOut::default();
     let mut b = Batch::new();
     let mut owner = [0u32; BATCH];
@@ -559,16 +561,19 @@ fn chunk_forces(
             let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
             let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
             let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
-            res.virial += del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
-            let (ri, rj) = if per_pair {
-                (b.radi[k], b.radj[k])
+            if virial {
+                res.virial += del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
+            }
+            let (ri, rj, thr2) = if per_pair {
+                let (ri, rj) = (b.radi[k], b.radj[k]);
+                let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
+                (ri, rj, thr * thr)
             } else {
-                (u.rad, u.rad)
+                (u.rad, u.rad, deep2)
             };
             // Approaching pairs overlapping by more than MAX_APPROACH_OVERLAP
             // of the smaller radius are passing through each other.
-            let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
-            if b.rsq[k] < thr * thr && res.deep.is_none() {
+            if b.rsq[k] < thr2 && res.deep.is_none() {
                 let vnnr = b.vr[0][k] * del[0] + b.vr[1][k] * del[1] + b.vr[2][k] * del[2];
                 if vnnr < 0.0 {
                     res.deep = Some(DeepContact {
@@ -652,15 +657,9 @@ fn chunk_forces(
         let k = b.n;
         jh[k] = j as u32;
         rjh[k] = rad[j];
-        let rm = per_pair.then(|| [rad[i], rad[j], m[i], m[j]]);
-        b.set_lane(
-            k,
-            ([delx, dely, delz], rsq),
-            (v[i], v[j]),
-            (w[i], w[j]),
-            sq,
-            rm,
-        );
+        let ms = per_pair.then(|| (m[i], m[j]));
+        let ws = (w[i], w[j], rad[i], rad[j]);
+        b.set_lane(k, ([delx, dely, delz], rsq), (v[i], v[j]), ws, sq, ms);
         b.n += 1;
         if b.n == BATCH {
             flush_halo(b, &jh, &rjh, f, tsum);
@@ -691,14 +690,23 @@ fn chunk_forces(
             let sq = shear[q];
             let was = touch[q];
             touch[q] = touching;
-            let cleared = !touching && was;
-            shear[q] = if cleared { [0.0; 3] } else { sq };
+            // Rare (a contact ending), so this branch predicts well.
+            if was && !touching {
+                shear[q] = [0.0; 3];
+            }
             let k = b.n;
             b.idx[k] = q as u32;
             owner[k] = i as u32;
             jof[k] = j as u32;
-            let rm = per_pair.then(|| [ri, rj, mi, m[j]]);
-            b.set_lane(k, ([delx, dely, delz], rsq), (vi, v[j]), (wi, w[j]), sq, rm);
+            let ms = per_pair.then(|| (mi, m[j]));
+            b.set_lane(
+                k,
+                ([delx, dely, delz], rsq),
+                (vi, v[j]),
+                (wi, w[j], ri, rj),
+                sq,
+                ms,
+            );
             b.n += touching as usize;
             if b.n == BATCH {
                 flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
@@ -721,13 +729,14 @@ pub struct PairPass {
 /// parallel; overlapping pairs are gathered into batches for the
 /// vectorised kernel. Every atom's sums are formed in LAMMPS's order, so
 /// the result depends neither on the number of threads nor on the chunks.
+/// The virial is summed only when asked for (0 otherwise).
 #[allow(clippy::too_many_arguments)]
 pub fn compute(
     p: &GranHertzHistory,
     list: &mut crate::engine::neighbor::PairList,
     atoms: &crate::engine::atoms::Atoms,
     prd: [f64; 3],
-    dt: f64,
+    (dt, virial): (f64, bool),
     update: bool,
     f: &mut [[f64; 3]],
     torque: &mut [[f64; 3]],
@@ -791,7 +800,7 @@ pub fn compute(
     let subs = (&list.sub_i_start[..], &list.sub[..]);
     let results: Vec<ChunkOut> = chunks
         .into_par_iter()
-        .map(|c| chunk_forces(p, kernel, dt, atoms, lists, subs, &shifts, c))
+        .map(|c| chunk_forces(p, kernel, (dt, virial), atoms, lists, subs, &shifts, c))
         .collect();
     PairPass {
         virial: results.iter().map(|r| r.virial).sum(),
@@ -973,8 +982,7 @@ mod tests {
             for d in 0..3 {
                 b.del[d][k] = del[d];
                 b.vr[d][k] = vi[d] - vj[d];
-                b.wi[d][k] = wi[d];
-                b.wj[d][k] = wj[d];
+                b.wsum[d][k] = ri * wi[d] + rj * wj[d];
                 b.shear[d][k] = sh[d];
             }
             b.rsq[k] = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
@@ -1046,8 +1054,7 @@ mod tests {
                 for d in 0..3 {
                     b.del[d][k] = del[d];
                     b.vr[d][k] = vi[d] - vj[d];
-                    b.wi[d][k] = wi[d];
-                    b.wj[d][k] = wj[d];
+                    b.wsum[d][k] = r0 * wi[d] + r0 * wj[d];
                     b.shear[d][k] = sh[d];
                 }
                 b.rsq[k] = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
