@@ -304,6 +304,20 @@ impl LammpsBins {
     }
 }
 
+/// Sort a handful of distinct keys (an atom's few neighbors): for so few,
+/// plain insertion beats the general sort's setup.
+fn insertion_sort(v: &mut [u64]) {
+    for k in 1..v.len() {
+        let x = v[k];
+        let mut m = k;
+        while m > 0 && v[m - 1] > x {
+            v[m] = v[m - 1];
+            m -= 1;
+        }
+        v[m] = x;
+    }
+}
+
 /// Build the half list for the current positions. `history` (from the
 /// previous list) seeds the shear of pairs that were touching.
 pub fn build(
@@ -446,7 +460,7 @@ pub fn build(
                     }
                 }
                 // LAMMPS's order: stencil bin, then index (owned atoms before images).
-                out.sort_unstable();
+                insertion_sort(&mut out);
                 nbrs.extend(out.iter().map(|&key| {
                     let (_, k, code) = pts[(key & 0xffff_ffff) as usize];
                     (k, code)
