@@ -374,7 +374,10 @@ impl System {
                 Fix::NveSphere(_) | Fix::Balance(_) => {}
             }
         }
-        let h = HalfStep::new(dt);
+        let h = match self.pairlist.uniform {
+            Some(rm) if self.pair.is_some() => HalfStep::uniform(dt, rm),
+            _ => HalfStep::new(dt),
+        };
         let pass = &pass;
         // Per chunk: wall contacts within the region's limit, a non-finite
         // force or velocity, and the next first half-step's top speed

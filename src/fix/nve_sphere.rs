@@ -23,6 +23,9 @@ pub struct HalfStep {
     dtv: f64,
     dtf: f64,
     dtfrotate: f64,
+    /// `dtf / m` and `dtfrotate / (r^2 m)` when every atom has the same
+    /// radius and mass: the same divisions give the same doubles, once.
+    uniform: Option<(f64, f64)>,
 }
 
 impl HalfStep {
@@ -32,6 +35,24 @@ impl HalfStep {
             dtv: dt,
             dtf,
             dtfrotate: dtf / INERTIA,
+            uniform: None,
+        }
+    }
+
+    /// The same, for atoms that all have radius `r0` and mass `m0`.
+    pub fn uniform(dt: f64, (r0, m0): (f64, f64)) -> Self {
+        let h = Self::new(dt);
+        Self {
+            uniform: Some((h.dtf / m0, h.dtfrotate / (r0 * r0 * m0))),
+            ..h
+        }
+    }
+
+    #[inline(always)]
+    fn factors(&self, radius: f64, rmass: f64) -> (f64, f64) {
+        match self.uniform {
+            Some(u) => u,
+            None => (self.dtf / rmass, self.dtfrotate / (radius * radius * rmass)),
         }
     }
 }
@@ -66,7 +87,7 @@ pub fn initial_chunk(h: &HalfStep, (x, v, w): State, (f, torque, radius, rmass):
     for k in 0..x.len() {
         // Locals, written back whole: reading back halves of just-stored
         // vectors would stall store forwarding.
-        let dtfm = h.dtf / rmass[k];
+        let (dtfm, dtirotate) = h.factors(radius[k], rmass[k]);
         let (fk, tk) = (f[k], torque[k]);
         let vk = v[k];
         let vn = [
@@ -80,7 +101,6 @@ pub fn initial_chunk(h: &HalfStep, (x, v, w): State, (f, torque, radius, rmass):
             xk[1] + h.dtv * vn[1],
             xk[2] + h.dtv * vn[2],
         ];
-        let dtirotate = h.dtfrotate / (radius[k] * radius[k] * rmass[k]);
         let wk = w[k];
         w[k] = [
             wk[0] + dtirotate * tk[0],
@@ -119,13 +139,12 @@ pub fn final_chunk(
             bad = true;
             continue;
         }
-        let dtfm = h.dtf / rmass[k];
+        let (dtfm, dtirotate) = h.factors(radius[k], rmass[k]);
         v[k] = [
             vk[0] + dtfm * fk[0],
             vk[1] + dtfm * fk[1],
             vk[2] + dtfm * fk[2],
         ];
-        let dtirotate = h.dtfrotate / (radius[k] * radius[k] * rmass[k]);
         let wk = w[k];
         w[k] = [
             wk[0] + dtirotate * tk[0],
