@@ -513,7 +513,8 @@ impl WallParams<'_> {
             exit,
         } = h;
         let mut ok = true;
-        let mut b = Batch::new();
+        let mut b = crate::engine::scratch::take(Batch::new);
+        b.n = 0;
         let mut contacts = [Contact::default(); MAX_SLOTS * 2];
         let mut generic = Vec::new();
         let flush =

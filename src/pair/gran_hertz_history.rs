@@ -541,7 +541,8 @@ fn chunk_forces(
         thr * thr
     };
     let mut res = ChunkOut::default();
-    let mut b = Batch::new();
+    let mut b = crate::engine::scratch::take(Batch::new);
+    b.n = 0;
     let mut owner = [0u32; BATCH];
     let mut jof = [0u32; BATCH];
     let flush = |b: &mut Batch,
@@ -620,7 +621,8 @@ fn chunk_forces(
         b.n = 0;
     };
     // The halo first: j-side shares from atoms of earlier chunks.
-    let mut b_halo = Batch::new();
+    let mut b_halo = crate::engine::scratch::take(Batch::new);
+    b_halo.n = 0;
     let mut jh = [0u32; BATCH];
     let mut rjh = [0f64; BATCH];
     let flush_halo = |b: &mut Batch,
