@@ -94,6 +94,31 @@ fn thesis_first_4000_steps_match_lammps() {
     }
 }
 
+/// Longer, where chaos would amplify any difference in the last bit: the
+/// first 15000 steps of the dense random start, with spheres flung out of
+/// the silo and across the periodic x boundary (pairs LAMMPS's newton-off
+/// lists keep from both sides). Positions and velocities at 17 digits are
+/// LAMMPS's byte for byte.
+#[test]
+fn thesis_first_15000_steps_are_lammps_byte_for_byte() {
+    let case = golden("thesis/a1_15000");
+    let dir = scratch("thesis_golden_15000");
+    std::fs::copy(case.join("in.lmp"), dir.join("in.lmp")).unwrap();
+    let out = lmpgran(&dir, &["-in", "in.lmp", "-screen", "none"]);
+    assert!(
+        out.status.success(),
+        "lmpgran failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ours = std::fs::read_to_string(dir.join("fine.dump")).unwrap();
+    let theirs = gunzip(&case.join("lmp1/fine.dump.gz"));
+    let frames = ours.lines().filter(|l| *l == "ITEM: TIMESTEP").count();
+    assert_eq!(frames, 4, "frames at steps 0, 5000, 10000, 15000");
+    let first = ours.lines().zip(theirs.lines()).position(|(a, b)| a != b);
+    assert_eq!(first, None, "first differing line (0-based)");
+    assert_eq!(ours.len(), theirs.len());
+}
+
 fn divergence(case: &std::path::Path) -> Vec<(i64, f64)> {
     let text = std::fs::read_to_string(case.join("divergence.json")).unwrap();
     text.split('{')

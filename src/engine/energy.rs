@@ -42,8 +42,10 @@ impl System {
                 let reff = a.radius[i] * a.radius[j] / radsum;
                 let sh = l.shear[q];
                 let s2 = sh[0] * sh[0] + sh[1] * sh[1] + sh[2] * sh[2];
-                e += 0.4 * p.kn * reff.sqrt() * delta.powf(2.5)
+                let pair = 0.4 * p.kn * reff.sqrt() * delta.powf(2.5)
                     + 0.5 * p.kt * (delta * reff).sqrt() * s2;
+                // A newton-off pair across a periodic boundary is listed from both sides.
+                e += if l.one_sided(q) { 0.5 * pair } else { pair };
             }
         }
         for f in &self.fixes {

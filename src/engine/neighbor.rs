@@ -4,9 +4,13 @@
 //! pair's shear history across rebuilds by atom ids, as LAMMPS's
 //! `fix NEIGH_HISTORY` does.
 //!
-//! Pairs that cross a periodic boundary are stored once, with the image
-//! shift of atom j; LAMMPS stores them once per side with mirrored history,
-//! which differs from this only by round-off.
+//! A pair that crosses a periodic boundary is stored as LAMMPS stores it:
+//! with `newton off`, once per side (atom i with the periodic image of j,
+//! and j with the image of i), each side with its own history and forces
+//! applied to its own atom only; with `newton on`, once, its force applied
+//! to both atoms (LAMMPS adds the ghost's share back to its owner). Images
+//! are made in the order LAMMPS's `Comm::borders` makes ghost atoms on one
+//! process.
 
 use super::atoms::Atoms;
 use super::domain::Domain;
@@ -69,6 +73,18 @@ pub struct PairList {
     /// (radius, mass) when every atom has the same ones, found at the
     /// build (neither changes during a run), so kernels can use constants.
     pub uniform: Option<(f64, f64)>,
+    /// `newton off`: pairs across a periodic boundary are listed from both
+    /// sides, each acting on its i only.
+    pub two_sided_images: bool,
+}
+
+impl PairList {
+    /// Does pair p act on its i only (a newton-off pair across a periodic
+    /// boundary, listed from both sides)?
+    #[inline]
+    pub fn one_sided(&self, p: usize) -> bool {
+        self.two_sided_images && self.shift[p] != 13
+    }
 }
 
 impl PairList {
@@ -125,7 +141,8 @@ impl PairList {
                 self.i[p as usize] as usize / chunk,
                 self.j[p as usize] as usize / chunk,
             );
-            if cj != ci {
+            // (A one-sided pair has no share for j.)
+            if cj != ci && !self.one_sided(p as usize) {
                 per[cj].push(c as u32);
             }
         }
@@ -162,8 +179,10 @@ pub fn max_d2(x: &[[f64; 3]], reference: &[[f64; 3]]) -> f64 {
         .reduce(|| 0.0, f64::max)
 }
 
-/// History of touching pairs, keyed by (lower id, higher id), stored from
-/// the lower id's side.
+/// History of touching pairs as `FixNeighHistory` keeps it: ((id of i, id of
+/// j), shear as i sees it), sorted. A pair inside the box is stored from its
+/// i side only (its j side is the negated value); a pair across a periodic
+/// boundary is stored from both sides, each with its own history.
 pub type HistoryByIds = Vec<((i64, i64), [f64; 3])>;
 
 impl PairList {
@@ -181,14 +200,10 @@ impl PairList {
             .into_par_iter()
             .filter(|&p| self.touch[p])
             .map(|p| {
-                let a = ids[self.i[p] as usize];
-                let b = ids[self.j[p] as usize];
-                let s = self.shear[p];
-                if a < b {
-                    ((a, b), s)
-                } else {
-                    ((b, a), [-s[0], -s[1], -s[2]])
-                }
+                (
+                    (ids[self.i[p] as usize], ids[self.j[p] as usize]),
+                    self.shear[p],
+                )
             })
             .collect();
         h.par_sort_unstable_by_key(|e| e.0);
@@ -326,6 +341,7 @@ pub fn build(
     skin: f64,
     cutneighmax: f64,
     history: &HistoryByIds,
+    newton: bool,
 ) -> PairList {
     let n = atoms.len();
     let x = &atoms.x;
@@ -334,26 +350,29 @@ pub fn build(
 
     // Points to bin: owned atoms, then periodic images near the faces.
     let mut pts: Vec<([f64; 3], u32, u8)> = (0..n).map(|k| (x[k], k as u32, 13u8)).collect();
+    // As `CommBrick::borders` on one process: per dimension, first the
+    // points within the cutoff of the lower face, shifted up a box length,
+    // then (from the same points) those near the upper face, shifted down.
     for d in 0..3 {
         if !domain.periodic(d) {
             continue;
         }
         let m = pts.len();
-        for q in 0..m {
-            let (p, k, code) = pts[q];
-            let mut s = shift_of(code);
-            if p[d] < domain.lo[d] + cutneighmax {
-                let mut pp = p;
-                pp[d] += prd[d];
-                s[d] += 1;
-                pts.push((pp, k, code_of(s)));
-                s[d] -= 1;
-            }
-            if p[d] >= domain.hi[d] - cutneighmax {
-                let mut pp = p;
-                pp[d] -= prd[d];
-                s[d] -= 1;
-                pts.push((pp, k, code_of(s)));
+        for (up, side) in [(true, 1i32), (false, -1i32)] {
+            for q in 0..m {
+                let (p, k, code) = pts[q];
+                let near = if up {
+                    p[d] >= domain.lo[d] && p[d] <= domain.lo[d] + cutneighmax
+                } else {
+                    p[d] >= domain.hi[d] - cutneighmax && p[d] <= domain.hi[d]
+                };
+                if near {
+                    let mut s = shift_of(code);
+                    let mut pp = p;
+                    pp[d] += side as f64 * prd[d];
+                    s[d] += side;
+                    pts.push((pp, k, code_of(s)));
+                }
             }
         }
     }
@@ -439,7 +458,17 @@ pub fn build(
                             for &q in &order[count[c] as usize..count[c + 1] as usize] {
                                 let (p, k, code) = pts[q as usize];
                                 let k = k as usize;
-                                if k < i || (k == i && code <= 13) {
+                                // Owned atoms after i. Images: with newton
+                                // off every one (a ghost atom in LAMMPS,
+                                // whose index follows all owned ones), so
+                                // the pair is listed from both sides; with
+                                // newton on once, from the lower index.
+                                let skip = if code == 13 || newton {
+                                    k < i || (k == i && code <= 13)
+                                } else {
+                                    false
+                                };
+                                if skip {
                                     continue;
                                 }
                                 let delx = xi[0] - p[0];
@@ -473,6 +502,7 @@ pub fn build(
 
     let mut list = PairList {
         i_start: Vec::with_capacity(n + 1),
+        two_sided_images: !newton,
         ..Default::default()
     };
     list.i_start.push(0);
@@ -493,9 +523,9 @@ pub fn build(
         }
     }
     let np = list.len();
-    // Where each lower id's entries start in the sorted history (ids are
-    // dense in practice; otherwise fall back to binary search).
-    let maxid = history.last().map(|e| e.0 .0).unwrap_or(0).max(0) as usize;
+    // Where each i id's entries start in the sorted history (ids are dense
+    // in practice; otherwise fall back to binary search).
+    let maxid = history.iter().map(|e| e.0 .0).max().unwrap_or(0).max(0) as usize;
     let dense = maxid <= 4 * n + 1024;
     let mut first = Vec::new();
     if dense {
@@ -522,15 +552,19 @@ pub fn build(
                 .map(|h| history[h].1)
         }
     };
+    // i's own record of j first; else j's record of i, negated (the j side
+    // of a pair inside the box).
     list.shear = (0..np)
         .into_par_iter()
         .map(|p| {
             let a = atoms.id[list.i[p] as usize];
             let b = atoms.id[list.j[p] as usize];
-            let (key, sign) = if a < b { ((a, b), 1.0) } else { ((b, a), -1.0) };
-            match find(key) {
-                Some(s) => [sign * s[0], sign * s[1], sign * s[2]],
-                None => [0.0; 3],
+            match find((a, b)) {
+                Some(s) => s,
+                None => match find((b, a)) {
+                    Some(s) => [-s[0], -s[1], -s[2]],
+                    None => [0.0; 3],
+                },
             }
         })
         .collect();
@@ -575,17 +609,25 @@ mod tests {
         a.push_default(2, 1, [9.7, 5.0, 5.0]); // image of 1 at distance 0.5
         a.push_default(3, 1, [1.1, 5.0, 5.0]); // 0.9 from atom 1
         a.push_default(4, 1, [5.0, 5.0, 5.0]); // alone
-        let l = build(&a, &domain(), 0.5, 1.5, &Vec::new());
+        let l = build(&a, &domain(), 0.5, 1.5, &Vec::new(), false);
         let mut got: Vec<(u32, u32, [i32; 3])> = (0..l.len())
             .map(|p| (l.i[p], l.j[p], shift_of(l.shift[p])))
             .collect();
         got.sort();
-        // 1-2 across x (j shifted by -Lx), 1-3 direct; 2-3 is 1.4 + 0.5 skin? 9.7 -> 1.1 is 1.4 apart: listed.
+        // 1-2 across x from both sides (each with the other's image), 1-3
+        // direct, 2-3 across x (9.7 -> 1.1 is 1.4 apart: within 1.5) from
+        // both sides.
         assert_eq!(
             got,
-            vec![(0, 1, [-1, 0, 0]), (0, 2, [0, 0, 0]), (1, 2, [1, 0, 0])]
+            vec![
+                (0, 1, [-1, 0, 0]),
+                (0, 2, [0, 0, 0]),
+                (1, 0, [1, 0, 0]),
+                (1, 2, [1, 0, 0]),
+                (2, 1, [-1, 0, 0]),
+            ]
         );
-        assert_eq!(l.i_start, vec![0, 2, 3, 3, 3]);
+        assert_eq!(l.i_start, vec![0, 2, 4, 5, 5]);
     }
 
     #[test]
@@ -593,11 +635,24 @@ mod tests {
         let mut a = Atoms::default();
         a.push_default(5, 1, [1.0, 5.0, 5.0]);
         a.push_default(2, 1, [1.8, 5.0, 5.0]);
+        // Recorded by id 2 as i: the pair is now (i = id 5, j = id 2), so
+        // its history is id 2's, negated.
         let hist = vec![((2, 5), [0.0, 1e-3, 0.0])];
-        let l = build(&a, &domain(), 0.5, 1.5, &hist);
-        // Pair is (i=id5, j=id2): stored from id 2's side, so negated.
+        let l = build(&a, &domain(), 0.5, 1.5, &hist, false);
         assert_eq!(l.shear[0], [0.0, -1e-3, 0.0]);
         assert!(l.touch[0]);
-        assert_eq!(l.history_by_ids(&a.id), hist);
+        assert_eq!(l.history_by_ids(&a.id), vec![((5, 2), [0.0, -1e-3, 0.0])]);
+    }
+
+    #[test]
+    fn pairs_across_a_periodic_boundary_keep_a_history_per_side() {
+        let mut a = Atoms::default();
+        a.push_default(1, 1, [0.2, 5.0, 5.0]);
+        a.push_default(2, 1, [9.7, 5.0, 5.0]);
+        let hist = vec![((1, 2), [0.0, 1e-3, 0.0]), ((2, 1), [0.0, 2e-3, 0.0])];
+        let l = build(&a, &domain(), 0.5, 1.5, &hist, false);
+        assert_eq!(l.len(), 2);
+        assert_eq!((l.i[0], l.j[0], l.shear[0]), (0, 1, [0.0, 1e-3, 0.0]));
+        assert_eq!((l.i[1], l.j[1], l.shear[1]), (1, 0, [0.0, 2e-3, 0.0]));
     }
 }

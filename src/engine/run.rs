@@ -194,6 +194,7 @@ impl System {
                 self.neighbor.skin,
                 self.cutneighmax,
                 &history,
+                self.newton_pair,
             );
             self.stats.add("rebuild: pair list", tb);
             self.pairlist.filter_candidates(

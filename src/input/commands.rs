@@ -393,11 +393,10 @@ impl Interpreter {
                 return Err(illegal("newton"));
             }
         }
-        self.sys.newton_pair = a.last() == Some(&"on");
-        self.note_no_effect(
-            "newton",
-            "pair forces are computed once per pair and applied to both atoms",
-        );
+        // The first flag is the pair setting. It decides, as in LAMMPS, how a
+        // pair across a periodic boundary is listed: once (on) or from both
+        // sides (off).
+        self.sys.newton_pair = a[0] == "on";
         Ok(())
     }
 

@@ -489,6 +489,9 @@ struct Chunk<'a> {
     halo_shear: &'a [[f64; 3]],
 }
 
+/// The pair list's i, j, image shift and per-atom start arrays.
+type ListArrays<'a> = (&'a [u32], &'a [u32], &'a [u8], &'a [u32]);
+
 /// Contacts of one chunk's atoms, summed in place in exactly LAMMPS's
 /// order. LAMMPS's loop over i adds each pair to i and subtracts it from j
 /// as it goes, so an atom first receives its shares as j from lower i,
@@ -503,7 +506,7 @@ fn chunk_forces(
     (kernel, uniform): (Kernel, Option<Uniform>),
     (dt, virial): (f64, bool),
     atoms: &crate::engine::atoms::Atoms,
-    list: (&[u32], &[u32], &[u8], &[u32]),
+    (list, two_sided): (ListArrays, bool),
     (sis, sub): (&[u32], &[u32]),
     shifts: &[[f64; 3]; 27],
     c: Chunk,
@@ -545,9 +548,11 @@ fn chunk_forces(
     b.n = 0;
     let mut owner = [0u32; BATCH];
     let mut jof = [0u32; BATCH];
+    // Pairs across a periodic boundary: stored once per side, as in
+    // LAMMPS's newton-off lists, each acting on its own i only.
+    let mut one_sided = [false; BATCH];
     let flush = |b: &mut Batch,
-                 owner: &[u32; BATCH],
-                 jof: &[u32; BATCH],
+                 (owner, jof, one_sided): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
                  shear: &mut [[f64; 3]],
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
@@ -563,7 +568,9 @@ fn chunk_forces(
             let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
             let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
             if virial {
-                res.virial += del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
+                // Half from each side for a pair stored on both, as LAMMPS tallies.
+                let w = del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
+                res.virial += if one_sided[k] { 0.5 * w } else { w };
             }
             let (ri, rj, thr2) = if per_pair {
                 let (ri, rj) = (b.radi[k], b.radj[k]);
@@ -602,7 +609,7 @@ fn chunk_forces(
                 ti[d] -= ri * tor[d];
             }
             let j = jof[k] as usize;
-            if j < a1 {
+            if j < a1 && !one_sided[k] {
                 let jl = j - a0;
                 for d in 0..3 {
                     f[jl][d] -= pf[d];
@@ -611,7 +618,8 @@ fn chunk_forces(
                     tsum[jl][d] -= rj * tor[d];
                 }
             }
-            // (j in a later chunk: that chunk adds this share, as halo.)
+            // (j in a later chunk: that chunk adds this share, as halo;
+            // a one-sided pair has no j share.)
             shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
         }
         if cur != usize::MAX {
@@ -700,6 +708,7 @@ fn chunk_forces(
             b.idx[k] = q as u32;
             owner[k] = i as u32;
             jof[k] = j as u32;
+            one_sided[k] = two_sided && ls[pi] != 13;
             let ms = per_pair.then(|| (mi, m[j]));
             b.set_lane(
                 k,
@@ -711,11 +720,11 @@ fn chunk_forces(
             );
             b.n += touching as usize;
             if b.n == BATCH {
-                flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
+                flush(&mut b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
             }
         }
     }
-    flush(&mut b, &owner, &jof, shear, f, tsum, &mut res);
+    flush(&mut b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
     res
 }
 
@@ -798,7 +807,10 @@ pub fn compute(
             a0 = a1;
         }
     }
-    let lists = (&list.i[..], &list.j[..], &list.shift[..], &list.i_start[..]);
+    let lists = (
+        (&list.i[..], &list.j[..], &list.shift[..], &list.i_start[..]),
+        list.two_sided_images,
+    );
     let subs = (&list.sub_i_start[..], &list.sub[..]);
     let results: Vec<ChunkOut> = chunks
         .into_par_iter()
