@@ -584,9 +584,13 @@ impl System {
         self.first_thermo = false;
         // The loop runs on a worker of the thread pool, so each parallel
         // kernel starts at once instead of waking the pool from outside.
-        let pool = rayon::ThreadPoolBuilder::new()
-            .build()
-            .map_err(|e| e.to_string())?;
+        // Work is split in chunks of CHUNK atoms: with one chunk a second
+        // thread would only wait (the thread count never changes results).
+        let mut builder = rayon::ThreadPoolBuilder::new();
+        if self.atoms.len() <= super::CHUNK {
+            builder = builder.num_threads(1);
+        }
+        let pool = builder.build().map_err(|e| e.to_string())?;
         pool.install(|| {
             self.setup()?;
             for w in self.setup_warnings() {
