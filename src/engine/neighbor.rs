@@ -603,7 +603,7 @@ mod tests {
     }
 
     #[test]
-    fn finds_pairs_and_periodic_images_once() {
+    fn finds_pairs_and_periodic_images_from_both_sides_with_newton_off() {
         let mut a = Atoms::default();
         a.push_default(1, 1, [0.2, 5.0, 5.0]);
         a.push_default(2, 1, [9.7, 5.0, 5.0]); // image of 1 at distance 0.5
@@ -654,5 +654,24 @@ mod tests {
         assert_eq!(l.len(), 2);
         assert_eq!((l.i[0], l.j[0], l.shear[0]), (0, 1, [0.0, 1e-3, 0.0]));
         assert_eq!((l.i[1], l.j[1], l.shear[1]), (1, 0, [0.0, 2e-3, 0.0]));
+    }
+
+    #[test]
+    fn with_newton_on_a_periodic_pair_is_listed_once() {
+        let mut a = Atoms::default();
+        a.push_default(1, 1, [0.2, 5.0, 5.0]);
+        a.push_default(2, 1, [9.7, 5.0, 5.0]);
+        let l = build(&a, &domain(), 0.5, 1.5, &Vec::new(), true);
+        let got: Vec<(u32, u32, [i32; 3])> = (0..l.len())
+            .map(|p| (l.i[p], l.j[p], shift_of(l.shift[p])))
+            .collect();
+        assert_eq!(got, vec![(0, 1, [-1, 0, 0])]);
+        assert!(!l.one_sided(0), "acts on both atoms");
+        let off = build(&a, &domain(), 0.5, 1.5, &Vec::new(), false);
+        assert_eq!(off.len(), 2);
+        assert!(
+            off.one_sided(0) && off.one_sided(1),
+            "each side acts on its own atom"
+        );
     }
 }
