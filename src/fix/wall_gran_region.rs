@@ -157,17 +157,11 @@ impl Blocks {
             && x[2] <= hi[2]
     }
 
-    /// `Region::match` then `Region::surface`, as the block and union
-    /// styles compute them; None when the point is outside the region.
-    /// The common cases of a one-block region: `Some(None)` when the point
-    /// is inside and near no face, `Some(Some((face, distance)))` when it is
-    /// inside and within `cutoff` of exactly one face (LAMMPS's wall index);
-    /// `None` otherwise (outside, several faces, or a union).
+    /// Distance to each face of the block `lo..hi`, in LAMMPS's face order
+    /// (xlo xhi ylo ...), whether the point is inside, and a bit mask of the
+    /// faces within `cutoff`, all branch-free.
     #[inline]
-    fn single_face(&self, x: &[f64; 3], cutoff: f64) -> Option<Option<(usize, f64)>> {
-        let [(lo, hi, _)] = self.members.as_slice() else {
-            return None;
-        };
+    fn faces(lo: &[f64; 3], hi: &[f64; 3], x: &[f64; 3], cutoff: f64) -> ([f64; 6], bool, u32) {
         let d = [
             x[0] - lo[0],
             hi[0] - x[0],
@@ -182,16 +176,51 @@ impl Blocks {
             inside &= dk >= 0.0;
             near |= ((dk < cutoff) as u32) << k;
         }
+        (d, inside, near)
+    }
+
+    /// The contact with face k (distance `delta`) of a member whose walls
+    /// are numbered from `off`.
+    #[inline]
+    fn face_contact(k: usize, delta: f64, off: usize) -> Contact {
+        let (dim, side) = (k / 2, k % 2);
+        let signed = if side == 0 { delta } else { -delta };
+        Contact {
+            r: delta,
+            // Built by selects, not an indexed store: a partial store
+            // read back whole stalls store forwarding.
+            del: [
+                if dim == 0 { signed } else { 0.0 },
+                if dim == 1 { signed } else { 0.0 },
+                if dim == 2 { signed } else { 0.0 },
+            ],
+            radius: 0.0,
+            iwall: off + k,
+        }
+    }
+
+    /// The common cases of a one-block region: `Some(None)` when the point
+    /// is inside and near no face, `Some(Some(contact))` when it is inside
+    /// and within `cutoff` of exactly one face; `None` otherwise (outside,
+    /// several faces, or a union).
+    #[inline]
+    fn single_face(&self, x: &[f64; 3], cutoff: f64) -> Option<Option<Contact>> {
+        let [(lo, hi, off)] = self.members.as_slice() else {
+            return None;
+        };
+        let (d, inside, near) = Self::faces(lo, hi, x, cutoff);
         match (inside, near.count_ones()) {
             (true, 0) => Some(None),
             (true, 1) => {
                 let k = near.trailing_zeros() as usize;
-                Some(Some((k, d[k])))
+                Some(Some(Self::face_contact(k, d[k], *off)))
             }
             _ => None,
         }
     }
 
+    /// `Region::match` then `Region::surface`, as the block and union
+    /// styles compute them; None when the point is outside the region.
     /// The faces are tested branch-free (a bit mask of the faces within
     /// `cutoff`), so the usual one contact costs one predictable branch.
     #[inline]
@@ -205,21 +234,7 @@ impl Blocks {
         let mut n = 0;
         let mut any = false;
         for (mi, (lo, hi, off)) in self.members.iter().enumerate() {
-            // Distance to each face, in LAMMPS's face order (xlo xhi ylo ...).
-            let d = [
-                x[0] - lo[0],
-                hi[0] - x[0],
-                x[1] - lo[1],
-                hi[1] - x[1],
-                x[2] - lo[2],
-                hi[2] - x[2],
-            ];
-            let mut inside = true;
-            let mut near = 0u32;
-            for (k, &dk) in d.iter().enumerate() {
-                inside &= dk >= 0.0;
-                near |= ((dk < cutoff) as u32) << k;
-            }
+            let (d, inside, mut near) = Self::faces(lo, hi, x, cutoff);
             if !inside {
                 continue;
             }
@@ -227,17 +242,9 @@ impl Blocks {
             while near != 0 {
                 let k = near.trailing_zeros() as usize;
                 near &= near - 1;
-                let (dim, side) = (k / 2, k % 2);
-                let delta = d[k];
-                let signed = if side == 0 { delta } else { -delta };
-                // Built by selects, not an indexed store: a partial store
-                // read back whole stalls store forwarding.
-                let del = [
-                    if dim == 0 { signed } else { 0.0 },
-                    if dim == 1 { signed } else { 0.0 },
-                    if dim == 2 { signed } else { 0.0 },
-                ];
+                let ct = Self::face_contact(k, d[k], *off);
                 if !single {
+                    let del = ct.del;
                     let s = [x[0] - del[0], x[1] - del[1], x[2] - del[2]];
                     let covered = self
                         .members
@@ -249,12 +256,7 @@ impl Blocks {
                     }
                 }
                 if n < out.len() {
-                    out[n] = Contact {
-                        r: delta,
-                        del,
-                        radius: 0.0,
-                        iwall: off + k,
-                    };
+                    out[n] = ct;
                 }
                 n += 1;
             }
@@ -310,6 +312,36 @@ impl Batch {
             f: [[0.0; BATCH]; 3],
             tor: [[0.0; BATCH]; 3],
         })
+    }
+}
+
+impl Batch {
+    /// The next lane: atom (chunk-local), history slot, the contact, the
+    /// atom's velocity and spin, the slot's history, radius and mass.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        (atom, slot): (usize, usize),
+        ct: &Contact,
+        (v, w, h): ([f64; 3], [f64; 3], [f64; 3]),
+        radius: f64,
+        rmass: f64,
+    ) {
+        let k = self.n;
+        self.atom[k] = atom as u32;
+        self.slot[k] = slot as u32;
+        for d in 0..3 {
+            self.del[d][k] = ct.del[d];
+            self.v[d][k] = v[d];
+            self.w[d][k] = w[d];
+            self.h[d][k] = h[d];
+        }
+        self.r[k] = ct.r;
+        self.crad[k] = ct.radius;
+        self.radius[k] = radius;
+        self.meff[k] = rmass;
+        self.n += 1;
     }
 }
 
@@ -547,27 +579,13 @@ impl WallParams<'_> {
                     ncs[li] = 0;
                     continue;
                 }
-                Some(Some((face, delta))) if ncs[li] == 1 && walls[li] == face as u8 => {
+                Some(Some(ct)) if ncs[li] == 1 && walls[li] == ct.iwall as u8 => {
                     inside[li] = true;
                     if b.n == BATCH {
                         flush(&mut b, fc, tc, shear);
                     }
-                    let (dim, signed) = (face / 2, if face % 2 == 0 { delta } else { -delta });
-                    let (v, w) = (a.v[li], a.omega[li]);
-                    let k = b.n;
-                    b.atom[k] = li as u32;
-                    b.slot[k] = li as u32;
-                    for d in 0..3 {
-                        b.del[d][k] = if d == dim { signed } else { 0.0 };
-                        b.v[d][k] = v[d];
-                        b.w[d][k] = w[d];
-                        b.h[d][k] = shear[li][d];
-                    }
-                    b.r[k] = delta;
-                    b.crad[k] = 0.0;
-                    b.radius[k] = a.radius[li];
-                    b.meff[k] = a.rmass[li];
-                    b.n += 1;
+                    let state = (a.v[li], a.omega[li], shear[li]);
+                    b.push((li, li), &ct, state, a.radius[li], a.rmass[li]);
                     continue;
                 }
                 _ => {}
@@ -627,24 +645,11 @@ impl WallParams<'_> {
             if b.n + nc > BATCH {
                 flush(&mut b, fc, tc, shear);
             }
-            let (v, w) = (a.v[li], a.omega[li]);
             for (ic, ct) in cs.iter().enumerate() {
                 // LAMMPS indexes history by c2r[contact], so do we.
                 let slot = c2r[ic] * CHUNK + li;
-                let k = b.n;
-                b.atom[k] = li as u32;
-                b.slot[k] = slot as u32;
-                for d in 0..3 {
-                    b.del[d][k] = ct.del[d];
-                    b.v[d][k] = v[d];
-                    b.w[d][k] = w[d];
-                    b.h[d][k] = shear[slot][d];
-                }
-                b.r[k] = ct.r;
-                b.crad[k] = ct.radius;
-                b.radius[k] = a.radius[li];
-                b.meff[k] = a.rmass[li];
-                b.n += 1;
+                let state = (a.v[li], a.omega[li], shear[slot]);
+                b.push((li, slot), ct, state, a.radius[li], a.rmass[li]);
             }
         }
         flush(&mut b, fc, tc, shear);
