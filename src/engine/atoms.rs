@@ -60,6 +60,14 @@ impl Atoms {
         g(&mut self.image, order);
     }
 
+    /// (radius, mass) when every atom has the same ones (force and
+    /// integration kernels then use constants).
+    pub fn uniform_radius_mass(&self) -> Option<(f64, f64)> {
+        let (&r0, &m0) = (self.radius.first()?, self.rmass.first()?);
+        let same = self.radius.iter().all(|&r| r == r0) && self.rmass.iter().all(|&m| m == m0);
+        same.then_some((r0, m0))
+    }
+
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().cloned().fold(0.0, f64::max)
     }

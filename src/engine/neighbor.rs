@@ -70,9 +70,6 @@ pub struct PairList {
     pub halo: Vec<u32>,
     pub sub_x: Vec<[f64; 3]>,
     pub delta: f64,
-    /// (radius, mass) when every atom has the same ones, found at the
-    /// build (neither changes during a run), so kernels can use constants.
-    pub uniform: Option<(f64, f64)>,
     /// `newton off`: pairs across a periodic boundary are listed from both
     /// sides, each acting on its i only.
     pub two_sided_images: bool,
@@ -568,14 +565,6 @@ pub fn build(
             }
         })
         .collect();
-    list.uniform = match (rad.first(), atoms.rmass.first()) {
-        (Some(&r0), Some(&m0))
-            if rad.iter().all(|&r| r == r0) && atoms.rmass.iter().all(|&m| m == m0) =>
-        {
-            Some((r0, m0))
-        }
-        _ => None,
-    };
     list.touch = list
         .shear
         .iter()

@@ -291,7 +291,7 @@ impl System {
         let prd = [d.prd(0), d.prd(1), d.prd(2)];
         let dt = self.dt;
         let a = &mut self.atoms;
-        let pass = match &self.pair {
+        let paired = match &self.pair {
             Some(p) => {
                 let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
                 // Only a step that nothing observes before the next one
@@ -304,6 +304,7 @@ impl System {
                     prd,
                     (dt, virial),
                     update,
+                    self.uniform_atoms,
                     &mut f,
                     &mut t,
                 );
@@ -317,9 +318,9 @@ impl System {
                         a.id[d.i], a.id[d.j], d.overlap, self.step
                     ));
                 }
-                Some(pass)
+                true
             }
-            None => None,
+            None => false,
         };
         self.stats.add("pair", t0);
         let t1 = Instant::now();
@@ -375,11 +376,10 @@ impl System {
                 Fix::NveSphere(_) | Fix::Balance(_) => {}
             }
         }
-        let h = match self.pairlist.uniform {
-            Some(rm) if self.pair.is_some() => HalfStep::uniform(dt, rm),
-            _ => HalfStep::new(dt),
+        let h = match self.uniform_atoms {
+            Some(rm) => HalfStep::uniform(dt, rm),
+            None => HalfStep::new(dt),
         };
-        let pass = &pass;
         // Per chunk: wall contacts within the region's limit, a non-finite
         // force or velocity, and the next first half-step's top speed
         // (summed over nve fixes) and position check.
@@ -397,7 +397,7 @@ impl System {
                 } = job;
                 let r = c * CHUNK..c * CHUNK + x.len();
                 let (rad, m) = (&radius[r.clone()], &rmass[r]);
-                if pass.is_none() {
+                if !paired {
                     f.fill([0.0; 3]);
                     t.fill([0.0; 3]);
                 }
@@ -506,6 +506,7 @@ impl System {
             }
         }
         self.pending_initial = None;
+        self.uniform_atoms = self.atoms.uniform_radius_mass();
         let d = self.domain.as_ref().expect("box");
         let xmax = (0..3)
             .map(|k| d.lo[k].abs().max(d.hi[k].abs()) + d.prd(k))

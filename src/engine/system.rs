@@ -141,6 +141,9 @@ pub struct System {
     /// The current step's first half-step, when the previous step's
     /// sweep already did it.
     pub pending_initial: Option<crate::fix::nve_sphere::Moved>,
+    /// `Atoms::uniform_radius_mass` at run setup: radii and masses do not
+    /// change during a run.
+    pub uniform_atoms: Option<(f64, f64)>,
 }
 
 impl Default for System {
@@ -198,6 +201,7 @@ impl System {
             moved_since_filter: 0.0,
             move_slack: 0.0,
             pending_initial: None,
+            uniform_atoms: None,
         }
     }
 

@@ -740,7 +740,9 @@ pub struct PairPass {
 /// parallel; overlapping pairs are gathered into batches for the
 /// vectorised kernel. Every atom's sums are formed in LAMMPS's order, so
 /// the result depends neither on the number of threads nor on the chunks.
-/// The virial is summed only when asked for (0 otherwise).
+/// The virial is summed only when asked for (0 otherwise); with
+/// `uniform_atoms` (every radius and mass the same) the kernels take them
+/// as constants.
 #[allow(clippy::too_many_arguments)]
 pub fn compute(
     p: &GranHertzHistory,
@@ -749,6 +751,7 @@ pub fn compute(
     prd: [f64; 3],
     (dt, virial): (f64, bool),
     update: bool,
+    uniform_atoms: Option<(f64, f64)>,
     f: &mut [[f64; 3]],
     torque: &mut [[f64; 3]],
 ) -> PairPass {
@@ -763,7 +766,7 @@ pub fn compute(
             t[2] as f64 * prd[2],
         ];
     }
-    let uniform = list.uniform.map(|(r0, m0)| Uniform::new(r0, m0));
+    let uniform = uniform_atoms.map(|(r0, m0)| Uniform::new(r0, m0));
     let radii = match uniform {
         Some(u) if u.radsum_is_power_of_two() => UNIFORM_POW2,
         Some(_) => UNIFORM,
