@@ -47,14 +47,9 @@ fn flow_rate_and_losses_within_lammps_spread() {
     let mut ours = Vec::new();
     let mut theirs = Vec::new();
     for seed in 1..=3 {
-        let case = golden(&format!("silo_small/seed{seed}"));
-        let dir = scratch(&format!("silo_seed{seed}"));
-        std::fs::copy(case.join("in.lmp"), dir.join("in.lmp")).unwrap();
-        let out = lmpgran(&dir, &["-in", "in.lmp", "-screen", "none"]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let (case, dir) = run_golden(
+            &format!("silo_small/seed{seed}"),
+            &format!("silo_seed{seed}"),
         );
         ours.push(measure(
             &std::fs::read_to_string(dir.join("log.lammps")).unwrap(),

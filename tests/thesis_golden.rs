@@ -9,15 +9,7 @@ use lmpgran::diff::{compare, read_dump};
 
 #[test]
 fn thesis_first_4000_steps_match_lammps() {
-    let case = golden("thesis/a1_3000");
-    let dir = scratch("thesis_golden");
-    std::fs::copy(case.join("in.lmp"), dir.join("in.lmp")).unwrap();
-    let out = lmpgran(&dir, &["-in", "in.lmp", "-screen", "none"]);
-    assert!(
-        out.status.success(),
-        "lmpgran failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let (case, dir) = run_golden("thesis/a1_3000", "thesis_golden");
 
     // 1. Step 0 of the thesis's own dump, default formats: every line equal
     //    when sorted by id, except at most 0.1% differing in a force's last digit.
@@ -101,15 +93,7 @@ fn thesis_first_4000_steps_match_lammps() {
 /// LAMMPS's byte for byte.
 #[test]
 fn thesis_first_15000_steps_are_lammps_byte_for_byte() {
-    let case = golden("thesis/a1_15000");
-    let dir = scratch("thesis_golden_15000");
-    std::fs::copy(case.join("in.lmp"), dir.join("in.lmp")).unwrap();
-    let out = lmpgran(&dir, &["-in", "in.lmp", "-screen", "none"]);
-    assert!(
-        out.status.success(),
-        "lmpgran failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let (case, dir) = run_golden("thesis/a1_15000", "thesis_golden_15000");
     let ours = std::fs::read_to_string(dir.join("fine.dump")).unwrap();
     let theirs = gunzip(&case.join("lmp1/fine.dump.gz"));
     let frames = ours.lines().filter(|l| *l == "ITEM: TIMESTEP").count();

@@ -996,17 +996,15 @@ mod tests {
             let (ri, rj, mi, mj) = (0.5, 0.5 + 0.01 * rnd(), 0.52 + 0.1 * rnd(), 0.52);
             cases.push((del, vi, vj, wi, wj, sh, ri, rj, mi, mj));
             b.idx[k] = k as u32;
-            for d in 0..3 {
-                b.del[d][k] = del[d];
-                b.vr[d][k] = vi[d] - vj[d];
-                b.wsum[d][k] = ri * wi[d] + rj * wj[d];
-                b.shear[d][k] = sh[d];
-            }
-            b.rsq[k] = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-            b.radi[k] = ri;
-            b.radj[k] = rj;
-            b.mi[k] = mi;
-            b.mj[k] = mj;
+            let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+            b.set_lane(
+                k,
+                (del, rsq),
+                (vi, vj),
+                (wi, wj, ri, rj),
+                sh,
+                Some((mi, mj)),
+            );
         }
         b.n = BATCH;
         batch_kernel::<true, false, PER_PAIR>(&p, &Uniform::new(0.5, 1.0), &mut b, 1e-4);
@@ -1068,13 +1066,8 @@ mod tests {
                 let (wi, wj) = ([rnd(), 5.0 * rnd(), rnd()], [rnd(), rnd(), rnd()]);
                 let sh = [0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()];
                 cases.push((del, vi, vj, wi, wj, sh));
-                for d in 0..3 {
-                    b.del[d][k] = del[d];
-                    b.vr[d][k] = vi[d] - vj[d];
-                    b.wsum[d][k] = r0 * wi[d] + r0 * wj[d];
-                    b.shear[d][k] = sh[d];
-                }
-                b.rsq[k] = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+                let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+                b.set_lane(k, (del, rsq), (vi, vj), (wi, wj, r0, r0), sh, None);
             }
             b.n = BATCH;
             kernel_for(true, false, radii)(&p, &u, &mut b, 1e-4);

@@ -34,6 +34,21 @@ pub fn lmpgran(dir: &Path, args: &[&str]) -> Output {
         .expect("run lmpgran")
 }
 
+/// Run golden case `case` (its in.lmp, as it is) in scratch directory
+/// `name`; the run must succeed. Returns (case directory, run directory).
+pub fn run_golden(case: &str, name: &str) -> (PathBuf, PathBuf) {
+    let case = golden(case);
+    let dir = scratch(name);
+    std::fs::copy(case.join("in.lmp"), dir.join("in.lmp")).unwrap();
+    let out = lmpgran(&dir, &["-in", "in.lmp", "-screen", "none"]);
+    assert!(
+        out.status.success(),
+        "lmpgran failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (case, dir)
+}
+
 /// Run a script given as text; returns (exit code, stdout + stderr).
 pub fn run_script(name: &str, script: &str) -> (i32, String, PathBuf) {
     let dir = scratch(name);
