@@ -284,12 +284,13 @@ impl System {
         next_initial: bool,
     ) -> Result<(), String> {
         use super::CHUNK;
-        use crate::fix::nve_sphere::{final_chunk, initial_chunk, HalfStep, Moved};
+        use crate::fix::nve_sphere::{final_chunk, initial_chunk, Moved};
         use crate::fix::wall_gran_region::{AtomsChunk, WallChunk, WallParams};
         let t0 = Instant::now();
         let d = self.domain.as_ref().expect("box");
         let prd = [d.prd(0), d.prd(1), d.prd(2)];
         let dt = self.dt;
+        let h = self.half_step();
         let a = &mut self.atoms;
         let paired = match &self.pair {
             Some(p) => {
@@ -376,10 +377,6 @@ impl System {
                 Fix::NveSphere(_) | Fix::Balance(_) => {}
             }
         }
-        let h = match self.uniform_atoms {
-            Some(rm) => HalfStep::uniform(dt, rm),
-            None => HalfStep::new(dt),
-        };
         // Per chunk: wall contacts within the region's limit, a non-finite
         // force or velocity, and the next first half-step's top speed
         // (summed over nve fixes) and position check.
@@ -519,17 +516,26 @@ impl System {
         Ok(())
     }
 
+    /// The step factors of nve/sphere, constant when all atoms are alike.
+    fn half_step(&self) -> crate::fix::nve_sphere::HalfStep {
+        use crate::fix::nve_sphere::HalfStep;
+        match self.uniform_atoms {
+            Some(rm) => HalfStep::uniform(self.dt, rm),
+            None => HalfStep::new(self.dt),
+        }
+    }
+
     /// The first half-step of every nve/sphere fix, as its own sweep;
     /// returns the speed bound (summed over fixes) and the finiteness flag.
     fn initial_integrate(&mut self) -> crate::fix::nve_sphere::Moved {
-        let dt = self.dt;
+        let h = self.half_step();
         let mut moved = crate::fix::nve_sphere::Moved::default();
         let mut speed = 0.0;
         for fix in &self.fixes {
             if let Fix::NveSphere(n) = fix {
                 let a = &mut self.atoms;
                 let m = n.initial_integrate(
-                    dt,
+                    &h,
                     &mut a.x,
                     &mut a.v,
                     &mut a.omega,

@@ -156,11 +156,13 @@ pub fn final_chunk(
 }
 
 impl NveSphere {
-    /// First half-step (`FixNVESphere::initial_integrate`) of all atoms.
+    /// First half-step (`FixNVESphere::initial_integrate`) of all atoms, as
+    /// its own sweep (the run loop otherwise does it chunk by chunk, with
+    /// [`final_chunk`], in the sweep after the pair pass).
     #[allow(clippy::too_many_arguments)]
     pub fn initial_integrate(
         &self,
-        dt: f64,
+        h: &HalfStep,
         x: &mut [[f64; 3]],
         v: &mut [[f64; 3]],
         omega: &mut [[f64; 3]],
@@ -169,7 +171,6 @@ impl NveSphere {
         radius: &[f64],
         rmass: &[f64],
     ) -> Moved {
-        let h = HalfStep::new(dt);
         x.par_chunks_mut(CHUNK)
             .zip(v.par_chunks_mut(CHUNK))
             .zip(omega.par_chunks_mut(CHUNK))
@@ -177,7 +178,7 @@ impl NveSphere {
             .map(|(c, ((xc, vc), wc))| {
                 let r = c * CHUNK..c * CHUNK + xc.len();
                 initial_chunk(
-                    &h,
+                    h,
                     (xc, vc, wc),
                     (
                         &f[r.clone()],
@@ -188,38 +189,5 @@ impl NveSphere {
                 )
             })
             .reduce(Moved::default, Moved::merge)
-    }
-
-    /// Second half-step (`FixNVESphere::final_integrate`) of all atoms;
-    /// true when some force or velocity was not finite.
-    #[allow(clippy::too_many_arguments)]
-    pub fn final_integrate(
-        &self,
-        dt: f64,
-        v: &mut [[f64; 3]],
-        omega: &mut [[f64; 3]],
-        f: &[[f64; 3]],
-        torque: &[[f64; 3]],
-        radius: &[f64],
-        rmass: &[f64],
-    ) -> bool {
-        let h = HalfStep::new(dt);
-        v.par_chunks_mut(CHUNK)
-            .zip(omega.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(c, (vc, wc))| {
-                let r = c * CHUNK..c * CHUNK + vc.len();
-                final_chunk(
-                    &h,
-                    (vc, wc),
-                    (
-                        &f[r.clone()],
-                        &torque[r.clone()],
-                        &radius[r.clone()],
-                        &rmass[r],
-                    ),
-                )
-            })
-            .reduce(|| false, |a, b| a || b)
     }
 }
