@@ -61,21 +61,58 @@ fn coincident_atoms_stop_naming_the_atom() {
 }
 
 #[test]
-fn very_fast_head_on_collision_is_flagged_not_silent() {
+fn very_fast_head_on_collision_is_flagged_then_stopped() {
     let s = format!(
         "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
          create_atoms 1 single 4 5 5\ncreate_atoms 1 single 6 5 5\nset type 1 diameter 1 density 1\n\
-         set atom 1 vx 500\nset atom 2 vx -500\nfix 1 all nve/sphere\ntimestep 0.0001\nrun 100\n"
+         set atom 1 vx 500\nset atom 2 vx -500\nfix 1 all nve/sphere\ntimestep 0.0001\n\
+         dump d all custom 1 out.dump id x\nrun 100\n"
     );
-    let (_, text, _) = run_script("fast", &s);
+    let (code, text, dir) = run_script("fast", &s);
     assert!(
         text.contains("WARNING: Impact speed 5.0000e2 (of the fastest atom)"),
         "{text}"
     );
     assert!(text.contains("may pass through each other"), "{text}");
-    // And while running: the pair is reported when it passes the limit.
-    assert!(text.contains("WARNING: Atoms 1 and 2 overlap by"), "{text}");
-    assert!(text.contains("radii while approaching at step"), "{text}");
+    // While running: the pair is named and the run stops the step it
+    // passes the limit. Closing at 1000 m/s (0.1 per step) from centres 2
+    // apart, they touch at step 10 and the overlap reaches 1 radius (0.5)
+    // at step 15, just short of it as the spring has slowed them a little:
+    // step 16 (overlap 0.6 = 1.2 radii) stops the run.
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("ERROR: Atoms 1 and 2 overlap by "), "{text}");
+    assert!(
+        text.contains("at step 16, faster than their contact can stop them: spheres are passing through each other"),
+        "{text}"
+    );
+    let dump = std::fs::read_to_string(dir.join("out.dump")).unwrap();
+    // Frames 0 to 15, written before the failing step.
+    assert_eq!(dump.matches("ITEM: TIMESTEP").count(), 16, "{dump}");
+    assert!(text.contains("overlap by 1.198 radii"), "{text}");
+}
+
+#[test]
+fn overlapped_start_relaxes_with_a_warning() {
+    // Two spheres created 0.3 apart (overlap 1.4 radii) and closing at
+    // 5 m/s: a dense random start, squeezed rather than hit. The closing
+    // energy (0.5 * 0.262 * 25 = 3.3) is far below what the spring can
+    // still absorb (0.4 * kn * 0.5 * (1 - 0.7^2.5) = 857): LAMMPS relaxes
+    // it, and so does lmpgran, with a warning.
+    let s = format!(
+        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+         create_atoms 1 single 5 5 5\ncreate_atoms 1 single 5.3 5 5\nset type 1 diameter 1 density 1\n\
+         set atom 1 vx 5\nfix 1 all nve/sphere\ntimestep 0.0001\nrun 50\n"
+    );
+    let (code, text, _) = run_script("overlapped_start", &s);
+    assert_eq!(code, 0, "{text}");
+    assert!(
+        text.contains("WARNING: Atoms 1 and 2 overlap by 1.4"),
+        "{text}"
+    );
+    assert!(
+        text.contains("too slow to pass through, but deeper than the Hertz model describes"),
+        "{text}"
+    );
 }
 
 /// Largest relative deviation of emech from its first value over the thermo

@@ -311,13 +311,24 @@ impl System {
                 );
                 (a.f, a.torque) = (f, t);
                 self.virial = pass.virial;
-                if let (Some(d), true, false) = (pass.deep, update, self.deep_warned) {
-                    // LAMMPS carries on (dense random starts recover), so warn once.
-                    self.deep_warned = true;
-                    self.pending_warnings.push(format!(
-                        "Atoms {} and {} overlap by {:.3} radii while approaching at step {}: spheres may pass through each other (an impact too fast for this stiffness, or a timestep too large)",
-                        a.id[d.i], a.id[d.j], d.overlap, self.step
-                    ));
+                if let (Some(d), true) = (pass.deep, update) {
+                    let what = format!(
+                        "Atoms {} and {} overlap by {:.3} radii while approaching at {:.4e} at step {}",
+                        a.id[d.i], a.id[d.j], d.overlap, d.speed, self.step
+                    );
+                    if d.passing {
+                        return Err(format!(
+                            "{what}, faster than their contact can stop them: spheres are passing through each other - simulation unstable (likely cause: an impact too fast for this stiffness, or a timestep too large)"
+                        ));
+                    }
+                    // Squeezed slowly, as a dense random start relaxes
+                    // (LAMMPS carries on, and so does this): warn once.
+                    if !self.deep_warned {
+                        self.deep_warned = true;
+                        self.pending_warnings.push(format!(
+                            "{what}: too slow to pass through, but deeper than the Hertz model describes"
+                        ));
+                    }
                 }
                 true
             }

@@ -456,15 +456,61 @@ fn kernel_for(update: bool, limit: bool, radii: u8) -> Kernel {
 use crate::engine::CHUNK as ATOMS_PER_CHUNK;
 
 /// Overlap (in units of the smaller radius) beyond which an approaching
-/// pair is taken to be passing through: the Hertz model no longer holds.
+/// pair is reported: the Hertz model no longer holds.
 pub const MAX_APPROACH_OVERLAP: f64 = 1.0;
 
-/// The first pair found approaching with an overlap beyond the limit.
+/// A pair found approaching with an overlap beyond the limit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DeepContact {
     pub i: usize,
     pub j: usize,
     pub overlap: f64,
+    /// Closing speed along the line of centres.
+    pub speed: f64,
+    /// Its closing kinetic energy exceeds what the Hertz spring can still
+    /// absorb before the centres meet, 2/5 kn sqrt(reff) (R^5/2 - delta^5/2)
+    /// with R = ri + rj: the spheres will pass through each other. A deep
+    /// contact closing slower is being squeezed (a dense random start
+    /// relaxing), not hit.
+    pub passing: bool,
+}
+
+impl DeepContact {
+    /// The pair if it approaches with an overlap beyond the limit.
+    fn check(
+        kn: f64,
+        (i, j): (usize, usize),
+        (ri, rj, meff): (f64, f64, f64),
+        rsq: f64,
+        vnnr: f64,
+    ) -> Option<DeepContact> {
+        let radsum = ri + rj;
+        let r = rsq.sqrt();
+        let delta = radsum - r;
+        let overlap = delta / ri.min(rj);
+        if vnnr >= 0.0 || overlap <= MAX_APPROACH_OVERLAP {
+            return None;
+        }
+        let speed = -vnnr / r;
+        let reff = ri * rj / radsum;
+        let spring_left = 0.4 * kn * reff.sqrt() * (radsum.powf(2.5) - delta.powf(2.5));
+        Some(DeepContact {
+            i,
+            j,
+            overlap,
+            speed,
+            passing: 0.5 * meff * speed * speed > spring_left,
+        })
+    }
+
+    /// Keep the first pair passing through, else the first deep one.
+    fn keep_first(slot: &mut Option<DeepContact>, found: DeepContact) {
+        match slot {
+            None => *slot = Some(found),
+            Some(d) if found.passing && !d.passing => *slot = Some(found),
+            _ => {}
+        }
+    }
 }
 
 /// What one chunk's force loop hands back: its virial sum and the first
@@ -579,16 +625,17 @@ fn chunk_forces(
             } else {
                 (u.rad, u.rad, deep2)
             };
-            // Approaching pairs overlapping by more than MAX_APPROACH_OVERLAP
-            // of the smaller radius are passing through each other.
-            if b.rsq[k] < thr2 && res.deep.is_none() {
+            // Rare: only pairs overlapping beyond MAX_APPROACH_OVERLAP.
+            if b.rsq[k] < thr2 && !res.deep.is_some_and(|d| d.passing) {
                 let vnnr = b.vr[0][k] * del[0] + b.vr[1][k] * del[1] + b.vr[2][k] * del[2];
-                if vnnr < 0.0 {
-                    res.deep = Some(DeepContact {
-                        i: owner[k] as usize,
-                        j: jof[k] as usize,
-                        overlap: (ri + rj - b.rsq[k].sqrt()) / ri.min(rj),
-                    });
+                let meff = if per_pair {
+                    b.mi[k] * b.mj[k] / (b.mi[k] + b.mj[k])
+                } else {
+                    u.meff
+                };
+                let ij = (owner[k] as usize, jof[k] as usize);
+                if let Some(d) = DeepContact::check(p.kn, ij, (ri, rj, meff), b.rsq[k], vnnr) {
+                    DeepContact::keep_first(&mut res.deep, d);
                 }
             }
             let i = owner[k] as usize - a0;
@@ -821,13 +868,48 @@ pub fn compute(
         .collect();
     PairPass {
         virial: results.iter().map(|r| r.virial).sum(),
-        deep: results.iter().find_map(|r| r.deep),
+        deep: results.iter().fold(None, |mut slot, r| {
+            if let Some(d) = r.deep {
+                DeepContact::keep_first(&mut slot, d);
+            }
+            slot
+        }),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn deep_contact_passes_through_when_faster_than_its_spring_can_stop() {
+        // Unit spheres of mass 0.5236 (meff 0.2618) overlapping by 0.6 = 1.2
+        // radii: the spring can still absorb 0.4 kn sqrt(0.25) (1 - 0.6^2.5)
+        // = 1047.2 J (kn = 7259.26), i.e. stop a closing speed of
+        // sqrt(2 * 1047.2 / 0.2618) = 89.44 m/s.
+        let (kn, r, meff) = (7259.26, 0.4f64, 0.2618);
+        let at = |speed: f64| DeepContact::check(kn, (3, 7), (0.5, 0.5, meff), r * r, -speed * r);
+        let slow = at(89.0).unwrap();
+        assert!(!slow.passing);
+        assert!((slow.overlap - 1.2).abs() < 1e-12 && (slow.speed - 89.0).abs() < 1e-12);
+        assert!(at(90.0).unwrap().passing);
+        // Separating, or not deeper than the limit: nothing to report.
+        assert_eq!(
+            DeepContact::check(kn, (3, 7), (0.5, 0.5, meff), r * r, 1.0),
+            None
+        );
+        let shallow = 0.55f64; // overlap 0.9 radii
+        assert_eq!(
+            DeepContact::check(kn, (3, 7), (0.5, 0.5, meff), shallow * shallow, -1e3),
+            None
+        );
+        // The first pair passing through wins over an earlier deep one.
+        let mut slot = None;
+        DeepContact::keep_first(&mut slot, slow);
+        DeepContact::keep_first(&mut slot, at(100.0).unwrap());
+        DeepContact::keep_first(&mut slot, at(200.0).unwrap());
+        assert_eq!(slot.map(|d| d.speed), Some(100.0));
+    }
 
     fn model() -> GranHertzHistory {
         GranHertzHistory::new(1.0e4, None, 10.0, None, 0.5, 1, false).unwrap()
