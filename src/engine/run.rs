@@ -25,9 +25,15 @@ pub trait Observer: Send {
 /// a quarter of the skin keeps them few while refiltering stays rare.
 const CANDIDATE_FRACTION: f64 = 0.25;
 
-/// Errors that a run reports with the step they happened on.
+/// Errors that a run reports with the step they happened on (unless the
+/// message already names it).
 pub fn run_error(sys: &System, msg: impl Into<String>) -> String {
-    format!("{} (step {})", msg.into(), sys.step)
+    let msg = msg.into();
+    if msg.contains(&format!("at step {}", sys.step)) {
+        msg
+    } else {
+        format!("{msg} (step {})", sys.step)
+    }
 }
 
 impl System {
