@@ -7,6 +7,10 @@ use common::*;
 const BOX: &str = "units si\natom_style sphere\nboundary p p p\nregion box block 0 10 0 10 0 10\ncreate_box 1 box\n\
                    neighbor 0.5 bin\ncomm_modify vel yes\n";
 
+/// The thesis's contact model (E = 1e4 Pa, restitution as it computes it).
+const SOFT: &str =
+    "pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n";
+
 #[test]
 fn e1e9_with_dt_1e4_is_flagged_at_setup() {
     // E = 1e9 Pa: kn = 4G/(3(1-nu)) with nu = 2/7.
@@ -31,7 +35,7 @@ fn e1e9_with_dt_1e4_is_flagged_at_setup() {
 #[test]
 fn thesis_like_timestep_is_not_flagged() {
     let s = format!(
-        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+        "{BOX}{SOFT}\
          create_atoms 1 single 5 5 5\ncreate_atoms 1 single 6.1 5 5\nset type 1 diameter 1 density 1\n\
          set atom 1 vx 1\nfix 1 all nve/sphere\ntimestep 0.0001\nrun 10\n"
     );
@@ -43,7 +47,7 @@ fn thesis_like_timestep_is_not_flagged() {
 #[test]
 fn coincident_atoms_stop_naming_the_atom() {
     let s = format!(
-        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+        "{BOX}{SOFT}\
          create_atoms 1 single 5 5 5\ncreate_atoms 1 single 5 5 5\ncreate_atoms 1 single 8 8 8\n\
          set type 1 diameter 1 density 1\nfix 1 all nve/sphere\ntimestep 0.0001\n\
          dump d all custom 1 out.dump id x y z\nrun 10\n"
@@ -63,7 +67,7 @@ fn coincident_atoms_stop_naming_the_atom() {
 #[test]
 fn very_fast_head_on_collision_is_flagged_then_stopped() {
     let s = format!(
-        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+        "{BOX}{SOFT}\
          create_atoms 1 single 4 5 5\ncreate_atoms 1 single 6 5 5\nset type 1 diameter 1 density 1\n\
          set atom 1 vx 500\nset atom 2 vx -500\nfix 1 all nve/sphere\ntimestep 0.0001\n\
          dump d all custom 1 out.dump id x\nrun 100\n"
@@ -99,7 +103,7 @@ fn overlapped_start_relaxes_with_a_warning() {
     // still absorb (0.4 * kn * 0.5 * (1 - 0.7^2.5) = 857): LAMMPS relaxes
     // it, and so does lmpgran, with a warning.
     let s = format!(
-        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+        "{BOX}{SOFT}\
          create_atoms 1 single 5 5 5\ncreate_atoms 1 single 5.3 5 5\nset type 1 diameter 1 density 1\n\
          set atom 1 vx 5\nfix 1 all nve/sphere\ntimestep 0.0001\nrun 50\n"
     );
@@ -184,7 +188,7 @@ fn energy_growth_with_no_source_stops_the_run() {
 #[test]
 fn damped_collision_reports_dissipated_energy() {
     let s = format!(
-        "{BOX}pair_style gran/hertz/history 7259.25925925926 NULL 19.0984514538869 NULL 0.5 1\npair_coeff * *\n\
+        "{BOX}{SOFT}\
          create_atoms 1 single 4 5 5\ncreate_atoms 1 single 5.2 5 5\nset type 1 diameter 1 density 1\n\
          set atom 1 vx 1\nset atom 2 vx -1\nfix 1 all nve/sphere\ntimestep 0.0001\nthermo 4000\n\
          thermo_style custom step ke emech edissip\nthermo_modify format float %.10e\nrun 4000\n"
