@@ -25,10 +25,11 @@ impl System {
         let a = &self.atoms;
         let mut e = 0.0;
         if let (Some(p), Some(d)) = (&self.pair, &self.domain) {
+            // Only candidates can touch, and they hold the current history.
             let l = &self.pairlist;
-            for q in 0..l.len() {
-                let (i, j) = (l.i[q] as usize, l.j[q] as usize);
-                let s = shift_of(l.shift[q]);
+            for c in 0..l.cand_i.len() {
+                let (i, j) = (l.cand_i[c] as usize, l.cand_j[c] as usize);
+                let s = shift_of(l.cand_shift[c]);
                 let mut rsq = 0.0;
                 for k in 0..3 {
                     let del = a.x[i][k] - (a.x[j][k] + s[k] as f64 * d.prd(k));
@@ -40,12 +41,16 @@ impl System {
                 }
                 let delta = radsum - rsq.sqrt();
                 let reff = a.radius[i] * a.radius[j] / radsum;
-                let sh = l.shear[q];
+                let sh = l.cand_shear[c];
                 let s2 = sh[0] * sh[0] + sh[1] * sh[1] + sh[2] * sh[2];
                 let pair = 0.4 * p.kn * reff.sqrt() * delta.powf(2.5)
                     + 0.5 * p.kt * (delta * reff).sqrt() * s2;
                 // A newton-off pair across a periodic boundary is listed from both sides.
-                e += if l.one_sided(q) { 0.5 * pair } else { pair };
+                e += if l.one_sided(l.sub[c] as usize) {
+                    0.5 * pair
+                } else {
+                    pair
+                };
             }
         }
         for f in &self.fixes {

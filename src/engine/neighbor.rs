@@ -63,6 +63,16 @@ pub struct PairList {
     /// (candidate c of atom a is at `sub_i_start[a] <= c < sub_i_start[a+1]`).
     pub sub_i_start: Vec<u32>,
     pub sub: Vec<u32>,
+    /// The candidates' own copies of i, j and image shift, so the force
+    /// loop reads them in sequence. While a pair is a candidate its shear
+    /// history and touching flag live here (`cand_shear`, `cand_touch`),
+    /// not in `shear` / `touch`: [`PairList::sync_history`] writes them
+    /// back.
+    pub cand_i: Vec<u32>,
+    pub cand_j: Vec<u32>,
+    pub cand_shift: Vec<u8>,
+    pub cand_shear: Vec<[f64; 3]>,
+    pub cand_touch: Vec<bool>,
     /// Per chunk of atoms (`CHUNK`), the candidates whose i lies in an
     /// earlier chunk and whose j lies in this one, in candidate order:
     /// `halo[halo_start[c]..halo_start[c+1]]`.
@@ -81,6 +91,15 @@ impl PairList {
     #[inline]
     pub fn one_sided(&self, p: usize) -> bool {
         self.two_sided_images && self.shift[p] != 13
+    }
+
+    /// Write the candidates' shear history and touching flags back into
+    /// the whole list (before it is filtered again or rebuilt).
+    pub fn sync_history(&mut self) {
+        for (c, &p) in self.sub.iter().enumerate() {
+            self.shear[p as usize] = self.cand_shear[c];
+            self.touch[p as usize] = self.cand_touch[c];
+        }
     }
 }
 
@@ -116,6 +135,7 @@ impl PairList {
                 dx * dx + dy * dy + dz * dz <= cut * cut
             })
             .collect();
+        self.sync_history();
         self.sub.clear();
         self.sub_i_start.clear();
         self.sub_i_start.push(0);
@@ -130,6 +150,12 @@ impl PairList {
             }
             self.sub_i_start.push(self.sub.len() as u32);
         }
+        let sub = &self.sub;
+        self.cand_i = sub.iter().map(|&p| self.i[p as usize]).collect();
+        self.cand_j = sub.iter().map(|&p| self.j[p as usize]).collect();
+        self.cand_shift = sub.iter().map(|&p| self.shift[p as usize]).collect();
+        self.cand_shear = sub.iter().map(|&p| self.shear[p as usize]).collect();
+        self.cand_touch = sub.iter().map(|&p| self.touch[p as usize]).collect();
         let chunk = super::CHUNK;
         let nchunks = n.div_ceil(chunk);
         let mut per: Vec<Vec<u32>> = vec![Vec::new(); nchunks];
@@ -192,7 +218,8 @@ impl PairList {
     }
 
     /// Touching pairs' history by atom ids, taken before atoms move in memory.
-    pub fn history_by_ids(&self, ids: &[i64]) -> HistoryByIds {
+    pub fn history_by_ids(&mut self, ids: &[i64]) -> HistoryByIds {
+        self.sync_history();
         let mut h: HistoryByIds = (0..self.len())
             .into_par_iter()
             .filter(|&p| self.touch[p])
@@ -627,7 +654,7 @@ mod tests {
         // Recorded by id 2 as i: the pair is now (i = id 5, j = id 2), so
         // its history is id 2's, negated.
         let hist = vec![((2, 5), [0.0, 1e-3, 0.0])];
-        let l = build(&a, &domain(), 0.5, 1.5, &hist, false);
+        let mut l = build(&a, &domain(), 0.5, 1.5, &hist, false);
         assert_eq!(l.shear[0], [0.0, -1e-3, 0.0]);
         assert!(l.touch[0]);
         assert_eq!(l.history_by_ids(&a.id), vec![((5, 2), [0.0, -1e-3, 0.0])]);

@@ -199,23 +199,48 @@ impl Blocks {
         }
     }
 
-    /// The common cases of a one-block region: `Some(None)` when the point
-    /// is inside and near no face, `Some(Some(contact))` when it is inside
-    /// and within `cutoff` of exactly one face; `None` otherwise (outside,
-    /// several faces, or a union).
-    #[inline]
-    fn single_face(&self, x: &[f64; 3], cutoff: f64) -> Option<Option<Contact>> {
-        let [(lo, hi, off)] = self.members.as_slice() else {
-            return None;
-        };
-        let (d, inside, near) = Self::faces(lo, hi, x, cutoff);
-        match (inside, near.count_ones()) {
-            (true, 0) => Some(None),
-            (true, 1) => {
-                let k = near.trailing_zeros() as usize;
-                Some(Some(Self::face_contact(k, d[k], *off)))
+    /// Sort a chunk's atoms for the fast path: `code[li]` is the face
+    /// (0..6, LAMMPS's order) when the atom is inside the first member,
+    /// within `radius` of exactly that one of its faces and farther than
+    /// its radius from every other member (so that no other member adds or
+    /// covers a contact: the general path would find this one contact,
+    /// `dist[li]` from the face); `FAR` when it is inside the first member,
+    /// near none of its faces and likewise clear of the others (no
+    /// contact); `OTHER` otherwise. Branch-free, so it vectorises.
+    #[inline(never)]
+    fn classify(&self, x: &[[f64; 3]], radius: &[f64], sv: &mut WallSieve) {
+        let n = x.len().min(radius.len()).min(CHUNK);
+        let (lo, hi, _) = self.members[0];
+        for li in 0..n {
+            let (xi, cut) = (&x[li], radius[li]);
+            let d = [
+                xi[0] - lo[0],
+                hi[0] - xi[0],
+                xi[1] - lo[1],
+                hi[1] - xi[1],
+                xi[2] - lo[2],
+                hi[2] - xi[2],
+            ];
+            // Selects only (the lowest near face wins), so lanes vectorise.
+            let (mut inside, mut count, mut code, mut dist) = (true, 0u8, FAR, 0.0);
+            for k in (0..6).rev() {
+                let near = d[k] < cut;
+                inside &= d[k] >= 0.0;
+                count += near as u8;
+                code = if near { k as u8 } else { code };
+                dist = if near { d[k] } else { dist };
             }
-            _ => None,
+            sv.code[li] = if !inside || count > 1 { OTHER } else { code };
+            sv.dist[li] = dist;
+        }
+        for (l, h, _) in &self.members[1..] {
+            for li in 0..n {
+                let (xi, cut) = (&x[li], radius[li]);
+                let clear = (0..3).any(|d| xi[d] <= l[d] - cut || xi[d] >= h[d] + cut);
+                if !clear {
+                    sv.code[li] = OTHER;
+                }
+            }
         }
     }
 
@@ -342,6 +367,79 @@ impl Batch {
         self.radius[k] = radius;
         self.meff[k] = rmass;
         self.n += 1;
+    }
+}
+
+/// [`Blocks::classify`]'s answers for one chunk of atoms.
+const FAR: u8 = 6;
+const OTHER: u8 = 7;
+
+struct WallSieve {
+    code: [u8; CHUNK],
+    dist: [f64; CHUNK],
+    /// Atoms on the fast path whose one contact continues last step's.
+    picked: [u32; CHUNK],
+}
+
+impl WallSieve {
+    fn new() -> Box<Self> {
+        Box::new(WallSieve {
+            code: [0; CHUNK],
+            dist: [0.0; CHUNK],
+            picked: [0; CHUNK],
+        })
+    }
+}
+
+impl Batch {
+    /// Lanes 0.. from fast-path atoms: face `code` at distance `dist`
+    /// (wall indices need no offset here), history slot 0.
+    #[inline(never)]
+    fn fill_single_faces(
+        &mut self,
+        picked: &[u32],
+        sv: &WallSieve,
+        a: &AtomsChunk,
+        shear: &[[f64; 3]],
+    ) {
+        let n = a.v.len();
+        assert!(picked.len() <= BATCH && n <= CHUNK);
+        assert!(
+            a.omega.len() == n && a.radius.len() == n && a.rmass.len() == n && shear.len() >= n
+        );
+        assert!(picked.iter().all(|&li| (li as usize) < n));
+        for (k, &li) in picked.iter().enumerate() {
+            let li = li as usize;
+            // SAFETY: li < n, checked above for every picked atom.
+            let (code, delta, v, w, h, rad, m) = unsafe {
+                (
+                    *sv.code.get_unchecked(li),
+                    *sv.dist.get_unchecked(li),
+                    *a.v.get_unchecked(li),
+                    *a.omega.get_unchecked(li),
+                    *shear.get_unchecked(li),
+                    *a.radius.get_unchecked(li),
+                    *a.rmass.get_unchecked(li),
+                )
+            };
+            let (dim, lower) = (code / 2, code % 2 == 0);
+            let signed = if lower { delta } else { -delta };
+            self.atom[k] = li as u32;
+            self.slot[k] = li as u32;
+            self.del[0][k] = if dim == 0 { signed } else { 0.0 };
+            self.del[1][k] = if dim == 1 { signed } else { 0.0 };
+            self.del[2][k] = if dim == 2 { signed } else { 0.0 };
+            self.r[k] = delta;
+            self.crad[k] = 0.0;
+            for d in 0..3 {
+                self.v[d][k] = v[d];
+                self.w[d][k] = w[d];
+                self.h[d][k] = h[d];
+            }
+            self.radius[k] = rad;
+            self.meff[k] = m;
+        }
+        self.n = picked.len();
     }
 }
 
@@ -565,30 +663,31 @@ impl WallParams<'_> {
                 }
                 b.n = 0;
             };
+        // Fast paths (block regions, see `Blocks::classify`): no face near
+        // (no contact), or one face, the same one as last step, so the
+        // history keeps slot 0 and needs no bookkeeping. Atoms touch the
+        // walls independently, so the fast ones form batches of their own.
+        let mut sv = crate::engine::scratch::take(WallSieve::new);
+        let mut npicked = 0;
+        let first_offset = blocks.as_ref().map(|bl| {
+            bl.classify(a.x, a.radius, &mut sv);
+            bl.members[0].2
+        });
         for li in 0..fc.len() {
             let xi = &a.x[li];
-            // Fast paths for one block: no face near (no contact), or one
-            // face, the same one as last step, so the history keeps slot 0
-            // and nothing needs bookkeeping.
-            match blocks
-                .as_ref()
-                .and_then(|bl| bl.single_face(xi, a.radius[li]))
-            {
-                Some(None) => {
+            if let Some(off) = first_offset {
+                let code = sv.code[li];
+                if code == FAR {
                     inside[li] = true;
                     ncs[li] = 0;
                     continue;
                 }
-                Some(Some(ct)) if ncs[li] == 1 && walls[li] == ct.iwall as u8 => {
+                if code < FAR && ncs[li] == 1 && walls[li] as usize == off + code as usize {
                     inside[li] = true;
-                    if b.n == BATCH {
-                        flush(&mut b, fc, tc, shear);
-                    }
-                    let state = (a.v[li], a.omega[li], shear[li]);
-                    b.push((li, li), &ct, state, a.radius[li], a.rmass[li]);
+                    sv.picked[npicked] = li as u32;
+                    npicked += 1;
                     continue;
                 }
-                _ => {}
             }
             let nc = match blocks {
                 Some(bl) => match bl.contacts(xi, a.radius[li], &mut contacts) {
@@ -653,6 +752,10 @@ impl WallParams<'_> {
             }
         }
         flush(&mut b, fc, tc, shear);
+        for group in sv.picked[..npicked].chunks(BATCH) {
+            b.fill_single_faces(group, &sv, &a, shear);
+            flush(&mut b, fc, tc, shear);
+        }
         ok
     }
 }

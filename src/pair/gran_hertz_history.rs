@@ -521,12 +521,131 @@ struct ChunkOut {
     deep: Option<DeepContact>,
 }
 
-/// One chunk of atoms a0..a1 with its slices of pair arrays and forces,
-/// and its halo: the candidates (i in an earlier chunk, j in this one)
-/// with their shear history as it was before this pass.
+/// Candidates per block of the separation sieve.
+const SIEVE: usize = 256;
+
+/// One block of candidates: separations `x_i - (x_j + shift)`, their
+/// squares, whether the spheres touch, and the touching ones' positions.
+struct Sieve {
+    del: [[f64; SIEVE]; 3],
+    rsq: [f64; SIEVE],
+    touching: [bool; SIEVE],
+    picked: [u32; SIEVE],
+}
+
+impl Sieve {
+    fn new() -> Box<Self> {
+        Box::new(Sieve {
+            del: [[0.0; SIEVE]; 3],
+            rsq: [0.0; SIEVE],
+            touching: [false; SIEVE],
+            picked: [0; SIEVE],
+        })
+    }
+
+    /// Separations of the block's candidates (i, j, image shift), with
+    /// every radius `uniform_rad` when given. Indices are checked once up
+    /// front, so the loop has no exits and vectorises (gathers).
+    #[inline(never)]
+    fn separations(
+        &mut self,
+        x: &[[f64; 3]],
+        rad: &[f64],
+        (bi, bj, bs): (&[u32], &[u32], &[u8]),
+        shifts: &[[f64; 3]; 27],
+        uniform_rad: Option<f64>,
+    ) {
+        let m = bi.len();
+        assert!(m <= SIEVE && bj.len() == m && bs.len() == m && rad.len() == x.len());
+        let n = x.len();
+        assert!(bi.iter().chain(bj).all(|&a| (a as usize) < n) && bs.iter().all(|&s| s < 27));
+        for t in 0..m {
+            // SAFETY: every index was checked against its slice above.
+            let (i, j, s) = unsafe {
+                (
+                    *bi.get_unchecked(t) as usize,
+                    *bj.get_unchecked(t) as usize,
+                    shifts.get_unchecked(*bs.get_unchecked(t) as usize),
+                )
+            };
+            let (xi, xj) = unsafe { (x.get_unchecked(i), x.get_unchecked(j)) };
+            // j's image position computed as LAMMPS's ghost atoms are: x_j + shift.
+            let delx = xi[0] - (xj[0] + s[0]);
+            let dely = xi[1] - (xj[1] + s[1]);
+            let delz = xi[2] - (xj[2] + s[2]);
+            let rsq = delx * delx + dely * dely + delz * delz;
+            let radsum = match uniform_rad {
+                Some(r0) => r0 + r0,
+                None => unsafe { rad.get_unchecked(i) + rad.get_unchecked(j) },
+            };
+            self.del[0][t] = delx;
+            self.del[1][t] = dely;
+            self.del[2][t] = delz;
+            self.rsq[t] = rsq;
+            self.touching[t] = rsq < radsum * radsum;
+        }
+    }
+}
+
+impl Batch {
+    /// Lanes from `at` on: the picked candidates of a sieve block (their
+    /// positions in the block), with the block's i and j and history.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn fill_lanes(
+        &mut self,
+        at: usize,
+        sv: &Sieve,
+        picked: &[u32],
+        (bi, bj): (&[u32], &[u32]),
+        atoms: &crate::engine::atoms::Atoms,
+        shear: &[[f64; 3]],
+        per_pair: bool,
+    ) {
+        let (v, w, rad, m) = (&atoms.v, &atoms.omega, &atoms.radius, &atoms.rmass);
+        let na = v.len();
+        assert!(at + picked.len() <= BATCH && bi.len() == bj.len() && shear.len() == bi.len());
+        assert!(w.len() == na && rad.len() == na && m.len() == na);
+        assert!(picked
+            .iter()
+            .all(|&t| (t as usize) < bi.len() && t < SIEVE as u32));
+        // (bi, bj < na: checked by `separations` for this block.)
+        for (k, &t) in picked.iter().enumerate() {
+            let k = at + k;
+            // SAFETY: t, i and j were checked against their slices above.
+            unsafe {
+                let t = t as usize;
+                let (i, j) = (*bi.get_unchecked(t) as usize, *bj.get_unchecked(t) as usize);
+                let (vi, vj) = (v.get_unchecked(i), v.get_unchecked(j));
+                let (wi, wj) = (w.get_unchecked(i), w.get_unchecked(j));
+                let (ri, rj) = (*rad.get_unchecked(i), *rad.get_unchecked(j));
+                let sh = shear.get_unchecked(t);
+                for d in 0..3 {
+                    *self.del[d].get_unchecked_mut(k) = *sv.del[d].get_unchecked(t);
+                    *self.vr[d].get_unchecked_mut(k) = vi[d] - vj[d];
+                    *self.wsum[d].get_unchecked_mut(k) = ri * wi[d] + rj * wj[d];
+                    *self.shear[d].get_unchecked_mut(k) = sh[d];
+                }
+                *self.rsq.get_unchecked_mut(k) = *sv.rsq.get_unchecked(t);
+                if per_pair {
+                    *self.radi.get_unchecked_mut(k) = ri;
+                    *self.radj.get_unchecked_mut(k) = rj;
+                    *self.mi.get_unchecked_mut(k) = *m.get_unchecked(i);
+                    *self.mj.get_unchecked_mut(k) = *m.get_unchecked(j);
+                }
+            }
+        }
+    }
+}
+
+/// One chunk of atoms a0..a1 with its candidates c0.. (their history
+/// slices) and forces, and its halo: the candidates (i in an earlier
+/// chunk, j in this one) with their shear history as it was before this
+/// pass.
 struct Chunk<'a> {
     a0: usize,
     a1: usize,
+    c0: usize,
     shear: &'a mut [[f64; 3]],
     touch: &'a mut [bool],
     f: &'a mut [[f64; 3]],
@@ -535,8 +654,8 @@ struct Chunk<'a> {
     halo_shear: &'a [[f64; 3]],
 }
 
-/// The pair list's i, j, image shift and per-atom start arrays.
-type ListArrays<'a> = (&'a [u32], &'a [u32], &'a [u8], &'a [u32]);
+/// The candidates' i, j and image shift.
+type ListArrays<'a> = (&'a [u32], &'a [u32], &'a [u8]);
 
 /// Contacts of one chunk's atoms, summed in place in exactly LAMMPS's
 /// order. LAMMPS's loop over i adds each pair to i and subtracts it from j
@@ -553,7 +672,6 @@ fn chunk_forces(
     (dt, virial): (f64, bool),
     atoms: &crate::engine::atoms::Atoms,
     (list, two_sided): (ListArrays, bool),
-    (sis, sub): (&[u32], &[u32]),
     shifts: &[[f64; 3]; 27],
     c: Chunk,
 ) -> ChunkOut {
@@ -564,10 +682,11 @@ fn chunk_forces(
         &atoms.radius,
         &atoms.rmass,
     );
-    let (li, lj, ls, is) = list;
+    let (ci, cj, cs) = list;
     let Chunk {
         a0,
         a1,
+        c0,
         shear,
         touch,
         f,
@@ -575,7 +694,7 @@ fn chunk_forces(
         halo,
         halo_shear,
     } = c;
-    let base = is[a0] as usize;
+    let (cj_own, cs_own) = (&cj[c0..c0 + shear.len()], &cs[c0..c0 + shear.len()]);
     f.fill([0.0; 3]);
     tsum.fill([0.0; 3]);
     let u = uniform.unwrap_or(Uniform {
@@ -697,10 +816,9 @@ fn chunk_forces(
         }
         b.n = 0;
     };
-    for (&cpos, &sq) in halo.iter().zip(halo_shear) {
-        let pi = sub[cpos as usize] as usize;
-        let (i, j) = (li[pi] as usize, lj[pi] as usize);
-        let s = &shifts[ls[pi] as usize];
+    for (&c, &sq) in halo.iter().zip(halo_shear) {
+        let (i, j) = (ci[c as usize] as usize, cj[c as usize] as usize);
+        let s = &shifts[cs[c as usize] as usize];
         let (xi, xj) = (x[i], x[j]);
         let delx = xi[0] - (xj[0] + s[0]);
         let dely = xi[1] - (xj[1] + s[1]);
@@ -723,54 +841,61 @@ fn chunk_forces(
         }
     }
     flush_halo(&mut b_halo, &jh, &rjh, f, tsum);
-    for i in a0..a1 {
-        let xi = x[i];
-        let (ri, vi, wi, mi) = (rad[i], v[i], w[i], m[i]);
-        for &pi in &sub[sis[i] as usize..sis[i + 1] as usize] {
-            let pi = pi as usize;
-            let q = pi - base;
-            let j = lj[pi] as usize;
-            let s = &shifts[ls[pi] as usize];
-            // j's image position computed as LAMMPS's ghost atoms are: x_j + shift.
-            let xj = x[j];
-            let delx = xi[0] - (xj[0] + s[0]);
-            let dely = xi[1] - (xj[1] + s[1]);
-            let delz = xi[2] - (xj[2] + s[2]);
-            let rsq = delx * delx + dely * dely + delz * delz;
-            let rj = rad[j];
-            let radsum = ri + rj;
-            // Branch-free: about a third of the candidates do not touch, in
-            // no predictable pattern. Every candidate is written to the
-            // next batch slot; only touching ones advance the count. A pair
-            // that stopped touching loses its history, as in LAMMPS.
-            let touching = rsq < radsum * radsum;
-            let sq = shear[q];
-            let was = touch[q];
-            touch[q] = touching;
-            // Rare (a contact ending), so this branch predicts well.
-            if was && !touching {
+    // The chunk's own candidates, a block at a time: separations of all
+    // (vectorised), then the touching ones picked out in order, then
+    // their inputs gathered into batches for the kernel.
+    let ci_own = &ci[c0..c0 + shear.len()];
+    let mut sv = crate::engine::scratch::take(Sieve::new);
+    let mut n = 0usize;
+    let mut q0 = 0;
+    while q0 < shear.len() {
+        let q1 = (q0 + SIEVE).min(shear.len());
+        let (bi, bj, bs) = (&ci_own[q0..q1], &cj_own[q0..q1], &cs_own[q0..q1]);
+        sv.separations(x, rad, (bi, bj, bs), shifts, uniform.map(|u| u.rad));
+        let mut nt = 0;
+        for t in 0..q1 - q0 {
+            let q = q0 + t;
+            let touching = sv.touching[t];
+            // A pair that stopped touching loses its history, as in LAMMPS
+            // (rare, so this branch predicts well).
+            if touch[q] && !touching {
                 shear[q] = [0.0; 3];
             }
-            let k = b.n;
-            b.idx[k] = q as u32;
-            owner[k] = i as u32;
-            jof[k] = j as u32;
-            one_sided[k] = two_sided && ls[pi] != 13;
-            let ms = per_pair.then(|| (mi, m[j]));
-            b.set_lane(
-                k,
-                ([delx, dely, delz], rsq),
-                (vi, v[j]),
-                (wi, w[j], ri, rj),
-                sq,
-                ms,
+            touch[q] = touching;
+            sv.picked[nt] = t as u32;
+            nt += touching as usize;
+        }
+        let mut t0 = 0;
+        while t0 < nt {
+            let take = (BATCH - n).min(nt - t0);
+            for k in 0..take {
+                let t = sv.picked[t0 + k] as usize;
+                let q = q0 + t;
+                owner[n + k] = bi[t];
+                jof[n + k] = bj[t];
+                one_sided[n + k] = two_sided && bs[t] != 13;
+                b.idx[n + k] = q as u32;
+            }
+            b.fill_lanes(
+                n,
+                &sv,
+                &sv.picked[t0..t0 + take],
+                (bi, bj),
+                atoms,
+                &shear[q0..q1],
+                per_pair,
             );
-            b.n += touching as usize;
-            if b.n == BATCH {
+            n += take;
+            t0 += take;
+            if n == BATCH {
+                b.n = n;
                 flush(&mut b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
+                n = 0;
             }
         }
+        q0 = q1;
     }
+    b.n = n;
     flush(&mut b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
     res
 }
@@ -821,22 +946,22 @@ pub fn compute(
     };
     let kernel = (kernel_for(update, p.limit_damping, radii), uniform);
     let n = atoms.len();
-    let is = &list.i_start;
     // Halo history as it is before this pass (the owning chunks update it).
     let halo_shear: Vec<[f64; 3]> = list
         .halo
         .iter()
-        .map(|&c| list.shear[list.sub[c as usize] as usize])
+        .map(|&c| list.cand_shear[c as usize])
         .collect();
     let (hs, halo) = (&list.halo_start, &list.halo);
+    let sis = &list.sub_i_start;
     let mut chunks = Vec::new();
     {
-        let (mut shear, mut touch) = (&mut list.shear[..], &mut list.touch[..]);
+        let (mut shear, mut touch) = (&mut list.cand_shear[..], &mut list.cand_touch[..]);
         let (mut fr, mut tr) = (&mut f[..], &mut torque[..]);
         let mut a0 = 0usize;
         while a0 < n {
             let a1 = (a0 + ATOMS_PER_CHUNK).min(n);
-            let np = (is[a1] - is[a0]) as usize;
+            let np = (sis[a1] - sis[a0]) as usize;
             let (s0, s1) = shear.split_at_mut(np);
             let (t0, t1) = touch.split_at_mut(np);
             let (f0, f1) = fr.split_at_mut(a1 - a0);
@@ -846,6 +971,7 @@ pub fn compute(
             chunks.push(Chunk {
                 a0,
                 a1,
+                c0: sis[a0] as usize,
                 shear: s0,
                 touch: t0,
                 f: f0,
@@ -858,13 +984,12 @@ pub fn compute(
         }
     }
     let lists = (
-        (&list.i[..], &list.j[..], &list.shift[..], &list.i_start[..]),
+        (&list.cand_i[..], &list.cand_j[..], &list.cand_shift[..]),
         list.two_sided_images,
     );
-    let subs = (&list.sub_i_start[..], &list.sub[..]);
     let results: Vec<ChunkOut> = chunks
         .into_par_iter()
-        .map(|c| chunk_forces(p, kernel, (dt, virial), atoms, lists, subs, &shifts, c))
+        .map(|c| chunk_forces(p, kernel, (dt, virial), atoms, lists, &shifts, c))
         .collect();
     PairPass {
         virial: results.iter().map(|r| r.virial).sum(),
