@@ -18,4 +18,6 @@ pub use system::System;
 /// Atoms per parallel task in the force and integration sweeps. Fixed, not
 /// derived from the thread count, so that every sum is formed in the same
 /// order on any number of threads.
+/// A power of two, so that index masks bound per-chunk buffers.
 pub const CHUNK: usize = 2048;
+const _: () = assert!(CHUNK.is_power_of_two());

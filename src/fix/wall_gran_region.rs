@@ -379,6 +379,8 @@ struct WallSieve {
     dist: [f64; CHUNK],
     /// Atoms on the fast path whose one contact continues last step's.
     picked: [u32; CHUNK],
+    /// Atoms for the general path.
+    slow: [u32; CHUNK],
 }
 
 impl WallSieve {
@@ -387,7 +389,37 @@ impl WallSieve {
             code: [0; CHUNK],
             dist: [0.0; CHUNK],
             picked: [0; CHUNK],
+            slow: [0; CHUNK],
         })
+    }
+
+    /// Split a classified chunk (first member's walls numbered from
+    /// `off`): an atom near no face has no contacts, and is settled here;
+    /// one whose single face is last step's only contact goes to `picked`;
+    /// any other to `slow`. Returns both counts. Branch-free: which case an
+    /// atom is in follows no pattern.
+    #[inline(never)]
+    fn split(
+        &mut self,
+        off: usize,
+        ncs: &mut [u8],
+        walls: &[u8],
+        inside: &mut [bool],
+    ) -> (usize, usize) {
+        let n = ncs.len().min(walls.len()).min(inside.len()).min(CHUNK);
+        let (mut np, mut ns) = (0, 0);
+        for li in 0..n {
+            let code = self.code[li];
+            let far = code == FAR;
+            let fast = code < FAR && ncs[li] == 1 && walls[li] as usize == off + code as usize;
+            ncs[li] = if far { 0 } else { ncs[li] };
+            inside[li] |= far || fast;
+            self.picked[np & (CHUNK - 1)] = li as u32;
+            np += fast as usize;
+            self.slow[ns & (CHUNK - 1)] = li as u32;
+            ns += !(far || fast) as usize;
+        }
+        (np, ns)
     }
 }
 
@@ -668,27 +700,21 @@ impl WallParams<'_> {
         // history keeps slot 0 and needs no bookkeeping. Atoms touch the
         // walls independently, so the fast ones form batches of their own.
         let mut sv = crate::engine::scratch::take(WallSieve::new);
-        let mut npicked = 0;
-        let first_offset = blocks.as_ref().map(|bl| {
-            bl.classify(a.x, a.radius, &mut sv);
-            bl.members[0].2
-        });
-        for li in 0..fc.len() {
-            let xi = &a.x[li];
-            if let Some(off) = first_offset {
-                let code = sv.code[li];
-                if code == FAR {
-                    inside[li] = true;
-                    ncs[li] = 0;
-                    continue;
-                }
-                if code < FAR && ncs[li] == 1 && walls[li] as usize == off + code as usize {
-                    inside[li] = true;
-                    sv.picked[npicked] = li as u32;
-                    npicked += 1;
-                    continue;
-                }
+        let (npicked, nslow) = match blocks {
+            Some(bl) => {
+                bl.classify(a.x, a.radius, &mut sv);
+                sv.split(bl.members[0].2, ncs, walls, inside)
             }
+            None => {
+                for li in 0..fc.len() {
+                    sv.slow[li] = li as u32;
+                }
+                (0, fc.len())
+            }
+        };
+        for s in 0..nslow {
+            let li = sv.slow[s] as usize;
+            let xi = &a.x[li];
             let nc = match blocks {
                 Some(bl) => match bl.contacts(xi, a.radius[li], &mut contacts) {
                     None => {

@@ -587,6 +587,30 @@ impl Sieve {
     }
 }
 
+impl Sieve {
+    /// Record which of the block's candidates touch (`touch`), clear the
+    /// history of those that stopped touching, and list the touching ones
+    /// in order in `picked`; returns how many. (Its own function, so that
+    /// the count stays in a register.)
+    #[inline(never)]
+    fn pick(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
+        let m = touch.len().min(shear.len()).min(SIEVE);
+        let mut nt = 0;
+        for t in 0..m {
+            let touching = self.touching[t];
+            // A pair that stopped touching loses its history, as in LAMMPS
+            // (rare, so this branch predicts well).
+            if touch[t] && !touching {
+                shear[t] = [0.0; 3];
+            }
+            touch[t] = touching;
+            self.picked[nt & (SIEVE - 1)] = t as u32;
+            nt += touching as usize;
+        }
+        nt
+    }
+}
+
 impl Batch {
     /// Lanes from `at` on: the picked candidates of a sieve block (their
     /// positions in the block), with the block's i and j and history.
@@ -723,11 +747,6 @@ fn chunk_forces(
                  tsum: &mut [[f64; 3]],
                  res: &mut ChunkOut| {
         kernel(p, &u, b, dt);
-        // Atom i's own sums run in registers: its pairs are consecutive
-        // and nothing else adds to it meanwhile, so the additions are the
-        // same, in the same order, as LAMMPS's `f[i] += ...`.
-        let mut cur = usize::MAX;
-        let (mut fi, mut ti) = ([0.0f64; 3], [0.0f64; 3]);
         for k in 0..b.n {
             let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
             let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
@@ -757,22 +776,15 @@ fn chunk_forces(
                     DeepContact::keep_first(&mut res.deep, d);
                 }
             }
-            let i = owner[k] as usize - a0;
-            if i != cur {
-                if cur != usize::MAX {
-                    f[cur] = fi;
-                    tsum[cur] = ti;
-                }
-                cur = i;
-                (fi, ti) = (f[i], tsum[i]);
-            }
             // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
-            // then the same for j.
+            // then the same for j. (Straight into memory: keeping i's sums
+            // in registers costs a mispredicted branch whenever i changes.)
+            let i = owner[k] as usize - a0;
             for d in 0..3 {
-                fi[d] += pf[d];
+                f[i][d] += pf[d];
             }
             for d in 0..3 {
-                ti[d] -= ri * tor[d];
+                tsum[i][d] -= ri * tor[d];
             }
             let j = jof[k] as usize;
             if j < a1 && !one_sided[k] {
@@ -787,10 +799,6 @@ fn chunk_forces(
             // (j in a later chunk: that chunk adds this share, as halo;
             // a one-sided pair has no j share.)
             shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
-        }
-        if cur != usize::MAX {
-            f[cur] = fi;
-            tsum[cur] = ti;
         }
         b.n = 0;
     };
@@ -852,19 +860,7 @@ fn chunk_forces(
         let q1 = (q0 + SIEVE).min(shear.len());
         let (bi, bj, bs) = (&ci_own[q0..q1], &cj_own[q0..q1], &cs_own[q0..q1]);
         sv.separations(x, rad, (bi, bj, bs), shifts, uniform.map(|u| u.rad));
-        let mut nt = 0;
-        for t in 0..q1 - q0 {
-            let q = q0 + t;
-            let touching = sv.touching[t];
-            // A pair that stopped touching loses its history, as in LAMMPS
-            // (rare, so this branch predicts well).
-            if touch[q] && !touching {
-                shear[q] = [0.0; 3];
-            }
-            touch[q] = touching;
-            sv.picked[nt] = t as u32;
-            nt += touching as usize;
-        }
+        let nt = sv.pick(&mut touch[q0..q1], &mut shear[q0..q1]);
         let mut t0 = 0;
         while t0 < nt {
             let take = (BATCH - n).min(nt - t0);
