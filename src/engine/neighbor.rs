@@ -121,51 +121,128 @@ impl PairList {
                 ]
             })
             .collect();
-        let (li, lj, ls) = (&self.i, &self.j, &self.shift);
-        let keep: Vec<bool> = (0..self.len())
-            .into_par_iter()
-            .with_min_len(4096)
-            .map(|p| {
-                let (i, j) = (li[p] as usize, lj[p] as usize);
-                let s = &shifts[ls[p] as usize];
-                let dx = x[i][0] - (x[j][0] + s[0]);
-                let dy = x[i][1] - (x[j][1] + s[1]);
-                let dz = x[i][2] - (x[j][2] + s[2]);
-                let cut = rad[i] + rad[j] + delta;
-                dx * dx + dy * dy + dz * dz <= cut * cut
-            })
-            .collect();
-        self.sync_history();
-        self.sub.clear();
-        self.sub_i_start.clear();
-        self.sub_i_start.push(0);
-        for a in 0..n {
-            for p in self.i_start[a]..self.i_start[a + 1] {
-                if keep[p as usize] {
-                    self.sub.push(p);
-                } else if self.touch[p as usize] {
-                    self.touch[p as usize] = false;
-                    self.shear[p as usize] = [0.0; 3];
-                }
-            }
-            self.sub_i_start.push(self.sub.len() as u32);
-        }
-        let sub = &self.sub;
-        self.cand_i = sub.iter().map(|&p| self.i[p as usize]).collect();
-        self.cand_j = sub.iter().map(|&p| self.j[p as usize]).collect();
-        self.cand_shift = sub.iter().map(|&p| self.shift[p as usize]).collect();
-        self.cand_shear = sub.iter().map(|&p| self.shear[p as usize]).collect();
-        self.cand_touch = sub.iter().map(|&p| self.touch[p as usize]).collect();
         let chunk = super::CHUNK;
         let nchunks = n.div_ceil(chunk);
+        // Per chunk of atoms as i, in parallel: the old candidates' history
+        // written back, the new candidates with their history taken out,
+        // and the history of dropped pairs cleared (they do not touch now:
+        // the force loop would clear it). Each chunk owns its pairs' range.
+        struct Part {
+            sub: Vec<u32>,
+            i: Vec<u32>,
+            j: Vec<u32>,
+            shift: Vec<u8>,
+            shear: Vec<[f64; 3]>,
+            touch: Vec<bool>,
+            counts: Vec<u32>,
+        }
+        let old_start = std::mem::take(&mut self.sub_i_start);
+        let old = (
+            std::mem::take(&mut self.sub),
+            std::mem::take(&mut self.cand_shear),
+            std::mem::take(&mut self.cand_touch),
+        );
+        let mut ranges = Vec::with_capacity(nchunks);
+        {
+            let (mut shear, mut touch) = (&mut self.shear[..], &mut self.touch[..]);
+            for c in 0..nchunks {
+                let (a0, a1) = (c * chunk, ((c + 1) * chunk).min(n));
+                let len = (self.i_start[a1] - self.i_start[a0]) as usize;
+                let (s0, s1) = shear.split_at_mut(len);
+                let (t0, t1) = touch.split_at_mut(len);
+                ranges.push((a0, a1, s0, t0));
+                (shear, touch) = (s1, t1);
+            }
+        }
+        let (li, lj, ls, is) = (&self.i, &self.j, &self.shift, &self.i_start);
+        let parts: Vec<Part> = ranges
+            .into_par_iter()
+            .map(|(a0, a1, shear, touch)| {
+                let base = is[a0] as usize;
+                if old_start.len() == n + 1 {
+                    let held = old_start[a0] as usize..old_start[a1] as usize;
+                    for c in held {
+                        let q = old.0[c] as usize - base;
+                        shear[q] = old.1[c];
+                        touch[q] = old.2[c];
+                    }
+                }
+                let np = shear.len();
+                let mut part = Part {
+                    sub: vec![0; np],
+                    i: vec![0; np],
+                    j: vec![0; np],
+                    shift: vec![0; np],
+                    shear: vec![[0.0; 3]; np],
+                    touch: vec![false; np],
+                    counts: Vec::with_capacity(a1 - a0),
+                };
+                // Branch-free: every pair is written to the next slot, only
+                // kept ones advance the count (keeping follows no pattern).
+                let mut m = 0;
+                for i in a0..a1 {
+                    let before = m;
+                    for p in is[i] as usize..is[i + 1] as usize {
+                        let (j, code) = (lj[p] as usize, ls[p]);
+                        let s = &shifts[code as usize];
+                        let dx = x[i][0] - (x[j][0] + s[0]);
+                        let dy = x[i][1] - (x[j][1] + s[1]);
+                        let dz = x[i][2] - (x[j][2] + s[2]);
+                        let cut = rad[i] + rad[j] + delta;
+                        let q = p - base;
+                        let keep = dx * dx + dy * dy + dz * dz <= cut * cut;
+                        part.sub[m] = p as u32;
+                        part.i[m] = li[p];
+                        part.j[m] = j as u32;
+                        part.shift[m] = code;
+                        part.shear[m] = shear[q];
+                        part.touch[m] = touch[q];
+                        m += keep as usize;
+                        // Rare: a touching pair is within reach.
+                        if !keep && touch[q] {
+                            touch[q] = false;
+                            shear[q] = [0.0; 3];
+                        }
+                    }
+                    part.counts.push((m - before) as u32);
+                }
+                part.sub.truncate(m);
+                part.i.truncate(m);
+                part.j.truncate(m);
+                part.shift.truncate(m);
+                part.shear.truncate(m);
+                part.touch.truncate(m);
+                part
+            })
+            .collect();
+        let total: usize = parts.iter().map(|p| p.sub.len()).sum();
+        self.sub = Vec::with_capacity(total);
+        self.cand_i = Vec::with_capacity(total);
+        self.cand_j = Vec::with_capacity(total);
+        self.cand_shift = Vec::with_capacity(total);
+        self.cand_shear = Vec::with_capacity(total);
+        self.cand_touch = Vec::with_capacity(total);
+        self.sub_i_start = Vec::with_capacity(n + 1);
+        self.sub_i_start.push(0);
+        for part in &parts {
+            self.sub.extend_from_slice(&part.sub);
+            self.cand_i.extend_from_slice(&part.i);
+            self.cand_j.extend_from_slice(&part.j);
+            self.cand_shift.extend_from_slice(&part.shift);
+            self.cand_shear.extend_from_slice(&part.shear);
+            self.cand_touch.extend_from_slice(&part.touch);
+            let mut at = *self.sub_i_start.last().expect("starts with 0");
+            for &k in &part.counts {
+                at += k;
+                self.sub_i_start.push(at);
+            }
+        }
+        // Halo of each chunk: candidates from earlier chunks with j in it,
+        // in candidate order. (A one-sided pair has no share for j.)
         let mut per: Vec<Vec<u32>> = vec![Vec::new(); nchunks];
-        for (c, &p) in self.sub.iter().enumerate() {
-            let (ci, cj) = (
-                self.i[p as usize] as usize / chunk,
-                self.j[p as usize] as usize / chunk,
-            );
-            // (A one-sided pair has no share for j.)
-            if cj != ci && !self.one_sided(p as usize) {
+        for (c, (&i, &j)) in self.cand_i.iter().zip(&self.cand_j).enumerate() {
+            let (ci, cj) = (i as usize / chunk, j as usize / chunk);
+            if cj != ci && !(self.two_sided_images && self.cand_shift[c] != 13) {
                 per[cj].push(c as u32);
             }
         }
@@ -479,7 +556,13 @@ pub fn build(
                                 continue;
                             }
                             let c = flat([cx as usize, cy as usize, cz as usize]);
-                            for &q in &order[count[c] as usize..count[c + 1] as usize] {
+                            let cell = &order[count[c] as usize..count[c + 1] as usize];
+                            // Branch-free: every point is written to the
+                            // next slot, only neighbors advance the count
+                            // (whether a point is one follows no pattern).
+                            let mut m = out.len();
+                            out.resize(m + cell.len(), 0);
+                            for &q in cell {
                                 let (p, k, code) = pts[q as usize];
                                 let k = k as usize;
                                 // Owned atoms after i. Images: with newton
@@ -487,30 +570,25 @@ pub fn build(
                                 // whose index follows all owned ones), so
                                 // the pair is listed from both sides; with
                                 // newton on once, from the lower index.
-                                let skip = if code == 13 || newton {
-                                    k < i || (k == i && code <= 13)
-                                } else {
-                                    false
-                                };
-                                if skip {
-                                    continue;
-                                }
+                                let skip = (code == 13 || newton) && (k < i || (k == i && code <= 13));
                                 let delx = xi[0] - p[0];
                                 let dely = xi[1] - p[1];
                                 let delz = xi[2] - p[2];
                                 let rsq = delx * delx + dely * dely + delz * delz;
                                 let radsum = ri + rad[k];
                                 let cutsq = (radsum + skin) * (radsum + skin);
-                                if rsq <= cutsq {
-                                    let bj = lbin[q as usize];
-                                    let bi = lbin[i];
-                                    let r = lb.rank_of(bi, bj);
-                                    // One integer key: stencil rank, then point index.
-                                    out.push(((r as u64) << 32) | q as u64);
-                                }
+                                out[m] = q as u64;
+                                m += (!skip && rsq <= cutsq) as usize;
                             }
+                            out.truncate(m);
                         }
                     }
+                }
+                let bi = lbin[i];
+                for key in out.iter_mut() {
+                    // One integer key: stencil rank, then point index.
+                    let r = lb.rank_of(bi, lbin[*key as usize]);
+                    *key |= (r as u64) << 32;
                 }
                 // LAMMPS's order: stencil bin, then index (owned atoms before images).
                 insertion_sort(&mut out);
