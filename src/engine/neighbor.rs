@@ -157,6 +157,9 @@ impl PairList {
         let (li, lj, ls, is) = (&self.i, &self.j, &self.shift, &self.i_start);
         let parts: Vec<Part> = ranges
             .into_par_iter()
+            // One chunk per task: tasks cost alike only roughly, so idle
+            // threads must be able to take single chunks.
+            .with_max_len(1)
             .map(|(a0, a1, shear, touch)| {
                 let base = is[a0] as usize;
                 if old_start.len() == n + 1 {
@@ -570,7 +573,8 @@ pub fn build(
                                 // whose index follows all owned ones), so
                                 // the pair is listed from both sides; with
                                 // newton on once, from the lower index.
-                                let skip = (code == 13 || newton) && (k < i || (k == i && code <= 13));
+                                let skip =
+                                    (code == 13 || newton) && (k < i || (k == i && code <= 13));
                                 let delx = xi[0] - p[0];
                                 let dely = xi[1] - p[1];
                                 let delz = xi[2] - p[2];

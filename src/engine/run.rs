@@ -399,6 +399,9 @@ impl System {
         // (summed over nve fixes) and position check.
         let results: Vec<(bool, bool, f64, bool)> = jobs
             .into_par_iter()
+            // One chunk per task: tasks cost alike only roughly, so idle
+            // threads must be able to take single chunks.
+            .with_max_len(1)
             .map(|job| {
                 let Job {
                     c,

@@ -985,6 +985,9 @@ pub fn compute(
     );
     let results: Vec<ChunkOut> = chunks
         .into_par_iter()
+        // One chunk per task: tasks cost alike only roughly, so idle
+        // threads must be able to take single chunks.
+        .with_max_len(1)
         .map(|c| chunk_forces(p, kernel, (dt, virial), atoms, lists, &shifts, c))
         .collect();
     PairPass {
