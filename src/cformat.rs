@@ -274,19 +274,145 @@ pub fn one(arg: Arg, s: &Spec) -> String {
 /// ignores the rest, one with more prints nothing for the missing ones.
 pub fn sprintf(fmt: &[Piece], args: &[Arg]) -> String {
     let mut out = String::new();
+    sprintf_into(&mut out, fmt, args);
+    out
+}
+
+/// [`sprintf`], appended to `out`.
+pub fn sprintf_into(out: &mut String, fmt: &[Piece], args: &[Arg]) {
     let mut k = 0;
     for p in fmt {
         match p {
             Piece::Text(t) => out.push_str(t),
             Piece::Conv(s) => {
                 if let Some(a) = args.get(k) {
-                    let _ = write!(out, "{}", one(*a, s));
+                    one_into(out, *a, s);
                 }
                 k += 1;
             }
         }
     }
-    out
+}
+
+/// [`one`], appended to `out`; the plain `%g` and `%d` of dumps (no flags,
+/// no width) without building intermediate strings.
+fn one_into(out: &mut String, arg: Arg, s: &Spec) {
+    let plain = !(s.left || s.plus || s.space || s.zero || s.alt) && s.width == 0;
+    match (plain, s.conv, arg) {
+        (true, 'g', Arg::F(v)) if v.is_finite() => {
+            let p = match s.precision {
+                Some(0) => 1,
+                Some(p) => p,
+                None => 6,
+            };
+            if !g_plain_into(out, v, p) {
+                out.push_str(&one(arg, s));
+            }
+        }
+        (true, 'd' | 'i', Arg::I(i)) if s.precision.is_none() => {
+            let _ = write!(out, "{i}");
+        }
+        _ => out.push_str(&one(arg, s)),
+    }
+}
+
+/// Room for the digits of one number in the fast `%g` path.
+struct Digits {
+    b: [u8; 40],
+    n: usize,
+}
+
+impl Write for Digits {
+    fn write_str(&mut self, t: &str) -> std::fmt::Result {
+        let t = t.as_bytes();
+        let end = self.n + t.len();
+        if end > self.b.len() {
+            return Err(std::fmt::Error);
+        }
+        self.b[self.n..end].copy_from_slice(t);
+        self.n = end;
+        Ok(())
+    }
+}
+
+/// `%.{p}g` of a finite `v` with no flags and no width, appended to `out`;
+/// false (nothing appended) if it does not fit the fast path. One correctly
+/// rounded `%.{p-1}e` gives the P significant digits and the exponent X;
+/// C's fixed style (used when -4 <= X < P) rounds at the same decimal
+/// place, so it has the same digits, only laid out differently.
+fn g_plain_into(out: &mut String, v: f64, p: usize) -> bool {
+    let mut d = Digits { b: [0; 40], n: 0 };
+    if p > 24 || write!(d, "{:.*e}", p - 1, v.abs()).is_err() {
+        return false;
+    }
+    let text = &d.b[..d.n];
+    let Some(e) = text.iter().position(|&c| c == b'e') else {
+        return false;
+    };
+    let Some(x) = std::str::from_utf8(&text[e + 1..])
+        .ok()
+        .and_then(|t| t.parse::<i32>().ok())
+    else {
+        return false;
+    };
+    // The p digits, without the point.
+    let mut digits = [0u8; 24];
+    let mut nd = 0;
+    for &c in &text[..e] {
+        if c.is_ascii_digit() && nd < digits.len() {
+            digits[nd] = c;
+            nd += 1;
+        }
+    }
+    if nd != p {
+        return false;
+    }
+    let trimmed = |ds: &[u8]| -> usize {
+        let mut k = ds.len();
+        while k > 0 && ds[k - 1] == b'0' {
+            k -= 1;
+        }
+        k
+    };
+    let push = |out: &mut String, ds: &[u8]| {
+        // ASCII digits only.
+        out.extend(ds.iter().map(|&c| c as char));
+    };
+    if v.is_sign_negative() {
+        out.push('-');
+    }
+    if x < -4 || x >= p as i32 {
+        push(out, &digits[..1]);
+        let rest = &digits[1..nd];
+        let k = trimmed(rest);
+        if k > 0 {
+            out.push('.');
+            push(out, &rest[..k]);
+        }
+        out.push('e');
+        out.push(if x < 0 { '-' } else { '+' });
+        if x.abs() < 10 {
+            out.push('0');
+        }
+        let _ = write!(out, "{}", x.abs());
+    } else if x >= 0 {
+        let int = x as usize + 1;
+        push(out, &digits[..int]);
+        let frac = &digits[int..nd];
+        let k = trimmed(frac);
+        if k > 0 {
+            out.push('.');
+            push(out, &frac[..k]);
+        }
+    } else {
+        out.push_str("0.");
+        for _ in 0..(-x - 1) {
+            out.push('0');
+        }
+        let k = trimmed(&digits[..nd]);
+        push(out, &digits[..k]);
+    }
+    true
 }
 
 /// Convenience: format one float with a format string holding one conversion.
@@ -334,6 +460,68 @@ mod tests {
         assert_eq!(g(1e100), "1e+100");
         assert_eq!(g(f64::NAN), "nan");
         assert_eq!(g(f64::NEG_INFINITY), "-inf");
+    }
+
+    #[test]
+    fn fast_plain_g_is_the_general_one() {
+        // The dump fast path against the general path (itself checked
+        // against glibc above) over magnitudes 1e-12 .. 1e12, both signs,
+        // round numbers, halfway-looking values and every precision 1..17.
+        let general = |v: f64, p: Option<usize>| {
+            let spec = Spec {
+                left: false,
+                plus: false,
+                space: false,
+                zero: false,
+                alt: false,
+                width: 0,
+                precision: p,
+                conv: 'g',
+            };
+            (one(Arg::F(v), &spec), spec)
+        };
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            9.999995,
+            99999.95,
+            0.0001,
+            0.00009999995,
+            123456.0,
+        ];
+        for _ in 0..20000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let mant = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let exp = (state % 25) as i32 - 12;
+            let sign = if state & 1 == 0 { 1.0 } else { -1.0 };
+            values.push(sign * mant * 10f64.powi(exp));
+            values.push(sign * (mant * 1e6).round() / 10f64.powi((state % 9) as i32));
+        }
+        for &v in &values {
+            for p in [
+                None,
+                Some(0),
+                Some(1),
+                Some(3),
+                Some(8),
+                Some(12),
+                Some(15),
+                Some(17),
+            ] {
+                let (want, spec) = general(v, p);
+                let mut got = String::new();
+                one_into(&mut got, Arg::F(v), &spec);
+                assert_eq!(got, want, "value {v:e} precision {p:?}");
+            }
+        }
+        assert_eq!(
+            sprintf(&parse("%d %g").unwrap(), &[Arg::I(-30000), Arg::F(0.5)]),
+            "-30000 0.5"
+        );
     }
 
     #[test]

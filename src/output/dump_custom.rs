@@ -265,7 +265,7 @@ impl DumpCustom {
                         if k > 0 {
                             s.push(' ');
                         }
-                        s.push_str(&cformat::sprintf(&fmts[k], &[value(c, k, i)]));
+                        cformat::sprintf_into(&mut s, &fmts[k], &[value(c, k, i)]);
                     }
                     s.push('\n');
                 }
