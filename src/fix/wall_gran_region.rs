@@ -378,8 +378,9 @@ struct WallSieve {
     code: [u8; CHUNK],
     dist: [f64; CHUNK],
     /// Atoms on the fast path whose one contact continues last step's.
-    picked: [u32; CHUNK],
-    /// Atoms for the general path.
+    fast: [bool; CHUNK],
+    /// Atoms for the general path: marked, then listed.
+    other: [u8; CHUNK],
     slow: [u32; CHUNK],
 }
 
@@ -388,90 +389,41 @@ impl WallSieve {
         Box::new(WallSieve {
             code: [0; CHUNK],
             dist: [0.0; CHUNK],
-            picked: [0; CHUNK],
+            fast: [false; CHUNK],
+            other: [0; CHUNK],
             slow: [0; CHUNK],
         })
     }
 
     /// Split a classified chunk (first member's walls numbered from
     /// `off`): an atom near no face has no contacts, and is settled here;
-    /// one whose single face is last step's only contact goes to `picked`;
-    /// any other to `slow`. Returns both counts. Branch-free: which case an
-    /// atom is in follows no pattern.
+    /// one whose single face is last step's only contact is marked `fast`;
+    /// any other is listed in `slow`. Returns how many are slow.
+    /// Branch-free: which case an atom is in follows no pattern.
     #[inline(never)]
-    fn split(
-        &mut self,
-        off: usize,
-        ncs: &mut [u8],
-        walls: &[u8],
-        inside: &mut [bool],
-    ) -> (usize, usize) {
+    fn split(&mut self, off: usize, ncs: &mut [u8], walls: &[u8], inside: &mut [bool]) -> usize {
         let n = ncs.len().min(walls.len()).min(inside.len()).min(CHUNK);
-        let (mut np, mut ns) = (0, 0);
         for li in 0..n {
             let code = self.code[li];
             let far = code == FAR;
-            let fast = code < FAR && ncs[li] == 1 && walls[li] as usize == off + code as usize;
+            let fast = (code < FAR) & (ncs[li] == 1) & (walls[li] as usize == off + code as usize);
             ncs[li] = if far { 0 } else { ncs[li] };
-            inside[li] |= far || fast;
-            self.picked[np & (CHUNK - 1)] = li as u32;
-            np += fast as usize;
-            self.slow[ns & (CHUNK - 1)] = li as u32;
-            ns += !(far || fast) as usize;
+            inside[li] = inside[li] | far | fast;
+            self.fast[li] = fast;
+            self.other[li] = !(far | fast) as u8;
         }
-        (np, ns)
-    }
-}
-
-impl Batch {
-    /// Lanes 0.. from fast-path atoms: face `code` at distance `dist`
-    /// (wall indices need no offset here), history slot 0.
-    #[inline(never)]
-    fn fill_single_faces(
-        &mut self,
-        picked: &[u32],
-        sv: &WallSieve,
-        a: &AtomsChunk,
-        shear: &[[f64; 3]],
-    ) {
-        let n = a.v.len();
-        assert!(picked.len() <= BATCH && n <= CHUNK);
-        assert!(
-            a.omega.len() == n && a.radius.len() == n && a.rmass.len() == n && shear.len() >= n
-        );
-        assert!(picked.iter().all(|&li| (li as usize) < n));
-        for (k, &li) in picked.iter().enumerate() {
-            let li = li as usize;
-            // SAFETY: li < n, checked above for every picked atom.
-            let (code, delta, v, w, h, rad, m) = unsafe {
-                (
-                    *sv.code.get_unchecked(li),
-                    *sv.dist.get_unchecked(li),
-                    *a.v.get_unchecked(li),
-                    *a.omega.get_unchecked(li),
-                    *shear.get_unchecked(li),
-                    *a.radius.get_unchecked(li),
-                    *a.rmass.get_unchecked(li),
-                )
-            };
-            let (dim, lower) = (code / 2, code % 2 == 0);
-            let signed = if lower { delta } else { -delta };
-            self.atom[k] = li as u32;
-            self.slot[k] = li as u32;
-            self.del[0][k] = if dim == 0 { signed } else { 0.0 };
-            self.del[1][k] = if dim == 1 { signed } else { 0.0 };
-            self.del[2][k] = if dim == 2 { signed } else { 0.0 };
-            self.r[k] = delta;
-            self.crad[k] = 0.0;
-            for d in 0..3 {
-                self.v[d][k] = v[d];
-                self.w[d][k] = w[d];
-                self.h[d][k] = h[d];
+        // The rest are few: eight at a time where there are none.
+        let mut ns = 0;
+        for (w, eight) in self.other[..n].chunks(8).enumerate() {
+            if eight.iter().all(|&o| o == 0) {
+                continue;
             }
-            self.radius[k] = rad;
-            self.meff[k] = m;
+            for (k, &o) in eight.iter().enumerate() {
+                self.slow[ns & (CHUNK - 1)] = (w * 8 + k) as u32;
+                ns += o as usize;
+            }
         }
-        self.n = picked.len();
+        ns
     }
 }
 
@@ -488,58 +440,16 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
     b: &mut Batch,
     dt: f64,
 ) {
-    let (kn, gamman) = (p.kn, p.gamman);
     for k in 0..b.n {
-        let (dx, dy, dz) = (b.del[0][k], b.del[1][k], b.del[2][k]);
-        let rsq = b.r[k] * b.r[k];
-        let r = if AXIS { b.r[k] } else { rsq.sqrt() };
-        let rinv = 1.0 / r;
-        let rsqinv = 1.0 / rsq;
-        let (vr1, vr2, vr3) = (b.v[0][k], b.v[1][k], b.v[2][k]);
-        let vnnr = vr1 * dx + vr2 * dy + vr3 * dz;
-        let (vt1, vt2, vt3) = if AXIS {
-            let dn = (dx + dy + dz) * vnnr / rsq;
-            let vn = |d: f64| if d == 0.0 { d * vnnr } else { dn };
-            (vr1 - vn(dx), vr2 - vn(dy), vr3 - vn(dz))
-        } else {
-            (
-                vr1 - dx * vnnr / rsq,
-                vr2 - dy * vnnr / rsq,
-                vr3 - dz * vnnr / rsq,
-            )
-        };
-        let radius = b.radius[k];
-        let wr1 = radius * b.w[0][k] * rinv;
-        let wr2 = radius * b.w[1][k] * rinv;
-        let wr3 = radius * b.w[2][k] * rinv;
-        let meff = b.meff[k];
-        let damp = meff * gamman * vnnr * rsqinv;
-        let mut ccel = kn * (radius - r) * rinv - damp;
-        let flat = ((radius - r) * radius).sqrt();
-        let polyhertz = if AXIS {
-            flat
-        } else {
-            let crad = b.crad[k];
-            let curved = ((radius - r) * radius * crad / (crad + radius)).sqrt();
-            if crad == 0.0 {
-                flat
-            } else {
-                curved
-            }
-        };
-        ccel *= polyhertz;
-        let (h, f, tor) = tangential::<UPDATE, LIMIT>(
+        let (h, f, tor) = lane::<UPDATE, LIMIT, AXIS>(
             p,
-            [dx, dy, dz],
-            r,
-            rinv,
-            rsqinv,
-            [vt1, vt2, vt3],
-            [wr1, wr2, wr3],
+            ([b.del[0][k], b.del[1][k], b.del[2][k]], b.r[k], b.crad[k]),
+            (
+                [b.v[0][k], b.v[1][k], b.v[2][k]],
+                [b.w[0][k], b.w[1][k], b.w[2][k]],
+            ),
+            (b.radius[k], b.meff[k]),
             [b.h[0][k], b.h[1][k], b.h[2][k]],
-            meff,
-            polyhertz,
-            ccel,
             dt,
         );
         for d in 0..3 {
@@ -547,6 +457,141 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
             b.f[d][k] = f[d];
             b.tor[d][k] = tor[d];
         }
+    }
+}
+
+/// One wall contact (`del`, its length `r`, surface curvature radius
+/// `crad`) of a sphere with velocity `v`, spin `w`, radius and mass, and
+/// its history `h`: the new history, the force and the torque term.
+#[inline(always)]
+fn lane<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
+    p: &GranHertzHistory,
+    (del, r0, crad): ([f64; 3], f64, f64),
+    (v, w): ([f64; 3], [f64; 3]),
+    (radius, meff): (f64, f64),
+    h: [f64; 3],
+    dt: f64,
+) -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let (kn, gamman) = (p.kn, p.gamman);
+    let [dx, dy, dz] = del;
+    let rsq = r0 * r0;
+    let r = if AXIS { r0 } else { rsq.sqrt() };
+    let rinv = 1.0 / r;
+    let rsqinv = 1.0 / rsq;
+    let [vr1, vr2, vr3] = v;
+    let vnnr = vr1 * dx + vr2 * dy + vr3 * dz;
+    let (vt1, vt2, vt3) = if AXIS {
+        let dn = (dx + dy + dz) * vnnr / rsq;
+        let vn = |d: f64| if d == 0.0 { d * vnnr } else { dn };
+        (vr1 - vn(dx), vr2 - vn(dy), vr3 - vn(dz))
+    } else {
+        (
+            vr1 - dx * vnnr / rsq,
+            vr2 - dy * vnnr / rsq,
+            vr3 - dz * vnnr / rsq,
+        )
+    };
+    let wr1 = radius * w[0] * rinv;
+    let wr2 = radius * w[1] * rinv;
+    let wr3 = radius * w[2] * rinv;
+    let damp = meff * gamman * vnnr * rsqinv;
+    let mut ccel = kn * (radius - r) * rinv - damp;
+    let flat = ((radius - r) * radius).sqrt();
+    let polyhertz = if AXIS {
+        flat
+    } else {
+        let curved = ((radius - r) * radius * crad / (crad + radius)).sqrt();
+        if crad == 0.0 {
+            flat
+        } else {
+            curved
+        }
+    };
+    ccel *= polyhertz;
+    tangential::<UPDATE, LIMIT>(
+        p,
+        [dx, dy, dz],
+        r,
+        rinv,
+        rsqinv,
+        [vt1, vt2, vt3],
+        [wr1, wr2, wr3],
+        h,
+        meff,
+        polyhertz,
+        ccel,
+        dt,
+    )
+}
+
+/// The fast-path contacts of a chunk (`sv.fast`: one face of a block,
+/// continuing last step's only contact, history in slot 0), computed for
+/// every atom of the chunk in one vectorised loop straight from the atom
+/// arrays and kept only where `fast` is set (selects: the other lanes'
+/// results are dropped, and their forces stay bit for bit as they were).
+#[inline(never)]
+fn single_faces_dense<const UPDATE: bool, const LIMIT: bool>(
+    p: &GranHertzHistory,
+    sv: &WallSieve,
+    a: &AtomsChunk,
+    (fc, tc, shear): ForceTorqueShear,
+    dt: f64,
+) {
+    let n = fc.len().min(CHUNK);
+    let (fc, tc, shear) = (&mut fc[..n], &mut tc[..n], &mut shear[..n]);
+    let (v, w, rad, m) = (&a.v[..n], &a.omega[..n], &a.radius[..n], &a.rmass[..n]);
+    for li in 0..n {
+        let fast = sv.fast[li];
+        let code = sv.code[li];
+        let (dim, lower) = (code / 2, code.is_multiple_of(2));
+        // Lanes off the fast path get a harmless stand-in distance.
+        let delta = if fast { sv.dist[li] } else { 0.5 * rad[li] };
+        let signed = if lower { delta } else { -delta };
+        let del = [
+            if dim == 0 { signed } else { 0.0 },
+            if dim == 1 { signed } else { 0.0 },
+            if dim == 2 { signed } else { 0.0 },
+        ];
+        let (h, f, tor) = lane::<UPDATE, LIMIT, true>(
+            p,
+            (del, delta, 0.0),
+            (v[li], w[li]),
+            (rad[li], m[li]),
+            shear[li],
+            dt,
+        );
+        let (f0, t0, h0) = (fc[li], tc[li], shear[li]);
+        let radius = rad[li];
+        fc[li] = [
+            if fast { f0[0] + f[0] } else { f0[0] },
+            if fast { f0[1] + f[1] } else { f0[1] },
+            if fast { f0[2] + f[2] } else { f0[2] },
+        ];
+        tc[li] = [
+            if fast { t0[0] - radius * tor[0] } else { t0[0] },
+            if fast { t0[1] - radius * tor[1] } else { t0[1] },
+            if fast { t0[2] - radius * tor[2] } else { t0[2] },
+        ];
+        shear[li] = [
+            if fast { h[0] } else { h0[0] },
+            if fast { h[1] } else { h0[1] },
+            if fast { h[2] } else { h0[2] },
+        ];
+    }
+}
+
+/// A chunk's forces, torques and slot-0 histories, as the dense kernel updates them.
+type ForceTorqueShear<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f64; 3]]);
+
+/// The chunk's fast contacts, from [`WallSieve::split`]'s marks.
+type DenseKernel = fn(&GranHertzHistory, &WallSieve, &AtomsChunk, ForceTorqueShear, f64);
+
+fn dense_kernel_for(update: bool, limit: bool) -> DenseKernel {
+    match (update, limit) {
+        (true, false) => single_faces_dense::<true, false>,
+        (false, false) => single_faces_dense::<false, false>,
+        (true, true) => single_faces_dense::<true, true>,
+        (false, true) => single_faces_dense::<false, true>,
     }
 }
 
@@ -700,16 +745,19 @@ impl WallParams<'_> {
         // history keeps slot 0 and needs no bookkeeping. Atoms touch the
         // walls independently, so the fast ones form batches of their own.
         let mut sv = crate::engine::scratch::take(WallSieve::new);
-        let (npicked, nslow) = match blocks {
+        let nslow = match blocks {
             Some(bl) => {
                 bl.classify(a.x, a.radius, &mut sv);
-                sv.split(bl.members[0].2, ncs, walls, inside)
+                let ns = sv.split(bl.members[0].2, ncs, walls, inside);
+                let dense = dense_kernel_for(update, model.limit_damping);
+                dense(model, &sv, &a, (&mut *fc, &mut *tc, &mut *shear), dt);
+                ns
             }
             None => {
                 for li in 0..fc.len() {
                     sv.slow[li] = li as u32;
                 }
-                (0, fc.len())
+                fc.len()
             }
         };
         for s in 0..nslow {
@@ -778,10 +826,6 @@ impl WallParams<'_> {
             }
         }
         flush(&mut b, fc, tc, shear);
-        for group in sv.picked[..npicked].chunks(BATCH) {
-            b.fill_single_faces(group, &sv, &a, shear);
-            flush(&mut b, fc, tc, shear);
-        }
         ok
     }
 }
