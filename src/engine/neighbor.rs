@@ -282,11 +282,94 @@ pub fn max_d2(x: &[[f64; 3]], reference: &[[f64; 3]]) -> f64 {
         .reduce(|| 0.0, f64::max)
 }
 
-/// History of touching pairs as `FixNeighHistory` keeps it: ((id of i, id of
-/// j), shear as i sees it), sorted. A pair inside the box is stored from its
-/// i side only (its j side is the negated value); a pair across a periodic
-/// boundary is stored from both sides, each with its own history.
-pub type HistoryByIds = Vec<((i64, i64), [f64; 3])>;
+/// The touching pairs' shear history of a list about to be replaced, as
+/// `FixNeighHistory` keeps it: per atom (by its index in that list, with
+/// the atoms' ids then), its partners and the shear as it sees it, in list
+/// order. A pair inside the box is stored from its i side only (its j side
+/// is the negated value); a pair across a periodic boundary is stored from
+/// both sides, each with its own history.
+#[derive(Clone, Debug, Default)]
+pub struct PriorHistory {
+    ids: Vec<i64>,
+    start: Vec<u32>,
+    partner: Vec<u32>,
+    shear: Vec<[f64; 3]>,
+}
+
+impl PriorHistory {
+    /// From explicit records (old i, old j, shear), for atoms with `ids`.
+    pub fn from_records(ids: Vec<i64>, records: &[(u32, u32, [f64; 3])]) -> Self {
+        let n = ids.len();
+        let mut start = vec![0u32; n + 1];
+        for &(i, _, _) in records {
+            start[i as usize + 1] += 1;
+        }
+        for a in 0..n {
+            start[a + 1] += start[a];
+        }
+        let mut fill = start.clone();
+        let mut partner = vec![0u32; records.len()];
+        let mut shear = vec![[0.0; 3]; records.len()];
+        for &(i, j, s) in records {
+            let k = fill[i as usize] as usize;
+            partner[k] = j;
+            shear[k] = s;
+            fill[i as usize] += 1;
+        }
+        Self {
+            ids,
+            start,
+            partner,
+            shear,
+        }
+    }
+
+    /// Old atom a's record of old atom b, if any (the first, in list order).
+    fn record(&self, a: u32, b: u32) -> Option<[f64; 3]> {
+        let r = self.start[a as usize] as usize..self.start[a as usize + 1] as usize;
+        self.partner[r.clone()]
+            .iter()
+            .position(|&p| p == b)
+            .map(|k| self.shear[r.start + k])
+    }
+
+    /// For each atom with id in `ids`, its index in the old list, if it was there.
+    fn old_indices(&self, ids: &[i64]) -> Vec<u32> {
+        let maxid = self.ids.iter().copied().max().unwrap_or(-1);
+        // Ids are dense in practice; otherwise search a sorted copy.
+        if maxid >= 0 && (maxid as usize) <= 4 * self.ids.len() + 1024 {
+            let mut at = vec![u32::MAX; maxid as usize + 1];
+            for (k, &id) in self.ids.iter().enumerate() {
+                if id >= 0 {
+                    at[id as usize] = k as u32;
+                }
+            }
+            ids.par_iter()
+                .map(|&id| {
+                    if id >= 0 && (id as usize) < at.len() {
+                        at[id as usize]
+                    } else {
+                        u32::MAX
+                    }
+                })
+                .collect()
+        } else {
+            let mut sorted: Vec<(i64, u32)> = self
+                .ids
+                .iter()
+                .enumerate()
+                .map(|(k, &id)| (id, k as u32))
+                .collect();
+            sorted.sort_unstable();
+            ids.par_iter()
+                .map(|id| match sorted.binary_search_by_key(id, |e| e.0) {
+                    Ok(k) => sorted[k].1,
+                    Err(_) => u32::MAX,
+                })
+                .collect()
+        }
+    }
+}
 
 impl PairList {
     pub fn len(&self) -> usize {
@@ -297,21 +380,31 @@ impl PairList {
         self.i.is_empty()
     }
 
-    /// Touching pairs' history by atom ids, taken before atoms move in memory.
-    pub fn history_by_ids(&mut self, ids: &[i64]) -> HistoryByIds {
-        self.sync_history();
-        let mut h: HistoryByIds = (0..self.len())
-            .into_par_iter()
-            .filter(|&p| self.touch[p])
-            .map(|p| {
-                (
-                    (ids[self.i[p] as usize], ids[self.j[p] as usize]),
-                    self.shear[p],
-                )
-            })
-            .collect();
-        h.par_sort_unstable_by_key(|e| e.0);
-        h
+    /// Touching pairs' history, taken before atoms move in memory (`ids`:
+    /// the atoms' ids now). Only candidates can touch, and they hold it.
+    pub fn prior_history(&self, ids: &[i64]) -> PriorHistory {
+        let n = ids.len();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
+        let (mut partner, mut shear) = (Vec::new(), Vec::new());
+        let held = self.sub_i_start.len() == n + 1;
+        for a in 0..n {
+            if held {
+                for c in self.sub_i_start[a] as usize..self.sub_i_start[a + 1] as usize {
+                    if self.cand_touch[c] {
+                        partner.push(self.cand_j[c]);
+                        shear.push(self.cand_shear[c]);
+                    }
+                }
+            }
+            start.push(partner.len() as u32);
+        }
+        PriorHistory {
+            ids: ids.to_vec(),
+            start,
+            partner,
+            shear,
+        }
     }
 }
 
@@ -444,7 +537,7 @@ pub fn build(
     domain: &Domain,
     skin: f64,
     cutneighmax: f64,
-    history: &HistoryByIds,
+    history: &PriorHistory,
     newton: bool,
 ) -> PairList {
     let n = atoms.len();
@@ -628,46 +721,19 @@ pub fn build(
             i += 1;
         }
     }
-    let np = list.len();
-    // Where each i id's entries start in the sorted history (ids are dense
-    // in practice; otherwise fall back to binary search).
-    let maxid = history.iter().map(|e| e.0 .0).max().unwrap_or(0).max(0) as usize;
-    let dense = maxid <= 4 * n + 1024;
-    let mut first = Vec::new();
-    if dense {
-        first = vec![u32::MAX; maxid + 2];
-        for (k, e) in history.iter().enumerate().rev() {
-            first[e.0 .0 as usize] = k as u32;
-        }
-    }
-    let find = |key: (i64, i64)| -> Option<[f64; 3]> {
-        if dense {
-            let a = key.0 as usize;
-            if key.0 < 0 || a >= first.len() || first[a] == u32::MAX {
-                return None;
-            }
-            history[first[a] as usize..]
-                .iter()
-                .take_while(|e| e.0 .0 == key.0)
-                .find(|e| e.0 == key)
-                .map(|e| e.1)
-        } else {
-            history
-                .binary_search_by_key(&key, |e| e.0)
-                .ok()
-                .map(|h| history[h].1)
-        }
-    };
-    // i's own record of j first; else j's record of i, negated (the j side
-    // of a pair inside the box).
-    list.shear = (0..np)
+    // Each pair's shear from the old list: i's own record of j first; else
+    // j's record of i, negated (the j side of a pair inside the box).
+    let old = history.old_indices(&atoms.id);
+    list.shear = (0..list.len())
         .into_par_iter()
         .map(|p| {
-            let a = atoms.id[list.i[p] as usize];
-            let b = atoms.id[list.j[p] as usize];
-            match find((a, b)) {
+            let (a, b) = (old[list.i[p] as usize], old[list.j[p] as usize]);
+            if a == u32::MAX || b == u32::MAX {
+                return [0.0; 3];
+            }
+            match history.record(a, b) {
                 Some(s) => s,
-                None => match find((b, a)) {
+                None => match history.record(b, a) {
                     Some(s) => [-s[0], -s[1], -s[2]],
                     None => [0.0; 3],
                 },
@@ -707,7 +773,7 @@ mod tests {
         a.push_default(2, 1, [9.7, 5.0, 5.0]); // image of 1 at distance 0.5
         a.push_default(3, 1, [1.1, 5.0, 5.0]); // 0.9 from atom 1
         a.push_default(4, 1, [5.0, 5.0, 5.0]); // alone
-        let l = build(&a, &domain(), 0.5, 1.5, &Vec::new(), false);
+        let l = build(&a, &domain(), 0.5, 1.5, &PriorHistory::default(), false);
         let mut got: Vec<(u32, u32, [i32; 3])> = (0..l.len())
             .map(|p| (l.i[p], l.j[p], shift_of(l.shift[p])))
             .collect();
@@ -733,13 +799,24 @@ mod tests {
         let mut a = Atoms::default();
         a.push_default(5, 1, [1.0, 5.0, 5.0]);
         a.push_default(2, 1, [1.8, 5.0, 5.0]);
-        // Recorded by id 2 as i: the pair is now (i = id 5, j = id 2), so
-        // its history is id 2's, negated.
-        let hist = vec![((2, 5), [0.0, 1e-3, 0.0])];
+        // Recorded by id 2 as i (when id 2 was atom 0 and id 5 atom 1): the
+        // pair is now (i = id 5, j = id 2), so its history is id 2's, negated.
+        let hist = PriorHistory::from_records(vec![2, 5], &[(0, 1, [0.0, 1e-3, 0.0])]);
         let mut l = build(&a, &domain(), 0.5, 1.5, &hist, false);
         assert_eq!(l.shear[0], [0.0, -1e-3, 0.0]);
         assert!(l.touch[0]);
-        assert_eq!(l.history_by_ids(&a.id), vec![((5, 2), [0.0, -1e-3, 0.0])]);
+        // Carried on as the new list's own record, by index and id.
+        l.filter_candidates(&a, [10.0; 3], 0.1);
+        let again = l.prior_history(&a.id);
+        assert_eq!(again.record(0, 1), Some([0.0, -1e-3, 0.0]));
+        assert_eq!(again.record(1, 0), None);
+        // Atoms reordered since (ids 2 and 5 swapped places): found by id.
+        let mut b = Atoms::default();
+        b.push_default(2, 1, [1.8, 5.0, 5.0]);
+        b.push_default(5, 1, [1.0, 5.0, 5.0]);
+        let l2 = build(&b, &domain(), 0.5, 1.5, &again, false);
+        assert_eq!((l2.i[0], l2.j[0]), (0, 1));
+        assert_eq!(l2.shear[0], [0.0, 1e-3, 0.0], "id 2's own side again");
     }
 
     #[test]
@@ -747,7 +824,10 @@ mod tests {
         let mut a = Atoms::default();
         a.push_default(1, 1, [0.2, 5.0, 5.0]);
         a.push_default(2, 1, [9.7, 5.0, 5.0]);
-        let hist = vec![((1, 2), [0.0, 1e-3, 0.0]), ((2, 1), [0.0, 2e-3, 0.0])];
+        let hist = PriorHistory::from_records(
+            vec![1, 2],
+            &[(0, 1, [0.0, 1e-3, 0.0]), (1, 0, [0.0, 2e-3, 0.0])],
+        );
         let l = build(&a, &domain(), 0.5, 1.5, &hist, false);
         assert_eq!(l.len(), 2);
         assert_eq!((l.i[0], l.j[0], l.shear[0]), (0, 1, [0.0, 1e-3, 0.0]));
@@ -759,13 +839,13 @@ mod tests {
         let mut a = Atoms::default();
         a.push_default(1, 1, [0.2, 5.0, 5.0]);
         a.push_default(2, 1, [9.7, 5.0, 5.0]);
-        let l = build(&a, &domain(), 0.5, 1.5, &Vec::new(), true);
+        let l = build(&a, &domain(), 0.5, 1.5, &PriorHistory::default(), true);
         let got: Vec<(u32, u32, [i32; 3])> = (0..l.len())
             .map(|p| (l.i[p], l.j[p], shift_of(l.shift[p])))
             .collect();
         assert_eq!(got, vec![(0, 1, [-1, 0, 0])]);
         assert!(!l.one_sided(0), "acts on both atoms");
-        let off = build(&a, &domain(), 0.5, 1.5, &Vec::new(), false);
+        let off = build(&a, &domain(), 0.5, 1.5, &PriorHistory::default(), false);
         assert_eq!(off.len(), 2);
         assert!(
             off.one_sided(0) && off.one_sided(1),

@@ -169,7 +169,7 @@ impl System {
             }
         }
         let th = Instant::now();
-        let history = self.pairlist.history_by_ids(&self.atoms.id);
+        let history = self.pairlist.prior_history(&self.atoms.id);
         self.stats.add("rebuild: history", th);
         let domain = self.domain.clone().expect("box");
         if self
