@@ -202,7 +202,7 @@ impl PairList {
                         part.touch[m] = touch[q];
                         m += keep as usize;
                         // Rare: a touching pair is within reach.
-                        if !keep && touch[q] {
+                        if !keep & touch[q] {
                             touch[q] = false;
                             shear[q] = [0.0; 3];
                         }

@@ -600,7 +600,7 @@ impl Sieve {
             let touching = self.touching[t];
             // A pair that stopped touching loses its history, as in LAMMPS
             // (rare, so this branch predicts well).
-            if touch[t] && !touching {
+            if touch[t] & !touching {
                 shear[t] = [0.0; 3];
             }
             touch[t] = touching;
