@@ -624,8 +624,10 @@ impl Batch {
         (bi, bj): (&[u32], &[u32]),
         atoms: &crate::engine::atoms::Atoms,
         shear: &[[f64; 3]],
-        per_pair: bool,
+        uniform_rad: Option<f64>,
     ) {
+        let per_pair = uniform_rad.is_none();
+        let r0 = uniform_rad.unwrap_or(0.0);
         let (v, w, rad, m) = (&atoms.v, &atoms.omega, &atoms.radius, &atoms.rmass);
         let na = v.len();
         assert!(at + picked.len() <= BATCH && bi.len() == bj.len() && shear.len() == bi.len());
@@ -642,7 +644,12 @@ impl Batch {
                 let (i, j) = (*bi.get_unchecked(t) as usize, *bj.get_unchecked(t) as usize);
                 let (vi, vj) = (v.get_unchecked(i), v.get_unchecked(j));
                 let (wi, wj) = (w.get_unchecked(i), w.get_unchecked(j));
-                let (ri, rj) = (*rad.get_unchecked(i), *rad.get_unchecked(j));
+                // Uniform radii: the same value, without two gathers.
+                let (ri, rj) = if per_pair {
+                    (*rad.get_unchecked(i), *rad.get_unchecked(j))
+                } else {
+                    (r0, r0)
+                };
                 let sh = shear.get_unchecked(t);
                 for d in 0..3 {
                     *self.del[d].get_unchecked_mut(k) = *sv.del[d].get_unchecked(t);
@@ -879,7 +886,7 @@ fn chunk_forces(
                 (bi, bj),
                 atoms,
                 &shear[q0..q1],
-                per_pair,
+                uniform.map(|u| u.rad),
             );
             n += take;
             t0 += take;
