@@ -20,6 +20,22 @@ pub struct Spec {
     pub conv: char,
 }
 
+impl Spec {
+    /// A conversion with no flags and no width, e.g. `%g` or `%.8g`.
+    pub fn plain(conv: char, precision: Option<usize>) -> Spec {
+        Spec {
+            left: false,
+            plus: false,
+            space: false,
+            zero: false,
+            alt: false,
+            width: 0,
+            precision,
+            conv,
+        }
+    }
+}
+
 /// A format string split into literal text and conversions.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Piece {
@@ -46,16 +62,7 @@ pub fn parse(fmt: &str) -> Result<Vec<Piece>, String> {
             continue;
         }
         i += 1;
-        let mut s = Spec {
-            left: false,
-            plus: false,
-            space: false,
-            zero: false,
-            alt: false,
-            width: 0,
-            precision: None,
-            conv: 'g',
-        };
+        let mut s = Spec::plain('g', None);
         while i < b.len() && "-+ 0#".contains(b[i]) {
             match b[i] {
                 '-' => s.left = true,
@@ -425,19 +432,7 @@ pub fn fmt_f64(fmt: &str, v: f64) -> String {
 
 /// `%g` as C prints it: the default float format of dumps.
 pub fn g(v: f64) -> String {
-    float(
-        v,
-        &Spec {
-            left: false,
-            plus: false,
-            space: false,
-            zero: false,
-            alt: false,
-            width: 0,
-            precision: None,
-            conv: 'g',
-        },
-    )
+    float(v, &Spec::plain('g', None))
 }
 
 #[cfg(test)]
@@ -468,16 +463,7 @@ mod tests {
         // against glibc above) over magnitudes 1e-12 .. 1e12, both signs,
         // round numbers, halfway-looking values and every precision 1..17.
         let general = |v: f64, p: Option<usize>| {
-            let spec = Spec {
-                left: false,
-                plus: false,
-                space: false,
-                zero: false,
-                alt: false,
-                width: 0,
-                precision: p,
-                conv: 'g',
-            };
+            let spec = Spec::plain('g', p);
             (one(Arg::F(v), &spec), spec)
         };
         let mut state = 0x2545_f491_4f6c_dd1du64;

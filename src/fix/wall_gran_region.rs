@@ -157,19 +157,26 @@ impl Blocks {
             && x[2] <= hi[2]
     }
 
-    /// Distance to each face of the block `lo..hi`, in LAMMPS's face order
-    /// (xlo xhi ylo ...), whether the point is inside, and a bit mask of the
-    /// faces within `cutoff`, all branch-free.
-    #[inline]
-    fn faces(lo: &[f64; 3], hi: &[f64; 3], x: &[f64; 3], cutoff: f64) -> ([f64; 6], bool, u32) {
-        let d = [
+    /// Signed distance to each face of the block `lo..hi` (positive inside),
+    /// in LAMMPS's face order: xlo xhi ylo yhi zlo zhi.
+    #[inline(always)]
+    fn face_distances(lo: &[f64; 3], hi: &[f64; 3], x: &[f64; 3]) -> [f64; 6] {
+        [
             x[0] - lo[0],
             hi[0] - x[0],
             x[1] - lo[1],
             hi[1] - x[1],
             x[2] - lo[2],
             hi[2] - x[2],
-        ];
+        ]
+    }
+
+    /// Distance to each face of the block `lo..hi`, in LAMMPS's face order
+    /// (xlo xhi ylo ...), whether the point is inside, and a bit mask of the
+    /// faces within `cutoff`, all branch-free.
+    #[inline]
+    fn faces(lo: &[f64; 3], hi: &[f64; 3], x: &[f64; 3], cutoff: f64) -> ([f64; 6], bool, u32) {
+        let d = Self::face_distances(lo, hi, x);
         let mut inside = true;
         let mut near = 0u32;
         for (k, &dk) in d.iter().enumerate() {
@@ -213,14 +220,7 @@ impl Blocks {
         let (lo, hi, _) = self.members[0];
         for li in 0..n {
             let (xi, cut) = (&x[li], radius[li]);
-            let d = [
-                xi[0] - lo[0],
-                hi[0] - xi[0],
-                xi[1] - lo[1],
-                hi[1] - xi[1],
-                xi[2] - lo[2],
-                hi[2] - xi[2],
-            ];
+            let d = Self::face_distances(&lo, &hi, xi);
             // Selects only (the lowest near face wins), so lanes vectorise.
             let (mut inside, mut count, mut code, mut dist) = (true, 0u8, FAR, 0.0);
             for k in (0..6).rev() {
