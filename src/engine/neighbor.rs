@@ -123,44 +123,42 @@ impl PairList {
             .collect();
         let chunk = super::CHUNK;
         let nchunks = n.div_ceil(chunk);
-        // Per chunk of atoms as i, in parallel: the old candidates' history
-        // written back, the new candidates with their history taken out,
-        // and the history of dropped pairs cleared (they do not touch now:
-        // the force loop would clear it). Each chunk owns its pairs' range.
-        struct Part {
-            sub: Vec<u32>,
-            i: Vec<u32>,
-            j: Vec<u32>,
-            shift: Vec<u8>,
-            shear: Vec<[f64; 3]>,
-            touch: Vec<bool>,
-            counts: Vec<u32>,
-        }
+        let np = self.len();
+        // First, per chunk of atoms as i, in parallel: the old candidates'
+        // history written back, which pairs are within reach, and the
+        // history of dropped pairs cleared (they do not touch now: the
+        // force loop would clear it). Each chunk owns its pairs' range.
         let old_start = std::mem::take(&mut self.sub_i_start);
         let old = (
             std::mem::take(&mut self.sub),
             std::mem::take(&mut self.cand_shear),
             std::mem::take(&mut self.cand_touch),
         );
+        let mut keep = vec![false; np];
         let mut ranges = Vec::with_capacity(nchunks);
         {
             let (mut shear, mut touch) = (&mut self.shear[..], &mut self.touch[..]);
+            let mut kept = &mut keep[..];
             for c in 0..nchunks {
                 let (a0, a1) = (c * chunk, ((c + 1) * chunk).min(n));
                 let len = (self.i_start[a1] - self.i_start[a0]) as usize;
                 let (s0, s1) = shear.split_at_mut(len);
                 let (t0, t1) = touch.split_at_mut(len);
-                ranges.push((a0, a1, s0, t0));
-                (shear, touch) = (s1, t1);
+                let (k0, k1) = kept.split_at_mut(len);
+                ranges.push((a0, a1, s0, t0, k0));
+                (shear, touch, kept) = (s1, t1, k1);
             }
         }
         let (li, lj, ls, is) = (&self.i, &self.j, &self.shift, &self.i_start);
-        let parts: Vec<Part> = ranges
+        assert!(lj.len() == np && ls.len() == np && li.len() == np);
+        assert!(li.iter().chain(lj).all(|&a| (a as usize) < n) && ls.iter().all(|&c| c < 27));
+        assert!(x.len() == n && rad.len() == n && shifts.len() == 27);
+        let counts: Vec<usize> = ranges
             .into_par_iter()
             // One chunk per task: tasks cost alike only roughly, so idle
             // threads must be able to take single chunks.
             .with_max_len(1)
-            .map(|(a0, a1, shear, touch)| {
+            .map(|(a0, a1, shear, touch, keep)| {
                 let base = is[a0] as usize;
                 if old_start.len() == n + 1 {
                     let held = old_start[a0] as usize..old_start[a1] as usize;
@@ -170,75 +168,106 @@ impl PairList {
                         touch[q] = old.2[c];
                     }
                 }
-                let np = shear.len();
-                let mut part = Part {
-                    sub: vec![0; np],
-                    i: vec![0; np],
-                    j: vec![0; np],
-                    shift: vec![0; np],
-                    shear: vec![[0.0; 3]; np],
-                    touch: vec![false; np],
-                    counts: Vec::with_capacity(a1 - a0),
-                };
-                // Branch-free: every pair is written to the next slot, only
-                // kept ones advance the count (keeping follows no pattern).
-                let mut m = 0;
-                for i in a0..a1 {
-                    let before = m;
-                    for p in is[i] as usize..is[i + 1] as usize {
-                        let (j, code) = (lj[p] as usize, ls[p]);
-                        let s = &shifts[code as usize];
-                        let dx = x[i][0] - (x[j][0] + s[0]);
-                        let dy = x[i][1] - (x[j][1] + s[1]);
-                        let dz = x[i][2] - (x[j][2] + s[2]);
-                        let cut = rad[i] + rad[j] + delta;
-                        let q = p - base;
-                        let keep = dx * dx + dy * dy + dz * dz <= cut * cut;
-                        part.sub[m] = p as u32;
-                        part.i[m] = li[p];
-                        part.j[m] = j as u32;
-                        part.shift[m] = code;
-                        part.shear[m] = shear[q];
-                        part.touch[m] = touch[q];
-                        m += keep as usize;
-                        // Rare: a touching pair is within reach.
-                        if !keep & touch[q] {
-                            touch[q] = false;
-                            shear[q] = [0.0; 3];
-                        }
-                    }
-                    part.counts.push((m - before) as u32);
+                // No exits in this loop, so it vectorises (gathers).
+                for (q, k) in keep.iter_mut().enumerate() {
+                    let p = base + q;
+                    // SAFETY: i, j and the shift code were checked above.
+                    let (xi, xj, s, ri, rj) = unsafe {
+                        let (i, j) = (*li.get_unchecked(p) as usize, *lj.get_unchecked(p) as usize);
+                        (
+                            x.get_unchecked(i),
+                            x.get_unchecked(j),
+                            shifts.get_unchecked(*ls.get_unchecked(p) as usize),
+                            *rad.get_unchecked(i),
+                            *rad.get_unchecked(j),
+                        )
+                    };
+                    let dx = xi[0] - (xj[0] + s[0]);
+                    let dy = xi[1] - (xj[1] + s[1]);
+                    let dz = xi[2] - (xj[2] + s[2]);
+                    let cut = ri + rj + delta;
+                    *k = dx * dx + dy * dy + dz * dz <= cut * cut;
                 }
-                part.sub.truncate(m);
-                part.i.truncate(m);
-                part.j.truncate(m);
-                part.shift.truncate(m);
-                part.shear.truncate(m);
-                part.touch.truncate(m);
-                part
+                let mut count = 0;
+                for ((k, t), sh) in keep.iter().zip(touch.iter_mut()).zip(shear.iter_mut()) {
+                    count += *k as usize;
+                    // Rare: a touching pair is within reach.
+                    if !*k & *t {
+                        *t = false;
+                        *sh = [0.0; 3];
+                    }
+                }
+                count
             })
             .collect();
-        let total: usize = parts.iter().map(|p| p.sub.len()).sum();
-        self.sub = Vec::with_capacity(total);
-        self.cand_i = Vec::with_capacity(total);
-        self.cand_j = Vec::with_capacity(total);
-        self.cand_shift = Vec::with_capacity(total);
-        self.cand_shear = Vec::with_capacity(total);
-        self.cand_touch = Vec::with_capacity(total);
-        self.sub_i_start = Vec::with_capacity(n + 1);
-        self.sub_i_start.push(0);
-        for part in &parts {
-            self.sub.extend_from_slice(&part.sub);
-            self.cand_i.extend_from_slice(&part.i);
-            self.cand_j.extend_from_slice(&part.j);
-            self.cand_shift.extend_from_slice(&part.shift);
-            self.cand_shear.extend_from_slice(&part.shear);
-            self.cand_touch.extend_from_slice(&part.touch);
-            let mut at = *self.sub_i_start.last().expect("starts with 0");
-            for &k in &part.counts {
-                at += k;
-                self.sub_i_start.push(at);
+        // Then the candidates, each chunk writing its own share in place.
+        let total: usize = counts.iter().sum();
+        self.sub = vec![0; total];
+        self.cand_i = vec![0; total];
+        self.cand_j = vec![0; total];
+        self.cand_shift = vec![0; total];
+        self.cand_shear = vec![[0.0; 3]; total];
+        self.cand_touch = vec![false; total];
+        self.sub_i_start = vec![0; n + 1];
+        {
+            type Out<'a> = (
+                &'a mut [u32],
+                &'a mut [u32],
+                &'a mut [u32],
+                &'a mut [u8],
+                &'a mut [[f64; 3]],
+                &'a mut [bool],
+                &'a mut [u32],
+            );
+            let mut outs: Vec<(usize, usize, usize, Out)> = Vec::with_capacity(nchunks);
+            let mut rest: Out = (
+                &mut self.sub[..],
+                &mut self.cand_i[..],
+                &mut self.cand_j[..],
+                &mut self.cand_shift[..],
+                &mut self.cand_shear[..],
+                &mut self.cand_touch[..],
+                &mut self.sub_i_start[1..],
+            );
+            let mut off = 0;
+            for (c, &cnt) in counts.iter().enumerate() {
+                let (a0, a1) = (c * chunk, ((c + 1) * chunk).min(n));
+                let (s0, s1) = rest.0.split_at_mut(cnt);
+                let (i0, i1) = rest.1.split_at_mut(cnt);
+                let (j0, j1) = rest.2.split_at_mut(cnt);
+                let (h0, h1) = rest.3.split_at_mut(cnt);
+                let (r0, r1) = rest.4.split_at_mut(cnt);
+                let (t0, t1) = rest.5.split_at_mut(cnt);
+                let (b0, b1) = rest.6.split_at_mut(a1 - a0);
+                outs.push((a0, a1, off, (s0, i0, j0, h0, r0, t0, b0)));
+                rest = (s1, i1, j1, h1, r1, t1, b1);
+                off += cnt;
             }
+            let (shear, touch) = (&self.shear, &self.touch);
+            outs.into_par_iter().with_max_len(1).for_each(
+                |(a0, a1, off, (sub, ci, cj, cs, csh, ct, starts))| {
+                    let count = sub.len();
+                    let mut m = 0;
+                    for i in a0..a1 {
+                        // Branch-free: every pair is written to the next
+                        // slot, only kept ones advance (keeping follows no
+                        // pattern); past the last kept one nothing is left.
+                        for p in is[i] as usize..is[i + 1] as usize {
+                            if m == count {
+                                break;
+                            }
+                            sub[m] = p as u32;
+                            ci[m] = li[p];
+                            cj[m] = lj[p];
+                            cs[m] = ls[p];
+                            csh[m] = shear[p];
+                            ct[m] = touch[p];
+                            m += keep[p] as usize;
+                        }
+                        starts[i - a0] = (off + m) as u32;
+                    }
+                },
+            );
         }
         // Halo of each chunk: candidates from earlier chunks with j in it,
         // in candidate order. (A one-sided pair has no share for j.)
