@@ -371,58 +371,15 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
     b: &mut Batch,
     dt: f64,
 ) {
-    let n = b.n;
-    let (kn, gamman) = (p.kn, p.gamman);
-    for k in 0..n {
-        let delx = b.del[0][k];
-        let dely = b.del[1][k];
-        let delz = b.del[2][k];
-        let rsq = b.rsq[k];
-        let (radi, radj, radsum) = if RADII == PER_PAIR {
-            (b.radi[k], b.radj[k], b.radi[k] + b.radj[k])
-        } else {
-            (u.rad, u.rad, u.radsum)
-        };
-        let r = rsq.sqrt();
-        let rinv = 1.0 / r;
-        let rsqinv = 1.0 / rsq;
-        let vr1 = b.vr[0][k];
-        let vr2 = b.vr[1][k];
-        let vr3 = b.vr[2][k];
-        let vnnr = vr1 * delx + vr2 * dely + vr3 * delz;
-        let vt1 = vr1 - delx * vnnr * rsqinv;
-        let vt2 = vr2 - dely * vnnr * rsqinv;
-        let vt3 = vr3 - delz * vnnr * rsqinv;
-        let wr1 = b.wsum[0][k] * rinv;
-        let wr2 = b.wsum[1][k] * rinv;
-        let wr3 = b.wsum[2][k] * rinv;
-        let meff = if RADII == PER_PAIR {
-            let (mi, mj) = (b.mi[k], b.mj[k]);
-            mi * mj / (mi + mj)
-        } else {
-            u.meff
-        };
-        let damp = meff * gamman * vnnr * rsqinv;
-        let mut ccel = kn * (radsum - r) * rinv - damp;
-        let t = (radsum - r) * radi * radj;
-        let polyhertz = if RADII == UNIFORM_POW2 {
-            (t * u.radsum_inv).sqrt()
-        } else {
-            (t / radsum).sqrt()
-        };
-        ccel *= polyhertz;
-        let (sh, f, tor) = tangential::<UPDATE, LIMIT>(
+    for k in 0..b.n {
+        let (sh, f, tor) = pair_lane::<UPDATE, LIMIT, RADII>(
             p,
-            [delx, dely, delz],
-            r,
-            rinv,
-            rsqinv,
-            [vt1, vt2, vt3],
-            [wr1, wr2, wr3],
+            u,
+            ([b.del[0][k], b.del[1][k], b.del[2][k]], b.rsq[k]),
+            [b.vr[0][k], b.vr[1][k], b.vr[2][k]],
+            [b.wsum[0][k], b.wsum[1][k], b.wsum[2][k]],
+            (b.radi[k], b.radj[k], b.mi[k], b.mj[k]),
             [b.shear[0][k], b.shear[1][k], b.shear[2][k]],
-            meff,
-            polyhertz,
-            ccel,
             dt,
         );
         for d in 0..3 {
@@ -430,6 +387,177 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
             b.f[d][k] = f[d];
             b.tor[d][k] = tor[d];
         }
+    }
+}
+
+/// One contact: separation and its square, relative velocity `vr`,
+/// `wsum = radi omega_i + radj omega_j`, radii and masses (used per pair
+/// only), shear history. Returns the new history, the force on i and the
+/// torque term.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_lane<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
+    p: &GranHertzHistory,
+    u: &Uniform,
+    ([delx, dely, delz], rsq): ([f64; 3], f64),
+    [vr1, vr2, vr3]: [f64; 3],
+    wsum: [f64; 3],
+    (ri, rj, mi, mj): (f64, f64, f64, f64),
+    shear: [f64; 3],
+    dt: f64,
+) -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let (kn, gamman) = (p.kn, p.gamman);
+    let (radi, radj, radsum) = if RADII == PER_PAIR {
+        (ri, rj, ri + rj)
+    } else {
+        (u.rad, u.rad, u.radsum)
+    };
+    let r = rsq.sqrt();
+    let rinv = 1.0 / r;
+    let rsqinv = 1.0 / rsq;
+    let vnnr = vr1 * delx + vr2 * dely + vr3 * delz;
+    let vt1 = vr1 - delx * vnnr * rsqinv;
+    let vt2 = vr2 - dely * vnnr * rsqinv;
+    let vt3 = vr3 - delz * vnnr * rsqinv;
+    let wr1 = wsum[0] * rinv;
+    let wr2 = wsum[1] * rinv;
+    let wr3 = wsum[2] * rinv;
+    let meff = if RADII == PER_PAIR {
+        mi * mj / (mi + mj)
+    } else {
+        u.meff
+    };
+    let damp = meff * gamman * vnnr * rsqinv;
+    let mut ccel = kn * (radsum - r) * rinv - damp;
+    let t = (radsum - r) * radi * radj;
+    let polyhertz = if RADII == UNIFORM_POW2 {
+        (t * u.radsum_inv).sqrt()
+    } else {
+        (t / radsum).sqrt()
+    };
+    ccel *= polyhertz;
+    tangential::<UPDATE, LIMIT>(
+        p,
+        [delx, dely, delz],
+        r,
+        rinv,
+        rsqinv,
+        [vt1, vt2, vt3],
+        [wr1, wr2, wr3],
+        shear,
+        meff,
+        polyhertz,
+        ccel,
+        dt,
+    )
+}
+
+/// The kernel fed straight from a sieve block: lanes `at..` of the batch
+/// are the block's `picked` candidates, their inputs gathered here (the
+/// same IEEE operations as [`Batch::set_lane`] then [`batch_kernel`]).
+/// Writes what the flush reads: separation, its square, history, force,
+/// torque term, and the radii and masses when they are per pair.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
+    p: &GranHertzHistory,
+    u: &Uniform,
+    b: &mut Batch,
+    (at, sv, picked): (usize, &Sieve, &[u32]),
+    (bi, bj): (&[u32], &[u32]),
+    atoms: &crate::engine::atoms::Atoms,
+    shear: &[[f64; 3]],
+    dt: f64,
+) {
+    let (v, w, rad, m) = (&atoms.v, &atoms.omega, &atoms.radius, &atoms.rmass);
+    let na = v.len();
+    assert!(at + picked.len() <= BATCH && bi.len() == bj.len() && shear.len() == bi.len());
+    assert!(w.len() == na && rad.len() == na && m.len() == na);
+    assert!(picked
+        .iter()
+        .all(|&t| (t as usize) < bi.len() && t < SIEVE as u32));
+    // (bi, bj < na: checked by `separations` for this block.)
+    for (k, &t) in picked.iter().enumerate() {
+        let k = at + k;
+        // SAFETY: t, i and j were checked against their slices above.
+        let (del, rsq, vr, wsum, radii, sh) = unsafe {
+            let t = t as usize;
+            let (i, j) = (*bi.get_unchecked(t) as usize, *bj.get_unchecked(t) as usize);
+            let (vi, vj) = (v.get_unchecked(i), v.get_unchecked(j));
+            let (wi, wj) = (w.get_unchecked(i), w.get_unchecked(j));
+            // Uniform radii: the same value, without two gathers.
+            let radii = if RADII == PER_PAIR {
+                (
+                    *rad.get_unchecked(i),
+                    *rad.get_unchecked(j),
+                    *m.get_unchecked(i),
+                    *m.get_unchecked(j),
+                )
+            } else {
+                (u.rad, u.rad, 0.0, 0.0)
+            };
+            let (ri, rj) = (radii.0, radii.1);
+            (
+                [
+                    *sv.del[0].get_unchecked(t),
+                    *sv.del[1].get_unchecked(t),
+                    *sv.del[2].get_unchecked(t),
+                ],
+                *sv.rsq.get_unchecked(t),
+                [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]],
+                [
+                    ri * wi[0] + rj * wj[0],
+                    ri * wi[1] + rj * wj[1],
+                    ri * wi[2] + rj * wj[2],
+                ],
+                radii,
+                *shear.get_unchecked(t),
+            )
+        };
+        let (hs, f, tor) =
+            pair_lane::<UPDATE, LIMIT, RADII>(p, u, (del, rsq), vr, wsum, radii, sh, dt);
+        for d in 0..3 {
+            b.del[d][k] = del[d];
+            b.shear[d][k] = hs[d];
+            b.f[d][k] = f[d];
+            b.tor[d][k] = tor[d];
+        }
+        b.rsq[k] = rsq;
+        if RADII == PER_PAIR {
+            b.radi[k] = radii.0;
+            b.radj[k] = radii.1;
+            b.mi[k] = radii.2;
+            b.mj[k] = radii.3;
+        }
+    }
+}
+
+type SieveKernel = fn(
+    &GranHertzHistory,
+    &Uniform,
+    &mut Batch,
+    (usize, &Sieve, &[u32]),
+    (&[u32], &[u32]),
+    &crate::engine::atoms::Atoms,
+    &[[f64; 3]],
+    f64,
+);
+
+fn sieve_kernel_for(update: bool, limit: bool, radii: u8) -> SieveKernel {
+    macro_rules! pick {
+        ($r:expr) => {
+            match (update, limit) {
+                (true, false) => sieve_kernel::<true, false, { $r }>,
+                (false, false) => sieve_kernel::<false, false, { $r }>,
+                (true, true) => sieve_kernel::<true, true, { $r }>,
+                (false, true) => sieve_kernel::<false, true, { $r }>,
+            }
+        };
+    }
+    match radii {
+        UNIFORM => pick!(UNIFORM),
+        UNIFORM_POW2 => pick!(UNIFORM_POW2),
+        _ => pick!(PER_PAIR),
     }
 }
 
@@ -611,64 +739,6 @@ impl Sieve {
     }
 }
 
-impl Batch {
-    /// Lanes from `at` on: the picked candidates of a sieve block (their
-    /// positions in the block), with the block's i and j and history.
-    #[inline(never)]
-    #[allow(clippy::too_many_arguments)]
-    fn fill_lanes(
-        &mut self,
-        at: usize,
-        sv: &Sieve,
-        picked: &[u32],
-        (bi, bj): (&[u32], &[u32]),
-        atoms: &crate::engine::atoms::Atoms,
-        shear: &[[f64; 3]],
-        uniform_rad: Option<f64>,
-    ) {
-        let per_pair = uniform_rad.is_none();
-        let r0 = uniform_rad.unwrap_or(0.0);
-        let (v, w, rad, m) = (&atoms.v, &atoms.omega, &atoms.radius, &atoms.rmass);
-        let na = v.len();
-        assert!(at + picked.len() <= BATCH && bi.len() == bj.len() && shear.len() == bi.len());
-        assert!(w.len() == na && rad.len() == na && m.len() == na);
-        assert!(picked
-            .iter()
-            .all(|&t| (t as usize) < bi.len() && t < SIEVE as u32));
-        // (bi, bj < na: checked by `separations` for this block.)
-        for (k, &t) in picked.iter().enumerate() {
-            let k = at + k;
-            // SAFETY: t, i and j were checked against their slices above.
-            unsafe {
-                let t = t as usize;
-                let (i, j) = (*bi.get_unchecked(t) as usize, *bj.get_unchecked(t) as usize);
-                let (vi, vj) = (v.get_unchecked(i), v.get_unchecked(j));
-                let (wi, wj) = (w.get_unchecked(i), w.get_unchecked(j));
-                // Uniform radii: the same value, without two gathers.
-                let (ri, rj) = if per_pair {
-                    (*rad.get_unchecked(i), *rad.get_unchecked(j))
-                } else {
-                    (r0, r0)
-                };
-                let sh = shear.get_unchecked(t);
-                for d in 0..3 {
-                    *self.del[d].get_unchecked_mut(k) = *sv.del[d].get_unchecked(t);
-                    *self.vr[d].get_unchecked_mut(k) = vi[d] - vj[d];
-                    *self.wsum[d].get_unchecked_mut(k) = ri * wi[d] + rj * wj[d];
-                    *self.shear[d].get_unchecked_mut(k) = sh[d];
-                }
-                *self.rsq.get_unchecked_mut(k) = *sv.rsq.get_unchecked(t);
-                if per_pair {
-                    *self.radi.get_unchecked_mut(k) = ri;
-                    *self.radj.get_unchecked_mut(k) = rj;
-                    *self.mi.get_unchecked_mut(k) = *m.get_unchecked(i);
-                    *self.mj.get_unchecked_mut(k) = *m.get_unchecked(j);
-                }
-            }
-        }
-    }
-}
-
 /// One chunk of atoms a0..a1 with its candidates c0.. (their history
 /// slices) and forces, and its halo: the candidates (i in an earlier
 /// chunk, j in this one) with their shear history as it was before this
@@ -699,7 +769,7 @@ type ListArrays<'a> = (&'a [u32], &'a [u32], &'a [u8]);
 #[allow(clippy::too_many_arguments)]
 fn chunk_forces(
     p: &GranHertzHistory,
-    (kernel, uniform): (Kernel, Option<Uniform>),
+    (kernel, skernel, uniform): (Kernel, SieveKernel, Option<Uniform>),
     (dt, virial): (f64, bool),
     atoms: &crate::engine::atoms::Atoms,
     (list, two_sided): (ListArrays, bool),
@@ -753,7 +823,7 @@ fn chunk_forces(
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
                  res: &mut ChunkOut| {
-        kernel(p, &u, b, dt);
+        // (The sieve kernel computed these lanes as they were gathered.)
         for k in 0..b.n {
             let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
             let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
@@ -772,7 +842,9 @@ fn chunk_forces(
             };
             // Rare: only pairs overlapping beyond MAX_APPROACH_OVERLAP.
             if b.rsq[k] < thr2 && !res.deep.is_some_and(|d| d.passing) {
-                let vnnr = b.vr[0][k] * del[0] + b.vr[1][k] * del[1] + b.vr[2][k] * del[2];
+                let (vi, vj) = (v[owner[k] as usize], v[jof[k] as usize]);
+                let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+                let vnnr = vr[0] * del[0] + vr[1] * del[1] + vr[2] * del[2];
                 let meff = if per_pair {
                     b.mi[k] * b.mj[k] / (b.mi[k] + b.mj[k])
                 } else {
@@ -879,14 +951,15 @@ fn chunk_forces(
                 one_sided[n + k] = two_sided && bs[t] != 13;
                 b.idx[n + k] = q as u32;
             }
-            b.fill_lanes(
-                n,
-                &sv,
-                &sv.picked[t0..t0 + take],
+            skernel(
+                p,
+                &u,
+                &mut b,
+                (n, &sv, &sv.picked[t0..t0 + take]),
                 (bi, bj),
                 atoms,
                 &shear[q0..q1],
-                uniform.map(|u| u.rad),
+                dt,
             );
             n += take;
             t0 += take;
@@ -947,7 +1020,11 @@ pub fn compute(
         Some(_) => UNIFORM,
         None => PER_PAIR,
     };
-    let kernel = (kernel_for(update, p.limit_damping, radii), uniform);
+    let kernel = (
+        kernel_for(update, p.limit_damping, radii),
+        sieve_kernel_for(update, p.limit_damping, radii),
+        uniform,
+    );
     let n = atoms.len();
     // Halo history as it is before this pass (the owning chunks update it).
     let halo_shear: Vec<[f64; 3]> = list
