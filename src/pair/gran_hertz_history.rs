@@ -929,8 +929,8 @@ fn chunk_forces(
     }
     flush_halo(&mut b_halo, &jh, &rjh, f, tsum);
     // The chunk's own candidates, a block at a time: separations of all
-    // (vectorised), then the touching ones picked out in order, then
-    // their inputs gathered into batches for the kernel.
+    // (vectorised), then the touching ones picked out in order, then the
+    // kernel, which gathers their inputs itself, a batch at a time.
     let ci_own = &ci[c0..c0 + shear.len()];
     let mut sv = crate::engine::scratch::take(Sieve::new);
     let mut n = 0usize;
@@ -1379,6 +1379,100 @@ mod tests {
                         sh[d].to_bits(),
                         b.shear[d][k].to_bits(),
                         "r0 {r0} pair {k} shear {d}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sieve_fed_kernel_is_bitwise_the_scalar_formulas() {
+        // A row of touching spheres (and one far pair): separations by the
+        // sieve, the touching ones picked, the kernel gathering their
+        // inputs itself; per pair radii and masses, and uniform ones.
+        let p = GranHertzHistory::new(7259.26, None, 15.3, None, 0.5, 1, false).unwrap();
+        for per_pair in [true, false] {
+            let mut a = crate::engine::atoms::Atoms::default();
+            let mut seed = 4242u64;
+            let mut rnd = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+            };
+            for k in 0..12 {
+                let x = [0.3 * rnd(), 0.9 * k as f64, 0.2 * rnd()];
+                a.push_default(k + 1, 1, x);
+                let k = k as usize;
+                a.v[k] = [rnd(), 2.0 * rnd(), rnd()];
+                a.omega[k] = [3.0 * rnd(), rnd(), rnd()];
+                a.radius[k] = if per_pair { 0.5 + 0.02 * rnd() } else { 0.5 };
+                a.rmass[k] = if per_pair { 0.52 + 0.1 * rnd() } else { 0.52 };
+            }
+            let pairs: Vec<(u32, u32)> = (0..11).map(|i| (i, i + 1)).chain([(0, 11)]).collect();
+            let bi: Vec<u32> = pairs.iter().map(|q| q.0).collect();
+            let bj: Vec<u32> = pairs.iter().map(|q| q.1).collect();
+            let bs = vec![13u8; pairs.len()];
+            let shear: Vec<[f64; 3]> = (0..pairs.len())
+                .map(|_| [0.02 * rnd(), 0.02 * rnd(), 0.02 * rnd()])
+                .collect();
+            let uniform = (!per_pair).then(|| Uniform::new(0.5, 0.52));
+            let mut sv = Sieve::new();
+            let shifts = [[0.0; 3]; 27];
+            sv.separations(
+                &a.x,
+                &a.radius,
+                (&bi, &bj, &bs),
+                &shifts,
+                uniform.map(|u| u.rad),
+            );
+            let mut touch = vec![false; pairs.len()];
+            let mut hist = shear.clone();
+            let nt = sv.pick(&mut touch, &mut hist);
+            assert_eq!(nt, 11, "the far pair is not touching");
+            let radii = match uniform {
+                Some(u) if u.radsum_is_power_of_two() => UNIFORM_POW2,
+                Some(_) => UNIFORM,
+                None => PER_PAIR,
+            };
+            let u = uniform.unwrap_or(Uniform::new(0.0, 0.0));
+            let mut b = Batch::new();
+            let picked = sv.picked[..nt].to_vec();
+            sieve_kernel_for(true, false, radii)(
+                &p,
+                &u,
+                &mut b,
+                (0, &sv, &picked),
+                (&bi, &bj),
+                &a,
+                &hist,
+                1e-4,
+            );
+            for (k, &t) in picked.iter().enumerate() {
+                let (i, j) = (bi[t as usize] as usize, bj[t as usize] as usize);
+                let del = [
+                    a.x[i][0] - a.x[j][0],
+                    a.x[i][1] - a.x[j][1],
+                    a.x[i][2] - a.x[j][2],
+                ];
+                let mut sh = shear[t as usize];
+                let (ri, rj, mi, mj) = (a.radius[i], a.radius[j], a.rmass[i], a.rmass[j]);
+                let pf = contact(
+                    &p, del, a.v[i], a.v[j], a.omega[i], a.omega[j], ri, rj, mi, mj, &mut sh, 1e-4,
+                    true,
+                )
+                .expect("overlapping");
+                for d in 0..3 {
+                    assert_eq!(pf.f[d].to_bits(), b.f[d][k].to_bits(), "pair {k} force {d}");
+                    assert_eq!(
+                        pf.tor[d].to_bits(),
+                        b.tor[d][k].to_bits(),
+                        "pair {k} torque {d}"
+                    );
+                    assert_eq!(
+                        sh[d].to_bits(),
+                        b.shear[d][k].to_bits(),
+                        "pair {k} shear {d}"
                     );
                 }
             }
