@@ -66,8 +66,8 @@ pub struct PairList {
     /// The candidates' own copies of i, j and image shift, so the force
     /// loop reads them in sequence. While a pair is a candidate its shear
     /// history and touching flag live here (`cand_shear`, `cand_touch`),
-    /// not in `shear` / `touch`: [`PairList::sync_history`] writes them
-    /// back.
+    /// not in `shear` / `touch`: [`PairList::filter_candidates`] writes
+    /// them back before it picks new candidates.
     pub cand_i: Vec<u32>,
     pub cand_j: Vec<u32>,
     pub cand_shift: Vec<u8>,
@@ -90,17 +90,16 @@ impl PairList {
     /// boundary, listed from both sides)?
     #[inline]
     pub fn one_sided(&self, p: usize) -> bool {
-        self.two_sided_images && self.shift[p] != 13
+        acts_on_i_only(self.two_sided_images, self.shift[p])
     }
+}
 
-    /// Write the candidates' shear history and touching flags back into
-    /// the whole list (before it is filtered again or rebuilt).
-    pub fn sync_history(&mut self) {
-        for (c, &p) in self.sub.iter().enumerate() {
-            self.shear[p as usize] = self.cand_shear[c];
-            self.touch[p as usize] = self.cand_touch[c];
-        }
-    }
+/// Does a pair with image shift `code` act on its i only? With `newton off`
+/// (`two_sided` images) a pair across a periodic boundary is listed from
+/// both sides, each side acting on its own i.
+#[inline]
+pub fn acts_on_i_only(two_sided: bool, code: u8) -> bool {
+    two_sided && code != 13
 }
 
 impl PairList {
@@ -274,7 +273,7 @@ impl PairList {
         let mut per: Vec<Vec<u32>> = vec![Vec::new(); nchunks];
         for (c, (&i, &j)) in self.cand_i.iter().zip(&self.cand_j).enumerate() {
             let (ci, cj) = (i as usize / chunk, j as usize / chunk);
-            if cj != ci && !(self.two_sided_images && self.cand_shift[c] != 13) {
+            if cj != ci && !acts_on_i_only(self.two_sided_images, self.cand_shift[c]) {
                 per[cj].push(c as u32);
             }
         }

@@ -532,6 +532,27 @@ fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
     }
 }
 
+/// The instance of kernel `$k::<UPDATE, LIMIT, RADII>` for run-time flags.
+macro_rules! monomorphised {
+    ($k:ident, $update:expr, $limit:expr, $radii:expr) => {{
+        macro_rules! with_radii {
+            ($r:expr) => {
+                match ($update, $limit) {
+                    (true, false) => $k::<true, false, { $r }>,
+                    (false, false) => $k::<false, false, { $r }>,
+                    (true, true) => $k::<true, true, { $r }>,
+                    (false, true) => $k::<false, true, { $r }>,
+                }
+            };
+        }
+        match $radii {
+            UNIFORM => with_radii!(UNIFORM),
+            UNIFORM_POW2 => with_radii!(UNIFORM_POW2),
+            _ => with_radii!(PER_PAIR),
+        }
+    }};
+}
+
 type SieveKernel = fn(
     &GranHertzHistory,
     &Uniform,
@@ -544,43 +565,16 @@ type SieveKernel = fn(
 );
 
 fn sieve_kernel_for(update: bool, limit: bool, radii: u8) -> SieveKernel {
-    macro_rules! pick {
-        ($r:expr) => {
-            match (update, limit) {
-                (true, false) => sieve_kernel::<true, false, { $r }>,
-                (false, false) => sieve_kernel::<false, false, { $r }>,
-                (true, true) => sieve_kernel::<true, true, { $r }>,
-                (false, true) => sieve_kernel::<false, true, { $r }>,
-            }
-        };
-    }
-    match radii {
-        UNIFORM => pick!(UNIFORM),
-        UNIFORM_POW2 => pick!(UNIFORM_POW2),
-        _ => pick!(PER_PAIR),
-    }
+    monomorphised!(sieve_kernel, update, limit, radii)
 }
 
 type Kernel = fn(&GranHertzHistory, &Uniform, &mut Batch, f64);
 
 fn kernel_for(update: bool, limit: bool, radii: u8) -> Kernel {
-    macro_rules! pick {
-        ($r:expr) => {
-            match (update, limit) {
-                (true, false) => batch_kernel::<true, false, { $r }>,
-                (false, false) => batch_kernel::<false, false, { $r }>,
-                (true, true) => batch_kernel::<true, true, { $r }>,
-                (false, true) => batch_kernel::<false, true, { $r }>,
-            }
-        };
-    }
-    match radii {
-        UNIFORM => pick!(UNIFORM),
-        UNIFORM_POW2 => pick!(UNIFORM_POW2),
-        _ => pick!(PER_PAIR),
-    }
+    monomorphised!(batch_kernel, update, limit, radii)
 }
 
+use crate::engine::neighbor::acts_on_i_only;
 use crate::engine::CHUNK as ATOMS_PER_CHUNK;
 
 /// Overlap (in units of the smaller radius) beyond which an approaching
@@ -948,7 +942,7 @@ fn chunk_forces(
                 let q = q0 + t;
                 owner[n + k] = bi[t];
                 jof[n + k] = bj[t];
-                one_sided[n + k] = two_sided && bs[t] != 13;
+                one_sided[n + k] = acts_on_i_only(two_sided, bs[t]);
                 b.idx[n + k] = q as u32;
             }
             skernel(
