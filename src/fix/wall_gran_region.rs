@@ -990,13 +990,7 @@ mod tests {
             false,
         )
         .unwrap();
-        let mut seed = 987654321u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(987654321);
         let (mut a, mut g) = (Batch::new(), Batch::new());
         for k in 0..BATCH {
             let axis = k % 3;

@@ -1080,8 +1080,19 @@ pub fn compute(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// A reproducible stream of uniform numbers in [-0.5, 0.5) for test
+    /// inputs (a 64-bit linear congruential generator, top 53 bits).
+    pub(crate) fn centred_uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        }
+    }
 
     #[test]
     fn deep_contact_passes_through_when_faster_than_its_spring_can_stop() {
@@ -1258,13 +1269,7 @@ mod tests {
         )
         .unwrap();
         let mut b = Batch::new();
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(12345);
         let mut cases = Vec::new();
         for k in 0..BATCH {
             let del = [0.8 + 0.3 * rnd(), 0.3 * rnd(), 0.3 * rnd()];
@@ -1336,13 +1341,7 @@ mod tests {
             let u = Uniform::new(r0, m0);
             assert_eq!(u.radsum_is_power_of_two(), radii == UNIFORM_POW2);
             let mut b = Batch::new();
-            let mut seed = 777u64;
-            let mut rnd = || {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-            };
+            let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(777);
             let mut cases = Vec::new();
             for k in 0..BATCH {
                 let del = [2.0 * r0 * (0.85 + 0.2 * rnd()), 0.3 * rnd(), 0.3 * rnd()];
@@ -1387,13 +1386,7 @@ mod tests {
         let p = GranHertzHistory::new(7259.26, None, 15.3, None, 0.5, 1, false).unwrap();
         for per_pair in [true, false] {
             let mut a = crate::engine::atoms::Atoms::default();
-            let mut seed = 4242u64;
-            let mut rnd = || {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-            };
+            let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(4242);
             for k in 0..12 {
                 let x = [0.3 * rnd(), 0.9 * k as f64, 0.2 * rnd()];
                 a.push_default(k + 1, 1, x);
