@@ -437,7 +437,38 @@ impl PairList {
 }
 
 /// One chunk's neighbors, (j, image shift) flat, and its per-atom counts.
-type ChunkNeighbors = (Vec<(u32, u8)>, Vec<u32>);
+type ChunkNeighbors = (Vec<(u32, u8, [f64; 3])>, Vec<u32>);
+
+/// The binned points in cell order, one array per field: position, the
+/// radius of the atom, its index in the point list (`q`), the atom
+/// (`k`), the image code and the LAMMPS bin.
+struct CellPoints {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    r: Vec<f64>,
+    q: Vec<u32>,
+    k: Vec<u32>,
+    code: Vec<u8>,
+    bin: Vec<[i64; 3]>,
+}
+
+impl CellPoints {
+    fn of(pts: &[([f64; 3], u32, u8)], order: &[u32], rad: &[f64], lb: &LammpsBins) -> Self {
+        let at = |s: usize| &pts[order[s] as usize];
+        let n = order.len();
+        Self {
+            x: (0..n).map(|s| at(s).0[0]).collect(),
+            y: (0..n).map(|s| at(s).0[1]).collect(),
+            z: (0..n).map(|s| at(s).0[2]).collect(),
+            r: (0..n).map(|s| rad[at(s).1 as usize]).collect(),
+            q: order.to_vec(),
+            k: (0..n).map(|s| at(s).1).collect(),
+            code: (0..n).map(|s| at(s).2).collect(),
+            bin: (0..n).into_par_iter().map(|s| lb.bin(&at(s).0)).collect(),
+        }
+    }
+}
 
 /// LAMMPS's neighbor bins (`NBinStandard`) and full stencil
 /// (`NStencilFullBin3d`), used only to put each atom's neighbors in the
@@ -649,77 +680,93 @@ pub fn build(
     }
 
     let lb = LammpsBins::new(domain, cutneighmax);
-    let lbin: Vec<[i64; 3]> = pts.par_iter().map(|(p, _, _)| lb.bin(p)).collect();
+    // The points in cell order, structure of arrays: a cell's points, and
+    // a row of cells along x, are contiguous, so the search reads runs.
+    let sorted = CellPoints::of(&pts, &order, rad, &lb);
     // Neighbors of each atom, built in chunks of atoms (one flat vector
-    // and the per-atom counts per chunk, not one allocation per atom).
+    // and the per-atom counts per chunk, not one allocation per atom),
+    // each pair's shear seeded from the old list: i's own record of j
+    // first, else j's record of i negated (the j side of a pair inside the box).
+    let old = history.old_indices(&atoms.id);
     const CHUNK: usize = 1024;
     let chunks: Vec<ChunkNeighbors> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
             let mut nbrs = Vec::with_capacity(CHUNK * 4);
             let mut counts = Vec::with_capacity(CHUNK);
-            let mut out = Vec::new();
+            let mut out: Vec<u64> = Vec::new();
+            let mut runs: Vec<(usize, usize)> = Vec::with_capacity(9);
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                out.clear();
                 let xi = x[i];
                 let ri = rad[i];
                 let ci = cell_of(&xi);
-                for dz in -1i64..=1 {
-                    let cz = ci[2] as i64 + dz;
-                    if cz < 0 || cz >= nc[2] as i64 {
-                        continue;
-                    }
-                    for dy in -1i64..=1 {
-                        let cy = ci[1] as i64 + dy;
-                        if cy < 0 || cy >= nc[1] as i64 {
-                            continue;
-                        }
-                        for dx in -1i64..=1 {
-                            let cx = ci[0] as i64 + dx;
-                            if cx < 0 || cx >= nc[0] as i64 {
-                                continue;
-                            }
-                            let c = flat([cx as usize, cy as usize, cz as usize]);
-                            let cell = &order[count[c] as usize..count[c + 1] as usize];
-                            // Branch-free: every point is written to the
-                            // next slot, only neighbors advance the count
-                            // (whether a point is one follows no pattern).
-                            let mut m = out.len();
-                            out.resize(m + cell.len(), 0);
-                            for &q in cell {
-                                let (p, k, code) = pts[q as usize];
-                                let k = k as usize;
-                                // Owned atoms after i. Images: with newton
-                                // off every one (a ghost atom in LAMMPS,
-                                // whose index follows all owned ones), so
-                                // the pair is listed from both sides; with
-                                // newton on once, from the lower index.
-                                let skip =
-                                    (code == 13 || newton) && (k < i || (k == i && code <= 13));
-                                let delx = xi[0] - p[0];
-                                let dely = xi[1] - p[1];
-                                let delz = xi[2] - p[2];
-                                let rsq = delx * delx + dely * dely + delz * delz;
-                                let radsum = ri + rad[k];
-                                let cutsq = (radsum + skin) * (radsum + skin);
-                                out[m] = q as u64;
-                                m += (!skip && rsq <= cutsq) as usize;
-                            }
-                            out.truncate(m);
+                // The 3x3x3 cells around i as runs of points: a row of
+                // cells is one run, and rows that meet are merged.
+                runs.clear();
+                let (x0, x1) = (ci[0].saturating_sub(1), (ci[0] + 1).min(nc[0] - 1));
+                for cz in ci[2].saturating_sub(1)..=(ci[2] + 1).min(nc[2] - 1) {
+                    for cy in ci[1].saturating_sub(1)..=(ci[1] + 1).min(nc[1] - 1) {
+                        let a = count[flat([x0, cy, cz])] as usize;
+                        let b = count[flat([x1, cy, cz]) + 1] as usize;
+                        match runs.last_mut() {
+                            Some(last) if last.1 == a => last.1 = b,
+                            _ => runs.push((a, b)),
                         }
                     }
                 }
-                let bi = lbin[i];
+                out.clear();
+                for &(a, b) in &runs {
+                    // Branch-free: every point is written to the next
+                    // slot, only neighbors advance the count (whether a
+                    // point is one follows no pattern).
+                    let mut m = out.len();
+                    out.resize(m + (b - a), 0);
+                    let (px, py, pz) = (&sorted.x[a..b], &sorted.y[a..b], &sorted.z[a..b]);
+                    let (pr, pk, pc) = (&sorted.r[a..b], &sorted.k[a..b], &sorted.code[a..b]);
+                    for s in 0..b - a {
+                        let (k, code) = (pk[s] as usize, pc[s]);
+                        // Owned atoms after i. Images: with newton off
+                        // every one (a ghost atom in LAMMPS, whose index
+                        // follows all owned ones), so the pair is listed
+                        // from both sides; with newton on once, from the
+                        // lower index.
+                        let skip = (code == 13 || newton) && (k < i || (k == i && code <= 13));
+                        let delx = xi[0] - px[s];
+                        let dely = xi[1] - py[s];
+                        let delz = xi[2] - pz[s];
+                        let rsq = delx * delx + dely * dely + delz * delz;
+                        let radsum = ri + pr[s];
+                        let cutsq = (radsum + skin) * (radsum + skin);
+                        out[m] = (a + s) as u64;
+                        m += (!skip && rsq <= cutsq) as usize;
+                    }
+                    out.truncate(m);
+                }
+                let bi = lb.bin(&xi);
                 for key in out.iter_mut() {
                     // One integer key: stencil rank, then point index.
-                    let r = lb.rank_of(bi, lbin[*key as usize]);
-                    *key |= (r as u64) << 32;
+                    let s = *key as usize;
+                    let r = lb.rank_of(bi, sorted.bin[s]);
+                    *key = ((r as u64) << 32) | sorted.q[s] as u64;
                 }
                 // LAMMPS's order: stencil bin, then index (owned atoms before images).
                 insertion_sort(&mut out);
+                let a = old[i];
                 nbrs.extend(out.iter().map(|&key| {
                     let (_, k, code) = pts[(key & 0xffff_ffff) as usize];
-                    (k, code)
+                    let b = old[k as usize];
+                    let shear = if a == u32::MAX || b == u32::MAX {
+                        [0.0; 3]
+                    } else {
+                        match history.record(a, b) {
+                            Some(s) => s,
+                            None => match history.record(b, a) {
+                                Some(s) => [-s[0], -s[1], -s[2]],
+                                None => [0.0; 3],
+                            },
+                        }
+                    };
+                    (k, code, shear)
                 }));
                 counts.push(out.len() as u32);
             }
@@ -737,11 +784,16 @@ pub fn build(
     list.i.reserve(total);
     list.j.reserve(total);
     list.shift.reserve(total);
+    list.shear.reserve(total);
+    list.touch.reserve(total);
     let mut i = 0u32;
     for (flat, counts) in &chunks {
-        for &(k, code) in flat {
+        for &(k, code, shear) in flat {
             list.j.push(k);
             list.shift.push(code);
+            list.shear.push(shear);
+            list.touch
+                .push(shear[0] != 0.0 || shear[1] != 0.0 || shear[2] != 0.0);
         }
         for &c in counts {
             list.i.extend(std::iter::repeat_n(i, c as usize));
@@ -749,30 +801,6 @@ pub fn build(
             i += 1;
         }
     }
-    // Each pair's shear from the old list: i's own record of j first; else
-    // j's record of i, negated (the j side of a pair inside the box).
-    let old = history.old_indices(&atoms.id);
-    list.shear = (0..list.len())
-        .into_par_iter()
-        .map(|p| {
-            let (a, b) = (old[list.i[p] as usize], old[list.j[p] as usize]);
-            if a == u32::MAX || b == u32::MAX {
-                return [0.0; 3];
-            }
-            match history.record(a, b) {
-                Some(s) => s,
-                None => match history.record(b, a) {
-                    Some(s) => [-s[0], -s[1], -s[2]],
-                    None => [0.0; 3],
-                },
-            }
-        })
-        .collect();
-    list.touch = list
-        .shear
-        .iter()
-        .map(|s| s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0)
-        .collect();
 
     list
 }
