@@ -150,7 +150,6 @@ impl PairList {
         }
         let (li, lj, ls, is) = (&self.i, &self.j, &self.shift, &self.i_start);
         assert!(lj.len() == np && ls.len() == np && li.len() == np);
-        assert!(li.iter().chain(lj).all(|&a| (a as usize) < n) && ls.iter().all(|&c| c < 27));
         assert!(x.len() == n && rad.len() == n && shifts.len() == 27);
         let counts: Vec<usize> = ranges
             .into_par_iter()
@@ -167,10 +166,18 @@ impl PairList {
                         touch[q] = old.2[c];
                     }
                 }
+                let pairs = base..base + keep.len();
+                assert!(
+                    li[pairs.clone()]
+                        .iter()
+                        .chain(&lj[pairs.clone()])
+                        .all(|&a| (a as usize) < n)
+                        && ls[pairs].iter().all(|&c| c < 27)
+                );
                 // No exits in this loop, so it vectorises (gathers).
                 for (q, k) in keep.iter_mut().enumerate() {
                     let p = base + q;
-                    // SAFETY: i, j and the shift code were checked above.
+                    // SAFETY: i, j and the shift code were checked just above.
                     let (xi, xj, s, ri, rj) = unsafe {
                         let (i, j) = (*li.get_unchecked(p) as usize, *lj.get_unchecked(p) as usize);
                         (
@@ -774,33 +781,68 @@ pub fn build(
         })
         .collect();
 
+    // The chunks' lists laid end to end, each chunk copying its own share.
+    let mut offsets = vec![0usize; chunks.len() + 1];
+    for (c, ch) in chunks.iter().enumerate() {
+        offsets[c + 1] = offsets[c] + ch.0.len();
+    }
+    let total = offsets[chunks.len()];
     let mut list = PairList {
-        i_start: Vec::with_capacity(n + 1),
+        i: vec![0; total],
+        j: vec![0; total],
+        shift: vec![0; total],
+        shear: vec![[0.0; 3]; total],
+        touch: vec![false; total],
+        i_start: vec![0; n + 1],
         two_sided_images: !newton,
         ..Default::default()
     };
-    list.i_start.push(0);
-    let total: usize = chunks.iter().map(|c| c.0.len()).sum();
-    list.i.reserve(total);
-    list.j.reserve(total);
-    list.shift.reserve(total);
-    list.shear.reserve(total);
-    list.touch.reserve(total);
-    let mut i = 0u32;
-    for (flat, counts) in &chunks {
-        for &(k, code, shear) in flat {
-            list.j.push(k);
-            list.shift.push(code);
-            list.shear.push(shear);
-            list.touch
-                .push(shear[0] != 0.0 || shear[1] != 0.0 || shear[2] != 0.0);
-        }
-        for &c in counts {
-            list.i.extend(std::iter::repeat_n(i, c as usize));
-            list.i_start.push(list.i.len() as u32);
-            i += 1;
-        }
+    type Share<'a> = (
+        &'a mut [u32],
+        &'a mut [u32],
+        &'a mut [u8],
+        &'a mut [[f64; 3]],
+        &'a mut [bool],
+        &'a mut [u32],
+    );
+    let mut shares: Vec<(usize, Share)> = Vec::with_capacity(chunks.len());
+    let mut rest: Share = (
+        &mut list.i[..],
+        &mut list.j[..],
+        &mut list.shift[..],
+        &mut list.shear[..],
+        &mut list.touch[..],
+        &mut list.i_start[1..],
+    );
+    for (c, ch) in chunks.iter().enumerate() {
+        let (len, atoms_in) = (ch.0.len(), ch.1.len());
+        let (i0, i1) = rest.0.split_at_mut(len);
+        let (j0, j1) = rest.1.split_at_mut(len);
+        let (s0, s1) = rest.2.split_at_mut(len);
+        let (h0, h1) = rest.3.split_at_mut(len);
+        let (t0, t1) = rest.4.split_at_mut(len);
+        let (b0, b1) = rest.5.split_at_mut(atoms_in);
+        shares.push((c, (i0, j0, s0, h0, t0, b0)));
+        rest = (i1, j1, s1, h1, t1, b1);
     }
+    shares
+        .into_par_iter()
+        .for_each(|(c, (li, lj, ls, lh, lt, starts))| {
+            let (flat, counts) = &chunks[c];
+            for (q, &(k, code, shear)) in flat.iter().enumerate() {
+                lj[q] = k;
+                ls[q] = code;
+                lh[q] = shear;
+                lt[q] = shear[0] != 0.0 || shear[1] != 0.0 || shear[2] != 0.0;
+            }
+            let mut at = 0;
+            for (a, &cnt) in counts.iter().enumerate() {
+                let end = at + cnt as usize;
+                li[at..end].fill((c * CHUNK + a) as u32);
+                at = end;
+                starts[a] = (offsets[c] + at) as u32;
+            }
+        });
 
     list
 }

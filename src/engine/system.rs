@@ -62,16 +62,20 @@ pub struct RunStats {
     pub neigh_time: f64,
     pub modify_time: f64,
     pub output_time: f64,
-    /// Finer timers by stage name, reported with `LMPGRAN_PROFILE=1`.
-    pub stages: Vec<(&'static str, f64)>,
+    /// Finer timers by stage name (seconds, times entered), reported
+    /// with `LMPGRAN_PROFILE=1`.
+    pub stages: Vec<(&'static str, f64, u64)>,
 }
 
 impl RunStats {
     pub fn add(&mut self, stage: &'static str, t: std::time::Instant) {
         let dt = t.elapsed().as_secs_f64();
         match self.stages.iter_mut().find(|s| s.0 == stage) {
-            Some(s) => s.1 += dt,
-            None => self.stages.push((stage, dt)),
+            Some(s) => {
+                s.1 += dt;
+                s.2 += 1;
+            }
+            None => self.stages.push((stage, dt, 1)),
         }
     }
 }

@@ -210,9 +210,9 @@ pub fn loop_summary(sys: &System, nsteps: i64, elapsed: f64) -> String {
     o.push_str(&format!("Neighbor list builds = {}\n", st.neighbor_builds));
     o.push_str(&format!("Dangerous builds = {}\n", st.dangerous_builds));
     if std::env::var_os("LMPGRAN_PROFILE").is_some() {
-        o.push_str("lmpgran profile (seconds per stage):\n");
-        for (name, t) in &st.stages {
-            o.push_str(&format!("  {name:<24} {t:.4}\n"));
+        o.push_str("lmpgran profile (seconds per stage, times entered):\n");
+        for (name, t, calls) in &st.stages {
+            o.push_str(&format!("  {name:<24} {t:.4} {calls:>8}\n"));
         }
     }
     o
