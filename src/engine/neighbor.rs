@@ -158,14 +158,6 @@ impl PairList {
             .with_max_len(1)
             .map(|(a0, a1, shear, touch, keep)| {
                 let base = is[a0] as usize;
-                if old_start.len() == n + 1 {
-                    let held = old_start[a0] as usize..old_start[a1] as usize;
-                    for c in held {
-                        let q = old.0[c] as usize - base;
-                        shear[q] = old.1[c];
-                        touch[q] = old.2[c];
-                    }
-                }
                 let pairs = base..base + keep.len();
                 assert!(
                     li[pairs.clone()]
@@ -194,13 +186,29 @@ impl PairList {
                     let cut = ri + rj + delta;
                     *k = dx * dx + dy * dy + dz * dz <= cut * cut;
                 }
-                let mut count = 0;
-                for ((k, t), sh) in keep.iter().zip(touch.iter_mut()).zip(shear.iter_mut()) {
-                    count += *k as usize;
-                    // Rare: a touching pair is within reach.
-                    if !*k & *t {
+                let count = keep.iter().filter(|&&k| k).count();
+                // History of pairs that stopped being candidates is
+                // cleared (they do not touch now; the force loop would
+                // clear it). With candidates before, only they can hold
+                // any: every other pair was cleared when it was dropped.
+                let drop = |k: bool, t: &mut bool, sh: &mut [f64; 3]| {
+                    // Rare: a touching pair out of reach.
+                    if !k & *t {
                         *t = false;
                         *sh = [0.0; 3];
+                    }
+                };
+                if old_start.len() == n + 1 {
+                    let held = old_start[a0] as usize..old_start[a1] as usize;
+                    for c in held {
+                        let q = old.0[c] as usize - base;
+                        shear[q] = old.1[c];
+                        touch[q] = old.2[c];
+                        drop(keep[q], &mut touch[q], &mut shear[q]);
+                    }
+                } else {
+                    for ((&k, t), sh) in keep.iter().zip(touch.iter_mut()).zip(shear.iter_mut()) {
+                        drop(k, t, sh);
                     }
                 }
                 count

@@ -290,7 +290,7 @@ impl System {
         next_initial: bool,
     ) -> Result<(), String> {
         use super::CHUNK;
-        use crate::fix::nve_sphere::{final_chunk, initial_chunk, Moved};
+        use crate::fix::nve_sphere::{final_chunk, final_then_initial_chunk, initial_chunk, Moved};
         use crate::fix::wall_gran_region::{AtomsChunk, WallChunk, WallParams};
         let t0 = Instant::now();
         let d = self.domain.as_ref().expect("box");
@@ -437,7 +437,12 @@ impl System {
                     }
                 }
                 let (mut bad, mut speed, mut nonfinite) = (false, 0.0, false);
-                if integrate {
+                if integrate && next_initial && nve == 1 {
+                    let (b, mc) = final_then_initial_chunk(&h, (x, v, w), (f, t, rad, m));
+                    bad = b;
+                    speed = mc.vmax2.sqrt();
+                    nonfinite = mc.nonfinite;
+                } else if integrate {
                     for _ in 0..nve {
                         bad |= final_chunk(&h, (v, w), (f, t, rad, m));
                     }

@@ -155,6 +155,61 @@ pub fn final_chunk(
     bad
 }
 
+/// [`final_chunk`] then [`initial_chunk`] of one chunk in one pass, atom
+/// by atom (the same operations, so the same bits, with the chunk read
+/// once). An atom whose force or velocity is not finite is left as it is
+/// and reported, as `final_chunk` does (the run then stops).
+pub fn final_then_initial_chunk(
+    h: &HalfStep,
+    (x, v, w): State,
+    (f, torque, radius, rmass): Inputs,
+) -> (bool, Moved) {
+    let (mut vmax2, mut bad, mut nonfinite) = (0.0f64, false, false);
+    for k in 0..x.len() {
+        let (fk, tk, vk) = (f[k], torque[k], v[k]);
+        let ok = (fk[0] + fk[1] + fk[2] + vk[0] + vk[1] + vk[2]).is_finite()
+            || fk.iter().chain(vk.iter()).all(|c| c.is_finite());
+        if !ok {
+            bad = true;
+            continue;
+        }
+        let (dtfm, dtirotate) = h.factors(radius[k], rmass[k]);
+        let vh = [
+            vk[0] + dtfm * fk[0],
+            vk[1] + dtfm * fk[1],
+            vk[2] + dtfm * fk[2],
+        ];
+        let vn = [
+            vh[0] + dtfm * fk[0],
+            vh[1] + dtfm * fk[1],
+            vh[2] + dtfm * fk[2],
+        ];
+        let xk = x[k];
+        let xn = [
+            xk[0] + h.dtv * vn[0],
+            xk[1] + h.dtv * vn[1],
+            xk[2] + h.dtv * vn[2],
+        ];
+        let wk = w[k];
+        let wh = [
+            wk[0] + dtirotate * tk[0],
+            wk[1] + dtirotate * tk[1],
+            wk[2] + dtirotate * tk[2],
+        ];
+        w[k] = [
+            wh[0] + dtirotate * tk[0],
+            wh[1] + dtirotate * tk[1],
+            wh[2] + dtirotate * tk[2],
+        ];
+        v[k] = vn;
+        x[k] = xn;
+        let s = vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2];
+        vmax2 = if s > vmax2 { s } else { vmax2 };
+        nonfinite |= !(xn[0] + xn[1] + xn[2]).is_finite();
+    }
+    (bad, Moved { vmax2, nonfinite })
+}
+
 impl NveSphere {
     /// First half-step (`FixNVESphere::initial_integrate`) of all atoms, as
     /// its own sweep (the run loop otherwise does it chunk by chunk, with
