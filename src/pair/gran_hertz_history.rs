@@ -652,8 +652,13 @@ struct Sieve {
     del: [[f64; SIEVE]; 3],
     rsq: [f64; SIEVE],
     touching: [bool; SIEVE],
-    picked: [u32; SIEVE],
+    /// The touching candidates' places in the block; room for one vector
+    /// store past the last.
+    picked: [u32; SIEVE + PICK_LANES],
 }
+
+/// Candidates one vector compaction handles (16 indices of 32 bits).
+const PICK_LANES: usize = 16;
 
 impl Sieve {
     fn new() -> Box<Self> {
@@ -661,7 +666,7 @@ impl Sieve {
             del: [[0.0; SIEVE]; 3],
             rsq: [0.0; SIEVE],
             touching: [false; SIEVE],
-            picked: [0; SIEVE],
+            picked: [0; SIEVE + PICK_LANES],
         })
     }
 
@@ -712,13 +717,32 @@ impl Sieve {
 impl Sieve {
     /// Record which of the block's candidates touch (`touch`), clear the
     /// history of those that stopped touching, and list the touching ones
-    /// in order in `picked`; returns how many. (Its own function, so that
-    /// the count stays in a register.)
-    #[inline(never)]
+    /// in order in `picked`; returns how many. With AVX-512 sixteen at a
+    /// time (a compress), else one at a time: the same result.
     fn pick(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            // SAFETY: the CPU has the features the function is built for.
+            return unsafe { self.pick_avx512(touch, shear) };
+        }
+        self.pick_scalar(touch, shear, 0, 0)
+    }
+
+    /// [`Sieve::pick`] from candidate `t0` on, `nt` picked so far. (Its
+    /// own function, so that the count stays in a register.)
+    #[inline(never)]
+    fn pick_scalar(
+        &mut self,
+        touch: &mut [bool],
+        shear: &mut [[f64; 3]],
+        t0: usize,
+        mut nt: usize,
+    ) -> usize {
         let m = touch.len().min(shear.len()).min(SIEVE);
-        let mut nt = 0;
-        for t in 0..m {
+        for t in t0..m {
             let touching = self.touching[t];
             // A pair that stopped touching loses its history, as in LAMMPS
             // (rare, so this branch predicts well).
@@ -730,6 +754,46 @@ impl Sieve {
             nt += touching as usize;
         }
         nt
+    }
+
+    /// [`Sieve::pick`] sixteen candidates at a time: their flags as a bit
+    /// mask, the touching ones' places compressed into `picked` by one
+    /// vector store (the room past the end takes its spare lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
+    #[inline(never)]
+    unsafe fn pick_avx512(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
+        use std::arch::x86_64::*;
+        let m = touch.len().min(shear.len()).min(SIEVE);
+        let mut nt = 0;
+        let mut t = 0;
+        let mut places = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let step = _mm512_set1_epi32(PICK_LANES as i32);
+        while t + PICK_LANES <= m {
+            // SAFETY: t + 16 <= m, within `touching` and `touch`; nt <= t,
+            // so the 16 lanes stored at nt stay within `picked`.
+            unsafe {
+                let now = _mm_loadu_si128(self.touching.as_ptr().add(t) as *const __m128i);
+                let was = _mm_loadu_si128(touch.as_ptr().add(t) as *const __m128i);
+                let now_mask = _mm_test_epi8_mask(now, now);
+                let stopped = _mm_test_epi8_mask(was, was) & !now_mask;
+                // Rare: pairs that stopped touching lose their history.
+                if stopped != 0 {
+                    for l in 0..PICK_LANES {
+                        if stopped >> l & 1 == 1 {
+                            shear[t + l] = [0.0; 3];
+                        }
+                    }
+                }
+                _mm_storeu_si128(touch.as_mut_ptr().add(t) as *mut __m128i, now);
+                let kept = _mm512_maskz_compress_epi32(now_mask, places);
+                _mm512_storeu_si512(self.picked.as_mut_ptr().add(nt) as *mut __m512i, kept);
+                nt += now_mask.count_ones() as usize;
+                places = _mm512_add_epi32(places, step);
+            }
+            t += PICK_LANES;
+        }
+        self.pick_scalar(touch, shear, t, nt)
     }
 }
 
@@ -1461,6 +1525,46 @@ pub(crate) mod tests {
                         b.shear[d][k].to_bits(),
                         "pair {k} shear {d}"
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn vector_pick_is_the_scalar_pick() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let wide = std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512bw")
+                && std::arch::is_x86_feature_detected!("avx512vl");
+            if !wide {
+                eprintln!("no AVX-512 here: the vector pick is not exercised");
+                return;
+            }
+            let mut rnd = centred_uniform(7);
+            // Block lengths around the vector width, and touching fractions
+            // from none to all (and pairs that stop touching).
+            for m in [0, 1, 15, 16, 17, 31, 100, 255, 256] {
+                for frac in [-0.6, -0.2, 0.0, 0.3, 0.6] {
+                    let mut sv = Sieve::new();
+                    let mut touch = vec![false; m];
+                    let mut shear = vec![[0.0; 3]; m];
+                    for t in 0..m {
+                        sv.touching[t] = rnd() < frac;
+                        touch[t] = rnd() < 0.0;
+                        shear[t] = [rnd(), rnd(), rnd()];
+                    }
+                    let mut sv2 = Sieve::new();
+                    sv2.touching = sv.touching;
+                    let (mut touch2, mut shear2) = (touch.clone(), shear.clone());
+                    let n = unsafe { sv.pick_avx512(&mut touch, &mut shear) };
+                    let n2 = sv2.pick_scalar(&mut touch2, &mut shear2, 0, 0);
+                    assert_eq!(n, n2, "count, m = {m}");
+                    assert_eq!(sv.picked[..n], sv2.picked[..n2], "places, m = {m}");
+                    assert_eq!(touch, touch2, "flags, m = {m}");
+                    assert_eq!(shear, shear2, "history, m = {m}");
+                    let expect = sv.touching[..m].iter().filter(|&&t| t).count();
+                    assert_eq!(n, expect, "every touching candidate picked");
                 }
             }
         }
