@@ -468,7 +468,123 @@ struct CellPoints {
     bin: Vec<[i64; 3]>,
 }
 
+/// The atom a search is for: its position, radius and index, and the
+/// list's skin and newton setting.
+struct Probe {
+    x: [f64; 3],
+    r: f64,
+    i: usize,
+    skin: f64,
+    newton: bool,
+}
+
 impl CellPoints {
+    /// Append to `out` the places in `a..b` of the points that are `p`'s
+    /// neighbors: within `radi + radj + skin`, and listed from this side
+    /// (owned atoms after i; images, with newton off every one, a ghost
+    /// atom in LAMMPS, whose index follows all owned ones, so the pair is
+    /// listed from both sides; with newton on once, from the lower index).
+    /// With AVX-512 eight points at a time, else one at a time: the same.
+    fn scan(&self, (a, b): (usize, usize), p: &Probe, out: &mut Vec<u64>) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            // SAFETY: the CPU has the features the function is built for.
+            unsafe { self.scan_avx512((a, b), p, out) };
+            return;
+        }
+        self.scan_scalar((a, b), p, out);
+    }
+
+    fn scan_scalar(&self, (a, b): (usize, usize), p: &Probe, out: &mut Vec<u64>) {
+        // Branch-free: every point is written to the next slot, only
+        // neighbors advance the count (whether a point is one follows no
+        // pattern).
+        let mut m = out.len();
+        out.resize(m + (b - a), 0);
+        let (px, py, pz) = (&self.x[a..b], &self.y[a..b], &self.z[a..b]);
+        let (pr, pk, pc) = (&self.r[a..b], &self.k[a..b], &self.code[a..b]);
+        let (xi, i) = (p.x, p.i);
+        for s in 0..b - a {
+            let (k, code) = (pk[s] as usize, pc[s]);
+            let skip = (code == 13 || p.newton) && (k < i || (k == i && code <= 13));
+            let delx = xi[0] - px[s];
+            let dely = xi[1] - py[s];
+            let delz = xi[2] - pz[s];
+            let rsq = delx * delx + dely * dely + delz * delz;
+            let radsum = p.r + pr[s];
+            let cutsq = (radsum + p.skin) * (radsum + p.skin);
+            out[m] = (a + s) as u64;
+            m += (!skip && rsq <= cutsq) as usize;
+        }
+        out.truncate(m);
+    }
+
+    /// [`CellPoints::scan`] eight points at a time: masked loads (a run is
+    /// a few points), the same IEEE operations in the same order as the
+    /// scalar test, the hits' places compressed into `out`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
+    unsafe fn scan_avx512(&self, (a, b): (usize, usize), p: &Probe, out: &mut Vec<u64>) {
+        use std::arch::x86_64::*;
+        assert!(
+            b <= self.x.len()
+                && [&self.y, &self.z, &self.r]
+                    .iter()
+                    .all(|v| v.len() == self.x.len())
+        );
+        assert!(self.k.len() == self.x.len() && self.code.len() == self.x.len());
+        let xi = [
+            _mm512_set1_pd(p.x[0]),
+            _mm512_set1_pd(p.x[1]),
+            _mm512_set1_pd(p.x[2]),
+        ];
+        let (ri, skin) = (_mm512_set1_pd(p.r), _mm512_set1_pd(p.skin));
+        let (iv, thirteen) = (_mm256_set1_epi32(p.i as i32), _mm256_set1_epi32(13));
+        let lanes = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
+        let mut s = a;
+        while s < b {
+            let len = (b - s).min(8);
+            let live: __mmask8 = (0xffu16 >> (8 - len)) as u8;
+            // SAFETY: lanes past b are masked off (never read); s < b is
+            // within every array (checked above); `out` has room for the
+            // eight lanes stored at its end.
+            unsafe {
+                let load = |v: &[f64]| _mm512_maskz_loadu_pd(live, v.as_ptr().add(s));
+                let (px, py, pz, pr) = (load(&self.x), load(&self.y), load(&self.z), load(&self.r));
+                let k = _mm256_maskz_loadu_epi32(live, self.k.as_ptr().add(s) as *const i32);
+                let code8 =
+                    _mm_maskz_loadu_epi8(live as u16, self.code.as_ptr().add(s) as *const i8);
+                let code = _mm256_cvtepu8_epi32(code8);
+                let dx = _mm512_sub_pd(xi[0], px);
+                let dy = _mm512_sub_pd(xi[1], py);
+                let dz = _mm512_sub_pd(xi[2], pz);
+                let rsq = _mm512_add_pd(
+                    _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                    _mm512_mul_pd(dz, dz),
+                );
+                let t = _mm512_add_pd(_mm512_add_pd(ri, pr), skin);
+                let near = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(rsq, _mm512_mul_pd(t, t));
+                let owned = _mm256_cmpeq_epi32_mask(code, thirteen);
+                let either = if p.newton { 0xff } else { owned };
+                let before = _mm256_cmplt_epu32_mask(k, iv)
+                    | (_mm256_cmpeq_epi32_mask(k, iv) & _mm256_cmple_epu32_mask(code, thirteen));
+                let hit = near & !(either & before) & live;
+                let places = _mm512_add_epi64(_mm512_set1_epi64(s as i64), lanes);
+                out.reserve(8);
+                let end = out.len();
+                _mm512_storeu_si512(
+                    out.as_mut_ptr().add(end) as *mut __m512i,
+                    _mm512_maskz_compress_epi64(hit, places),
+                );
+                out.set_len(end + hit.count_ones() as usize);
+            }
+            s += 8;
+        }
+    }
+
     fn of(pts: &[([f64; 3], u32, u8)], order: &[u32], rad: &[f64], lb: &LammpsBins) -> Self {
         let at = |s: usize| &pts[order[s] as usize];
         let n = order.len();
@@ -730,32 +846,15 @@ pub fn build(
                     }
                 }
                 out.clear();
-                for &(a, b) in &runs {
-                    // Branch-free: every point is written to the next
-                    // slot, only neighbors advance the count (whether a
-                    // point is one follows no pattern).
-                    let mut m = out.len();
-                    out.resize(m + (b - a), 0);
-                    let (px, py, pz) = (&sorted.x[a..b], &sorted.y[a..b], &sorted.z[a..b]);
-                    let (pr, pk, pc) = (&sorted.r[a..b], &sorted.k[a..b], &sorted.code[a..b]);
-                    for s in 0..b - a {
-                        let (k, code) = (pk[s] as usize, pc[s]);
-                        // Owned atoms after i. Images: with newton off
-                        // every one (a ghost atom in LAMMPS, whose index
-                        // follows all owned ones), so the pair is listed
-                        // from both sides; with newton on once, from the
-                        // lower index.
-                        let skip = (code == 13 || newton) && (k < i || (k == i && code <= 13));
-                        let delx = xi[0] - px[s];
-                        let dely = xi[1] - py[s];
-                        let delz = xi[2] - pz[s];
-                        let rsq = delx * delx + dely * dely + delz * delz;
-                        let radsum = ri + pr[s];
-                        let cutsq = (radsum + skin) * (radsum + skin);
-                        out[m] = (a + s) as u64;
-                        m += (!skip && rsq <= cutsq) as usize;
-                    }
-                    out.truncate(m);
+                let probe = Probe {
+                    x: xi,
+                    r: ri,
+                    i,
+                    skin,
+                    newton,
+                };
+                for &run in &runs {
+                    sorted.scan(run, &probe, &mut out);
                 }
                 let bi = lb.bin(&xi);
                 for key in out.iter_mut() {
@@ -957,5 +1056,88 @@ mod tests {
             off.one_sided(0) && off.one_sided(1),
             "each side acts on its own atom"
         );
+    }
+
+    #[test]
+    fn vector_scan_is_the_scalar_scan() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let wide = std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512bw")
+                && std::arch::is_x86_feature_detected!("avx512vl");
+            if !wide {
+                eprintln!("no AVX-512 here: the vector scan is not exercised");
+                return;
+            }
+            let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(99);
+            // Points in a 3x3x3 box, radii 0.4..0.6, owned (code 13) and
+            // images (other codes), atom indices around the probe's.
+            let n = 300;
+            let mut pts = CellPoints {
+                x: vec![],
+                y: vec![],
+                z: vec![],
+                r: vec![],
+                q: vec![],
+                k: vec![],
+                code: vec![],
+                bin: vec![],
+            };
+            for q in 0..n {
+                pts.x.push(3.0 * rnd());
+                pts.y.push(3.0 * rnd());
+                pts.z.push(3.0 * rnd());
+                pts.r.push(0.5 + 0.2 * rnd());
+                pts.q.push(q as u32);
+                pts.k.push((20.0 + 40.0 * rnd()) as u32);
+                pts.code.push(if rnd() < 0.2 {
+                    13
+                } else {
+                    (13.5 + 26.0 * rnd()) as u8 % 27
+                });
+                pts.bin.push([0; 3]);
+            }
+            // One point exactly at the cutoff from the probe (kept: <=).
+            pts.x[5] = 0.0;
+            pts.y[5] = 0.0;
+            pts.z[5] = 2.0;
+            pts.r[5] = 0.5;
+            pts.k[5] = 60;
+            pts.code[5] = 13;
+            // Near the probes: each probe atom itself (code 13, never its
+            // own neighbor) and images of it with lower and higher codes
+            // (newton on lists only the higher).
+            for (q, k) in (6..27).zip((40..47).cycle()) {
+                (pts.x[q], pts.y[q], pts.z[q]) = (0.1 * rnd(), 0.1 * rnd(), 0.1 * rnd());
+                pts.k[q] = k;
+                pts.code[q] = [13, 4, 22][(q - 6) / 7];
+            }
+            let mut kept = 0;
+            for trial in 0..200 {
+                let probe = Probe {
+                    x: if trial == 0 {
+                        [0.0; 3]
+                    } else {
+                        [rnd(), rnd(), rnd()]
+                    },
+                    r: 0.5 + if trial == 0 { 0.0 } else { 0.2 * rnd() },
+                    i: 40 + (trial % 7),
+                    skin: if trial == 0 { 1.0 } else { 0.3 + rnd() },
+                    newton: trial % 2 == 1,
+                };
+                // Runs of every length from empty to longer than a vector.
+                for (a, b) in [(0, 0), (3, 4), (0, 7), (5, 13), (6, 27), (10, 26), (0, n)] {
+                    let (mut v, mut w) = (vec![7u64], vec![7u64]);
+                    unsafe { pts.scan_avx512((a, b), &probe, &mut v) };
+                    pts.scan_scalar((a, b), &probe, &mut w);
+                    assert_eq!(v, w, "trial {trial}, run {a}..{b}");
+                    kept += v.len() - 1;
+                    if trial == 0 && a == 0 && b == 7 {
+                        assert!(v.contains(&5), "a point at the cutoff is a neighbor");
+                    }
+                }
+            }
+            assert!(kept > 1000, "the scans found neighbors ({kept})");
+        }
     }
 }
