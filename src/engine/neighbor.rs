@@ -53,6 +53,10 @@ pub struct PairList {
     pub i: Vec<u32>,
     pub j: Vec<u32>,
     pub shift: Vec<u8>,
+    /// Shear history and touching flag per pair as the build seeded them.
+    /// From the first [`PairList::filter_candidates`] on the candidates
+    /// hold the history (`cand_shear`, `cand_touch`) and no other pair
+    /// has any; these are not kept up to date.
     pub shear: Vec<[f64; 3]>,
     pub touch: Vec<bool>,
     /// Pairs of atom a as i: `i_start[a]..i_start[a+1]`.
@@ -66,8 +70,8 @@ pub struct PairList {
     /// The candidates' own copies of i, j and image shift, so the force
     /// loop reads them in sequence. While a pair is a candidate its shear
     /// history and touching flag live here (`cand_shear`, `cand_touch`),
-    /// not in `shear` / `touch`: [`PairList::filter_candidates`] writes
-    /// them back before it picks new candidates.
+    /// not in `shear` / `touch`: [`PairList::filter_candidates`] carries
+    /// them over to the new candidates.
     pub cand_i: Vec<u32>,
     pub cand_j: Vec<u32>,
     pub cand_shift: Vec<u8>,
@@ -105,7 +109,9 @@ pub fn acts_on_i_only(two_sided: bool, code: u8) -> bool {
 impl PairList {
     /// Refilter the contact candidates at the current positions. Pairs
     /// left out are not touching now, so their history is cleared exactly
-    /// as the force loop would clear it.
+    /// as the force loop would clear it. (`shear` and `touch` keep the
+    /// seeds of the build: from the first filter on the candidates hold
+    /// the history, and no other pair has any.)
     pub fn filter_candidates(&mut self, atoms: &Atoms, prd: [f64; 3], delta: f64) {
         let n = atoms.len();
         let x = &atoms.x;
@@ -123,29 +129,25 @@ impl PairList {
         let chunk = super::CHUNK;
         let nchunks = n.div_ceil(chunk);
         let np = self.len();
-        // First, per chunk of atoms as i, in parallel: the old candidates'
-        // history written back, which pairs are within reach, and the
-        // history of dropped pairs cleared (they do not touch now: the
-        // force loop would clear it). Each chunk owns its pairs' range.
+        // First, per chunk of atoms as i, in parallel: which pairs are
+        // within reach. Each chunk owns its pairs' range.
         let old_start = std::mem::take(&mut self.sub_i_start);
         let old = (
             std::mem::take(&mut self.sub),
             std::mem::take(&mut self.cand_shear),
             std::mem::take(&mut self.cand_touch),
         );
+        let held = old_start.len() == n + 1;
         let mut keep = vec![false; np];
         let mut ranges = Vec::with_capacity(nchunks);
         {
-            let (mut shear, mut touch) = (&mut self.shear[..], &mut self.touch[..]);
             let mut kept = &mut keep[..];
             for c in 0..nchunks {
                 let (a0, a1) = (c * chunk, ((c + 1) * chunk).min(n));
                 let len = (self.i_start[a1] - self.i_start[a0]) as usize;
-                let (s0, s1) = shear.split_at_mut(len);
-                let (t0, t1) = touch.split_at_mut(len);
                 let (k0, k1) = kept.split_at_mut(len);
-                ranges.push((a0, a1, s0, t0, k0));
-                (shear, touch, kept) = (s1, t1, k1);
+                ranges.push((a0, k0));
+                kept = k1;
             }
         }
         let (li, lj, ls, is) = (&self.i, &self.j, &self.shift, &self.i_start);
@@ -156,15 +158,16 @@ impl PairList {
             // One chunk per task: tasks cost alike only roughly, so idle
             // threads must be able to take single chunks.
             .with_max_len(1)
-            .map(|(a0, a1, shear, touch, keep)| {
+            .map(|(a0, keep)| {
                 let base = is[a0] as usize;
                 let pairs = base..base + keep.len();
+                // (Maxima, not `all`: a reduction without exits vectorises.)
+                let top = |v: &[u32]| v.iter().copied().max().unwrap_or(0) as usize;
+                let top_code = ls[pairs.clone()].iter().copied().max().unwrap_or(0);
                 assert!(
-                    li[pairs.clone()]
-                        .iter()
-                        .chain(&lj[pairs.clone()])
-                        .all(|&a| (a as usize) < n)
-                        && ls[pairs].iter().all(|&c| c < 27)
+                    top(&li[pairs.clone()]) < n.max(1)
+                        && top(&lj[pairs]) < n.max(1)
+                        && top_code < 27
                 );
                 // No exits in this loop, so it vectorises (gathers).
                 for (q, k) in keep.iter_mut().enumerate() {
@@ -186,32 +189,7 @@ impl PairList {
                     let cut = ri + rj + delta;
                     *k = dx * dx + dy * dy + dz * dz <= cut * cut;
                 }
-                let count = keep.iter().filter(|&&k| k).count();
-                // History of pairs that stopped being candidates is
-                // cleared (they do not touch now; the force loop would
-                // clear it). With candidates before, only they can hold
-                // any: every other pair was cleared when it was dropped.
-                let drop = |k: bool, t: &mut bool, sh: &mut [f64; 3]| {
-                    // Rare: a touching pair out of reach.
-                    if !k & *t {
-                        *t = false;
-                        *sh = [0.0; 3];
-                    }
-                };
-                if old_start.len() == n + 1 {
-                    let held = old_start[a0] as usize..old_start[a1] as usize;
-                    for c in held {
-                        let q = old.0[c] as usize - base;
-                        shear[q] = old.1[c];
-                        touch[q] = old.2[c];
-                        drop(keep[q], &mut touch[q], &mut shear[q]);
-                    }
-                } else {
-                    for ((&k, t), sh) in keep.iter().zip(touch.iter_mut()).zip(shear.iter_mut()) {
-                        drop(k, t, sh);
-                    }
-                }
-                count
+                keep.iter().filter(|&&k| k).count()
             })
             .collect();
         // Then the candidates, each chunk writing its own share in place.
@@ -257,26 +235,55 @@ impl PairList {
                 rest = (s1, i1, j1, h1, r1, t1, b1);
                 off += cnt;
             }
+            // A kept pair's history: the old candidates hold it (both
+            // lists are in pair order, so one walk finds it); any other
+            // pair has none, it was cleared when it left them (a pair out
+            // of reach does not touch: the force loop would clear it).
+            // Right after a build, the list's own seeds.
             let (shear, touch) = (&self.shear, &self.touch);
             outs.into_par_iter().with_max_len(1).for_each(
                 |(a0, a1, off, (sub, ci, cj, cs, csh, ct, starts))| {
                     let count = sub.len();
+                    let (p0, p1) = (is[a0] as usize, is[a1] as usize);
+                    // The kept pairs, branch-free: every pair is written
+                    // to the next slot, only kept ones advance (keeping
+                    // follows no pattern); past the last one nothing is left.
+                    let mut m = 0;
+                    for (p, &k) in keep.iter().enumerate().take(p1).skip(p0) {
+                        if m == count {
+                            break;
+                        }
+                        sub[m] = p as u32;
+                        m += k as usize;
+                    }
+                    let (mut c, c_end) = if held {
+                        (old_start[a0] as usize, old_start[a1] as usize)
+                    } else {
+                        (0, 0)
+                    };
+                    for (m, &p) in sub.iter().enumerate() {
+                        let p = p as usize;
+                        ci[m] = li[p];
+                        cj[m] = lj[p];
+                        cs[m] = ls[p];
+                        (csh[m], ct[m]) = if held {
+                            while c < c_end && (old.0[c] as usize) < p {
+                                c += 1;
+                            }
+                            if c < c_end && old.0[c] as usize == p {
+                                (old.1[c], old.2[c])
+                            } else {
+                                ([0.0; 3], false)
+                            }
+                        } else {
+                            (shear[p], touch[p])
+                        };
+                    }
                     let mut m = 0;
                     for i in a0..a1 {
-                        // Branch-free: every pair is written to the next
-                        // slot, only kept ones advance (keeping follows no
-                        // pattern); past the last kept one nothing is left.
-                        for p in is[i] as usize..is[i + 1] as usize {
-                            if m == count {
-                                break;
-                            }
-                            sub[m] = p as u32;
-                            ci[m] = li[p];
-                            cj[m] = lj[p];
-                            cs[m] = ls[p];
-                            csh[m] = shear[p];
-                            ct[m] = touch[p];
-                            m += keep[p] as usize;
+                        let end = is[i + 1];
+                        while m < count && sub[m] < end {
+                            m += 1;
                         }
                         starts[i - a0] = (off + m) as u32;
                     }
