@@ -165,9 +165,8 @@ impl PairList {
                 let top = |v: &[u32]| v.iter().copied().max().unwrap_or(0) as usize;
                 let top_code = ls[pairs.clone()].iter().copied().max().unwrap_or(0);
                 assert!(
-                    top(&li[pairs.clone()]) < n.max(1)
-                        && top(&lj[pairs]) < n.max(1)
-                        && top_code < 27
+                    keep.is_empty()
+                        || (top(&li[pairs.clone()]) < n && top(&lj[pairs]) < n && top_code < 27)
                 );
                 // No exits in this loop, so it vectorises (gathers).
                 for (q, k) in keep.iter_mut().enumerate() {

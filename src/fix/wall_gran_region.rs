@@ -236,10 +236,10 @@ impl Blocks {
         for (l, h, _) in &self.members[1..] {
             for li in 0..n {
                 let (xi, cut) = (&x[li], radius[li]);
-                let clear = (0..3).any(|d| xi[d] <= l[d] - cut || xi[d] >= h[d] + cut);
-                if !clear {
-                    sv.code[li] = OTHER;
-                }
+                // Non-short-circuit ORs and a select: the loop vectorises.
+                let away = |d: usize| (xi[d] <= l[d] - cut) | (xi[d] >= h[d] + cut);
+                let clear = away(0) | away(1) | away(2);
+                sv.code[li] = if clear { sv.code[li] } else { OTHER };
             }
         }
     }

@@ -473,9 +473,8 @@ fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
     let na = v.len();
     assert!(at + picked.len() <= BATCH && bi.len() == bj.len() && shear.len() == bi.len());
     assert!(w.len() == na && rad.len() == na && m.len() == na);
-    assert!(picked
-        .iter()
-        .all(|&t| (t as usize) < bi.len() && t < SIEVE as u32));
+    let top = picked.iter().copied().max().unwrap_or(0) as usize;
+    assert!(picked.is_empty() || (top < bi.len() && top < SIEVE));
     // (bi, bj < na: checked by `separations` for this block.)
     for (k, &t) in picked.iter().enumerate() {
         let k = at + k;
@@ -685,7 +684,10 @@ impl Sieve {
         let m = bi.len();
         assert!(m <= SIEVE && bj.len() == m && bs.len() == m && rad.len() == x.len());
         let n = x.len();
-        assert!(bi.iter().chain(bj).all(|&a| (a as usize) < n) && bs.iter().all(|&s| s < 27));
+        // (Maxima, not `all`: a reduction without exits vectorises.)
+        let top = |v: &[u32]| v.iter().copied().max().unwrap_or(0) as usize;
+        let top_code = bs.iter().copied().max().unwrap_or(0);
+        assert!(m == 0 || (top(bi) < n && top(bj) < n && top_code < 27));
         for t in 0..m {
             // SAFETY: every index was checked against its slice above.
             let (i, j, s) = unsafe {
