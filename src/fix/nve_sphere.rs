@@ -165,14 +165,19 @@ pub fn final_then_initial_chunk(
     (f, torque, radius, rmass): Inputs,
 ) -> (bool, Moved) {
     let (mut vmax2, mut bad, mut nonfinite) = (0.0f64, false, false);
-    for k in 0..x.len() {
+    let n = x
+        .len()
+        .min(v.len())
+        .min(w.len())
+        .min(f.len())
+        .min(torque.len());
+    let (n, radius, rmass) = (n.min(radius.len()).min(rmass.len()), radius, rmass);
+    for k in 0..n {
         let (fk, tk, vk) = (f[k], torque[k], v[k]);
-        let ok = (fk[0] + fk[1] + fk[2] + vk[0] + vk[1] + vk[2]).is_finite()
-            || fk.iter().chain(vk.iter()).all(|c| c.is_finite());
-        if !ok {
-            bad = true;
-            continue;
-        }
+        // Branch-free (selects), so the loop vectorises: an atom with a
+        // force or velocity that is not finite keeps its state.
+        let fin = |c: &[f64; 3]| c[0].is_finite() & c[1].is_finite() & c[2].is_finite();
+        let ok = fin(&fk) & fin(&vk);
         let (dtfm, dtirotate) = h.factors(radius[k], rmass[k]);
         let vh = [
             vk[0] + dtfm * fk[0],
@@ -196,16 +201,18 @@ pub fn final_then_initial_chunk(
             wk[1] + dtirotate * tk[1],
             wk[2] + dtirotate * tk[2],
         ];
-        w[k] = [
+        let wn = [
             wh[0] + dtirotate * tk[0],
             wh[1] + dtirotate * tk[1],
             wh[2] + dtirotate * tk[2],
         ];
-        v[k] = vn;
-        x[k] = xn;
+        w[k] = if ok { wn } else { wk };
+        v[k] = if ok { vn } else { vk };
+        x[k] = if ok { xn } else { xk };
+        bad |= !ok;
         let s = vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2];
-        vmax2 = if s > vmax2 { s } else { vmax2 };
-        nonfinite |= !(xn[0] + xn[1] + xn[2]).is_finite();
+        vmax2 = if ok & (s > vmax2) { s } else { vmax2 };
+        nonfinite |= ok & !(xn[0] + xn[1] + xn[2]).is_finite();
     }
     (bad, Moved { vmax2, nonfinite })
 }
@@ -244,5 +251,63 @@ impl NveSphere {
                 )
             })
             .reduce(Moved::default, Moved::merge)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fused_half_steps_are_the_two_half_steps() {
+        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(31);
+        let n = 37;
+        let mut v3 = |s: f64| -> Vec<[f64; 3]> {
+            (0..n).map(|_| [s * rnd(), s * rnd(), s * rnd()]).collect()
+        };
+        let (x0, v0, w0) = (v3(10.0), v3(2.0), v3(5.0));
+        let (mut f, t) = (v3(300.0), v3(40.0));
+        // One atom with a force that is not finite: left as it is, reported.
+        f[11][1] = f64::NAN;
+        let radius: Vec<f64> = (0..n).map(|_| 0.5 + 0.1 * rnd()).collect();
+        let rmass: Vec<f64> = (0..n).map(|_| 0.5 + 0.2 * rnd()).collect();
+        for h in [HalfStep::new(1e-4), HalfStep::uniform(1e-4, (0.5, 0.52))] {
+            let (mut x1, mut v1, mut w1) = (x0.clone(), v0.clone(), w0.clone());
+            let inputs = (&f[..], &t[..], &radius[..], &rmass[..]);
+            let bad1 = final_chunk(&h, (&mut v1, &mut w1), inputs);
+            // initial_chunk of the good atoms (the bad one stays put).
+            let (mut x2, mut v2, mut w2) = (x0.clone(), v0.clone(), w0.clone());
+            let (bad2, moved2) = final_then_initial_chunk(&h, (&mut x2, &mut v2, &mut w2), inputs);
+            let mut vmax2 = 0.0f64;
+            for k in 0..n {
+                if k == 11 {
+                    assert_eq!(
+                        (x2[k], v2[k], w2[k]),
+                        (x0[k], v0[k], w0[k]),
+                        "bad atom kept"
+                    );
+                    continue;
+                }
+                let m = initial_chunk(
+                    &h,
+                    (&mut x1[k..k + 1], &mut v1[k..k + 1], &mut w1[k..k + 1]),
+                    (
+                        &f[k..k + 1],
+                        &t[k..k + 1],
+                        &radius[k..k + 1],
+                        &rmass[k..k + 1],
+                    ),
+                );
+                vmax2 = vmax2.max(m.vmax2);
+                for d in 0..3 {
+                    assert_eq!(x1[k][d].to_bits(), x2[k][d].to_bits(), "x {k} {d}");
+                    assert_eq!(v1[k][d].to_bits(), v2[k][d].to_bits(), "v {k} {d}");
+                    assert_eq!(w1[k][d].to_bits(), w2[k][d].to_bits(), "w {k} {d}");
+                }
+            }
+            assert!(bad1 && bad2, "the non-finite force is reported");
+            assert_eq!(moved2.vmax2.to_bits(), vmax2.to_bits(), "top speed");
+            assert!(!moved2.nonfinite);
+        }
     }
 }
