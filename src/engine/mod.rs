@@ -21,3 +21,13 @@ pub use system::System;
 /// A power of two, so that index masks bound per-chunk buffers.
 pub const CHUNK: usize = 2048;
 const _: () = assert!(CHUNK.is_power_of_two());
+
+/// Whether this CPU runs the AVX-512 paths (F, BW and VL: compress and
+/// masked loads). Those paths give the same results as the scalar ones,
+/// which every other CPU takes.
+#[cfg(target_arch = "x86_64")]
+pub fn avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512bw")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+}

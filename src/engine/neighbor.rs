@@ -139,17 +139,18 @@ impl PairList {
         );
         let held = old_start.len() == n + 1;
         let mut keep = vec![false; np];
-        let mut ranges = Vec::with_capacity(nchunks);
-        {
-            let mut kept = &mut keep[..];
-            for c in 0..nchunks {
-                let (a0, a1) = (c * chunk, ((c + 1) * chunk).min(n));
-                let len = (self.i_start[a1] - self.i_start[a0]) as usize;
-                let (k0, k1) = kept.split_at_mut(len);
-                ranges.push((a0, k0));
-                kept = k1;
-            }
-        }
+        let atoms_of = |c: usize| c * chunk..((c + 1) * chunk).min(n);
+        let pairs_per: Vec<usize> = (0..nchunks)
+            .map(|c| {
+                let a = atoms_of(c);
+                (self.i_start[a.end] - self.i_start[a.start]) as usize
+            })
+            .collect();
+        let ranges: Vec<(usize, &mut [bool])> = pieces(&mut keep, &pairs_per)
+            .into_iter()
+            .enumerate()
+            .map(|(c, k)| (atoms_of(c).start, k))
+            .collect();
         let (li, lj, ls, is) = (&self.i, &self.j, &self.shift, &self.i_start);
         assert!(lj.len() == np && ls.len() == np && li.len() == np);
         assert!(x.len() == n && rad.len() == n && shifts.len() == 27);
@@ -201,39 +202,32 @@ impl PairList {
         self.cand_touch = vec![false; total];
         self.sub_i_start = vec![0; n + 1];
         {
-            type Out<'a> = (
-                &'a mut [u32],
-                &'a mut [u32],
-                &'a mut [u32],
-                &'a mut [u8],
-                &'a mut [[f64; 3]],
-                &'a mut [bool],
-                &'a mut [u32],
-            );
-            let mut outs: Vec<(usize, usize, usize, Out)> = Vec::with_capacity(nchunks);
-            let mut rest: Out = (
-                &mut self.sub[..],
-                &mut self.cand_i[..],
-                &mut self.cand_j[..],
-                &mut self.cand_shift[..],
-                &mut self.cand_shear[..],
-                &mut self.cand_touch[..],
-                &mut self.sub_i_start[1..],
-            );
+            let atoms_per: Vec<usize> = (0..nchunks).map(|c| atoms_of(c).len()).collect();
+            let mut offsets = Vec::with_capacity(nchunks);
             let mut off = 0;
-            for (c, &cnt) in counts.iter().enumerate() {
-                let (a0, a1) = (c * chunk, ((c + 1) * chunk).min(n));
-                let (s0, s1) = rest.0.split_at_mut(cnt);
-                let (i0, i1) = rest.1.split_at_mut(cnt);
-                let (j0, j1) = rest.2.split_at_mut(cnt);
-                let (h0, h1) = rest.3.split_at_mut(cnt);
-                let (r0, r1) = rest.4.split_at_mut(cnt);
-                let (t0, t1) = rest.5.split_at_mut(cnt);
-                let (b0, b1) = rest.6.split_at_mut(a1 - a0);
-                outs.push((a0, a1, off, (s0, i0, j0, h0, r0, t0, b0)));
-                rest = (s1, i1, j1, h1, r1, t1, b1);
+            for &cnt in &counts {
+                offsets.push(off);
                 off += cnt;
             }
+            let outs: Vec<_> = pieces(&mut self.sub, &counts)
+                .into_iter()
+                .zip(pieces(&mut self.cand_i, &counts))
+                .zip(pieces(&mut self.cand_j, &counts))
+                .zip(pieces(&mut self.cand_shift, &counts))
+                .zip(pieces(&mut self.cand_shear, &counts))
+                .zip(pieces(&mut self.cand_touch, &counts))
+                .zip(pieces(&mut self.sub_i_start[1..], &atoms_per))
+                .enumerate()
+                .map(|(c, ((((((sub, ci), cj), cs), csh), ct), starts))| {
+                    let a = atoms_of(c);
+                    (
+                        a.start,
+                        a.end,
+                        offsets[c],
+                        (sub, ci, cj, cs, csh, ct, starts),
+                    )
+                })
+                .collect();
             // A kept pair's history: the old candidates hold it (both
             // lists are in pair order, so one walk finds it); any other
             // pair has none, it was cleared when it left them (a pair out
@@ -493,10 +487,7 @@ impl CellPoints {
     /// With AVX-512 eight points at a time, else one at a time: the same.
     fn scan(&self, (a, b): (usize, usize), p: &Probe, out: &mut Vec<u64>) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512bw")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-        {
+        if crate::engine::avx512() {
             // SAFETY: the CPU has the features the function is built for.
             unsafe { self.scan_avx512((a, b), p, out) };
             return;
@@ -712,6 +703,18 @@ impl LammpsBins {
     }
 }
 
+/// `s` cut into consecutive pieces of the given lengths: each chunk's
+/// share of an array, for the chunks to fill in parallel.
+fn pieces<'a, T>(mut s: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(lens.len());
+    for &len in lens {
+        let (piece, rest) = std::mem::take(&mut s).split_at_mut(len);
+        out.push(piece);
+        s = rest;
+    }
+    out
+}
+
 /// Sort a handful of distinct keys (an atom's few neighbors): for so few,
 /// plain insertion beats the general sort's setup.
 fn insertion_sort(v: &mut [u64]) {
@@ -910,34 +913,18 @@ pub fn build(
         two_sided_images: !newton,
         ..Default::default()
     };
-    type Share<'a> = (
-        &'a mut [u32],
-        &'a mut [u32],
-        &'a mut [u8],
-        &'a mut [[f64; 3]],
-        &'a mut [bool],
-        &'a mut [u32],
-    );
-    let mut shares: Vec<(usize, Share)> = Vec::with_capacity(chunks.len());
-    let mut rest: Share = (
-        &mut list.i[..],
-        &mut list.j[..],
-        &mut list.shift[..],
-        &mut list.shear[..],
-        &mut list.touch[..],
-        &mut list.i_start[1..],
-    );
-    for (c, ch) in chunks.iter().enumerate() {
-        let (len, atoms_in) = (ch.0.len(), ch.1.len());
-        let (i0, i1) = rest.0.split_at_mut(len);
-        let (j0, j1) = rest.1.split_at_mut(len);
-        let (s0, s1) = rest.2.split_at_mut(len);
-        let (h0, h1) = rest.3.split_at_mut(len);
-        let (t0, t1) = rest.4.split_at_mut(len);
-        let (b0, b1) = rest.5.split_at_mut(atoms_in);
-        shares.push((c, (i0, j0, s0, h0, t0, b0)));
-        rest = (i1, j1, s1, h1, t1, b1);
-    }
+    let lens: Vec<usize> = chunks.iter().map(|ch| ch.0.len()).collect();
+    let atoms_in: Vec<usize> = chunks.iter().map(|ch| ch.1.len()).collect();
+    let shares: Vec<_> = pieces(&mut list.i, &lens)
+        .into_iter()
+        .zip(pieces(&mut list.j, &lens))
+        .zip(pieces(&mut list.shift, &lens))
+        .zip(pieces(&mut list.shear, &lens))
+        .zip(pieces(&mut list.touch, &lens))
+        .zip(pieces(&mut list.i_start[1..], &atoms_in))
+        .enumerate()
+        .map(|(c, (((((li, lj), ls), lh), lt), starts))| (c, (li, lj, ls, lh, lt, starts)))
+        .collect();
     shares
         .into_par_iter()
         .for_each(|(c, (li, lj, ls, lh, lt, starts))| {
@@ -1068,10 +1055,7 @@ mod tests {
     fn vector_scan_is_the_scalar_scan() {
         #[cfg(target_arch = "x86_64")]
         {
-            let wide = std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512bw")
-                && std::arch::is_x86_feature_detected!("avx512vl");
-            if !wide {
+            if !crate::engine::avx512() {
                 eprintln!("no AVX-512 here: the vector scan is not exercised");
                 return;
             }

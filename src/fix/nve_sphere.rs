@@ -81,6 +81,19 @@ pub type State<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f64; 3]]
 /// Per-atom inputs of a half-step: force, torque, radius, mass.
 pub type Inputs<'a> = (&'a [[f64; 3]], &'a [[f64; 3]], &'a [f64], &'a [f64]);
 
+/// `y + a x` per component: a kick (velocity or spin by force or torque)
+/// or a drift (position by velocity), in LAMMPS's operation order.
+#[inline(always)]
+fn step(y: [f64; 3], a: f64, x: [f64; 3]) -> [f64; 3] {
+    [y[0] + a * x[0], y[1] + a * x[1], y[2] + a * x[2]]
+}
+
+/// Whether every component is finite.
+#[inline(always)]
+fn finite(c: &[f64; 3]) -> bool {
+    c[0].is_finite() & c[1].is_finite() & c[2].is_finite()
+}
+
 /// First half-step of one chunk: kick, drift, spin kick.
 pub fn initial_chunk(h: &HalfStep, (x, v, w): State, (f, torque, radius, rmass): Inputs) -> Moved {
     let (mut vmax2, mut bad) = (0.0f64, false);
@@ -89,24 +102,9 @@ pub fn initial_chunk(h: &HalfStep, (x, v, w): State, (f, torque, radius, rmass):
         // vectors would stall store forwarding.
         let (dtfm, dtirotate) = h.factors(radius[k], rmass[k]);
         let (fk, tk) = (f[k], torque[k]);
-        let vk = v[k];
-        let vn = [
-            vk[0] + dtfm * fk[0],
-            vk[1] + dtfm * fk[1],
-            vk[2] + dtfm * fk[2],
-        ];
-        let xk = x[k];
-        let xn = [
-            xk[0] + h.dtv * vn[0],
-            xk[1] + h.dtv * vn[1],
-            xk[2] + h.dtv * vn[2],
-        ];
-        let wk = w[k];
-        w[k] = [
-            wk[0] + dtirotate * tk[0],
-            wk[1] + dtirotate * tk[1],
-            wk[2] + dtirotate * tk[2],
-        ];
+        let vn = step(v[k], dtfm, fk);
+        let xn = step(x[k], h.dtv, vn);
+        w[k] = step(w[k], dtirotate, tk);
         v[k] = vn;
         x[k] = xn;
         // A plain compare (not f64::max) keeps the loop-carried chain
@@ -132,25 +130,13 @@ pub fn final_chunk(
     let mut bad = false;
     for k in 0..v.len() {
         let (fk, tk, vk) = (f[k], torque[k], v[k]);
-        // A finite sum proves every term finite; only then is the full test needed.
-        let ok = (fk[0] + fk[1] + fk[2] + vk[0] + vk[1] + vk[2]).is_finite()
-            || fk.iter().chain(vk.iter()).all(|c| c.is_finite());
-        if !ok {
+        if !(finite(&fk) & finite(&vk)) {
             bad = true;
             continue;
         }
         let (dtfm, dtirotate) = h.factors(radius[k], rmass[k]);
-        v[k] = [
-            vk[0] + dtfm * fk[0],
-            vk[1] + dtfm * fk[1],
-            vk[2] + dtfm * fk[2],
-        ];
-        let wk = w[k];
-        w[k] = [
-            wk[0] + dtirotate * tk[0],
-            wk[1] + dtirotate * tk[1],
-            wk[2] + dtirotate * tk[2],
-        ];
+        v[k] = step(vk, dtfm, fk);
+        w[k] = step(w[k], dtirotate, tk);
     }
     bad
 }
@@ -165,47 +151,27 @@ pub fn final_then_initial_chunk(
     (f, torque, radius, rmass): Inputs,
 ) -> (bool, Moved) {
     let (mut vmax2, mut bad, mut nonfinite) = (0.0f64, false, false);
-    let n = x
-        .len()
-        .min(v.len())
-        .min(w.len())
-        .min(f.len())
-        .min(torque.len());
-    let (n, radius, rmass) = (n.min(radius.len()).min(rmass.len()), radius, rmass);
+    let n = [
+        v.len(),
+        w.len(),
+        f.len(),
+        torque.len(),
+        radius.len(),
+        rmass.len(),
+    ]
+    .into_iter()
+    .fold(x.len(), usize::min);
     for k in 0..n {
         let (fk, tk, vk) = (f[k], torque[k], v[k]);
         // Branch-free (selects), so the loop vectorises: an atom with a
         // force or velocity that is not finite keeps its state.
-        let fin = |c: &[f64; 3]| c[0].is_finite() & c[1].is_finite() & c[2].is_finite();
-        let ok = fin(&fk) & fin(&vk);
+        let ok = finite(&fk) & finite(&vk);
         let (dtfm, dtirotate) = h.factors(radius[k], rmass[k]);
-        let vh = [
-            vk[0] + dtfm * fk[0],
-            vk[1] + dtfm * fk[1],
-            vk[2] + dtfm * fk[2],
-        ];
-        let vn = [
-            vh[0] + dtfm * fk[0],
-            vh[1] + dtfm * fk[1],
-            vh[2] + dtfm * fk[2],
-        ];
-        let xk = x[k];
-        let xn = [
-            xk[0] + h.dtv * vn[0],
-            xk[1] + h.dtv * vn[1],
-            xk[2] + h.dtv * vn[2],
-        ];
-        let wk = w[k];
-        let wh = [
-            wk[0] + dtirotate * tk[0],
-            wk[1] + dtirotate * tk[1],
-            wk[2] + dtirotate * tk[2],
-        ];
-        let wn = [
-            wh[0] + dtirotate * tk[0],
-            wh[1] + dtirotate * tk[1],
-            wh[2] + dtirotate * tk[2],
-        ];
+        // The second half-step, then the next first one.
+        let vn = step(step(vk, dtfm, fk), dtfm, fk);
+        let (xk, wk) = (x[k], w[k]);
+        let xn = step(xk, h.dtv, vn);
+        let wn = step(step(wk, dtirotate, tk), dtirotate, tk);
         w[k] = if ok { wn } else { wk };
         v[k] = if ok { vn } else { vk };
         x[k] = if ok { xn } else { xk };

@@ -723,10 +723,7 @@ impl Sieve {
     /// time (a compress), else one at a time: the same result.
     fn pick(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512bw")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-        {
+        if crate::engine::avx512() {
             // SAFETY: the CPU has the features the function is built for.
             return unsafe { self.pick_avx512(touch, shear) };
         }
@@ -1536,10 +1533,7 @@ pub(crate) mod tests {
     fn vector_pick_is_the_scalar_pick() {
         #[cfg(target_arch = "x86_64")]
         {
-            let wide = std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512bw")
-                && std::arch::is_x86_feature_detected!("avx512vl");
-            if !wide {
+            if !crate::engine::avx512() {
                 eprintln!("no AVX-512 here: the vector pick is not exercised");
                 return;
             }
