@@ -162,12 +162,10 @@ impl PairList {
             .map(|(a0, keep)| {
                 let base = is[a0] as usize;
                 let pairs = base..base + keep.len();
-                // (Maxima, not `all`: a reduction without exits vectorises.)
-                let top = |v: &[u32]| v.iter().copied().max().unwrap_or(0) as usize;
-                let top_code = ls[pairs.clone()].iter().copied().max().unwrap_or(0);
                 assert!(
-                    keep.is_empty()
-                        || (top(&li[pairs.clone()]) < n && top(&lj[pairs]) < n && top_code < 27)
+                    super::all_below(&li[pairs.clone()], n)
+                        && super::all_below(&lj[pairs.clone()], n)
+                        && super::all_below(&ls[pairs], 27)
                 );
                 // No exits in this loop, so it vectorises (gathers).
                 for (q, k) in keep.iter_mut().enumerate() {

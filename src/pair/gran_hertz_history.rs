@@ -473,8 +473,7 @@ fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
     let na = v.len();
     assert!(at + picked.len() <= BATCH && bi.len() == bj.len() && shear.len() == bi.len());
     assert!(w.len() == na && rad.len() == na && m.len() == na);
-    let top = picked.iter().copied().max().unwrap_or(0) as usize;
-    assert!(picked.is_empty() || (top < bi.len() && top < SIEVE));
+    assert!(all_below(picked, bi.len().min(SIEVE)));
     // (bi, bj < na: checked by `separations` for this block.)
     for (k, &t) in picked.iter().enumerate() {
         let k = at + k;
@@ -573,6 +572,7 @@ fn kernel_for(update: bool, limit: bool, radii: u8) -> Kernel {
     monomorphised!(batch_kernel, update, limit, radii)
 }
 
+use crate::engine::all_below;
 use crate::engine::neighbor::acts_on_i_only;
 use crate::engine::CHUNK as ATOMS_PER_CHUNK;
 
@@ -684,10 +684,7 @@ impl Sieve {
         let m = bi.len();
         assert!(m <= SIEVE && bj.len() == m && bs.len() == m && rad.len() == x.len());
         let n = x.len();
-        // (Maxima, not `all`: a reduction without exits vectorises.)
-        let top = |v: &[u32]| v.iter().copied().max().unwrap_or(0) as usize;
-        let top_code = bs.iter().copied().max().unwrap_or(0);
-        assert!(m == 0 || (top(bi) < n && top(bj) < n && top_code < 27));
+        assert!(all_below(bi, n) && all_below(bj, n) && all_below(bs, 27));
         for t in 0..m {
             // SAFETY: every index was checked against its slice above.
             let (i, j, s) = unsafe {
@@ -1157,6 +1154,20 @@ pub(crate) mod tests {
         }
     }
 
+    /// Lane `k` of a computed batch is bitwise the scalar contact: force,
+    /// torque term and new shear history.
+    fn assert_lane_is(b: &Batch, k: usize, pf: &PairForce, sh: &[f64; 3], what: &str) {
+        for d in 0..3 {
+            assert_eq!(pf.f[d].to_bits(), b.f[d][k].to_bits(), "{what} force {d}");
+            assert_eq!(
+                pf.tor[d].to_bits(),
+                b.tor[d][k].to_bits(),
+                "{what} torque {d}"
+            );
+            assert_eq!(sh[d].to_bits(), b.shear[d][k].to_bits(), "{what} shear {d}");
+        }
+    }
+
     #[test]
     fn deep_contact_passes_through_when_faster_than_its_spring_can_stop() {
         // Unit spheres of mass 0.5236 (meff 0.2618) overlapping by 0.6 = 1.2
@@ -1365,25 +1376,16 @@ pub(crate) mod tests {
             let (del, vi, vj, wi, wj, mut sh, ri, rj, mi, mj) = *c;
             let before = sh;
             let pf = contact(&p, del, vi, vj, wi, wj, ri, rj, mi, mj, &mut sh, 1e-4, true).unwrap();
-            for d in 0..3 {
-                assert_eq!(pf.f[d].to_bits(), b.f[d][k].to_bits(), "pair {k} force {d}");
-                assert_eq!(
-                    pf.tor[d].to_bits(),
-                    b.tor[d][k].to_bits(),
-                    "pair {k} torque {d}"
-                );
-                assert_eq!(
-                    sh[d].to_bits(),
-                    b.shear[d][k].to_bits(),
-                    "pair {k} shear {d}"
-                );
-            }
+            assert_lane_is(&b, k, &pf, &sh, &format!("pair {k}"));
             let fs = (pf.f[1].powi(2) + pf.f[2].powi(2)).sqrt();
             if before != [0.0; 3] && fs > 0.0 && (sh[0] - before[0]).abs() > 1e-3 {
                 slid += 1;
             }
         }
-        let _ = slid;
+        assert!(
+            slid > 0,
+            "some cases slide (the Coulomb rescale is exercised)"
+        );
     }
 
     #[test]
@@ -1420,23 +1422,7 @@ pub(crate) mod tests {
             for (k, &(del, vi, vj, wi, wj, mut sh)) in cases.iter().enumerate() {
                 let pf = contact(&p, del, vi, vj, wi, wj, r0, r0, m0, m0, &mut sh, 1e-4, true)
                     .expect("overlapping");
-                for d in 0..3 {
-                    assert_eq!(
-                        pf.f[d].to_bits(),
-                        b.f[d][k].to_bits(),
-                        "r0 {r0} pair {k} force {d}"
-                    );
-                    assert_eq!(
-                        pf.tor[d].to_bits(),
-                        b.tor[d][k].to_bits(),
-                        "r0 {r0} pair {k} torque {d}"
-                    );
-                    assert_eq!(
-                        sh[d].to_bits(),
-                        b.shear[d][k].to_bits(),
-                        "r0 {r0} pair {k} shear {d}"
-                    );
-                }
+                assert_lane_is(&b, k, &pf, &sh, &format!("r0 {r0} pair {k}"));
             }
         }
     }
@@ -1512,19 +1498,7 @@ pub(crate) mod tests {
                     true,
                 )
                 .expect("overlapping");
-                for d in 0..3 {
-                    assert_eq!(pf.f[d].to_bits(), b.f[d][k].to_bits(), "pair {k} force {d}");
-                    assert_eq!(
-                        pf.tor[d].to_bits(),
-                        b.tor[d][k].to_bits(),
-                        "pair {k} torque {d}"
-                    );
-                    assert_eq!(
-                        sh[d].to_bits(),
-                        b.shear[d][k].to_bits(),
-                        "pair {k} shear {d}"
-                    );
-                }
+                assert_lane_is(&b, k, &pf, &sh, &format!("pair {k}"));
             }
         }
     }
