@@ -9,6 +9,7 @@ pub mod energy;
 pub mod neighbor;
 pub mod random_park;
 pub mod run;
+pub mod schedule;
 pub mod scratch;
 pub mod stability;
 pub mod system;

@@ -312,8 +312,8 @@ impl System {
                     (dt, virial),
                     update,
                     self.uniform_atoms,
-                    &mut f,
-                    &mut t,
+                    (&mut f, &mut t),
+                    &mut self.pair_costs,
                 );
                 (a.f, a.torque) = (f, t);
                 self.virial = pass.virial;
@@ -363,6 +363,7 @@ impl System {
             .filter(|f| matches!(f, Fix::NveSphere(_)))
             .count();
         let (radius, rmass) = (&a.radius, &a.rmass);
+        let uniform_mass = self.uniform_atoms.map(|(_, m0)| m0);
         let mut jobs: Vec<Job> =
             a.x.chunks_mut(CHUNK)
                 .zip(a.v.chunks_mut(CHUNK))
@@ -397,12 +398,8 @@ impl System {
         // Per chunk: wall contacts within the region's limit, a non-finite
         // force or velocity, and the next first half-step's top speed
         // (summed over nve fixes) and position check.
-        let results: Vec<(bool, bool, f64, bool)> = jobs
-            .into_par_iter()
-            // One chunk per task: tasks cost alike only roughly, so idle
-            // threads must be able to take single chunks.
-            .with_max_len(1)
-            .map(|job| {
+        let results: Vec<(bool, bool, f64, bool)> =
+            super::schedule::largest_first(jobs, &mut self.sweep_costs, |job| {
                 let Job {
                     c,
                     x,
@@ -422,7 +419,7 @@ impl System {
                 let mut walls = walls.into_iter();
                 for p in &post {
                     match p {
-                        Post::Gravity(g) => g.post_force(m, f),
+                        Post::Gravity(g) => g.post_force(m, uniform_mass, f),
                         Post::Wall(wp) => {
                             let hc = walls.next().expect("one history view per wall");
                             let ac = AtomsChunk {
@@ -455,8 +452,7 @@ impl System {
                     }
                 }
                 (ok, bad, speed, nonfinite)
-            })
-            .collect();
+            });
         if results.iter().any(|r| !r.0) {
             return Err("Too many wall/gran/region contacts for one particle".into());
         }

@@ -69,7 +69,10 @@ pub struct RunStats {
 
 impl RunStats {
     pub fn add(&mut self, stage: &'static str, t: std::time::Instant) {
-        let dt = t.elapsed().as_secs_f64();
+        self.add_secs(stage, t.elapsed().as_secs_f64());
+    }
+
+    pub fn add_secs(&mut self, stage: &'static str, dt: f64) {
         match self.stages.iter_mut().find(|s| s.0 == stage) {
             Some(s) => {
                 s.1 += dt;
@@ -148,6 +151,10 @@ pub struct System {
     /// `Atoms::uniform_radius_mass` at run setup: radii and masses do not
     /// change during a run.
     pub uniform_atoms: Option<(f64, f64)>,
+    /// Each chunk's time in the last pair pass and sweep, to start the
+    /// next ones largest first.
+    pub pair_costs: super::schedule::Costs,
+    pub sweep_costs: super::schedule::Costs,
 }
 
 impl Default for System {
@@ -206,6 +213,8 @@ impl System {
             move_slack: 0.0,
             pending_initial: None,
             uniform_atoms: None,
+            pair_costs: Default::default(),
+            sweep_costs: Default::default(),
         }
     }
 

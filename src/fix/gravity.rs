@@ -43,9 +43,24 @@ impl Gravity {
         }
     }
 
-    pub fn post_force(&self, rmass: &[f64], f: &mut [[f64; 3]]) {
+    /// `FixGravity::post_force`; with `uniform_mass` (every atom's) the
+    /// force is one constant vector, added to the forces as a run of
+    /// doubles, eight atoms at a time (the same products, so the same bits).
+    pub fn post_force(&self, rmass: &[f64], uniform_mass: Option<f64>, f: &mut [[f64; 3]]) {
         let a = self.acc;
-        for (f, &m) in f.iter_mut().zip(rmass) {
+        let n = f.len().min(rmass.len());
+        let mut done = 0;
+        if let Some(m) = uniform_mass {
+            let add = [m * a[0], m * a[1], m * a[2]];
+            let pattern: [f64; 24] = std::array::from_fn(|k| add[k % 3]);
+            done = n / 8 * 8;
+            for b in f[..done].as_flattened_mut().chunks_exact_mut(24) {
+                for (fk, pk) in b.iter_mut().zip(&pattern) {
+                    *fk += pk;
+                }
+            }
+        }
+        for (f, &m) in f[done..n].iter_mut().zip(&rmass[done..n]) {
             f[0] += m * a[0];
             f[1] += m * a[1];
             f[2] += m * a[2];
@@ -60,5 +75,36 @@ impl Gravity {
             .zip(x)
             .map(|(&m, x)| m * (a[0] * x[0] + a[1] * x[1] + a[2] * x[2]))
             .sum::<f64>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uniform_mass_adds_the_same_bits_as_atom_by_atom() {
+        let g = Gravity::vector("g".into(), 0.980665, [0.0, 0.0, -1.0]).unwrap();
+        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(5);
+        // 8 atoms per block: four blocks and a tail of five; a -0.0
+        // component becomes +0.0 as in LAMMPS (0 * m is added to it).
+        let n = 37;
+        let f0: Vec<[f64; 3]> = (0..n).map(|_| [-0.0, 3.0 * rnd(), 7.0 * rnd()]).collect();
+        let m = 0.5235987755982988;
+        let rmass = vec![m; n];
+        let (mut a, mut b) = (f0.clone(), f0.clone());
+        g.post_force(&rmass, None, &mut a);
+        g.post_force(&rmass, Some(m), &mut b);
+        for k in 0..n {
+            for d in 0..3 {
+                assert_eq!(
+                    a[k][d].to_bits(),
+                    b[k][d].to_bits(),
+                    "atom {k} component {d}"
+                );
+            }
+            assert_eq!(a[k][2], f0[k][2] + m * -0.980665);
+        }
+        assert_eq!(a[3][0].to_bits(), 0.0f64.to_bits());
     }
 }

@@ -150,7 +150,6 @@ pub fn final_then_initial_chunk(
     (x, v, w): State,
     (f, torque, radius, rmass): Inputs,
 ) -> (bool, Moved) {
-    let (mut vmax2, mut bad, mut nonfinite) = (0.0f64, false, false);
     let n = [
         v.len(),
         w.len(),
@@ -161,6 +160,60 @@ pub fn final_then_initial_chunk(
     ]
     .into_iter()
     .fold(x.len(), usize::min);
+    let mut out = Fused::default();
+    let done = match h.uniform {
+        Some(factors) => {
+            let nb = n / BLOCK * BLOCK;
+            let (xs, vs, ws) = (&mut x[..nb], &mut v[..nb], &mut w[..nb]);
+            let (fs, ts) = (&f[..nb], &torque[..nb]);
+            uniform_blocks(h.dtv, factors, (xs, vs, ws), (fs, ts), &mut out);
+            nb
+        }
+        None => 0,
+    };
+    let r = done..n;
+    final_then_initial_atoms(
+        h,
+        (&mut x[r.clone()], &mut v[r.clone()], &mut w[r.clone()]),
+        (
+            &f[r.clone()],
+            &torque[r.clone()],
+            &radius[r.clone()],
+            &rmass[r],
+        ),
+        &mut out,
+    );
+    (
+        out.bad,
+        Moved {
+            vmax2: out.vmax2,
+            nonfinite: out.nonfinite,
+        },
+    )
+}
+
+/// Atoms per block of the uniform fused half-steps: 24 doubles of each
+/// array, whole vectors.
+const BLOCK: usize = 8;
+
+/// What the fused half-steps found so far.
+#[derive(Default)]
+struct Fused {
+    bad: bool,
+    vmax2: f64,
+    nonfinite: bool,
+}
+
+/// The fused half-steps atom by atom, with per-atom factors.
+fn final_then_initial_atoms(
+    h: &HalfStep,
+    (x, v, w): State,
+    (f, torque, radius, rmass): Inputs,
+    out: &mut Fused,
+) {
+    let n = x.len();
+    let (v, w, f, torque) = (&mut v[..n], &mut w[..n], &f[..n], &torque[..n]);
+    let (radius, rmass) = (&radius[..n], &rmass[..n]);
     for k in 0..n {
         let (fk, tk, vk) = (f[k], torque[k], v[k]);
         // Branch-free (selects), so the loop vectorises: an atom with a
@@ -175,12 +228,87 @@ pub fn final_then_initial_chunk(
         w[k] = if ok { wn } else { wk };
         v[k] = if ok { vn } else { vk };
         x[k] = if ok { xn } else { xk };
-        bad |= !ok;
+        out.bad |= !ok;
         let s = vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2];
-        vmax2 = if ok & (s > vmax2) { s } else { vmax2 };
-        nonfinite |= ok & !(xn[0] + xn[1] + xn[2]).is_finite();
+        out.vmax2 = if ok & (s > out.vmax2) { s } else { out.vmax2 };
+        out.nonfinite |= ok & !(xn[0] + xn[1] + xn[2]).is_finite();
     }
-    (bad, Moved { vmax2, nonfinite })
+}
+
+/// The fused half-steps for atoms that all share one mass and radius, a
+/// block of [`BLOCK`] atoms at a time: the factors are then the same for
+/// every component, so each array is one run of doubles with the same
+/// operation on each, which vectorises whole. A block with a force or
+/// velocity that is not finite goes atom by atom instead (the run then
+/// stops). Same operations in the same order as atom by atom, so the same
+/// bits; the top speed is a maximum, whatever the order.
+fn uniform_blocks(
+    dtv: f64,
+    (dtfm, dtirotate): (f64, f64),
+    (x, v, w): State,
+    (f, torque): (&[[f64; 3]], &[[f64; 3]]),
+    out: &mut Fused,
+) {
+    const D: usize = 3 * BLOCK;
+    let (mut top, mut far) = ([0.0f64; BLOCK], [false; BLOCK]);
+    let blocks = x
+        .as_flattened_mut()
+        .as_chunks_mut::<D>()
+        .0
+        .iter_mut()
+        .zip(v.as_flattened_mut().as_chunks_mut::<D>().0)
+        .zip(w.as_flattened_mut().as_chunks_mut::<D>().0)
+        .zip(f.as_flattened().as_chunks::<D>().0)
+        .zip(torque.as_flattened().as_chunks::<D>().0);
+    for ((((xb, vb), wb), fb), tb) in blocks {
+        let mut ok = true;
+        for k in 0..D {
+            ok &= fb[k].is_finite() & vb[k].is_finite();
+        }
+        if !ok {
+            let h = HalfStep {
+                dtv,
+                dtf: 0.0,
+                dtfrotate: 0.0,
+                uniform: Some((dtfm, dtirotate)),
+            };
+            let (ra, ma) = ([0.0; BLOCK], [0.0; BLOCK]);
+            final_then_initial_atoms(
+                &h,
+                (
+                    xb.as_chunks_mut::<3>().0,
+                    vb.as_chunks_mut::<3>().0,
+                    wb.as_chunks_mut::<3>().0,
+                ),
+                (fb.as_chunks::<3>().0, tb.as_chunks::<3>().0, &ra, &ma),
+                out,
+            );
+            continue;
+        }
+        let mut vn = [0.0; D];
+        for k in 0..D {
+            vn[k] = (vb[k] + dtfm * fb[k]) + dtfm * fb[k];
+            xb[k] += dtv * vn[k];
+            vb[k] = vn[k];
+            wb[k] = (wb[k] + dtirotate * tb[k]) + dtirotate * tb[k];
+        }
+        // Per atom, kept per lane across blocks (lane-wise selects
+        // vectorise; one running maximum would be a chain of them).
+        for a in 0..BLOCK {
+            let (u, p) = (&vn[3 * a..3 * a + 3], &xb[3 * a..3 * a + 3]);
+            let s = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+            top[a] = if s > top[a] { s } else { top[a] };
+            far[a] |= !(p[0] + p[1] + p[2]).is_finite();
+        }
+    }
+    for a in 0..BLOCK {
+        out.vmax2 = if top[a] > out.vmax2 {
+            top[a]
+        } else {
+            out.vmax2
+        };
+        out.nonfinite |= far[a];
+    }
 }
 
 impl NveSphere {

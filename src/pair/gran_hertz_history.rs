@@ -1054,11 +1054,10 @@ pub fn compute(
     (dt, virial): (f64, bool),
     update: bool,
     uniform_atoms: Option<(f64, f64)>,
-    f: &mut [[f64; 3]],
-    torque: &mut [[f64; 3]],
+    (f, torque): (&mut [[f64; 3]], &mut [[f64; 3]]),
+    costs: &mut crate::engine::schedule::Costs,
 ) -> PairPass {
     use crate::engine::neighbor::shift_of;
-    use rayon::prelude::*;
     let mut shifts = [[0.0f64; 3]; 27];
     for (c, s) in shifts.iter_mut().enumerate() {
         let t = shift_of(c as u8);
@@ -1121,13 +1120,9 @@ pub fn compute(
         (&list.cand_i[..], &list.cand_j[..], &list.cand_shift[..]),
         list.two_sided_images,
     );
-    let results: Vec<ChunkOut> = chunks
-        .into_par_iter()
-        // One chunk per task: tasks cost alike only roughly, so idle
-        // threads must be able to take single chunks.
-        .with_max_len(1)
-        .map(|c| chunk_forces(p, kernel, (dt, virial), atoms, lists, &shifts, c))
-        .collect();
+    let results = crate::engine::schedule::largest_first(chunks, costs, |c| {
+        chunk_forces(p, kernel, (dt, virial), atoms, lists, &shifts, c)
+    });
     PairPass {
         virial: results.iter().map(|r| r.virial).sum(),
         deep: results.iter().fold(None, |mut slot, r| {
