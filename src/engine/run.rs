@@ -272,6 +272,8 @@ impl System {
                 CANDIDATE_FRACTION * self.neighbor.skin,
             );
             self.moved_since_filter = 0.0;
+            // Part of neighboring, as LAMMPS's timing breakdown counts it.
+            self.stats.neigh_time += t.elapsed().as_secs_f64();
             self.stats.add("contact candidates", t);
         } else {
             self.moved_since_filter = d2.sqrt();
