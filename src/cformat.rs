@@ -342,28 +342,72 @@ impl Write for Digits {
     }
 }
 
-/// `%.{p}g` of a finite `v` with no flags and no width, appended to `out`;
-/// false (nothing appended) if it does not fit the fast path. One correctly
-/// rounded `%.{p-1}e` gives the P significant digits and the exponent X;
-/// C's fixed style (used when -4 <= X < P) rounds at the same decimal
-/// place, so it has the same digits, only laid out differently.
-fn g_plain_into(out: &mut String, v: f64, p: usize) -> bool {
+/// Exact powers of ten as doubles (all of 10^0 ..= 10^22 are).
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// The `p` significant digits of `a` > 0 correctly rounded (as one
+/// integer of p digits) and its decimal exponent X, when one scaling of
+/// `a` by an exact power of ten decides them: the scaled double is within
+/// half an ulp of the exact product, so unless that lies within an ulp of
+/// a half-integer the rounding is the exact one. Near such a tie (and for
+/// p > 15 or far exponents) None: the caller takes the exact path, which
+/// also rounds exact ties to even, as glibc does. About ten times faster
+/// than Rust's exact formatting, which often falls back to bignums.
+fn scaled_digits(a: f64, p: usize) -> Option<(u64, i32)> {
+    if !((1..=15).contains(&p) && a > 0.0 && a.is_finite()) {
+        return None;
+    }
+    let (lo, hi) = (POW10[p - 1], POW10[p]);
+    let mut e = a.log10().floor() as i32;
+    // log10 can be one off near a power of ten: scale, and step e once.
+    for _ in 0..2 {
+        let k = p as i32 - 1 - e;
+        let scaled = match k.unsigned_abs() as usize {
+            m if m >= POW10.len() => return None,
+            m if k >= 0 => a * POW10[m],
+            m => a / POW10[m],
+        };
+        if scaled < lo {
+            e -= 1;
+            continue;
+        }
+        if scaled >= hi {
+            e += 1;
+            continue;
+        }
+        // scaled >= 1, so its fraction is exact.
+        let whole = scaled.floor();
+        let frac = scaled - whole;
+        if (frac - 0.5).abs() <= scaled * f64::EPSILON {
+            return None;
+        }
+        let mut n = whole as u64 + u64::from(frac > 0.5);
+        let mut x = e;
+        // Rounded up to 10^p (9.999996 -> 10.0000): one digit more.
+        if n == hi as u64 {
+            n /= 10;
+            x += 1;
+        }
+        return Some((n, x));
+    }
+    None
+}
+
+/// The digits and exponent of `%.{p-1}e` of |v| from Rust's correctly
+/// rounded formatting: (digit count, X).
+fn exact_digits(v: f64, p: usize, digits: &mut [u8; 24]) -> Option<(usize, i32)> {
     let mut d = Digits { b: [0; 40], n: 0 };
     if p > 24 || write!(d, "{:.*e}", p - 1, v.abs()).is_err() {
-        return false;
+        return None;
     }
     let text = &d.b[..d.n];
-    let Some(e) = text.iter().position(|&c| c == b'e') else {
-        return false;
-    };
-    let Some(x) = std::str::from_utf8(&text[e + 1..])
+    let e = text.iter().position(|&c| c == b'e')?;
+    let x = std::str::from_utf8(&text[e + 1..])
         .ok()
-        .and_then(|t| t.parse::<i32>().ok())
-    else {
-        return false;
-    };
-    // The p digits, without the point.
-    let mut digits = [0u8; 24];
+        .and_then(|t| t.parse::<i32>().ok())?;
     let mut nd = 0;
     for &c in &text[..e] {
         if c.is_ascii_digit() && nd < digits.len() {
@@ -371,6 +415,30 @@ fn g_plain_into(out: &mut String, v: f64, p: usize) -> bool {
             nd += 1;
         }
     }
+    Some((nd, x))
+}
+
+/// `%.{p}g` of a finite `v` with no flags and no width, appended to `out`;
+/// false (nothing appended) if it does not fit the fast path. One correctly
+/// rounded `%.{p-1}e` gives the P significant digits and the exponent X;
+/// C's fixed style (used when -4 <= X < P) rounds at the same decimal
+/// place, so it has the same digits, only laid out differently.
+fn g_plain_into(out: &mut String, v: f64, p: usize) -> bool {
+    // The p digits, without the point, and the exponent X.
+    let mut digits = [0u8; 24];
+    let (nd, x) = match scaled_digits(v.abs(), p) {
+        Some((mut n, x)) => {
+            for k in (0..p).rev() {
+                digits[k] = b'0' + (n % 10) as u8;
+                n /= 10;
+            }
+            (p, x)
+        }
+        None => match exact_digits(v, p, &mut digits) {
+            Some(found) => found,
+            None => return false,
+        },
+    };
     if nd != p {
         return false;
     }
@@ -508,6 +576,52 @@ mod tests {
             sprintf(&parse("%d %g").unwrap(), &[Arg::I(-30000), Arg::F(0.5)]),
             "-30000 0.5"
         );
+    }
+
+    #[test]
+    fn scaled_digits_are_the_exactly_rounded_ones() {
+        // Against Rust's exact formatting (glibc's digits, tested above):
+        // random values over 1e-14 .. 1e14, exact binary ties (n + 1/2,
+        // quarters) and decimal near-ties such as 2.675 (stored just
+        // below) at every precision 1..15; None only near a tie.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut values = vec![2.675, 1.005, 0.125, 0.375, 2.5, 9.5, 99999.95, 9.999995];
+        for _ in 0..30000 {
+            let r = next();
+            let mant = (r >> 11) as f64 / (1u64 << 53) as f64;
+            let exp = (r % 29) as i32 - 14;
+            values.push(mant * 10f64.powi(exp));
+            let n = (next() % 2_000_000) as f64;
+            values.push(n + 0.5);
+            values.push((n + 0.25) / 1e3);
+            values.push(n / 1e3 + 0.0005);
+        }
+        let (mut fast, mut total) = (0usize, 0usize);
+        for &v in values.iter().filter(|v| **v > 0.0) {
+            for p in 1..=15 {
+                let mut want = [0u8; 24];
+                let (nd, x) = exact_digits(v, p, &mut want).unwrap();
+                total += 1;
+                if let Some((n, xs)) = scaled_digits(v, p) {
+                    fast += 1;
+                    let got = format!("{n:0p$}");
+                    assert_eq!(got.as_bytes(), &want[..nd], "digits of {v:e} at {p}");
+                    assert_eq!(xs, x, "exponent of {v:e} at {p}");
+                }
+            }
+        }
+        // The exact ties (a third of the random values at low precision)
+        // go the exact way; nearly everything else is decided fast.
+        assert!(fast * 10 > total * 8, "{fast} of {total} fast");
+        assert_eq!(scaled_digits(2.5, 1), None, "an exact tie");
+        assert_eq!(scaled_digits(9.999996, 6), Some((100000, 1)), "carry");
+        assert_eq!(scaled_digits(1e-30, 6), None, "out of the table");
     }
 
     #[test]
