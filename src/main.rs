@@ -9,7 +9,9 @@ fn main() {
 /// zeroed pages for the next list: thousands of page faults per rebuild,
 /// taken by both threads at once. Keeping freed memory in the heap for
 /// reuse removes them (measured: 21856 -> 9901 page faults over the A.1
-/// 2000-step bench, the remaining ones all at setup).
+/// 2000-step bench, the remaining ones all at setup). One arena for all
+/// threads, so that what one thread frees is what the other reuses, not a
+/// second heap kept at its own peak (peak RSS 43-63 MB -> 37 MB).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn keep_freed_memory() {
     use std::os::raw::c_int;
@@ -19,6 +21,7 @@ fn keep_freed_memory() {
     // From glibc's malloc.h.
     const M_TRIM_THRESHOLD: c_int = -1;
     const M_MMAP_THRESHOLD: c_int = -3;
+    const M_ARENA_MAX: c_int = -8;
     // SAFETY: mallopt only sets allocator parameters; it is called before
     // any other thread exists.
     unsafe {
@@ -27,6 +30,7 @@ fn keep_freed_memory() {
             mallopt(M_MMAP_THRESHOLD, 32 << 20);
         }
         mallopt(M_TRIM_THRESHOLD, c_int::MAX);
+        mallopt(M_ARENA_MAX, 1);
     }
 }
 
