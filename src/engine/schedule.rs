@@ -19,12 +19,6 @@ use std::time::Instant;
 #[derive(Clone, Debug, Default)]
 pub struct Costs(Vec<f64>);
 
-impl Costs {
-    pub fn total(&self) -> f64 {
-        self.0.iter().sum()
-    }
-}
-
 /// Runs `work` on every job on the current rayon pool, largest first by
 /// `costs` (in job order when their number differs from the jobs'), and
 /// returns the results in job order; `costs` becomes this run's times.

@@ -69,10 +69,7 @@ pub struct RunStats {
 
 impl RunStats {
     pub fn add(&mut self, stage: &'static str, t: std::time::Instant) {
-        self.add_secs(stage, t.elapsed().as_secs_f64());
-    }
-
-    pub fn add_secs(&mut self, stage: &'static str, dt: f64) {
+        let dt = t.elapsed().as_secs_f64();
         match self.stages.iter_mut().find(|s| s.0 == stage) {
             Some(s) => {
                 s.1 += dt;

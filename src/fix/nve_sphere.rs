@@ -165,8 +165,8 @@ pub fn final_then_initial_chunk(
         Some(factors) => {
             let nb = n / BLOCK * BLOCK;
             let (xs, vs, ws) = (&mut x[..nb], &mut v[..nb], &mut w[..nb]);
-            let (fs, ts) = (&f[..nb], &torque[..nb]);
-            uniform_blocks(h.dtv, factors, (xs, vs, ws), (fs, ts), &mut out);
+            let inputs = (&f[..nb], &torque[..nb], &radius[..nb], &rmass[..nb]);
+            uniform_blocks(h, factors, (xs, vs, ws), inputs, &mut out);
             nb
         }
         None => 0,
@@ -243,13 +243,14 @@ fn final_then_initial_atoms(
 /// stops). Same operations in the same order as atom by atom, so the same
 /// bits; the top speed is a maximum, whatever the order.
 fn uniform_blocks(
-    dtv: f64,
+    h: &HalfStep,
     (dtfm, dtirotate): (f64, f64),
     (x, v, w): State,
-    (f, torque): (&[[f64; 3]], &[[f64; 3]]),
+    (f, torque, radius, rmass): Inputs,
     out: &mut Fused,
 ) {
     const D: usize = 3 * BLOCK;
+    let dtv = h.dtv;
     let (mut top, mut far) = ([0.0f64; BLOCK], [false; BLOCK]);
     let blocks = x
         .as_flattened_mut()
@@ -260,27 +261,26 @@ fn uniform_blocks(
         .zip(w.as_flattened_mut().as_chunks_mut::<D>().0)
         .zip(f.as_flattened().as_chunks::<D>().0)
         .zip(torque.as_flattened().as_chunks::<D>().0);
-    for ((((xb, vb), wb), fb), tb) in blocks {
+    for (b, ((((xb, vb), wb), fb), tb)) in blocks.enumerate() {
         let mut ok = true;
         for k in 0..D {
             ok &= fb[k].is_finite() & vb[k].is_finite();
         }
         if !ok {
-            let h = HalfStep {
-                dtv,
-                dtf: 0.0,
-                dtfrotate: 0.0,
-                uniform: Some((dtfm, dtirotate)),
-            };
-            let (ra, ma) = ([0.0; BLOCK], [0.0; BLOCK]);
+            let r = b * BLOCK..(b + 1) * BLOCK;
             final_then_initial_atoms(
-                &h,
+                h,
                 (
                     xb.as_chunks_mut::<3>().0,
                     vb.as_chunks_mut::<3>().0,
                     wb.as_chunks_mut::<3>().0,
                 ),
-                (fb.as_chunks::<3>().0, tb.as_chunks::<3>().0, &ra, &ma),
+                (
+                    fb.as_chunks::<3>().0,
+                    tb.as_chunks::<3>().0,
+                    &radius[r.clone()],
+                    &rmass[r],
+                ),
                 out,
             );
             continue;
