@@ -174,40 +174,54 @@ pub fn contact(
 /// temporaries stay in L1.
 const BATCH: usize = 64;
 
+/// Doubles per vector register (AVX-512). The kernels run over whole
+/// vectors: a call's lane count is rounded up to a multiple of this, the
+/// spare lanes computing on stand-in inputs into the batch's spare room,
+/// because a scalar remainder loop costs as much as several vectors.
+const LANES: usize = 8;
+
+/// A batch's room: its pairs and one vector of spare lanes.
+const BATCH_ROOM: usize = BATCH + LANES;
+
+/// `n` rounded up to whole vectors.
+fn whole_vectors(n: usize) -> usize {
+    n.div_ceil(LANES) * LANES
+}
+
 /// Structure-of-arrays inputs of one batch of overlapping pairs.
 struct Batch {
     n: usize,
-    idx: [u32; BATCH],
-    del: [[f64; BATCH]; 3],
-    rsq: [f64; BATCH],
-    vr: [[f64; BATCH]; 3],
+    idx: [u32; BATCH_ROOM],
+    del: [[f64; BATCH_ROOM]; 3],
+    rsq: [f64; BATCH_ROOM],
+    vr: [[f64; BATCH_ROOM]; 3],
     /// `radi * omega_i + radj * omega_j`, the first step of LAMMPS's `wr`.
-    wsum: [[f64; BATCH]; 3],
-    radi: [f64; BATCH],
-    radj: [f64; BATCH],
-    mi: [f64; BATCH],
-    mj: [f64; BATCH],
-    shear: [[f64; BATCH]; 3],
-    f: [[f64; BATCH]; 3],
-    tor: [[f64; BATCH]; 3],
+    wsum: [[f64; BATCH_ROOM]; 3],
+    radi: [f64; BATCH_ROOM],
+    radj: [f64; BATCH_ROOM],
+    mi: [f64; BATCH_ROOM],
+    mj: [f64; BATCH_ROOM],
+    shear: [[f64; BATCH_ROOM]; 3],
+    f: [[f64; BATCH_ROOM]; 3],
+    tor: [[f64; BATCH_ROOM]; 3],
 }
 
 impl Batch {
     fn new() -> Box<Self> {
         Box::new(Batch {
             n: 0,
-            idx: [0; BATCH],
-            del: [[0.0; BATCH]; 3],
-            rsq: [0.0; BATCH],
-            vr: [[0.0; BATCH]; 3],
-            wsum: [[0.0; BATCH]; 3],
-            radi: [0.0; BATCH],
-            radj: [0.0; BATCH],
-            mi: [0.0; BATCH],
-            mj: [0.0; BATCH],
-            shear: [[0.0; BATCH]; 3],
-            f: [[0.0; BATCH]; 3],
-            tor: [[0.0; BATCH]; 3],
+            idx: [0; BATCH_ROOM],
+            del: [[0.0; BATCH_ROOM]; 3],
+            rsq: [0.0; BATCH_ROOM],
+            vr: [[0.0; BATCH_ROOM]; 3],
+            wsum: [[0.0; BATCH_ROOM]; 3],
+            radi: [0.0; BATCH_ROOM],
+            radj: [0.0; BATCH_ROOM],
+            mi: [0.0; BATCH_ROOM],
+            mj: [0.0; BATCH_ROOM],
+            shear: [[0.0; BATCH_ROOM]; 3],
+            f: [[0.0; BATCH_ROOM]; 3],
+            tor: [[0.0; BATCH_ROOM]; 3],
         })
     }
 }
@@ -371,7 +385,7 @@ fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
     b: &mut Batch,
     dt: f64,
 ) {
-    for k in 0..b.n {
+    for k in 0..whole_vectors(b.n).min(BATCH_ROOM) {
         let (sh, f, tor) = pair_lane::<UPDATE, LIMIT, RADII>(
             p,
             u,
@@ -471,7 +485,7 @@ fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
 ) {
     let (v, w, rad, m) = (&atoms.v, &atoms.omega, &atoms.radius, &atoms.rmass);
     let na = v.len();
-    assert!(at + picked.len() <= BATCH && bi.len() == bj.len() && shear.len() == bi.len());
+    assert!(at + picked.len() <= BATCH_ROOM && bi.len() == bj.len() && shear.len() == bi.len());
     assert!(w.len() == na && rad.len() == na && m.len() == na);
     assert!(all_below(picked, bi.len().min(SIEVE)));
     // (bi, bj < na: checked by `separations` for this block.)
@@ -514,18 +528,22 @@ fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
         };
         let (hs, f, tor) =
             pair_lane::<UPDATE, LIMIT, RADII>(p, u, (del, rsq), vr, wsum, radii, sh, dt);
-        for d in 0..3 {
-            b.del[d][k] = del[d];
-            b.shear[d][k] = hs[d];
-            b.f[d][k] = f[d];
-            b.tor[d][k] = tor[d];
-        }
-        b.rsq[k] = rsq;
-        if RADII == PER_PAIR {
-            b.radi[k] = radii.0;
-            b.radj[k] = radii.1;
-            b.mi[k] = radii.2;
-            b.mj[k] = radii.3;
+        // SAFETY: k < at + picked.len() <= BATCH_ROOM (asserted above).
+        // Unchecked, so that the loop has one exit and no scalar remainder.
+        unsafe {
+            for d in 0..3 {
+                *b.del[d].get_unchecked_mut(k) = del[d];
+                *b.shear[d].get_unchecked_mut(k) = hs[d];
+                *b.f[d].get_unchecked_mut(k) = f[d];
+                *b.tor[d].get_unchecked_mut(k) = tor[d];
+            }
+            *b.rsq.get_unchecked_mut(k) = rsq;
+            if RADII == PER_PAIR {
+                *b.radi.get_unchecked_mut(k) = radii.0;
+                *b.radj.get_unchecked_mut(k) = radii.1;
+                *b.mi.get_unchecked_mut(k) = radii.2;
+                *b.mj.get_unchecked_mut(k) = radii.3;
+            }
         }
     }
 }
@@ -720,11 +738,18 @@ impl Sieve {
     /// time (a compress), else one at a time: the same result.
     fn pick(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if crate::engine::avx512() {
+        let nt = if crate::engine::avx512() {
             // SAFETY: the CPU has the features the function is built for.
-            return unsafe { self.pick_avx512(touch, shear) };
-        }
-        self.pick_scalar(touch, shear, 0, 0)
+            unsafe { self.pick_avx512(touch, shear) }
+        } else {
+            self.pick_scalar(touch, shear, 0, 0)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let nt = self.pick_scalar(touch, shear, 0, 0);
+        // One vector of stand-ins past the last: the kernel's spare lanes
+        // read candidate 0 (there is one whenever a kernel call is made).
+        self.picked[nt..nt + LANES].fill(0);
+        nt
     }
 
     /// [`Sieve::pick`] from candidate `t0` on, `nt` picked so far. (Its
@@ -1009,7 +1034,7 @@ fn chunk_forces(
                 p,
                 &u,
                 &mut b,
-                (n, &sv, &sv.picked[t0..t0 + take]),
+                (n, &sv, &sv.picked[t0..t0 + whole_vectors(take)]),
                 (bi, bj),
                 atoms,
                 &shear[q0..q1],
