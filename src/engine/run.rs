@@ -414,8 +414,8 @@ impl System {
                 let r = c * CHUNK..c * CHUNK + x.len();
                 let (rad, m) = (&radius[r.clone()], &rmass[r]);
                 if !paired {
-                    f.fill([0.0; 3]);
-                    t.fill([0.0; 3]);
+                    f.as_flattened_mut().fill(0.0);
+                    t.as_flattened_mut().fill(0.0);
                 }
                 let mut ok = true;
                 let mut walls = walls.into_iter();

@@ -875,8 +875,8 @@ fn chunk_forces(
         halo_shear,
     } = c;
     let (cj_own, cs_own) = (&cj[c0..c0 + shear.len()], &cs[c0..c0 + shear.len()]);
-    f.fill([0.0; 3]);
-    tsum.fill([0.0; 3]);
+    f.as_flattened_mut().fill(0.0);
+    tsum.as_flattened_mut().fill(0.0);
     let u = uniform.unwrap_or(Uniform {
         rad: 0.0,
         radsum: 0.0,
