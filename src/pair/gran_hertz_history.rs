@@ -1492,18 +1492,24 @@ pub(crate) mod tests {
                 None => PER_PAIR,
             };
             let u = uniform.unwrap_or(Uniform::new(0.0, 0.0));
+            // As chunk_forces calls it: the picks rounded up to whole
+            // vectors (the spare lanes on the stand-in candidate the pick
+            // leaves after the last), from a lane offset into the batch.
+            let at = 5;
             let mut b = Batch::new();
-            let picked = sv.picked[..nt].to_vec();
+            let padded = sv.picked[..whole_vectors(nt)].to_vec();
+            assert!(padded[nt..].iter().all(|&t| t == 0) && padded.len() == 16);
             sieve_kernel_for(true, false, radii)(
                 &p,
                 &u,
                 &mut b,
-                (0, &sv, &picked),
+                (at, &sv, &padded),
                 (&bi, &bj),
                 &a,
                 &hist,
                 1e-4,
             );
+            let picked = &padded[..nt];
             for (k, &t) in picked.iter().enumerate() {
                 let (i, j) = (bi[t as usize] as usize, bj[t as usize] as usize);
                 let del = [
@@ -1518,7 +1524,7 @@ pub(crate) mod tests {
                     true,
                 )
                 .expect("overlapping");
-                assert_lane_is(&b, k, &pf, &sh, &format!("pair {k}"));
+                assert_lane_is(&b, at + k, &pf, &sh, &format!("pair {k}"));
             }
         }
     }
