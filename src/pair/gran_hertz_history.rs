@@ -737,19 +737,21 @@ impl Sieve {
     /// in order in `picked`; returns how many. With AVX-512 sixteen at a
     /// time (a compress), else one at a time: the same result.
     fn pick(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
-        #[cfg(target_arch = "x86_64")]
-        let nt = if crate::engine::avx512() {
-            // SAFETY: the CPU has the features the function is built for.
-            unsafe { self.pick_avx512(touch, shear) }
-        } else {
-            self.pick_scalar(touch, shear, 0, 0)
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let nt = self.pick_scalar(touch, shear, 0, 0);
+        let nt = self.pick_touching(touch, shear);
         // One vector of stand-ins past the last: the kernel's spare lanes
         // read candidate 0 (there is one whenever a kernel call is made).
         self.picked[nt..nt + LANES].fill(0);
         nt
+    }
+
+    /// The picking itself, by the widest path the CPU has.
+    fn pick_touching(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if crate::engine::avx512() {
+            // SAFETY: the CPU has the features the function is built for.
+            return unsafe { self.pick_avx512(touch, shear) };
+        }
+        self.pick_scalar(touch, shear, 0, 0)
     }
 
     /// [`Sieve::pick`] from candidate `t0` on, `nt` picked so far. (Its
