@@ -314,7 +314,7 @@ impl System {
                     (dt, virial),
                     update,
                     self.uniform_atoms,
-                    (&mut f, &mut t),
+                    (&mut f, &mut t, self.forces_zeroed),
                     &mut self.pair_costs,
                 );
                 (a.f, a.torque) = (f, t);
@@ -342,6 +342,7 @@ impl System {
             }
             None => false,
         };
+        self.forces_zeroed = false;
         self.stats.add("pair", t0);
         let t1 = Instant::now();
         self.stats.pair_time += (t1 - t0).as_secs_f64();
@@ -398,9 +399,10 @@ impl System {
             }
         }
         // Per chunk: wall contacts within the region's limit, a non-finite
-        // force or velocity, and the next first half-step's top speed
-        // (summed over nve fixes) and position check.
-        let results: Vec<(bool, bool, f64, bool)> =
+        // force or velocity, the next first half-step's top speed (summed
+        // over nve fixes) and position check, and whether the chunk's
+        // forces were cleared for the next pair pass.
+        let results: Vec<(bool, bool, f64, bool, bool)> =
             super::schedule::largest_first(jobs, &mut self.sweep_costs, |job| {
                 let Job {
                     c,
@@ -436,11 +438,19 @@ impl System {
                     }
                 }
                 let (mut bad, mut speed, mut nonfinite) = (false, 0.0, false);
+                let mut cleared = false;
                 if integrate && next_initial && nve == 1 {
                     let (b, mc) = final_then_initial_chunk(&h, (x, v, w), (f, t, rad, m));
                     bad = b;
                     speed = mc.vmax2.sqrt();
                     nonfinite = mc.nonfinite;
+                    // Nothing reads these forces again (an error report
+                    // would, so a bad chunk keeps them).
+                    if paired && !bad && !nonfinite {
+                        f.as_flattened_mut().fill(0.0);
+                        t.as_flattened_mut().fill(0.0);
+                        cleared = true;
+                    }
                 } else if integrate {
                     for _ in 0..nve {
                         bad |= final_chunk(&h, (v, w), (f, t, rad, m));
@@ -453,12 +463,13 @@ impl System {
                         }
                     }
                 }
-                (ok, bad, speed, nonfinite)
+                (ok, bad, speed, nonfinite, cleared)
             });
         if results.iter().any(|r| !r.0) {
             return Err("Too many wall/gran/region contacts for one particle".into());
         }
         let bad = results.iter().any(|r| r.1);
+        self.forces_zeroed = results.iter().all(|r| r.4);
         if integrate && next_initial && !bad {
             let speed = results.iter().map(|r| r.2).fold(0.0, f64::max);
             self.pending_initial = Some(Moved {
@@ -526,6 +537,7 @@ impl System {
             }
         }
         self.pending_initial = None;
+        self.forces_zeroed = false;
         self.uniform_atoms = self.atoms.uniform_radius_mass();
         let d = self.domain.as_ref().expect("box");
         let xmax = (0..3)

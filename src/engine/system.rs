@@ -145,6 +145,11 @@ pub struct System {
     /// The current step's first half-step, when the previous step's
     /// sweep already did it.
     pub pending_initial: Option<crate::fix::nve_sphere::Moved>,
+    /// Force and torque are all zero: the previous step's sweep cleared
+    /// each chunk right after its last use (fused steps only, which
+    /// nothing observes), while the chunk was still in cache, so the pair
+    /// pass need not clear them again from memory.
+    pub forces_zeroed: bool,
     /// `Atoms::uniform_radius_mass` at run setup: radii and masses do not
     /// change during a run.
     pub uniform_atoms: Option<(f64, f64)>,
@@ -209,6 +214,7 @@ impl System {
             moved_since_filter: 0.0,
             move_slack: 0.0,
             pending_initial: None,
+            forces_zeroed: false,
             uniform_atoms: None,
             pair_costs: Default::default(),
             sweep_costs: Default::default(),

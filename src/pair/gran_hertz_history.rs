@@ -832,6 +832,8 @@ struct Chunk<'a> {
     touch: &'a mut [bool],
     f: &'a mut [[f64; 3]],
     torque: &'a mut [[f64; 3]],
+    /// `f` and `torque` are already all zero.
+    zeroed: bool,
     halo: &'a [u32],
     halo_shear: &'a [[f64; 3]],
 }
@@ -873,12 +875,15 @@ fn chunk_forces(
         touch,
         f,
         torque: tsum,
+        zeroed,
         halo,
         halo_shear,
     } = c;
     let (cj_own, cs_own) = (&cj[c0..c0 + shear.len()], &cs[c0..c0 + shear.len()]);
-    f.as_flattened_mut().fill(0.0);
-    tsum.as_flattened_mut().fill(0.0);
+    if !zeroed {
+        f.as_flattened_mut().fill(0.0);
+        tsum.as_flattened_mut().fill(0.0);
+    }
     let u = uniform.unwrap_or(Uniform {
         rad: 0.0,
         radsum: 0.0,
@@ -1081,7 +1086,7 @@ pub fn compute(
     (dt, virial): (f64, bool),
     update: bool,
     uniform_atoms: Option<(f64, f64)>,
-    (f, torque): (&mut [[f64; 3]], &mut [[f64; 3]]),
+    (f, torque, zeroed): (&mut [[f64; 3]], &mut [[f64; 3]], bool),
     costs: &mut crate::engine::schedule::Costs,
 ) -> PairPass {
     use crate::engine::neighbor::shift_of;
@@ -1136,6 +1141,7 @@ pub fn compute(
                 touch: t0,
                 f: f0,
                 torque: q0,
+                zeroed,
                 halo: &halo[h.clone()],
                 halo_shear: &halo_shear[h],
             });
