@@ -440,17 +440,32 @@ impl System {
                 let (mut bad, mut speed, mut nonfinite) = (false, 0.0, false);
                 let mut cleared = false;
                 if integrate && next_initial && nve == 1 {
-                    let (b, mc) = final_then_initial_chunk(&h, (x, v, w), (f, t, rad, m));
-                    bad = b;
-                    speed = mc.vmax2.sqrt();
-                    nonfinite = mc.nonfinite;
-                    // Nothing reads these forces again (an error report
-                    // would, so a bad chunk keeps them).
-                    if paired && !bad && !nonfinite {
-                        f.as_flattened_mut().fill(0.0);
-                        t.as_flattened_mut().fill(0.0);
-                        cleared = true;
+                    // A few hundred atoms at a time, so that each piece's
+                    // forces are cleared while still in the L1 cache:
+                    // nothing reads them again (an error report would, so
+                    // a bad piece keeps them).
+                    const PIECE: usize = 256;
+                    let mut vmax2 = 0.0f64;
+                    cleared = paired;
+                    let pieces = x
+                        .chunks_mut(PIECE)
+                        .zip(v.chunks_mut(PIECE))
+                        .zip(w.chunks_mut(PIECE))
+                        .zip(f.chunks_mut(PIECE).zip(t.chunks_mut(PIECE)))
+                        .zip(rad.chunks(PIECE).zip(m.chunks(PIECE)));
+                    for ((((xp, vp), wp), (fp, tp)), (rp, mp)) in pieces {
+                        let (b, mc) = final_then_initial_chunk(&h, (xp, vp, wp), (fp, tp, rp, mp));
+                        bad |= b;
+                        vmax2 = vmax2.max(mc.vmax2);
+                        nonfinite |= mc.nonfinite;
+                        if paired && !b && !mc.nonfinite {
+                            fp.as_flattened_mut().fill(0.0);
+                            tp.as_flattened_mut().fill(0.0);
+                        } else {
+                            cleared = false;
+                        }
                     }
+                    speed = vmax2.sqrt();
                 } else if integrate {
                     for _ in 0..nve {
                         bad |= final_chunk(&h, (v, w), (f, t, rad, m));
