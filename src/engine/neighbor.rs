@@ -584,13 +584,16 @@ impl CellPoints {
         let at = |s: usize| &pts[order[s] as usize];
         let n = order.len();
         Self {
-            x: (0..n).map(|s| at(s).0[0]).collect(),
-            y: (0..n).map(|s| at(s).0[1]).collect(),
-            z: (0..n).map(|s| at(s).0[2]).collect(),
-            r: (0..n).map(|s| rad[at(s).1 as usize]).collect(),
+            x: (0..n).into_par_iter().map(|s| at(s).0[0]).collect(),
+            y: (0..n).into_par_iter().map(|s| at(s).0[1]).collect(),
+            z: (0..n).into_par_iter().map(|s| at(s).0[2]).collect(),
+            r: (0..n)
+                .into_par_iter()
+                .map(|s| rad[at(s).1 as usize])
+                .collect(),
             q: order.to_vec(),
-            k: (0..n).map(|s| at(s).1).collect(),
-            code: (0..n).map(|s| at(s).2).collect(),
+            k: (0..n).into_par_iter().map(|s| at(s).1).collect(),
+            code: (0..n).into_par_iter().map(|s| at(s).2).collect(),
             bin: (0..n).into_par_iter().map(|s| lb.bin(&at(s).0)).collect(),
         }
     }
@@ -743,7 +746,12 @@ pub fn build(
     let prd = [domain.prd(0), domain.prd(1), domain.prd(2)];
 
     // Points to bin: owned atoms, then periodic images near the faces.
-    let mut pts: Vec<([f64; 3], u32, u8)> = (0..n).map(|k| (x[k], k as u32, 13u8)).collect();
+    // (The steps up to the search run in parallel where they are a pass
+    // over all points: on two threads they were a third of a build.)
+    let mut pts: Vec<([f64; 3], u32, u8)> = (0..n)
+        .into_par_iter()
+        .map(|k| (x[k], k as u32, 13u8))
+        .collect();
     // As `CommBrick::borders` on one process: per dimension, first the
     // points within the cutoff of the lower face, shifted up a box length,
     // then (from the same points) those near the upper face, shifted down.
@@ -753,33 +761,50 @@ pub fn build(
         }
         let m = pts.len();
         for (up, side) in [(true, 1i32), (false, -1i32)] {
-            for q in 0..m {
-                let (p, k, code) = pts[q];
-                let near = if up {
-                    p[d] >= domain.lo[d] && p[d] <= domain.lo[d] + cutneighmax
-                } else {
-                    p[d] >= domain.hi[d] - cutneighmax && p[d] <= domain.hi[d]
-                };
-                if near {
+            // In point order (rayon's collect keeps it), as the serial loop.
+            let images: Vec<([f64; 3], u32, u8)> = pts[..m]
+                .par_iter()
+                .filter(|(p, _, _)| {
+                    if up {
+                        p[d] >= domain.lo[d] && p[d] <= domain.lo[d] + cutneighmax
+                    } else {
+                        p[d] >= domain.hi[d] - cutneighmax && p[d] <= domain.hi[d]
+                    }
+                })
+                .map(|&(p, k, code)| {
                     let mut s = shift_of(code);
                     let mut pp = p;
                     pp[d] += side as f64 * prd[d];
                     s[d] += side;
-                    pts.push((pp, k, code_of(s)));
-                }
-            }
+                    (pp, k, code_of(s))
+                })
+                .collect();
+            pts.extend(images);
         }
     }
 
     // Cell grid over the points' bounding box, cells no smaller than the cutoff.
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for (p, _, _) in &pts {
-        for d in 0..3 {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
+    let (lo, hi) = pts
+        .par_iter()
+        .fold(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(mut lo, mut hi), (p, _, _)| {
+                for d in 0..3 {
+                    lo[d] = lo[d].min(p[d]);
+                    hi[d] = hi[d].max(p[d]);
+                }
+                (lo, hi)
+            },
+        )
+        .reduce(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(l1, h1), (l2, h2)| {
+                (
+                    [l1[0].min(l2[0]), l1[1].min(l2[1]), l1[2].min(l2[2])],
+                    [h1[0].max(h2[0]), h1[1].max(h2[1]), h1[2].max(h2[2])],
+                )
+            },
+        );
     let cell = cutneighmax.max(1e-300);
     let mut nc = [1usize; 3];
     for d in 0..3 {
@@ -803,9 +828,12 @@ pub fn build(
     let ncell = nc[0] * nc[1] * nc[2];
     let flat = |c: [usize; 3]| c[0] + nc[0] * (c[1] + nc[1] * c[2]);
     let mut count = vec![0u32; ncell + 1];
-    let pcell: Vec<usize> = pts.iter().map(|(p, _, _)| flat(cell_of(p))).collect();
+    let pcell: Vec<u32> = pts
+        .par_iter()
+        .map(|(p, _, _)| flat(cell_of(p)) as u32)
+        .collect();
     for &c in &pcell {
-        count[c + 1] += 1;
+        count[c as usize + 1] += 1;
     }
     for c in 0..ncell {
         count[c + 1] += count[c];
@@ -813,8 +841,8 @@ pub fn build(
     let mut fill = count.clone();
     let mut order = vec![0u32; pts.len()];
     for (q, &c) in pcell.iter().enumerate() {
-        order[fill[c] as usize] = q as u32;
-        fill[c] += 1;
+        order[fill[c as usize] as usize] = q as u32;
+        fill[c as usize] += 1;
     }
 
     let lb = LammpsBins::new(domain, cutneighmax);
