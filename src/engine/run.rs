@@ -398,11 +398,20 @@ impl System {
                 Fix::NveSphere(_) | Fix::Balance(_) => {}
             }
         }
-        // Per chunk: wall contacts within the region's limit, a non-finite
-        // force or velocity, the next first half-step's top speed (summed
-        // over nve fixes) and position check, and whether the chunk's
-        // forces were cleared for the next pair pass.
-        let results: Vec<(bool, bool, f64, bool, bool)> =
+        /// What the sweep found in one chunk.
+        struct Swept {
+            /// Wall contacts within the region's limit.
+            walls_ok: bool,
+            /// A non-finite force or velocity.
+            bad: bool,
+            /// The next first half-step's top speed (summed over nve fixes).
+            speed: f64,
+            /// That half-step's position check.
+            nonfinite: bool,
+            /// The chunk's forces were cleared for the next pair pass.
+            cleared: bool,
+        }
+        let results: Vec<Swept> =
             super::schedule::largest_first(jobs, &mut self.sweep_costs, |job| {
                 let Job {
                     c,
@@ -478,18 +487,24 @@ impl System {
                         }
                     }
                 }
-                (ok, bad, speed, nonfinite, cleared)
+                Swept {
+                    walls_ok: ok,
+                    bad,
+                    speed,
+                    nonfinite,
+                    cleared,
+                }
             });
-        if results.iter().any(|r| !r.0) {
+        if results.iter().any(|r| !r.walls_ok) {
             return Err("Too many wall/gran/region contacts for one particle".into());
         }
-        let bad = results.iter().any(|r| r.1);
-        self.forces_zeroed = results.iter().all(|r| r.4);
+        let bad = results.iter().any(|r| r.bad);
+        self.forces_zeroed = results.iter().all(|r| r.cleared);
         if integrate && next_initial && !bad {
-            let speed = results.iter().map(|r| r.2).fold(0.0, f64::max);
+            let speed = results.iter().map(|r| r.speed).fold(0.0, f64::max);
             self.pending_initial = Some(Moved {
                 vmax2: speed * speed,
-                nonfinite: results.iter().any(|r| r.3),
+                nonfinite: results.iter().any(|r| r.nonfinite),
             });
         }
         self.stats.add("fixes and integration", t1);
