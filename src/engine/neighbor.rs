@@ -77,11 +77,14 @@ pub struct PairList {
     pub cand_shift: Vec<u8>,
     pub cand_shear: Vec<[f64; 3]>,
     pub cand_touch: Vec<bool>,
-    /// Per chunk of atoms (`CHUNK`), the candidates whose i lies in an
-    /// earlier chunk and whose j lies in this one, in candidate order:
-    /// `halo[halo_start[c]..halo_start[c+1]]`.
+    /// Per chunk of atoms (`chunk` atoms, the pair pass's), the candidates
+    /// whose i lies in an earlier chunk and whose j lies in this one, in
+    /// candidate order: `halo[halo_start[c]..halo_start[c+1]]`.
     pub halo_start: Vec<u32>,
     pub halo: Vec<u32>,
+    /// Atoms per chunk of the pair pass, which the next filter lays the
+    /// halos out for (0 until set: `MAX_CHUNK`); see [`PairList::atoms_per_chunk`].
+    pub chunk: usize,
     pub sub_x: Vec<[f64; 3]>,
     pub delta: f64,
     /// `newton off`: pairs across a periodic boundary are listed from both
@@ -90,6 +93,15 @@ pub struct PairList {
 }
 
 impl PairList {
+    /// Atoms per chunk of the pair pass the halos are laid out for.
+    pub fn atoms_per_chunk(&self) -> usize {
+        if self.chunk == 0 {
+            super::MAX_CHUNK
+        } else {
+            self.chunk
+        }
+    }
+
     /// Does pair p act on its i only (a newton-off pair across a periodic
     /// boundary, listed from both sides)?
     #[inline]
@@ -126,7 +138,7 @@ impl PairList {
                 ]
             })
             .collect();
-        let chunk = super::CHUNK;
+        let chunk = self.atoms_per_chunk();
         let nchunks = n.div_ceil(chunk);
         let np = self.len();
         // First, per chunk of atoms as i, in parallel: which pairs are

@@ -192,6 +192,10 @@ impl System {
             self.sort_atoms();
         }
         self.stats.add("rebuild: wrap, exchange, sort", tx);
+        self.set_chunk(super::chunk_size(
+            self.atoms.len(),
+            rayon::current_num_threads(),
+        ));
         if self.pair.is_some() {
             let tb = Instant::now();
             self.pairlist = neighbor::build(
@@ -203,6 +207,7 @@ impl System {
                 self.newton_pair,
             );
             self.stats.add("rebuild: pair list", tb);
+            self.pairlist.chunk = self.chunk;
             self.pairlist.filter_candidates(
                 &self.atoms,
                 self.prd(),
@@ -216,6 +221,17 @@ impl System {
         self.stats.neighbor_builds += 1;
         self.stats.neigh_time += t0.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Sweep in chunks of `chunk` atoms from now on: the wall histories
+    /// are laid out by chunk (the pair list takes it at its next filter).
+    fn set_chunk(&mut self, chunk: usize) {
+        self.chunk = chunk;
+        for f in &mut self.fixes {
+            if let Fix::WallGranRegion(w) = f {
+                w.set_chunk(chunk);
+            }
+        }
     }
 
     /// `Neighbor::decide` with `check_distance`. The exact distance check
@@ -291,7 +307,7 @@ impl System {
         integrate: bool,
         next_initial: bool,
     ) -> Result<(), String> {
-        use super::CHUNK;
+        let chunk = self.chunk;
         use crate::fix::nve_sphere::{final_chunk, final_then_initial_chunk, initial_chunk, Moved};
         use crate::fix::wall_gran_region::{AtomsChunk, WallChunk, WallParams};
         let t0 = Instant::now();
@@ -368,11 +384,11 @@ impl System {
         let (radius, rmass) = (&a.radius, &a.rmass);
         let uniform_mass = self.uniform_atoms.map(|(_, m0)| m0);
         let mut jobs: Vec<Job> =
-            a.x.chunks_mut(CHUNK)
-                .zip(a.v.chunks_mut(CHUNK))
-                .zip(a.omega.chunks_mut(CHUNK))
-                .zip(a.f.chunks_mut(CHUNK))
-                .zip(a.torque.chunks_mut(CHUNK))
+            a.x.chunks_mut(chunk)
+                .zip(a.v.chunks_mut(chunk))
+                .zip(a.omega.chunks_mut(chunk))
+                .zip(a.f.chunks_mut(chunk))
+                .zip(a.torque.chunks_mut(chunk))
                 .enumerate()
                 .map(|(c, ((((x, v), w), f), t))| Job {
                     c,
@@ -422,7 +438,7 @@ impl System {
                     t,
                     walls,
                 } = job;
-                let r = c * CHUNK..c * CHUNK + x.len();
+                let r = c * chunk..c * chunk + x.len();
                 let (rad, m) = (&radius[r.clone()], &rmass[r]);
                 if !paired {
                     f.as_flattened_mut().fill(0.0);
@@ -656,10 +672,11 @@ impl System {
         self.first_thermo = false;
         // The loop runs on a worker of the thread pool, so each parallel
         // kernel starts at once instead of waking the pool from outside.
-        // Work is split in chunks of CHUNK atoms: with one chunk a second
-        // thread would only wait (the thread count never changes results).
+        // Work is split in chunks of at least MIN_CHUNK atoms: with fewer
+        // than two a second thread would only wait (the thread count never
+        // changes results).
         let mut builder = rayon::ThreadPoolBuilder::new();
-        if self.atoms.len() <= super::CHUNK {
+        if self.atoms.len() <= super::MAX_CHUNK {
             builder = builder.num_threads(1);
         }
         let pool = builder.build().map_err(|e| e.to_string())?;

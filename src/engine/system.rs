@@ -145,6 +145,9 @@ pub struct System {
     /// The current step's first half-step, when the previous step's
     /// sweep already did it.
     pub pending_initial: Option<crate::fix::nve_sphere::Moved>,
+    /// Atoms per chunk of the force and integration sweeps, chosen at each
+    /// list build for the atom and thread counts (`engine::chunk_size`).
+    pub chunk: usize,
     /// Force and torque are all zero: the previous step's sweep cleared
     /// each chunk right after its last use (fused steps only, which
     /// nothing observes), while the chunk was still in cache, so the pair
@@ -214,6 +217,7 @@ impl System {
             moved_since_filter: 0.0,
             move_slack: 0.0,
             pending_initial: None,
+            chunk: super::MAX_CHUNK,
             forces_zeroed: false,
             uniform_atoms: None,
             pair_costs: Default::default(),

@@ -7,7 +7,7 @@
 //! bound on how far atoms have moved, for the neighbor-list triggers) and
 //! whether anything has gone non-finite.
 
-use crate::engine::CHUNK;
+use crate::engine::MAX_CHUNK;
 use rayon::prelude::*;
 
 #[derive(Clone, Debug)]
@@ -327,12 +327,12 @@ impl NveSphere {
         radius: &[f64],
         rmass: &[f64],
     ) -> Moved {
-        x.par_chunks_mut(CHUNK)
-            .zip(v.par_chunks_mut(CHUNK))
-            .zip(omega.par_chunks_mut(CHUNK))
+        x.par_chunks_mut(MAX_CHUNK)
+            .zip(v.par_chunks_mut(MAX_CHUNK))
+            .zip(omega.par_chunks_mut(MAX_CHUNK))
             .enumerate()
             .map(|(c, ((xc, vc), wc))| {
-                let r = c * CHUNK..c * CHUNK + xc.len();
+                let r = c * MAX_CHUNK..c * MAX_CHUNK + xc.len();
                 initial_chunk(
                     h,
                     (xc, vc, wc),

@@ -6,18 +6,20 @@
 //! atom, matched to the current contacts by wall index, including the
 //! slot/contact mapping of `FixWallGranRegion::update_contacts`.
 
-use crate::engine::CHUNK;
+use crate::engine::MAX_CHUNK;
 use crate::pair::gran_hertz_history::{tangential, GranHertzHistory};
 use crate::region::{Contact, Region, Shape};
 
 /// Per-atom contact history with `tmax` slots per atom, moved with the
-/// atoms when they are sorted. Slots are stored by chunk of atoms
-/// ([`CHUNK`]) and, inside a chunk, slot-major: slot k of the chunk's atom
-/// li is at `k * CHUNK + li`. Most atoms touch one wall, so a sweep reads
-/// slot 0 of consecutive atoms from consecutive memory.
+/// atoms when they are sorted. Slots are stored by chunk of atoms (the
+/// sweep's, `chunk` atoms) and, inside a chunk, slot-major: slot k of the
+/// chunk's atom li is at `k * chunk + li`. Most atoms touch one wall, so a
+/// sweep reads slot 0 of consecutive atoms from consecutive memory.
 #[derive(Clone, Debug, Default)]
 pub struct WallHistory {
     pub tmax: usize,
+    /// Atoms per chunk of the layout.
+    chunk: usize,
     pub ncontact: Vec<u8>,
     walls: Vec<u8>,
     shear: Vec<[f64; 3]>,
@@ -37,6 +39,8 @@ pub const MAX_SLOTS: usize = 24;
 /// One chunk's share of a [`WallHistory`].
 pub struct WallChunk<'a> {
     ncontact: &'a mut [u8],
+    /// Slot k of atom li at `k * stride + li`.
+    stride: usize,
     walls: &'a mut [u8],
     shear: &'a mut [[f64; 3]],
     inside: &'a mut [bool],
@@ -44,10 +48,11 @@ pub struct WallChunk<'a> {
 }
 
 impl WallHistory {
-    fn new(tmax: usize, n: usize) -> Self {
-        let padded = n.div_ceil(CHUNK) * CHUNK * tmax;
+    fn new(tmax: usize, n: usize, chunk: usize) -> Self {
+        let padded = n.div_ceil(chunk) * chunk * tmax;
         Self {
             tmax,
+            chunk,
             ncontact: vec![0; n],
             walls: vec![0; padded],
             shear: vec![[0.0; 3]; padded],
@@ -58,7 +63,26 @@ impl WallHistory {
 
     /// Storage index of slot k of atom i.
     fn at(&self, i: usize, k: usize) -> usize {
-        (i / CHUNK) * CHUNK * self.tmax + k * CHUNK + i % CHUNK
+        let c = self.chunk;
+        (i / c) * c * self.tmax + k * c + i % c
+    }
+
+    /// The history with new atom k holding old atom order[k]'s, laid out
+    /// in chunks of `chunk` atoms.
+    fn relaid(&self, order: &[usize], chunk: usize) -> WallHistory {
+        let t = self.tmax;
+        let mut n = WallHistory::new(t, order.len(), chunk);
+        for (k, &o) in order.iter().enumerate() {
+            n.ncontact[k] = self.ncontact[o];
+            for s in 0..t {
+                let (to, from) = (n.at(k, s), self.at(o, s));
+                n.walls[to] = self.walls[from];
+                n.shear[to] = self.shear[from];
+            }
+            n.exit[k] = self.exit[o];
+            n.inside[k] = self.inside[o];
+        }
+        n
     }
 
     /// Shear history of atom i's slot k (tests and diagnostics).
@@ -68,20 +92,23 @@ impl WallHistory {
 
     /// The per-chunk views, in chunk order.
     pub fn chunks_mut(&mut self) -> impl Iterator<Item = WallChunk<'_>> {
-        let t = self.tmax.max(1);
+        let (t, c) = (self.tmax.max(1), self.chunk);
         self.ncontact
-            .chunks_mut(CHUNK)
-            .zip(self.walls.chunks_mut(CHUNK * t))
-            .zip(self.shear.chunks_mut(CHUNK * t))
-            .zip(self.inside.chunks_mut(CHUNK))
-            .zip(self.exit.chunks_mut(CHUNK))
-            .map(|((((ncontact, walls), shear), inside), exit)| WallChunk {
-                ncontact,
-                walls,
-                shear,
-                inside,
-                exit,
-            })
+            .chunks_mut(c)
+            .zip(self.walls.chunks_mut(c * t))
+            .zip(self.shear.chunks_mut(c * t))
+            .zip(self.inside.chunks_mut(c))
+            .zip(self.exit.chunks_mut(c))
+            .map(
+                move |((((ncontact, walls), shear), inside), exit)| WallChunk {
+                    ncontact,
+                    stride: c,
+                    walls,
+                    shear,
+                    inside,
+                    exit,
+                },
+            )
     }
 }
 
@@ -216,7 +243,7 @@ impl Blocks {
     /// contact); `OTHER` otherwise. Branch-free, so it vectorises.
     #[inline(never)]
     fn classify(&self, x: &[[f64; 3]], radius: &[f64], sv: &mut WallSieve) {
-        let n = x.len().min(radius.len()).min(CHUNK);
+        let n = x.len().min(radius.len()).min(MAX_CHUNK);
         let (lo, hi, _) = self.members[0];
         for li in 0..n {
             let (xi, cut) = (&x[li], radius[li]);
@@ -375,23 +402,23 @@ const FAR: u8 = 6;
 const OTHER: u8 = 7;
 
 struct WallSieve {
-    code: [u8; CHUNK],
-    dist: [f64; CHUNK],
+    code: [u8; MAX_CHUNK],
+    dist: [f64; MAX_CHUNK],
     /// Atoms on the fast path whose one contact continues last step's.
-    fast: [bool; CHUNK],
+    fast: [bool; MAX_CHUNK],
     /// Atoms for the general path: marked, then listed.
-    other: [u8; CHUNK],
-    slow: [u32; CHUNK],
+    other: [u8; MAX_CHUNK],
+    slow: [u32; MAX_CHUNK],
 }
 
 impl WallSieve {
     fn new() -> Box<Self> {
         Box::new(WallSieve {
-            code: [0; CHUNK],
-            dist: [0.0; CHUNK],
-            fast: [false; CHUNK],
-            other: [0; CHUNK],
-            slow: [0; CHUNK],
+            code: [0; MAX_CHUNK],
+            dist: [0.0; MAX_CHUNK],
+            fast: [false; MAX_CHUNK],
+            other: [0; MAX_CHUNK],
+            slow: [0; MAX_CHUNK],
         })
     }
 
@@ -402,7 +429,7 @@ impl WallSieve {
     /// Branch-free: which case an atom is in follows no pattern.
     #[inline(never)]
     fn split(&mut self, off: usize, ncs: &mut [u8], walls: &[u8], inside: &mut [bool]) -> usize {
-        let n = ncs.len().min(walls.len()).min(inside.len()).min(CHUNK);
+        let n = ncs.len().min(walls.len()).min(inside.len()).min(MAX_CHUNK);
         for li in 0..n {
             let code = self.code[li];
             let far = code == FAR;
@@ -419,7 +446,7 @@ impl WallSieve {
                 continue;
             }
             for (k, &o) in eight.iter().enumerate() {
-                self.slow[ns & (CHUNK - 1)] = (w * 8 + k) as u32;
+                self.slow[ns & (MAX_CHUNK - 1)] = (w * 8 + k) as u32;
                 ns += o as usize;
             }
         }
@@ -537,7 +564,7 @@ fn single_faces_dense<const UPDATE: bool, const LIMIT: bool>(
     (fc, tc, shear): ForceTorqueShear,
     dt: f64,
 ) {
-    let n = fc.len().min(CHUNK);
+    let n = fc.len().min(MAX_CHUNK);
     let (fc, tc, shear) = (&mut fc[..n], &mut tc[..n], &mut shear[..n]);
     let (v, w, rad, m) = (&a.v[..n], &a.omega[..n], &a.radius[..n], &a.rmass[..n]);
     for li in 0..n {
@@ -647,7 +674,7 @@ impl WallGranRegion {
             model,
             region,
             tmax,
-            history: WallHistory::new(tmax, natoms),
+            history: WallHistory::new(tmax, natoms, MAX_CHUNK),
             blocks,
         })
     }
@@ -667,20 +694,15 @@ impl WallGranRegion {
 
     /// Reorder per-atom history with the atoms (new k = old order[k]).
     pub fn gather(&mut self, order: &[usize]) {
-        let t = self.tmax;
-        let h = &self.history;
-        let mut n = WallHistory::new(t, order.len());
-        for (k, &o) in order.iter().enumerate() {
-            n.ncontact[k] = h.ncontact[o];
-            for s in 0..t {
-                let (to, from) = (n.at(k, s), h.at(o, s));
-                n.walls[to] = h.walls[from];
-                n.shear[to] = h.shear[from];
-            }
-            n.exit[k] = h.exit[o];
-            n.inside[k] = h.inside[o];
+        self.history = self.history.relaid(order, self.history.chunk);
+    }
+
+    /// Lay the history out for chunks of `chunk` atoms (the sweep's).
+    pub fn set_chunk(&mut self, chunk: usize) {
+        if chunk != self.history.chunk {
+            let order: Vec<usize> = (0..self.history.ncontact.len()).collect();
+            self.history = self.history.relaid(&order, chunk);
         }
-        self.history = n;
     }
 
     /// Atoms created since the fix was defined start with no wall contacts.
@@ -690,7 +712,7 @@ impl WallGranRegion {
         h.ncontact.resize(n, 0);
         h.exit.resize(n, 0);
         h.inside.resize(n, false);
-        let padded = n.div_ceil(CHUNK) * CHUNK * self.tmax;
+        let padded = n.div_ceil(h.chunk) * h.chunk * self.tmax;
         h.walls.resize(padded, 0);
         h.shear.resize(padded, [0.0; 3]);
     }
@@ -714,6 +736,7 @@ impl WallParams<'_> {
         let kernel = kernel_for(update, model.limit_damping, blocks.is_some());
         let WallChunk {
             ncontact: ncs,
+            stride,
             walls,
             shear,
             inside,
@@ -801,6 +824,7 @@ impl WallParams<'_> {
             let mut slots = Slots {
                 walls: &mut *walls,
                 shear: &mut *shear,
+                stride,
                 li,
             };
             let mut c2r = [0usize; MAX_SLOTS];
@@ -820,7 +844,7 @@ impl WallParams<'_> {
             }
             for (ic, ct) in cs.iter().enumerate() {
                 // LAMMPS indexes history by c2r[contact], so do we.
-                let slot = c2r[ic] * CHUNK + li;
+                let slot = c2r[ic] * stride + li;
                 let state = (a.v[li], a.omega[li], shear[slot]);
                 b.push((li, slot), ct, state, a.radius[li], a.rmass[li]);
             }
@@ -834,19 +858,21 @@ impl WallParams<'_> {
 struct Slots<'a> {
     walls: &'a mut [u8],
     shear: &'a mut [[f64; 3]],
+    /// Slot k at `k * stride + li`.
+    stride: usize,
     li: usize,
 }
 
 impl Slots<'_> {
     fn wall(&self, k: usize) -> u8 {
-        self.walls[k * CHUNK + self.li]
+        self.walls[k * self.stride + self.li]
     }
     fn set(&mut self, k: usize, wall: u8, shear: [f64; 3]) {
-        self.walls[k * CHUNK + self.li] = wall;
-        self.shear[k * CHUNK + self.li] = shear;
+        self.walls[k * self.stride + self.li] = wall;
+        self.shear[k * self.stride + self.li] = shear;
     }
     fn copy(&mut self, to: usize, from: usize) {
-        let (t, f) = (to * CHUNK + self.li, from * CHUNK + self.li);
+        let (t, f) = (to * self.stride + self.li, from * self.stride + self.li);
         self.walls[t] = self.walls[f];
         self.shear[t] = self.shear[f];
     }
@@ -938,11 +964,40 @@ mod tests {
     }
 
     #[test]
+    fn history_moves_with_atoms_and_chunk_layout() {
+        // Five atoms, three slots, chunks of 2: atom 4 is alone in chunk 2.
+        let mut h = WallHistory::new(3, 5, 2);
+        for i in 0..5 {
+            h.ncontact[i] = i as u8;
+            for k in 0..3 {
+                let at = h.at(i, k);
+                h.walls[at] = (10 * i + k) as u8;
+                h.shear[at] = [i as f64, k as f64, 0.5];
+            }
+        }
+        assert_eq!((h.at(3, 2), h.at(4, 1)), (6 + 4 + 1, 12 + 2));
+        // New layout, atoms reversed: every slot goes with its atom.
+        let order = [4, 3, 2, 1, 0];
+        let n = h.relaid(&order, 4);
+        assert_eq!(n.shear.len(), 2 * 4 * 3);
+        for (k, &o) in order.iter().enumerate() {
+            assert_eq!(n.ncontact[k], o as u8);
+            for s in 0..3 {
+                assert_eq!(n.walls[n.at(k, s)], (10 * o + s) as u8);
+                assert_eq!(n.shear_of(k, s), [o as f64, s as f64, 0.5]);
+            }
+        }
+        // Slot-major inside a chunk: slot 1 of atom 1 sits one chunk (4)
+        // past its slot 0; atom 4 starts the second chunk's 4 x 3 slots.
+        assert_eq!((n.at(1, 0), n.at(1, 1), n.at(4, 0)), (1, 5, 12));
+    }
+
+    #[test]
     fn slot_bookkeeping_like_lammps() {
-        // Atom 5 of a chunk, with three slots stored CHUNK apart.
-        let li = 5;
-        let mut walls = vec![0u8; 3 * CHUNK];
-        let mut shear = vec![[0.0; 3]; 3 * CHUNK];
+        // Atom 5 of a chunk, with three slots stored a chunk apart.
+        let (li, chunk) = (5, 1000);
+        let mut walls = vec![0u8; 3 * chunk];
+        let mut shear = vec![[0.0; 3]; 3 * chunk];
         walls[li] = 4;
         shear[li] = [1.0, 2.0, 3.0];
         let mut nc = 1u8;
@@ -964,16 +1019,17 @@ mod tests {
         let mut slots = Slots {
             walls: &mut walls,
             shear: &mut shear,
+            stride: chunk,
             li,
         };
         update_contacts(&mut nc, &mut slots, &cs, &mut c2r);
         assert_eq!(nc, 2);
-        assert_eq!((walls[li], walls[CHUNK + li]), (4, 0));
+        assert_eq!((walls[li], walls[chunk + li]), (4, 0));
         // Contact 0 (wall 0) uses slot c2r[0] = 1, contact 1 (wall 4) slot 0.
         assert_eq!(c2r[0], 1);
         assert_eq!(c2r[1], 0);
         assert_eq!(shear[li], [1.0, 2.0, 3.0]);
-        assert_eq!(shear[CHUNK + li], [0.0; 3]);
+        assert_eq!(shear[chunk + li], [0.0; 3]);
         // Neighbouring atoms' slots are untouched.
         assert_eq!(walls[li + 1], 0);
     }

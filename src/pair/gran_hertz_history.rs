@@ -592,7 +592,6 @@ fn kernel_for(update: bool, limit: bool, radii: u8) -> Kernel {
 
 use crate::engine::all_below;
 use crate::engine::neighbor::acts_on_i_only;
-use crate::engine::CHUNK as ATOMS_PER_CHUNK;
 
 /// Overlap (in units of the smaller radius) beyond which an approaching
 /// pair is reported: the Hertz model no longer holds.
@@ -1119,19 +1118,21 @@ pub fn compute(
         .collect();
     let (hs, halo) = (&list.halo_start, &list.halo);
     let sis = &list.sub_i_start;
+    // The chunks the candidates' halos were laid out for.
+    let per_chunk = list.atoms_per_chunk();
     let mut chunks = Vec::new();
     {
         let (mut shear, mut touch) = (&mut list.cand_shear[..], &mut list.cand_touch[..]);
         let (mut fr, mut tr) = (&mut f[..], &mut torque[..]);
         let mut a0 = 0usize;
         while a0 < n {
-            let a1 = (a0 + ATOMS_PER_CHUNK).min(n);
+            let a1 = (a0 + per_chunk).min(n);
             let np = (sis[a1] - sis[a0]) as usize;
             let (s0, s1) = shear.split_at_mut(np);
             let (t0, t1) = touch.split_at_mut(np);
             let (f0, f1) = fr.split_at_mut(a1 - a0);
             let (q0, q1) = tr.split_at_mut(a1 - a0);
-            let c = a0 / ATOMS_PER_CHUNK;
+            let c = a0 / per_chunk;
             let h = hs[c] as usize..hs[c + 1] as usize;
             chunks.push(Chunk {
                 a0,
