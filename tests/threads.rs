@@ -1,5 +1,7 @@
-//! Results do not depend on the number of threads: the force sums run in
-//! fixed chunks with a fixed order, so 1 and 2 threads give identical bits.
+//! Results do not depend on the number of threads or on the chunks: every
+//! force sum is formed in LAMMPS's order whatever the chunking, and 1 and 2
+//! threads chunk the 30000 atoms differently (15 x 2000 and 16 x 1888), so
+//! identical bits check both.
 
 mod common;
 use common::*;
