@@ -680,7 +680,8 @@ impl System {
             builder = builder.num_threads(1);
         }
         let pool = builder.build().map_err(|e| e.to_string())?;
-        pool.install(|| {
+        // The other workers poll for the kernels' tasks (see engine::pool).
+        super::pool::run_with_pollers(&pool, || {
             self.setup()?;
             for w in self.setup_warnings() {
                 obs.warning(&w);
