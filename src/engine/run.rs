@@ -331,7 +331,7 @@ impl System {
                     update,
                     self.uniform_atoms,
                     (&mut f, &mut t, self.forces_zeroed),
-                    &mut self.pair_costs,
+                    (&self.sweep_costs, &mut self.pair_costs),
                 );
                 (a.f, a.torque) = (f, t);
                 self.virial = pass.virial;
@@ -428,7 +428,8 @@ impl System {
             cleared: bool,
         }
         let results: Vec<Swept> =
-            super::schedule::largest_first(jobs, &mut self.sweep_costs, |job| {
+            // Each chunk on the core that has just summed its forces.
+            super::schedule::after(jobs, &self.pair_costs, &mut self.sweep_costs, |job| {
                 let Job {
                     c,
                     x,

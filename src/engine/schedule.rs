@@ -7,6 +7,12 @@
 //! previous pass (chunks cover the same atoms from step to step, and their
 //! contacts change slowly).
 //!
+//! A step's two passes (pair forces, then fixes and integration) cover the
+//! same chunks, so each pass instead follows the other one's placement
+//! ([`after`]): a chunk runs on the core whose cache holds its atoms from
+//! the pass before, and the threads even out by taking each other's
+//! leftovers, which then stay with them.
+//!
 //! Only the order in which chunks start depends on timing; each chunk's
 //! result is its own work alone, returned in chunk order, so results do
 //! not depend on the schedule or the thread count.
@@ -15,9 +21,40 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-/// Measured cost per chunk of one pass, from its previous run.
+/// What one pass measured of its chunks: each one's time, and which
+/// thread ran it as its how-manyth claim of the pass.
 #[derive(Clone, Debug, Default)]
-pub struct Costs(Vec<f64>);
+pub struct Costs {
+    secs: Vec<f64>,
+    placed: Vec<Placed>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Placed {
+    thread: usize,
+    claim: usize,
+}
+
+impl Costs {
+    /// Record a pass's per-job (result, seconds, placement), returning the
+    /// results in job order.
+    fn record<R>(&mut self, done: Vec<Mutex<Option<(R, f64, Placed)>>>) -> Vec<R> {
+        self.secs.clear();
+        self.placed.clear();
+        let mut out = Vec::with_capacity(done.len());
+        for m in done {
+            let (r, secs, placed) = m
+                .into_inner()
+                .ok()
+                .flatten()
+                .expect("every job ran to the end");
+            self.secs.push(secs);
+            self.placed.push(placed);
+            out.push(r);
+        }
+        out
+    }
+}
 
 /// Runs `work` on every job on the current rayon pool, largest first by
 /// `costs` (in job order when their number differs from the jobs'), and
@@ -30,18 +67,13 @@ pub fn largest_first<J: Send, R: Send>(
     use rayon::prelude::*;
     let n = jobs.len();
     let mut order: Vec<usize> = (0..n).collect();
-    if costs.0.len() == n {
-        let c = &costs.0;
+    if costs.secs.len() == n {
+        let c = &costs.secs;
         // Stable: equal costs keep job order.
         order.sort_by(|&a, &b| c[b].total_cmp(&c[a]));
     }
-    let slots: Vec<Mutex<Option<J>>> = jobs.into_iter().map(|j| Mutex::new(Some(j))).collect();
-    let done: Vec<Mutex<Option<(R, f64)>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let pass = Pass::new(jobs);
     let next = AtomicUsize::new(0);
-    let take = |k: usize| {
-        let job = slots[k].lock().ok().and_then(|mut s| s.take());
-        job.expect("each job is taken once")
-    };
     // One claiming loop per thread; a thread that starts late finds the
     // remaining jobs, or none.
     let threads = rayon::current_num_threads().min(n);
@@ -53,27 +85,106 @@ pub fn largest_first<J: Send, R: Send>(
             if k >= n {
                 break;
             }
-            let c = order[k];
-            let job = take(c);
-            let t = Instant::now();
-            let r = work(job);
-            let secs = t.elapsed().as_secs_f64();
-            if let Ok(mut slot) = done[c].lock() {
-                *slot = Some((r, secs));
+            pass.run(order[k], &work);
+        });
+    costs.record(pass.done)
+}
+
+/// Runs `work` on every job, each on the thread that ran the same job in
+/// the pass `leader` measured, that thread's latest first: a chunk swept
+/// right after its forces were summed on the same core finds its atoms
+/// still in that core's cache (on two threads, sweeping chunks wherever
+/// they fell made their summed time 30-40 % longer than on one). A
+/// thread out of its own jobs takes another's from the far end (the
+/// longest ago, so the coldest). Without a placement to follow (another
+/// number of jobs, one thread), largest first. Results come in job order.
+pub fn after<J: Send, R: Send>(
+    jobs: Vec<J>,
+    leader: &Costs,
+    costs: &mut Costs,
+    work: impl Fn(J) -> R + Sync,
+) -> Vec<R> {
+    let n = jobs.len();
+    let threads = rayon::current_num_threads();
+    if threads < 2 || leader.placed.len() != n {
+        return largest_first(jobs, costs, work);
+    }
+    let mut lists: Vec<Vec<usize>> = vec![Vec::new(); threads];
+    let mut latest_first: Vec<usize> = (0..n).collect();
+    latest_first.sort_by_key(|&c| std::cmp::Reverse(leader.placed[c].claim));
+    for c in latest_first {
+        lists[leader.placed[c].thread.min(threads - 1)].push(c);
+    }
+    // Each list's unclaimed range: its owner takes the front, others the back.
+    let ends: Vec<Mutex<(usize, usize)>> = lists.iter().map(|l| Mutex::new((0, l.len()))).collect();
+    let claim_front = |t: usize| {
+        let mut e = ends[t].lock().ok()?;
+        (e.0 < e.1).then(|| {
+            e.0 += 1;
+            lists[t][e.0 - 1]
+        })
+    };
+    let claim_back = |t: usize| {
+        let mut e = ends[t].lock().ok()?;
+        (e.0 < e.1).then(|| {
+            e.1 -= 1;
+            lists[t][e.1]
+        })
+    };
+    let pass = Pass::new(jobs);
+    // One claiming loop per thread, as in `largest_first`, each serving
+    // whichever thread runs it. Not a broadcast: that would wait for every
+    // thread, and with more threads than free cores (two runs at once) a
+    // pass would wait for a thread the system has not scheduled.
+    use rayon::prelude::*;
+    (0..threads.min(n))
+        .into_par_iter()
+        .with_max_len(1)
+        .for_each(|_| {
+            let me = rayon::current_thread_index().unwrap_or(0) % threads;
+            while let Some(c) = claim_front(me).or_else(|| {
+                (1..threads)
+                    .map(|d| (me + d) % threads)
+                    .find_map(claim_back)
+            }) {
+                pass.run(c, &work);
             }
         });
-    costs.0.clear();
-    let mut out = Vec::with_capacity(n);
-    for m in done {
-        let (r, secs) = m
-            .into_inner()
-            .ok()
-            .flatten()
-            .expect("every job ran to the end");
-        costs.0.push(secs);
-        out.push(r);
+    costs.record(pass.done)
+}
+
+/// One pass's jobs, each taken once, and their results as they come.
+struct Pass<J, R> {
+    slots: Vec<Mutex<Option<J>>>,
+    done: Vec<Mutex<Option<(R, f64, Placed)>>>,
+    claims: AtomicUsize,
+}
+
+impl<J, R> Pass<J, R> {
+    fn new(jobs: Vec<J>) -> Self {
+        let n = jobs.len();
+        Pass {
+            slots: jobs.into_iter().map(|j| Mutex::new(Some(j))).collect(),
+            done: (0..n).map(|_| Mutex::new(None)).collect(),
+            claims: AtomicUsize::new(0),
+        }
     }
-    out
+
+    /// Run job `c` on this thread, timing it and noting where it ran.
+    fn run(&self, c: usize, work: &impl Fn(J) -> R) {
+        let job = self.slots[c].lock().ok().and_then(|mut s| s.take());
+        let job = job.expect("each job is taken once");
+        let placed = Placed {
+            thread: rayon::current_thread_index().unwrap_or(0),
+            claim: self.claims.fetch_add(1, Ordering::Relaxed),
+        };
+        let t = Instant::now();
+        let r = work(job);
+        let secs = t.elapsed().as_secs_f64();
+        if let Ok(mut slot) = self.done[c].lock() {
+            *slot = Some((r, secs, placed));
+        }
+    }
 }
 
 #[cfg(test)]
@@ -99,13 +210,70 @@ mod tests {
                 });
                 let ids: Vec<u64> = out.iter().map(|r| r.0).collect();
                 assert_eq!(ids, (0..13).map(|k| k * 10 + round).collect::<Vec<_>>());
-                assert_eq!(costs.0.len(), 13);
-                assert!(costs.0.iter().all(|&c| c >= 0.0));
+                assert_eq!(costs.secs.len(), 13);
+                assert!(costs.secs.iter().all(|&c| c >= 0.0));
             }
             assert_eq!(runs.load(Ordering::Relaxed), 39);
             // A pass with a different number of jobs starts in job order.
             let out = largest_first(vec![1, 2], &mut costs, |j| j * 2);
             assert_eq!(out, vec![2, 4]);
+        });
+    }
+
+    #[test]
+    fn following_a_pass_runs_each_job_once_on_its_leaders_threads() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let (mut lead, mut follow) = (Costs::default(), Costs::default());
+            // Jobs of 2-6 ms: far longer than a worker takes to wake.
+            let spin = |j: u64| {
+                let t = Instant::now();
+                while t.elapsed().as_micros() < 2000 * (j as u128 % 3 + 1) {
+                    std::hint::spin_loop();
+                }
+                j
+            };
+            let out = largest_first((0..12u64).collect(), &mut lead, |j| (j, spin(j)));
+            assert_eq!(
+                out.iter().map(|r| r.0).collect::<Vec<_>>(),
+                (0..12).collect::<Vec<_>>()
+            );
+            for _ in 0..3 {
+                let runs = AtomicUsize::new(0);
+                let out = after((0..12u64).collect(), &lead, &mut follow, |j| {
+                    runs.fetch_add(1, Ordering::Relaxed);
+                    (j, rayon::current_thread_index().unwrap(), spin(j))
+                });
+                assert_eq!(runs.load(Ordering::Relaxed), 12);
+                assert_eq!(
+                    out.iter().map(|r| r.0).collect::<Vec<_>>(),
+                    (0..12).collect::<Vec<_>>()
+                );
+                // Both threads took part, and where each job ran is recorded.
+                assert!(out.iter().any(|r| r.1 == 0) && out.iter().any(|r| r.1 == 1));
+                for (r, p) in out.iter().zip(&follow.placed) {
+                    assert_eq!(r.1, p.thread);
+                }
+                // Each thread started on the latest job its leader ran.
+                for t in 0..2 {
+                    let latest = (0..12)
+                        .filter(|&c| lead.placed[c].thread == t)
+                        .max_by_key(|&c| lead.placed[c].claim);
+                    let first = (0..12)
+                        .filter(|&c| follow.placed[c].thread == t)
+                        .min_by_key(|&c| follow.placed[c].claim);
+                    if let (Some(l), Some(f)) = (latest, first) {
+                        assert_eq!(l, f, "thread {t}");
+                    }
+                }
+                std::mem::swap(&mut lead, &mut follow);
+            }
+            // Another number of jobs: largest first, in job order.
+            let out = after(vec![5, 6], &lead, &mut follow, |j| j + 1);
+            assert_eq!(out, vec![6, 7]);
         });
     }
 }

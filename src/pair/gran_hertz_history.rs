@@ -1075,7 +1075,8 @@ pub struct PairPass {
 /// the result depends neither on the number of threads nor on the chunks.
 /// The virial is summed only when asked for (0 otherwise); with
 /// `uniform_atoms` (every radius and mass the same) the kernels take them
-/// as constants.
+/// as constants. Chunks run where the pass `leader` measured ran them
+/// (the previous fix sweep), and `costs` records this pass.
 #[allow(clippy::too_many_arguments)]
 pub fn compute(
     p: &GranHertzHistory,
@@ -1086,7 +1087,10 @@ pub fn compute(
     update: bool,
     uniform_atoms: Option<(f64, f64)>,
     (f, torque, zeroed): (&mut [[f64; 3]], &mut [[f64; 3]], bool),
-    costs: &mut crate::engine::schedule::Costs,
+    (leader, costs): (
+        &crate::engine::schedule::Costs,
+        &mut crate::engine::schedule::Costs,
+    ),
 ) -> PairPass {
     use crate::engine::neighbor::shift_of;
     let mut shifts = [[0.0f64; 3]; 27];
@@ -1154,7 +1158,7 @@ pub fn compute(
         (&list.cand_i[..], &list.cand_j[..], &list.cand_shift[..]),
         list.two_sided_images,
     );
-    let results = crate::engine::schedule::largest_first(chunks, costs, |c| {
+    let results = crate::engine::schedule::after(chunks, leader, costs, |c| {
         chunk_forces(p, kernel, (dt, virial), atoms, lists, &shifts, c)
     });
     PairPass {
