@@ -3,62 +3,130 @@
 //! A rayon worker with nothing to do sleeps after a few microseconds, and
 //! waking it takes this VM 20-40 us (measured: after 200 us idle, the
 //! other thread's first task of a two-thread `par_iter` started 35 us
-//! late; after 20 us, 18 us late). A step has several parallel kernels
-//! with serial work between them, each lasting a fraction of a
-//! millisecond, so the wake-ups added a tenth to two-thread steps. LAMMPS
-//! on MPI ranks never sleeps either: its ranks poll.
+//! late; after 20 us, 18 us late). A step has two parallel passes with
+//! serial work between them, each lasting a fraction of a millisecond, so
+//! the wake-ups added up to a tenth to two-thread steps. LAMMPS on MPI
+//! ranks never sleeps either: its ranks poll.
 //!
-//! So while a run lasts, one worker runs the run and every other worker
-//! polls the pool for work (`rayon::yield_now`), stealing each kernel's
-//! tasks as soon as they are posted. Which thread runs which task is still
-//! rayon's affair, so results do not change.
+//! So while a run lasts, the workers other than the run's own poll the
+//! pool for work (`rayon::yield_now`), stealing each pass's tasks as soon
+//! as they are posted. Which thread runs which task is still rayon's
+//! affair, so results do not change.
+//!
+//! Polling only pays on cores nothing else wants. An idle poller offers
+//! its core to any waiting thread (`sched_yield`, which returns at once
+//! when none is); when that takes long and more threads are runnable
+//! than the pool has, something else needs the core (another run, a
+//! background job), and the poller steps aside, leaving the worker to
+//! rayon's sleep. The run re-arms pollers at most once a
+//! second, so they come back when the core is free again.
 
 use rayon::{ThreadPool, Yield};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
-/// Run `op` on one worker of `pool` while the others poll for its tasks;
-/// returns what `op` returns. The pollers stop when `op` ends, however it
-/// ends (an unwinding panic included).
-pub fn run_with_pollers<R: Send>(pool: &ThreadPool, op: impl FnOnce() -> R + Send) -> R {
-    if pool.current_num_threads() <= 1 {
-        return pool.install(op);
-    }
-    let op = Mutex::new(Some(op));
-    let done = AtomicBool::new(false);
-    let mut results = pool.broadcast(|ctx| {
-        if ctx.index() != 0 {
-            poll_until(&done);
-            return None;
-        }
-        let _stop = StopOnDrop(&done);
-        let op = op.lock().ok()?.take()?;
-        Some(op())
-    });
-    // Worker 0 returned Some; the pollers None.
-    results.swap_remove(0).expect("worker 0 runs the op")
+/// A `sched_yield` this long means another thread had the core.
+const CONTENDED: Duration = Duration::from_micros(500);
+
+/// How often a run puts back pollers that stepped aside.
+const REARM_EVERY: Duration = Duration::from_secs(1);
+
+/// The pollers of one run: handed to the run, which calls
+/// [`Pollers::keep`] between steps.
+pub struct Pollers {
+    shared: Arc<Shared>,
+    /// The worker that runs the run (it never polls).
+    home: usize,
+    threads: usize,
+    armed_at: Option<Instant>,
 }
 
-/// Sets the flag when dropped, so pollers stop even if the op panics.
-struct StopOnDrop<'a>(&'a AtomicBool);
+struct Shared {
+    done: AtomicBool,
+    polling: AtomicUsize,
+    threads: usize,
+}
 
-impl Drop for StopOnDrop<'_> {
+impl Pollers {
+    /// Start pollers on every other worker once all have stepped aside,
+    /// at most once per [`REARM_EVERY`].
+    pub fn keep(&mut self) {
+        let want = self.threads - 1;
+        if want == 0 || self.shared.polling.load(Ordering::Acquire) != 0 {
+            return;
+        }
+        if self.armed_at.is_some_and(|t| t.elapsed() < REARM_EVERY) {
+            return;
+        }
+        self.armed_at = Some(Instant::now());
+        let (shared, home) = (Arc::clone(&self.shared), self.home);
+        shared.polling.store(want, Ordering::Release);
+        rayon::spawn_broadcast(move |ctx| {
+            if ctx.index() != home {
+                poll(&shared);
+            }
+        });
+    }
+}
+
+impl Drop for Pollers {
     fn drop(&mut self) {
-        self.0.store(true, Ordering::Release);
+        self.shared.done.store(true, Ordering::Release);
     }
 }
 
-/// Poll for tasks until `done`. Idle, the poller offers its core to any
-/// other thread that is waiting for one (`sched_yield`, which returns at
-/// once when none is): with more threads than free cores (two runs at
-/// once on two cores), pure spinning took time from the threads doing the
-/// work (two 2-thread runs at once: 1.24 s when sleeping, 2.33 s spinning).
-fn poll_until(done: &AtomicBool) {
-    while !done.load(Ordering::Acquire) {
-        if rayon::yield_now() != Some(Yield::Executed) {
-            std::thread::yield_now();
+/// Poll for tasks until the run is done or another thread wants the core.
+fn poll(shared: &Shared) {
+    while !shared.done.load(Ordering::Acquire) {
+        if rayon::yield_now() == Some(Yield::Executed) {
+            continue;
+        }
+        let t = Instant::now();
+        std::thread::yield_now();
+        // (A long yield alone may be this VM's host pausing the core.)
+        if t.elapsed() >= CONTENDED && others_want_cores(shared.threads) {
+            break;
         }
     }
+    shared.polling.fetch_sub(1, Ordering::AcqRel);
+}
+
+/// Whether more threads are runnable than the pool has: the kernel's
+/// count of runnable threads (the fourth field of /proc/loadavg, "2/150").
+/// Where it cannot be read, assume so.
+fn others_want_cores(threads: usize) -> bool {
+    let runnable = std::fs::read_to_string("/proc/loadavg").ok().and_then(|s| {
+        let field = s.split_whitespace().nth(3)?;
+        field.split('/').next()?.parse::<usize>().ok()
+    });
+    runnable.is_none_or(|r| r > threads)
+}
+
+/// Run `op` on a worker of `pool`, with pollers on the others (`op`
+/// keeps them with [`Pollers::keep`]); returns what `op` returns. The
+/// pollers stop when `op` ends, however it ends (a panic included).
+pub fn run_with_pollers<R: Send>(
+    pool: &ThreadPool,
+    op: impl FnOnce(&mut Pollers) -> R + Send,
+) -> R {
+    let threads = pool.current_num_threads();
+    let op = Mutex::new(Some(op));
+    pool.install(|| {
+        let mut pollers = Pollers {
+            shared: Arc::new(Shared {
+                done: AtomicBool::new(false),
+                polling: AtomicUsize::new(0),
+                threads,
+            }),
+            home: rayon::current_thread_index().unwrap_or(0),
+            threads,
+            armed_at: None,
+        };
+        pollers.keep();
+        let op = op.lock().ok().and_then(|mut o| o.take());
+        op.expect("the op runs once")(&mut pollers)
+    })
 }
 
 #[cfg(test)]
@@ -66,13 +134,18 @@ mod tests {
     use super::*;
     use rayon::prelude::*;
 
-    #[test]
-    fn op_result_and_parallel_work_come_back() {
-        let pool = rayon::ThreadPoolBuilder::new()
+    fn two_threads() -> ThreadPool {
+        rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
-            .unwrap();
-        let (sum, threads) = run_with_pollers(&pool, || {
+            .unwrap()
+    }
+
+    #[test]
+    fn op_result_and_parallel_work_come_back() {
+        let pool = two_threads();
+        let (sum, threads) = run_with_pollers(&pool, |p| {
+            p.keep();
             let sum: u64 = (0..100_000u64).into_par_iter().map(|x| x * x).sum();
             (sum, rayon::current_num_threads())
         });
@@ -81,16 +154,30 @@ mod tests {
     }
 
     #[test]
+    fn pollers_stop_with_the_run() {
+        let pool = two_threads();
+        let shared = run_with_pollers(&pool, |p| {
+            assert_eq!(p.shared.polling.load(Ordering::Acquire), 1);
+            let n: u64 = (0..1000u64).into_par_iter().sum();
+            assert_eq!(n, 499_500);
+            Arc::clone(&p.shared)
+        });
+        let t = Instant::now();
+        while shared.polling.load(Ordering::Acquire) != 0 && t.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert!(shared.done.load(Ordering::Acquire));
+        assert_eq!(shared.polling.load(Ordering::Acquire), 0);
+    }
+
+    #[test]
     fn pollers_stop_when_the_op_panics() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let pool = two_threads();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            run_with_pollers(&pool, || panic!("inside the run"))
+            run_with_pollers(&pool, |_| panic!("inside the run"))
         }));
         assert!(r.is_err());
         // The pool is still usable: its poller stopped.
-        assert_eq!(run_with_pollers(&pool, || 7), 7);
+        assert_eq!(run_with_pollers(&pool, |_| 7), 7);
     }
 }

@@ -682,13 +682,14 @@ impl System {
         }
         let pool = builder.build().map_err(|e| e.to_string())?;
         // The other workers poll for the kernels' tasks (see engine::pool).
-        super::pool::run_with_pollers(&pool, || {
+        super::pool::run_with_pollers(&pool, |pollers| {
             self.setup()?;
             for w in self.setup_warnings() {
                 obs.warning(&w);
             }
             obs.setup(self)?;
             for _ in 0..nsteps {
+                pollers.keep();
                 // Fuse the next first half-step unless this step is output
                 // (or the run's last): output must see the completed step.
                 let fuse = self.step + 1 != obs.next_step() && self.step + 1 < self.laststep;

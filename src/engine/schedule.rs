@@ -90,13 +90,18 @@ pub fn largest_first<J: Send, R: Send>(
     costs.record(pass.done)
 }
 
+/// Chunks that are still in a core's cache from the pass before, latest
+/// first: a core's L2 of 2 MB holds about three chunks' atoms (2048 atoms
+/// of some 250 bytes each) besides the pass's other data.
+const WARM_CHUNKS: usize = 3;
+
 /// Runs `work` on every job, each on the thread that ran the same job in
 /// the pass `leader` measured, that thread's latest first: a chunk swept
 /// right after its forces were summed on the same core finds its atoms
 /// still in that core's cache (on two threads, sweeping chunks wherever
 /// they fell made their summed time 30-40 % longer than on one). A
-/// thread out of its own jobs takes another's from the far end (the
-/// longest ago, so the coldest). Without a placement to follow (another
+/// thread out of its own jobs takes another's from the far end (cold,
+/// and the smallest: see [`WARM_CHUNKS`]). Without a placement to follow (another
 /// number of jobs, one thread), largest first. Results come in job order.
 pub fn after<J: Send, R: Send>(
     jobs: Vec<J>,
@@ -114,6 +119,16 @@ pub fn after<J: Send, R: Send>(
     latest_first.sort_by_key(|&c| std::cmp::Reverse(leader.placed[c].claim));
     for c in latest_first {
         lists[leader.placed[c].thread.min(threads - 1)].push(c);
+    }
+    // Past the few chunks a core's cache can still hold, largest first by
+    // this pass's own last times: the threads end on small chunks, and
+    // the ones taken from another thread's far end are its smallest.
+    if costs.secs.len() == n {
+        let c = &costs.secs;
+        for l in &mut lists {
+            let warm = WARM_CHUNKS.min(l.len());
+            l[warm..].sort_by(|&a, &b| c[b].total_cmp(&c[a]));
+        }
     }
     // Each list's unclaimed range: its owner takes the front, others the back.
     let ends: Vec<Mutex<(usize, usize)>> = lists.iter().map(|l| Mutex::new((0, l.len()))).collect();
