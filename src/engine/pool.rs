@@ -29,6 +29,15 @@ use std::time::{Duration, Instant};
 /// A `sched_yield` this long means another thread had the core.
 const CONTENDED: Duration = Duration::from_micros(500);
 
+/// Contended yields within [`STRIKE_WINDOW`] that make a poller step
+/// aside. One is not enough: this VM's own threads (page writeback,
+/// memory monitoring) take a core for a millisecond or so a few times a
+/// second, and stepping aside at the first one left the run without
+/// pollers about half the time (2 step-asides in a 2.5 s run; 0-1 with
+/// three strikes, and the same times beside a busy loop or a second run).
+const STRIKES: usize = 3;
+const STRIKE_WINDOW: Duration = Duration::from_millis(50);
+
 /// How often a run puts back pollers that stepped aside.
 const REARM_EVERY: Duration = Duration::from_secs(1);
 
@@ -78,6 +87,8 @@ impl Drop for Pollers {
 
 /// Poll for tasks until the run is done or another thread wants the core.
 fn poll(shared: &Shared) {
+    // Contended yields: how many in a row, and since when.
+    let (mut strikes, mut since) = (0, Instant::now());
     while !shared.done.load(Ordering::Acquire) {
         if rayon::yield_now() == Some(Yield::Executed) {
             continue;
@@ -86,7 +97,13 @@ fn poll(shared: &Shared) {
         std::thread::yield_now();
         // (A long yield alone may be this VM's host pausing the core.)
         if t.elapsed() >= CONTENDED && others_want_cores(shared.threads) {
-            break;
+            if strikes == 0 || since.elapsed() > STRIKE_WINDOW {
+                (strikes, since) = (0, Instant::now());
+            }
+            strikes += 1;
+            if strikes >= STRIKES {
+                break;
+            }
         }
     }
     shared.polling.fetch_sub(1, Ordering::AcqRel);
