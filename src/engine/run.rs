@@ -673,11 +673,14 @@ impl System {
         self.first_thermo = false;
         // The loop runs on a worker of the thread pool, so each parallel
         // kernel starts at once instead of waking the pool from outside.
-        // Atoms that fit one chunk run on one thread: split in two, the
-        // 2000-atom small silo ran 30 % slower on two threads than whole on
-        // one (the thread count never changes results).
+        // Only atoms too few for two chunks run on one thread. (With workers
+        // that sleep between passes, the 2000-atom small silo ran 30 %
+        // slower split in two on two threads than whole on one; with the
+        // pollers and chunks kept on their cores it runs 27 % faster:
+        // 5.5-5.9 s against 7.5-7.6 s. The thread count never changes
+        // results.)
         let mut builder = rayon::ThreadPoolBuilder::new();
-        if self.atoms.len() <= super::MAX_CHUNK {
+        if self.atoms.len() <= super::MIN_CHUNK {
             builder = builder.num_threads(1);
         }
         let pool = builder.build().map_err(|e| e.to_string())?;
