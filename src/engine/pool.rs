@@ -10,16 +10,15 @@
 //!
 //! So while a run lasts, the workers other than the run's own poll the
 //! pool for work (`rayon::yield_now`), stealing each pass's tasks as soon
-//! as they are posted. Which thread runs which task is still rayon's
-//! affair, so results do not change.
+//! as they are posted. Which thread runs which task never changes results.
 //!
 //! Polling only pays on cores nothing else wants. An idle poller offers
 //! its core to any waiting thread (`sched_yield`, which returns at once
 //! when none is); when that takes long and more threads are runnable
 //! than the pool has, something else needs the core (another run, a
 //! background job), and the poller steps aside, leaving the worker to
-//! rayon's sleep. The run re-arms pollers at most once a
-//! second, so they come back when the core is free again.
+//! rayon's sleep. The run re-arms pollers at most once a second, so they
+//! come back when the core is free again.
 
 use rayon::{ThreadPool, Yield};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -47,7 +46,6 @@ pub struct Pollers {
     shared: Arc<Shared>,
     /// The worker that runs the run (it never polls).
     home: usize,
-    threads: usize,
     armed_at: Option<Instant>,
 }
 
@@ -61,7 +59,7 @@ impl Pollers {
     /// Start pollers on every other worker once all have stepped aside,
     /// at most once per [`REARM_EVERY`].
     pub fn keep(&mut self) {
-        let want = self.threads - 1;
+        let want = self.shared.threads - 1;
         if want == 0 || self.shared.polling.load(Ordering::Acquire) != 0 {
             return;
         }
@@ -137,7 +135,6 @@ pub fn run_with_pollers<R: Send>(
                 threads,
             }),
             home: rayon::current_thread_index().unwrap_or(0),
-            threads,
             armed_at: None,
         };
         pollers.keep();
