@@ -22,7 +22,7 @@
 
 use rayon::{ThreadPool, Yield};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// A `sched_yield` this long means another thread had the core.
@@ -126,8 +126,7 @@ pub fn run_with_pollers<R: Send>(
     op: impl FnOnce(&mut Pollers) -> R + Send,
 ) -> R {
     let threads = pool.current_num_threads();
-    let op = Mutex::new(Some(op));
-    pool.install(|| {
+    pool.install(move || {
         let mut pollers = Pollers {
             shared: Arc::new(Shared {
                 done: AtomicBool::new(false),
@@ -138,8 +137,7 @@ pub fn run_with_pollers<R: Send>(
             armed_at: None,
         };
         pollers.keep();
-        let op = op.lock().ok().and_then(|mut o| o.take());
-        op.expect("the op runs once")(&mut pollers)
+        op(&mut pollers)
     })
 }
 

@@ -64,7 +64,6 @@ pub fn largest_first<J: Send, R: Send>(
     costs: &mut Costs,
     work: impl Fn(J) -> R + Sync,
 ) -> Vec<R> {
-    use rayon::prelude::*;
     let n = jobs.len();
     let mut order: Vec<usize> = (0..n).collect();
     if costs.secs.len() == n {
@@ -74,19 +73,13 @@ pub fn largest_first<J: Send, R: Send>(
     }
     let pass = Pass::new(jobs);
     let next = AtomicUsize::new(0);
-    // One claiming loop per thread; a thread that starts late finds the
-    // remaining jobs, or none.
-    let threads = rayon::current_num_threads().min(n);
-    (0..threads)
-        .into_par_iter()
-        .with_max_len(1)
-        .for_each(|_| loop {
-            let k = next.fetch_add(1, Ordering::Relaxed);
-            if k >= n {
-                break;
-            }
-            pass.run(order[k], &work);
-        });
+    claiming_loops(n, || loop {
+        let k = next.fetch_add(1, Ordering::Relaxed);
+        if k >= n {
+            break;
+        }
+        pass.run(order[k], &work);
+    });
     costs.record(pass.done)
 }
 
@@ -147,25 +140,31 @@ pub fn after<J: Send, R: Send>(
         })
     };
     let pass = Pass::new(jobs);
-    // One claiming loop per thread, as in `largest_first`, each serving
-    // whichever thread runs it. Not a broadcast: that would wait for every
-    // thread, and with more threads than free cores (two runs at once) a
-    // pass would wait for a thread the system has not scheduled.
+    // Each loop serves whichever thread runs it.
+    claiming_loops(n, || {
+        let me = rayon::current_thread_index().unwrap_or(0) % threads;
+        while let Some(c) = claim_front(me).or_else(|| {
+            (1..threads)
+                .map(|d| (me + d) % threads)
+                .find_map(claim_back)
+        }) {
+            pass.run(c, &work);
+        }
+    });
+    costs.record(pass.done)
+}
+
+/// Run `claim_jobs` once per thread of the pool (at most once per job), as
+/// rayon tasks: a thread that starts late finds the remaining jobs, or
+/// none. Not a broadcast, which would wait for every thread: with more
+/// threads than free cores (two runs at once) a pass would wait for a
+/// thread the system has not scheduled.
+fn claiming_loops(jobs: usize, claim_jobs: impl Fn() + Sync) {
     use rayon::prelude::*;
-    (0..threads.min(n))
+    (0..rayon::current_num_threads().min(jobs))
         .into_par_iter()
         .with_max_len(1)
-        .for_each(|_| {
-            let me = rayon::current_thread_index().unwrap_or(0) % threads;
-            while let Some(c) = claim_front(me).or_else(|| {
-                (1..threads)
-                    .map(|d| (me + d) % threads)
-                    .find_map(claim_back)
-            }) {
-                pass.run(c, &work);
-            }
-        });
-    costs.record(pass.done)
+        .for_each(|_| claim_jobs());
 }
 
 /// One pass's jobs, each taken once, and their results as they come.
