@@ -738,8 +738,9 @@ impl Interpreter {
                 let p = [numeric(a[2])?, numeric(a[3])?, numeric(a[4])?];
                 let mut c = 0;
                 if (0..3).all(|d| p[d] >= domain.lo[d] && p[d] < domain.hi[d]) {
-                    let id = self.sys.atoms.id.iter().copied().max().unwrap_or(0) + 1;
+                    let id = self.id_map.max_id(&self.sys.atoms) + 1;
                     self.sys.atoms.push_default(id, typ as i32, p);
+                    self.id_map.appended(&self.sys.atoms);
                     c = 1;
                 }
                 (c, &a[5..])
@@ -789,11 +790,8 @@ impl Interpreter {
                     .collect()
             }
             "atom" => {
-                let (lo, hi) =
-                    type_range(a[1], atoms.id.iter().copied().max().unwrap_or(0) as usize)?;
-                (0..atoms.len())
-                    .filter(|&i| (lo..=hi).contains(&(atoms.id[i] as usize)))
-                    .collect()
+                let (lo, hi) = type_range(a[1], self.id_map.max_id(atoms) as usize)?;
+                self.id_map.select(atoms, lo as i64, hi as i64)
             }
             "group" => {
                 if a[1] != "all" {
@@ -1471,6 +1469,7 @@ impl Interpreter {
         self.thermo = Thermo::default();
         self.atom_style_set = false;
         self.pending_boundary = None;
+        self.id_map = Default::default();
         Ok(())
     }
 

@@ -42,6 +42,8 @@ pub struct Interpreter {
     pub runs: usize,
     /// `boundary` given before the box exists.
     pub pending_boundary: Option<[[crate::engine::domain::Boundary; 2]; 3]>,
+    /// Atom ids to indices, for commands naming one atom at a time.
+    pub id_map: crate::engine::atoms::IdMap,
 }
 
 /// Error text that stops the script, before location is attached.
@@ -65,6 +67,7 @@ impl Interpreter {
             wall_start: std::time::Instant::now(),
             runs: 0,
             pending_boundary: None,
+            id_map: Default::default(),
         }
     }
 
