@@ -87,12 +87,49 @@ pub struct PairList {
     pub chunk: usize,
     pub sub_x: Vec<[f64; 3]>,
     pub delta: f64,
+    /// The candidate arrays the last filter replaced, reused by the next
+    /// (candidates are refiltered every few steps: fresh zeroed arrays
+    /// each time were a sixth of a filter).
+    spare: Spare,
     /// `newton off`: pairs across a periodic boundary are listed from both
     /// sides, each acting on its i only.
     pub two_sided_images: bool,
 }
 
+/// Candidate arrays kept for reuse (contents meaningless).
+#[derive(Clone, Debug, Default)]
+struct Spare {
+    keep: Vec<bool>,
+    sub: Vec<u32>,
+    shear: Vec<[f64; 3]>,
+    touch: Vec<bool>,
+    starts: Vec<u32>,
+}
+
+/// `v` with `len` elements whatever they hold: for arrays that are then
+/// written whole (growing zeroes only the new part).
+fn sized<T: Copy + Default>(mut v: Vec<T>, len: usize) -> Vec<T> {
+    v.resize(len, T::default());
+    v.truncate(len);
+    v
+}
+
 impl PairList {
+    /// Take over the candidate arrays of the list this one replaces, as
+    /// spare room for its own candidates (their contents are not used).
+    pub fn reuse_buffers_of(&mut self, old: PairList) {
+        self.spare = Spare {
+            keep: old.spare.keep,
+            sub: old.sub,
+            shear: old.cand_shear,
+            touch: old.cand_touch,
+            starts: old.sub_i_start,
+        };
+        self.cand_i = old.cand_i;
+        self.cand_j = old.cand_j;
+        self.cand_shift = old.cand_shift;
+    }
+
     /// Atoms per chunk of the pair pass the halos are laid out for.
     pub fn atoms_per_chunk(&self) -> usize {
         if self.chunk == 0 {
@@ -150,7 +187,8 @@ impl PairList {
             std::mem::take(&mut self.cand_touch),
         );
         let held = old_start.len() == n + 1;
-        let mut keep = vec![false; np];
+        let mut spare = std::mem::take(&mut self.spare);
+        let mut keep = sized(std::mem::take(&mut spare.keep), np);
         let atoms_of = |c: usize| c * chunk..((c + 1) * chunk).min(n);
         let pairs_per: Vec<usize> = (0..nchunks)
             .map(|c| {
@@ -203,14 +241,17 @@ impl PairList {
             })
             .collect();
         // Then the candidates, each chunk writing its own share in place.
+        // (Every element of these is written below.)
         let total: usize = counts.iter().sum();
-        self.sub = vec![0; total];
-        self.cand_i = vec![0; total];
-        self.cand_j = vec![0; total];
-        self.cand_shift = vec![0; total];
-        self.cand_shear = vec![[0.0; 3]; total];
-        self.cand_touch = vec![false; total];
-        self.sub_i_start = vec![0; n + 1];
+        self.sub = sized(std::mem::take(&mut spare.sub), total);
+        self.cand_i = sized(std::mem::take(&mut self.cand_i), total);
+        self.cand_j = sized(std::mem::take(&mut self.cand_j), total);
+        self.cand_shift = sized(std::mem::take(&mut self.cand_shift), total);
+        self.cand_shear = sized(std::mem::take(&mut spare.shear), total);
+        self.cand_touch = sized(std::mem::take(&mut spare.touch), total);
+        self.sub_i_start = sized(std::mem::take(&mut spare.starts), n + 1);
+        self.sub_i_start[0] = 0;
+        let halo_parts: Vec<Vec<(u32, u32)>>;
         {
             let atoms_per: Vec<usize> = (0..nchunks).map(|c| atoms_of(c).len()).collect();
             let mut offsets = Vec::with_capacity(nchunks);
@@ -244,7 +285,8 @@ impl PairList {
             // of reach does not touch: the force loop would clear it).
             // Right after a build, the list's own seeds.
             let (shear, touch) = (&self.shear, &self.touch);
-            outs.into_par_iter().with_max_len(1).for_each(
+            let two_sided = self.two_sided_images;
+            halo_parts = outs.into_par_iter().with_max_len(1).map(
                 |(a0, a1, off, (sub, ci, cj, cs, csh, ct, starts))| {
                     let count = sub.len();
                     let (p0, p1) = (is[a0] as usize, is[a1] as usize);
@@ -290,17 +332,30 @@ impl PairList {
                         }
                         starts[i - a0] = (off + m) as u32;
                     }
+                    // This chunk's candidates whose j lies in another
+                    // chunk: (that chunk, candidate), in candidate order.
+                    // (A one-sided pair has no share for j.)
+                    let own = a0 / chunk;
+                    let mut halo = Vec::new();
+                    for m in 0..count {
+                        let cj = cj[m] as usize / chunk;
+                        if cj != own && !acts_on_i_only(two_sided, cs[m]) {
+                            halo.push((cj as u32, (off + m) as u32));
+                        }
+                    }
+                    halo
                 },
-            );
+            ).collect();
         }
-        // Halo of each chunk: candidates from earlier chunks with j in it,
-        // in candidate order. (A one-sided pair has no share for j.)
+        spare.keep = keep;
+        (spare.sub, spare.shear, spare.touch) = old;
+        spare.starts = old_start;
+        self.spare = spare;
+        // Halo of each chunk: candidates from other chunks with j in it,
+        // in candidate order (the parts come in chunk order).
         let mut per: Vec<Vec<u32>> = vec![Vec::new(); nchunks];
-        for (c, (&i, &j)) in self.cand_i.iter().zip(&self.cand_j).enumerate() {
-            let (ci, cj) = (i as usize / chunk, j as usize / chunk);
-            if cj != ci && !acts_on_i_only(self.two_sided_images, self.cand_shift[c]) {
-                per[cj].push(c as u32);
-            }
+        for (cj, c) in halo_parts.into_iter().flatten() {
+            per[cj as usize].push(c);
         }
         self.halo_start.clear();
         self.halo_start.push(0);

@@ -198,7 +198,7 @@ impl System {
         ));
         if self.pair.is_some() {
             let tb = Instant::now();
-            self.pairlist = neighbor::build(
+            let list = neighbor::build(
                 &self.atoms,
                 &domain,
                 self.neighbor.skin,
@@ -206,6 +206,8 @@ impl System {
                 &history,
                 self.newton_pair,
             );
+            let old = std::mem::replace(&mut self.pairlist, list);
+            self.pairlist.reuse_buffers_of(old);
             self.stats.add("rebuild: pair list", tb);
             self.pairlist.chunk = self.chunk;
             self.pairlist.filter_candidates(
