@@ -117,7 +117,7 @@ fn sized<T: Copy + Default>(mut v: Vec<T>, len: usize) -> Vec<T> {
 impl PairList {
     /// Take over the candidate arrays of the list this one replaces, as
     /// spare room for its own candidates (their contents are not used).
-    pub fn reuse_buffers_of(&mut self, old: PairList) {
+    fn reuse_buffers_of(&mut self, old: PairList) {
         self.spare = Spare {
             keep: old.spare.keep,
             sub: old.sub,
@@ -807,6 +807,20 @@ pub fn build(
     history: &PriorHistory,
     newton: bool,
 ) -> PairList {
+    build_into(atoms, domain, (skin, cutneighmax), history, newton, PairList::default())
+}
+
+/// [`build`], in the arrays of the list it replaces (`recycled`: its
+/// contents are not read; a rebuild every few dozen steps otherwise
+/// zeroes fresh megabytes each time).
+pub fn build_into(
+    atoms: &Atoms,
+    domain: &Domain,
+    (skin, cutneighmax): (f64, f64),
+    history: &PriorHistory,
+    newton: bool,
+    mut recycled: PairList,
+) -> PairList {
     let n = atoms.len();
     let x = &atoms.x;
     let rad = &atoms.radius;
@@ -996,16 +1010,19 @@ pub fn build(
         offsets[c + 1] = offsets[c] + ch.0.len();
     }
     let total = offsets[chunks.len()];
+    // (Every element is written below, `i_start[0]` here.)
     let mut list = PairList {
-        i: vec![0; total],
-        j: vec![0; total],
-        shift: vec![0; total],
-        shear: vec![[0.0; 3]; total],
-        touch: vec![false; total],
-        i_start: vec![0; n + 1],
+        i: sized(std::mem::take(&mut recycled.i), total),
+        j: sized(std::mem::take(&mut recycled.j), total),
+        shift: sized(std::mem::take(&mut recycled.shift), total),
+        shear: sized(std::mem::take(&mut recycled.shear), total),
+        touch: sized(std::mem::take(&mut recycled.touch), total),
+        i_start: sized(std::mem::take(&mut recycled.i_start), n + 1),
         two_sided_images: !newton,
         ..Default::default()
     };
+    list.i_start[0] = 0;
+    list.reuse_buffers_of(recycled);
     let lens: Vec<usize> = chunks.iter().map(|ch| ch.0.len()).collect();
     let atoms_in: Vec<usize> = chunks.iter().map(|ch| ch.1.len()).collect();
     let shares: Vec<_> = pieces(&mut list.i, &lens)

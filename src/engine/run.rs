@@ -198,16 +198,15 @@ impl System {
         ));
         if self.pair.is_some() {
             let tb = Instant::now();
-            let list = neighbor::build(
+            let old = std::mem::take(&mut self.pairlist);
+            self.pairlist = neighbor::build_into(
                 &self.atoms,
                 &domain,
-                self.neighbor.skin,
-                self.cutneighmax,
+                (self.neighbor.skin, self.cutneighmax),
                 &history,
                 self.newton_pair,
+                old,
             );
-            let old = std::mem::replace(&mut self.pairlist, list);
-            self.pairlist.reuse_buffers_of(old);
             self.stats.add("rebuild: pair list", tb);
             self.pairlist.chunk = self.chunk;
             self.pairlist.filter_candidates(
