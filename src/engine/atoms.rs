@@ -224,9 +224,18 @@ mod tests {
         let mut m = IdMap::default();
         assert_eq!(m.max_id(&a), 1_000_000);
         let scan = |lo: i64, hi: i64| -> Vec<usize> {
-            (0..a.len()).filter(|&k| (lo..=hi).contains(&a.id[k])).collect()
+            (0..a.len())
+                .filter(|&k| (lo..=hi).contains(&a.id[k]))
+                .collect()
         };
-        for (lo, hi) in [(3, 3), (7, 9), (4, 6), (1_000_000, 1_000_000), (1, 2_000_000), (8, 8)] {
+        for (lo, hi) in [
+            (3, 3),
+            (7, 9),
+            (4, 6),
+            (1_000_000, 1_000_000),
+            (1, 2_000_000),
+            (8, 8),
+        ] {
             assert_eq!(m.select(&a, lo, hi), scan(lo, hi), "ids {lo}..={hi}");
         }
     }

@@ -286,8 +286,10 @@ impl PairList {
             // Right after a build, the list's own seeds.
             let (shear, touch) = (&self.shear, &self.touch);
             let two_sided = self.two_sided_images;
-            halo_parts = outs.into_par_iter().with_max_len(1).map(
-                |(a0, a1, off, (sub, ci, cj, cs, csh, ct, starts))| {
+            halo_parts = outs
+                .into_par_iter()
+                .with_max_len(1)
+                .map(|(a0, a1, off, (sub, ci, cj, cs, csh, ct, starts))| {
                     let count = sub.len();
                     let (p0, p1) = (is[a0] as usize, is[a1] as usize);
                     // The kept pairs, branch-free: every pair is written
@@ -344,8 +346,8 @@ impl PairList {
                         }
                     }
                     halo
-                },
-            ).collect();
+                })
+                .collect();
         }
         spare.keep = keep;
         (spare.sub, spare.shear, spare.touch) = old;
@@ -807,7 +809,14 @@ pub fn build(
     history: &PriorHistory,
     newton: bool,
 ) -> PairList {
-    build_into(atoms, domain, (skin, cutneighmax), history, newton, PairList::default())
+    build_into(
+        atoms,
+        domain,
+        (skin, cutneighmax),
+        history,
+        newton,
+        PairList::default(),
+    )
 }
 
 /// [`build`], in the arrays of the list it replaces (`recycled`: its
