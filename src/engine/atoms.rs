@@ -104,13 +104,14 @@ impl IdMap {
         }
     }
 
-    /// Ids kept in the map: dense ones (sparse ids are left to a scan).
-    fn reach(&self) -> i64 {
-        4 * self.len as i64 + 1024
+    /// Ids kept in the map for `len` atoms: the dense ones (sparse ids are
+    /// left to a scan).
+    fn reach(len: usize) -> i64 {
+        4 * len as i64 + 1024
     }
 
     fn put(&mut self, id: i64, k: usize) {
-        if (0..self.reach()).contains(&id) {
+        if (0..Self::reach(self.len)).contains(&id) {
             let id = id as usize;
             if id >= self.index.len() {
                 self.index.resize(id + 1, Self::NONE);
@@ -142,12 +143,13 @@ impl IdMap {
     /// Storage indices of the atoms with ids in `lo..=hi`, in storage order.
     pub fn select(&mut self, atoms: &Atoms, lo: i64, hi: i64) -> Vec<usize> {
         let wide = hi < lo || lo < 0 || (hi - lo) as usize >= atoms.len();
-        if wide || hi >= 4 * atoms.len() as i64 + 1024 {
+        if wide || hi >= Self::reach(atoms.len()) {
             return (0..atoms.len())
                 .filter(|&k| (lo..=hi).contains(&atoms.id[k]))
                 .collect();
         }
-        if !self.in_step(atoms) {
+        let fresh = !self.in_step(atoms);
+        if fresh {
             self.rebuild(atoms);
         }
         let look = |m: &IdMap| -> Option<Vec<usize>> {
@@ -164,9 +166,12 @@ impl IdMap {
         let mut found = match look(self) {
             Some(found) => found,
             None => {
-                // Out of date, or some id is absent: rebuilt, the map is
-                // complete (every id below its reach is in it).
-                self.rebuild(atoms);
+                // Out of date, or some id is absent: rebuilt (unless it
+                // just was), the map is complete (every id below its
+                // reach is in it).
+                if !fresh {
+                    self.rebuild(atoms);
+                }
                 (lo..=hi)
                     .filter_map(|id| {
                         let k = *self.index.get(id as usize)?;
