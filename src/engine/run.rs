@@ -199,7 +199,7 @@ impl System {
         if self.pair.is_some() {
             let tb = Instant::now();
             let old = std::mem::take(&mut self.pairlist);
-            self.pairlist = neighbor::build_into(
+            self.pairlist = neighbor::build(
                 &self.atoms,
                 &domain,
                 (self.neighbor.skin, self.cutneighmax),
