@@ -1053,6 +1053,18 @@ mod tests {
     use super::*;
     use crate::engine::domain::Boundary;
 
+    /// A list built from scratch (no list to recycle), skin 0.5, cutoff 1.5.
+    fn fresh(a: &Atoms, history: &PriorHistory, newton: bool) -> PairList {
+        build(
+            a,
+            &domain(),
+            (0.5, 1.5),
+            history,
+            newton,
+            PairList::default(),
+        )
+    }
+
     fn domain() -> Domain {
         Domain {
             lo: [0.0, 0.0, 0.0],
@@ -1072,14 +1084,7 @@ mod tests {
         a.push_default(2, 1, [9.7, 5.0, 5.0]); // image of 1 at distance 0.5
         a.push_default(3, 1, [1.1, 5.0, 5.0]); // 0.9 from atom 1
         a.push_default(4, 1, [5.0, 5.0, 5.0]); // alone
-        let l = build(
-            &a,
-            &domain(),
-            (0.5, 1.5),
-            &PriorHistory::default(),
-            false,
-            PairList::default(),
-        );
+        let l = fresh(&a, &PriorHistory::default(), false);
         let mut got: Vec<(u32, u32, [i32; 3])> = (0..l.len())
             .map(|p| (l.i[p], l.j[p], shift_of(l.shift[p])))
             .collect();
@@ -1108,7 +1113,7 @@ mod tests {
         // Recorded by id 2 as i (when id 2 was atom 0 and id 5 atom 1): the
         // pair is now (i = id 5, j = id 2), so its history is id 2's, negated.
         let hist = PriorHistory::from_records(vec![2, 5], &[(0, 1, [0.0, 1e-3, 0.0])]);
-        let mut l = build(&a, &domain(), (0.5, 1.5), &hist, false, PairList::default());
+        let mut l = fresh(&a, &hist, false);
         assert_eq!(l.shear[0], [0.0, -1e-3, 0.0]);
         assert!(l.touch[0]);
         // Carried on as the new list's own record, by index and id.
@@ -1120,14 +1125,7 @@ mod tests {
         let mut b = Atoms::default();
         b.push_default(2, 1, [1.8, 5.0, 5.0]);
         b.push_default(5, 1, [1.0, 5.0, 5.0]);
-        let l2 = build(
-            &b,
-            &domain(),
-            (0.5, 1.5),
-            &again,
-            false,
-            PairList::default(),
-        );
+        let l2 = fresh(&b, &again, false);
         assert_eq!((l2.i[0], l2.j[0]), (0, 1));
         assert_eq!(l2.shear[0], [0.0, 1e-3, 0.0], "id 2's own side again");
     }
@@ -1141,7 +1139,7 @@ mod tests {
             vec![1, 2],
             &[(0, 1, [0.0, 1e-3, 0.0]), (1, 0, [0.0, 2e-3, 0.0])],
         );
-        let l = build(&a, &domain(), (0.5, 1.5), &hist, false, PairList::default());
+        let l = fresh(&a, &hist, false);
         assert_eq!(l.len(), 2);
         assert_eq!((l.i[0], l.j[0], l.shear[0]), (0, 1, [0.0, 1e-3, 0.0]));
         assert_eq!((l.i[1], l.j[1], l.shear[1]), (1, 0, [0.0, 2e-3, 0.0]));
@@ -1152,27 +1150,13 @@ mod tests {
         let mut a = Atoms::default();
         a.push_default(1, 1, [0.2, 5.0, 5.0]);
         a.push_default(2, 1, [9.7, 5.0, 5.0]);
-        let l = build(
-            &a,
-            &domain(),
-            (0.5, 1.5),
-            &PriorHistory::default(),
-            true,
-            PairList::default(),
-        );
+        let l = fresh(&a, &PriorHistory::default(), true);
         let got: Vec<(u32, u32, [i32; 3])> = (0..l.len())
             .map(|p| (l.i[p], l.j[p], shift_of(l.shift[p])))
             .collect();
         assert_eq!(got, vec![(0, 1, [-1, 0, 0])]);
         assert!(!l.one_sided(0), "acts on both atoms");
-        let off = build(
-            &a,
-            &domain(),
-            (0.5, 1.5),
-            &PriorHistory::default(),
-            false,
-            PairList::default(),
-        );
+        let off = fresh(&a, &PriorHistory::default(), false);
         assert_eq!(off.len(), 2);
         assert!(
             off.one_sided(0) && off.one_sided(1),
