@@ -608,6 +608,10 @@ impl CellPoints {
         let (ri, skin) = (_mm512_set1_pd(p.r), _mm512_set1_pd(p.skin));
         let (iv, thirteen) = (_mm256_set1_epi32(p.i as i32), _mm256_set1_epi32(13));
         let lanes = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
+        // Room for every point and one vector's spare lanes, reserved up
+        // front: a possible call inside the loop would make the compiler
+        // keep its vectors on the stack around it.
+        out.reserve(b - a + 8);
         let mut s = a;
         while s < b {
             let len = (b - s).min(8);
@@ -637,7 +641,6 @@ impl CellPoints {
                     | (_mm256_cmpeq_epi32_mask(k, iv) & _mm256_cmple_epu32_mask(code, thirteen));
                 let hit = near & !(either & before) & live;
                 let places = _mm512_add_epi64(_mm512_set1_epi64(s as i64), lanes);
-                out.reserve(8);
                 let end = out.len();
                 _mm512_storeu_si512(
                     out.as_mut_ptr().add(end) as *mut __m512i,
