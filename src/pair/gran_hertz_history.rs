@@ -659,6 +659,12 @@ struct ChunkOut {
     deep: Option<DeepContact>,
 }
 
+/// The lanes of a batch that overlap deeply, listed by [`flush`].
+struct DeepLanes {
+    lanes: [u8; BATCH],
+    n: usize,
+}
+
 /// Candidates per block of the separation sieve.
 const SIEVE: usize = 256;
 
@@ -819,6 +825,112 @@ impl Sieve {
     }
 }
 
+/// A chunk's candidate histories, forces and torques, as a flush updates them.
+type ShearForceTorque<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f64; 3]]);
+
+/// Add a batch's forces and torque terms to its atoms in LAMMPS's order
+/// (`f[i] += f`, `torque[i] -= radi tor`, then the same for j when j is in
+/// this chunk and the pair acts on both) and store its histories. Lanes
+/// overlapping beyond [`MAX_APPROACH_OVERLAP`] are only listed here, for
+/// [`check_deep`] after the loop: their test calls `powf`, and a call in
+/// this loop made the compiler keep its values on the stack.
+#[inline(never)]
+fn flush<const VIRIAL: bool>(
+    b: &Batch,
+    (owner, jof, one_sided): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
+    (shear, f, tsum): ShearForceTorque,
+    (a0, a1): (usize, usize),
+    uniform: Option<(f64, f64)>,
+    res: &mut ChunkOut,
+) -> DeepLanes {
+    let mut deep = DeepLanes {
+        lanes: [0; BATCH],
+        n: 0,
+    };
+    let n = b.n.min(BATCH);
+    for k in 0..n {
+        let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
+        let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
+        let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
+        if VIRIAL {
+            // Half from each side for a pair stored on both, as LAMMPS tallies.
+            let w = del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
+            res.virial += if one_sided[k] { 0.5 * w } else { w };
+        }
+        let (ri, rj, thr2) = match uniform {
+            Some((r0, deep2)) => (r0, r0, deep2),
+            None => {
+                let (ri, rj) = (b.radi[k], b.radj[k]);
+                let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
+                (ri, rj, thr * thr)
+            }
+        };
+        // Rare: only pairs overlapping beyond MAX_APPROACH_OVERLAP
+        // (branch-free: every lane is written, deep ones advance).
+        deep.lanes[deep.n % BATCH] = k as u8;
+        deep.n += (b.rsq[k] < thr2) as usize;
+        // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
+        // then the same for j. (Straight into memory: keeping i's sums
+        // in registers costs a mispredicted branch whenever i changes.)
+        let i = owner[k] as usize - a0;
+        for d in 0..3 {
+            f[i][d] += pf[d];
+        }
+        for d in 0..3 {
+            tsum[i][d] -= ri * tor[d];
+        }
+        let j = jof[k] as usize;
+        if j < a1 && !one_sided[k] {
+            let jl = j - a0;
+            for d in 0..3 {
+                f[jl][d] -= pf[d];
+            }
+            for d in 0..3 {
+                tsum[jl][d] -= rj * tor[d];
+            }
+        }
+        // (j in a later chunk: that chunk adds this share, as halo;
+        // a one-sided pair has no share for j.)
+        shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
+    }
+    deep
+}
+
+/// The batch's lanes [`flush`] listed as overlapping deeply: each one that
+/// approaches is recorded, the first passing through kept.
+#[cold]
+#[inline(never)]
+fn check_deep(
+    p: &GranHertzHistory,
+    b: &Batch,
+    (owner, jof, _): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
+    v: &[[f64; 3]],
+    (u, per_pair): (Uniform, bool),
+    deep: &DeepLanes,
+    res: &mut ChunkOut,
+) {
+    for &k in &deep.lanes[..deep.n] {
+        if res.deep.is_some_and(|d| d.passing) {
+            break;
+        }
+        let k = k as usize;
+        let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
+        let (vi, vj) = (v[owner[k] as usize], v[jof[k] as usize]);
+        let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+        let vnnr = vr[0] * del[0] + vr[1] * del[1] + vr[2] * del[2];
+        let (ri, rj, meff) = if per_pair {
+            let (mi, mj) = (b.mi[k], b.mj[k]);
+            (b.radi[k], b.radj[k], mi * mj / (mi + mj))
+        } else {
+            (u.rad, u.rad, u.meff)
+        };
+        let ij = (owner[k] as usize, jof[k] as usize);
+        if let Some(d) = DeepContact::check(p.kn, ij, (ri, rj, meff), b.rsq[k], vnnr) {
+            DeepContact::keep_first(&mut res.deep, d);
+        }
+    }
+}
+
 /// One chunk of atoms a0..a1 with its candidates c0.. (their history
 /// slices) and forces, and its halo: the candidates (i in an earlier
 /// chunk, j in this one) with their shear history as it was before this
@@ -902,67 +1014,21 @@ fn chunk_forces(
     // Pairs across a periodic boundary: stored once per side, as in
     // LAMMPS's newton-off lists, each acting on its own i only.
     let mut one_sided = [false; BATCH];
+    let flush_for = if virial {
+        flush::<true>
+    } else {
+        flush::<false>
+    };
     let flush = |b: &mut Batch,
-                 (owner, jof, one_sided): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
+                 lanes: (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
                  shear: &mut [[f64; 3]],
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
                  res: &mut ChunkOut| {
-        // (The sieve kernel computed these lanes as they were gathered.)
-        for k in 0..b.n {
-            let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
-            let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
-            let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
-            if virial {
-                // Half from each side for a pair stored on both, as LAMMPS tallies.
-                let w = del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
-                res.virial += if one_sided[k] { 0.5 * w } else { w };
-            }
-            let (ri, rj, thr2) = if per_pair {
-                let (ri, rj) = (b.radi[k], b.radj[k]);
-                let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
-                (ri, rj, thr * thr)
-            } else {
-                (u.rad, u.rad, deep2)
-            };
-            // Rare: only pairs overlapping beyond MAX_APPROACH_OVERLAP.
-            if b.rsq[k] < thr2 && !res.deep.is_some_and(|d| d.passing) {
-                let (vi, vj) = (v[owner[k] as usize], v[jof[k] as usize]);
-                let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                let vnnr = vr[0] * del[0] + vr[1] * del[1] + vr[2] * del[2];
-                let meff = if per_pair {
-                    b.mi[k] * b.mj[k] / (b.mi[k] + b.mj[k])
-                } else {
-                    u.meff
-                };
-                let ij = (owner[k] as usize, jof[k] as usize);
-                if let Some(d) = DeepContact::check(p.kn, ij, (ri, rj, meff), b.rsq[k], vnnr) {
-                    DeepContact::keep_first(&mut res.deep, d);
-                }
-            }
-            // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
-            // then the same for j. (Straight into memory: keeping i's sums
-            // in registers costs a mispredicted branch whenever i changes.)
-            let i = owner[k] as usize - a0;
-            for d in 0..3 {
-                f[i][d] += pf[d];
-            }
-            for d in 0..3 {
-                tsum[i][d] -= ri * tor[d];
-            }
-            let j = jof[k] as usize;
-            if j < a1 && !one_sided[k] {
-                let jl = j - a0;
-                for d in 0..3 {
-                    f[jl][d] -= pf[d];
-                }
-                for d in 0..3 {
-                    tsum[jl][d] -= rj * tor[d];
-                }
-            }
-            // (j in a later chunk: that chunk adds this share, as halo;
-            // a one-sided pair has no j share.)
-            shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
+        let rad = if per_pair { None } else { Some((u.rad, deep2)) };
+        let deep = flush_for(b, lanes, (shear, f, tsum), (a0, a1), rad, res);
+        if deep.n > 0 {
+            check_deep(p, b, lanes, v, (u, per_pair), &deep, res);
         }
         b.n = 0;
     };
