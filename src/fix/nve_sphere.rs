@@ -57,9 +57,10 @@ impl HalfStep {
     }
 }
 
-/// What a first half-step saw: the largest squared speed after the kick
-/// (each atom moved by at most `dt` times that speed) and whether a
-/// position became non-finite.
+/// What a first half-step saw: the largest squared speed after the kick,
+/// or a bound of it no more than three times as large (each atom moved by
+/// at most `dt` times that speed), and whether a position became
+/// non-finite.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Moved {
     pub vmax2: f64,
@@ -241,7 +242,8 @@ fn final_then_initial_atoms(
 /// operation on each, which vectorises whole. A block with a force or
 /// velocity that is not finite goes atom by atom instead (the run then
 /// stops). Same operations in the same order as atom by atom, so the same
-/// bits; the top speed is a maximum, whatever the order.
+/// bits; the top speed is bounded by the largest square of each velocity
+/// component, summed.
 fn uniform_blocks(
     h: &HalfStep,
     (dtfm, dtirotate): (f64, f64),
@@ -251,7 +253,9 @@ fn uniform_blocks(
 ) {
     const D: usize = 3 * BLOCK;
     let dtv = h.dtv;
-    let (mut top, mut far) = ([0.0f64; BLOCK], [false; BLOCK]);
+    // Per place in the block (atom and component), kept across blocks:
+    // the largest squared velocity component, and a non-finite position.
+    let (mut top, mut far) = ([0.0f64; D], [false; D]);
     let blocks = x
         .as_flattened_mut()
         .as_chunks_mut::<D>()
@@ -285,30 +289,30 @@ fn uniform_blocks(
             );
             continue;
         }
-        let mut vn = [0.0; D];
         for k in 0..D {
-            vn[k] = (vb[k] + dtfm * fb[k]) + dtfm * fb[k];
-            xb[k] += dtv * vn[k];
-            vb[k] = vn[k];
+            let vn = (vb[k] + dtfm * fb[k]) + dtfm * fb[k];
+            xb[k] += dtv * vn;
+            vb[k] = vn;
             wb[k] = (wb[k] + dtirotate * tb[k]) + dtirotate * tb[k];
-        }
-        // Per atom, kept per lane across blocks (lane-wise selects
-        // vectorise; one running maximum would be a chain of them).
-        for a in 0..BLOCK {
-            let (u, p) = (&vn[3 * a..3 * a + 3], &xb[3 * a..3 * a + 3]);
-            let s = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-            top[a] = if s > top[a] { s } else { top[a] };
-            far[a] |= !(p[0] + p[1] + p[2]).is_finite();
+            // Lane-wise selects vectorise; one running maximum would be
+            // a chain of them.
+            let s = vn * vn;
+            top[k] = if s > top[k] { s } else { top[k] };
+            far[k] |= !xb[k].is_finite();
         }
     }
-    for a in 0..BLOCK {
-        out.vmax2 = if top[a] > out.vmax2 {
-            top[a]
-        } else {
-            out.vmax2
-        };
-        out.nonfinite |= far[a];
+    // The top speed's bound: the largest square of each component, summed
+    // (at least every atom's own sum of squares, rounding included, and at
+    // most three times the largest). Summing each atom's squares first
+    // needs its three components brought into one lane, which took as long
+    // as the half-steps themselves.
+    let mut comp = [0.0f64; 3];
+    for (k, &t) in top.iter().enumerate() {
+        comp[k % 3] = comp[k % 3].max(t);
     }
+    let bound = comp[0] + comp[1] + comp[2];
+    out.vmax2 = if bound > out.vmax2 { bound } else { out.vmax2 };
+    out.nonfinite |= far.iter().any(|&f| f);
 }
 
 impl NveSphere {
@@ -400,7 +404,15 @@ mod tests {
                 }
             }
             assert!(bad1 && bad2, "the non-finite force is reported");
-            assert_eq!(moved2.vmax2.to_bits(), vmax2.to_bits(), "top speed");
+            if h.uniform.is_some() {
+                // Blocks bound it by each component's largest square.
+                assert!(
+                    moved2.vmax2 >= vmax2 && moved2.vmax2 <= 3.0 * vmax2,
+                    "top speed bound"
+                );
+            } else {
+                assert_eq!(moved2.vmax2.to_bits(), vmax2.to_bits(), "top speed");
+            }
             assert!(!moved2.nonfinite);
         }
     }
