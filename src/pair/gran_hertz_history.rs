@@ -694,9 +694,26 @@ impl Sieve {
 
     /// Separations of the block's candidates (i, j, image shift), with
     /// every radius `uniform_rad` when given. Indices are checked once up
-    /// front, so the loop has no exits and vectorises (gathers).
-    #[inline(never)]
+    /// front, so the loop has no exits and vectorises (gathers). A block
+    /// with no pair across a periodic boundary (most) adds the zero shift
+    /// as a constant instead of gathering it: the same IEEE operations.
     fn separations(
+        &mut self,
+        x: &[[f64; 3]],
+        rad: &[f64],
+        (bi, bj, bs): (&[u32], &[u32], &[u8]),
+        shifts: &[[f64; 3]; 27],
+        uniform_rad: Option<f64>,
+    ) {
+        if bs.iter().all(|&c| c == 13) {
+            self.separations_of::<false>(x, rad, (bi, bj, bs), shifts, uniform_rad);
+        } else {
+            self.separations_of::<true>(x, rad, (bi, bj, bs), shifts, uniform_rad);
+        }
+    }
+
+    #[inline(never)]
+    fn separations_of<const SHIFTED: bool>(
         &mut self,
         x: &[[f64; 3]],
         rad: &[f64],
@@ -714,7 +731,11 @@ impl Sieve {
                 (
                     *bi.get_unchecked(t) as usize,
                     *bj.get_unchecked(t) as usize,
-                    shifts.get_unchecked(*bs.get_unchecked(t) as usize),
+                    if SHIFTED {
+                        *shifts.get_unchecked(*bs.get_unchecked(t) as usize)
+                    } else {
+                        [0.0; 3]
+                    },
                 )
             };
             let (xi, xj) = unsafe { (x.get_unchecked(i), x.get_unchecked(j)) };
