@@ -494,21 +494,35 @@ impl PairList {
     /// the atoms' ids now). Only candidates can touch, and they hold it.
     pub fn prior_history(&self, ids: &[i64]) -> PriorHistory {
         let n = ids.len();
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0u32);
-        let (mut partner, mut shear) = (Vec::new(), Vec::new());
+        let mut start = vec![0u32; n + 1];
         let held = self.sub_i_start.len() == n + 1;
+        let nc = if held { self.cand_touch.len() } else { 0 };
+        // Branch-free (which candidates touch follows no pattern): every
+        // candidate is written to the next slot, only touching ones
+        // advance; the arrays are then cut to the touching ones.
+        let (mut partner, mut shear) = (vec![0u32; nc], vec![[0.0f64; 3]; nc]);
+        let (cj, csh, ct) = (
+            &self.cand_j[..nc],
+            &self.cand_shear[..nc],
+            &self.cand_touch[..nc],
+        );
+        let mut m = 0;
         for a in 0..n {
             if held {
-                for c in self.sub_i_start[a] as usize..self.sub_i_start[a + 1] as usize {
-                    if self.cand_touch[c] {
-                        partner.push(self.cand_j[c]);
-                        shear.push(self.cand_shear[c]);
-                    }
+                let (c0, c1) = (
+                    self.sub_i_start[a] as usize,
+                    self.sub_i_start[a + 1] as usize,
+                );
+                for c in c0..c1.min(nc) {
+                    partner[m] = cj[c];
+                    shear[m] = csh[c];
+                    m += ct[c] as usize;
                 }
             }
-            start.push(partner.len() as u32);
+            start[a + 1] = m as u32;
         }
+        partner.truncate(m);
+        shear.truncate(m);
         PriorHistory {
             ids: ids.to_vec(),
             start,
