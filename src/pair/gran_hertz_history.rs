@@ -861,9 +861,15 @@ fn flush<const VIRIAL: bool>(
     (owner, jof, one_sided): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
     (shear, f, tsum): ShearForceTorque,
     (a0, a1): (usize, usize),
-    uniform: Option<(f64, f64)>,
+    uniform: Option<Uniform>,
     res: &mut ChunkOut,
 ) -> DeepLanes {
+    // Uniform radii: the radius, and the squared separation below which a
+    // pair overlaps deeply.
+    let uniform = uniform.map(|u| {
+        let thr = u.rad + u.rad - MAX_APPROACH_OVERLAP * u.rad;
+        (u.rad, thr * thr)
+    });
     let mut deep = DeepLanes {
         lanes: [0; BATCH],
         n: 0,
@@ -926,7 +932,7 @@ fn check_deep(
     b: &Batch,
     (owner, jof, _): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
     v: &[[f64; 3]],
-    (u, per_pair): (Uniform, bool),
+    uniform: Option<Uniform>,
     deep: &DeepLanes,
     res: &mut ChunkOut,
 ) {
@@ -939,11 +945,12 @@ fn check_deep(
         let (vi, vj) = (v[owner[k] as usize], v[jof[k] as usize]);
         let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
         let vnnr = vr[0] * del[0] + vr[1] * del[1] + vr[2] * del[2];
-        let (ri, rj, meff) = if per_pair {
-            let (mi, mj) = (b.mi[k], b.mj[k]);
-            (b.radi[k], b.radj[k], mi * mj / (mi + mj))
-        } else {
-            (u.rad, u.rad, u.meff)
+        let (ri, rj, meff) = match uniform {
+            Some(u) => (u.rad, u.rad, u.meff),
+            None => {
+                let (mi, mj) = (b.mi[k], b.mj[k]);
+                (b.radi[k], b.radj[k], mi * mj / (mi + mj))
+            }
         };
         let ij = (owner[k] as usize, jof[k] as usize);
         if let Some(d) = DeepContact::check(p.kn, ij, (ri, rj, meff), b.rsq[k], vnnr) {
@@ -1023,10 +1030,6 @@ fn chunk_forces(
         meff: 0.0,
     });
     let per_pair = uniform.is_none();
-    let deep2 = {
-        let thr = u.rad + u.rad - MAX_APPROACH_OVERLAP * u.rad;
-        thr * thr
-    };
     let mut res = ChunkOut::default();
     let mut b = crate::engine::scratch::take(Batch::new);
     b.n = 0;
@@ -1046,10 +1049,9 @@ fn chunk_forces(
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
                  res: &mut ChunkOut| {
-        let rad = if per_pair { None } else { Some((u.rad, deep2)) };
-        let deep = flush_for(b, lanes, (shear, f, tsum), (a0, a1), rad, res);
+        let deep = flush_for(b, lanes, (shear, f, tsum), (a0, a1), uniform, res);
         if deep.n > 0 {
-            check_deep(p, b, lanes, v, (u, per_pair), &deep, res);
+            check_deep(p, b, lanes, v, uniform, &deep, res);
         }
         b.n = 0;
     };
