@@ -161,10 +161,33 @@ pub fn after<J: Send, R: Send>(
 /// thread the system has not scheduled.
 fn claiming_loops(jobs: usize, claim_jobs: impl Fn() + Sync) {
     use rayon::prelude::*;
+    let running = AtomicUsize::new(0);
     (0..rayon::current_num_threads().min(jobs))
         .into_par_iter()
         .with_max_len(1)
-        .for_each(|_| claim_jobs());
+        .for_each(|_| {
+            running.fetch_add(1, Ordering::AcqRel);
+            claim_jobs();
+            running.fetch_sub(1, Ordering::AcqRel);
+            wait_for_running(&running);
+        });
+}
+
+/// Wait for the loops still running their last job here, not in rayon's
+/// join: a thread waiting there sleeps after a few dozen microseconds,
+/// and in a fifth of the passes (A.1's discharge at 2.4 million steps, two
+/// threads) waking it at the pass's end took some 70 us. Spins, offering
+/// the core now and then to any other thread that wants it.
+fn wait_for_running(running: &AtomicUsize) {
+    let mut spins = 0u32;
+    while running.load(Ordering::Acquire) != 0 {
+        spins = spins.wrapping_add(1);
+        if spins % 64 == 0 {
+            std::thread::yield_now();
+        } else {
+            std::hint::spin_loop();
+        }
+    }
 }
 
 /// One pass's jobs, each taken once, and their results as they come.
