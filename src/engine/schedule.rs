@@ -182,7 +182,7 @@ fn wait_for_running(running: &AtomicUsize) {
     let mut spins = 0u32;
     while running.load(Ordering::Acquire) != 0 {
         spins = spins.wrapping_add(1);
-        if spins % 64 == 0 {
+        if spins.is_multiple_of(64) {
             std::thread::yield_now();
         } else {
             std::hint::spin_loop();

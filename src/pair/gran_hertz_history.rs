@@ -467,34 +467,35 @@ fn pair_lane<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
 }
 
 /// The kernel fed straight from a sieve block: lanes `at..` of the batch
-/// are the block's `picked` candidates, their inputs gathered here (the
+/// are the block's picked candidates `t0..t0 + len` (compacted by
+/// [`Sieve::pick`]), the atoms' velocities and spins gathered here (the
 /// same IEEE operations as [`Batch::set_lane`] then [`batch_kernel`]).
 /// Writes what the flush reads: separation, its square, history, force,
 /// torque term, and the radii and masses when they are per pair.
 #[inline(never)]
-#[allow(clippy::too_many_arguments)]
 fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
     p: &GranHertzHistory,
     u: &Uniform,
     b: &mut Batch,
-    (at, sv, picked): (usize, &Sieve, &[u32]),
-    (bi, bj): (&[u32], &[u32]),
+    (at, sv, t0, len): (usize, &Sieve, usize, usize),
     atoms: &crate::engine::atoms::Atoms,
     shear: &[[f64; 3]],
     dt: f64,
 ) {
     let (v, w, rad, m) = (&atoms.v, &atoms.omega, &atoms.radius, &atoms.rmass);
     let na = v.len();
-    assert!(at + picked.len() <= BATCH_ROOM && bi.len() == bj.len() && shear.len() == bi.len());
+    assert!(at + len <= BATCH_ROOM && t0 + len <= PICKED_ROOM);
     assert!(w.len() == na && rad.len() == na && m.len() == na);
-    assert!(all_below(picked, bi.len().min(SIEVE)));
-    // (bi, bj < na: checked by `separations` for this block.)
-    for (k, &t) in picked.iter().enumerate() {
-        let k = at + k;
-        // SAFETY: t, i and j were checked against their slices above.
+    let (pi, pj) = (&sv.pi[t0..t0 + len], &sv.pj[t0..t0 + len]);
+    let picked = &sv.picked[t0..t0 + len];
+    assert!(all_below(pi, na) && all_below(pj, na));
+    assert!(all_below(picked, shear.len().min(SIEVE)));
+    for k in 0..len {
+        // SAFETY: i and j were checked against the atoms above, the
+        // places against the block.
         let (del, rsq, vr, wsum, radii, sh) = unsafe {
-            let t = t as usize;
-            let (i, j) = (*bi.get_unchecked(t) as usize, *bj.get_unchecked(t) as usize);
+            let t = *picked.get_unchecked(k) as usize;
+            let (i, j) = (*pi.get_unchecked(k) as usize, *pj.get_unchecked(k) as usize);
             let (vi, vj) = (v.get_unchecked(i), v.get_unchecked(j));
             let (wi, wj) = (w.get_unchecked(i), w.get_unchecked(j));
             // Uniform radii: the same value, without two gathers.
@@ -528,7 +529,8 @@ fn sieve_kernel<const UPDATE: bool, const LIMIT: bool, const RADII: u8>(
         };
         let (hs, f, tor) =
             pair_lane::<UPDATE, LIMIT, RADII>(p, u, (del, rsq), vr, wsum, radii, sh, dt);
-        // SAFETY: k < at + picked.len() <= BATCH_ROOM (asserted above).
+        let k = at + k;
+        // SAFETY: k < at + len <= BATCH_ROOM (asserted above).
         // Unchecked, so that the loop has one exit and no scalar remainder.
         unsafe {
             for d in 0..3 {
@@ -573,8 +575,7 @@ type SieveKernel = fn(
     &GranHertzHistory,
     &Uniform,
     &mut Batch,
-    (usize, &Sieve, &[u32]),
-    (&[u32], &[u32]),
+    (usize, &Sieve, usize, usize),
     &crate::engine::atoms::Atoms,
     &[[f64; 3]],
     f64,
@@ -669,18 +670,25 @@ struct DeepLanes {
 const SIEVE: usize = 256;
 
 /// One block of candidates: separations `x_i - (x_j + shift)`, their
-/// squares, whether the spheres touch, and the touching ones' positions.
+/// squares, whether the spheres touch, and the touching ones' places, i
+/// and j, compacted in order (the kernel and the batch's bookkeeping read
+/// i and j contiguously, not through the places).
 struct Sieve {
     del: [[f64; SIEVE]; 3],
     rsq: [f64; SIEVE],
     touching: [bool; SIEVE],
-    /// The touching candidates' places in the block; room for one vector
-    /// store past the last.
-    picked: [u32; SIEVE + PICK_LANES],
+    /// The touching candidates' places in the block, and their i and j;
+    /// each with room for one vector store past the last.
+    picked: [u32; PICKED_ROOM],
+    pi: [u32; PICKED_ROOM],
+    pj: [u32; PICKED_ROOM],
 }
 
 /// Candidates one vector compaction handles (16 indices of 32 bits).
 const PICK_LANES: usize = 16;
+
+/// Room of the compacted arrays: a block and one compaction's stores.
+const PICKED_ROOM: usize = SIEVE + PICK_LANES;
 
 impl Sieve {
     fn new() -> Box<Self> {
@@ -688,7 +696,9 @@ impl Sieve {
             del: [[0.0; SIEVE]; 3],
             rsq: [0.0; SIEVE],
             touching: [false; SIEVE],
-            picked: [0; SIEVE + PICK_LANES],
+            picked: [0; PICKED_ROOM],
+            pi: [0; PICKED_ROOM],
+            pj: [0; PICKED_ROOM],
         })
     }
 
@@ -697,6 +707,7 @@ impl Sieve {
     /// front, so the loop has no exits and vectorises (gathers). A block
     /// with no pair across a periodic boundary (most) adds the zero shift
     /// as a constant instead of gathering it: the same IEEE operations.
+    /// Returns whether any pair of the block is across a boundary.
     fn separations(
         &mut self,
         x: &[[f64; 3]],
@@ -704,12 +715,15 @@ impl Sieve {
         (bi, bj, bs): (&[u32], &[u32], &[u8]),
         shifts: &[[f64; 3]; 27],
         uniform_rad: Option<f64>,
-    ) {
-        if bs.iter().all(|&c| c == 13) {
-            self.separations_of::<false>(x, rad, (bi, bj, bs), shifts, uniform_rad);
-        } else {
+    ) -> bool {
+        // (Folded without an early exit, so that it vectorises.)
+        let shifted = bs.iter().fold(0, |acc, &c| acc | (c ^ 13)) != 0;
+        if shifted {
             self.separations_of::<true>(x, rad, (bi, bj, bs), shifts, uniform_rad);
+        } else {
+            self.separations_of::<false>(x, rad, (bi, bj, bs), shifts, uniform_rad);
         }
+        shifted
     }
 
     #[inline(never)]
@@ -759,25 +773,41 @@ impl Sieve {
 
 impl Sieve {
     /// Record which of the block's candidates touch (`touch`), clear the
-    /// history of those that stopped touching, and list the touching ones
-    /// in order in `picked`; returns how many. With AVX-512 sixteen at a
-    /// time (a compress), else one at a time: the same result.
-    fn pick(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
-        let nt = self.pick_touching(touch, shear);
-        // One vector of stand-ins past the last: the kernel's spare lanes
-        // read candidate 0 (there is one whenever a kernel call is made).
-        self.picked[nt..nt + LANES].fill(0);
+    /// history of those that stopped touching, and compact the touching
+    /// ones' places, i and j (from `bi`, `bj`) in order; returns how many.
+    /// With AVX-512 sixteen at a time (compresses), else one at a time:
+    /// the same result.
+    fn pick(
+        &mut self,
+        touch: &mut [bool],
+        shear: &mut [[f64; 3]],
+        (bi, bj): (&[u32], &[u32]),
+    ) -> usize {
+        let nt = self.pick_touching(touch, shear, (bi, bj));
+        // One vector of stand-ins past the last, copies of the first: the
+        // kernel's spare lanes compute on them (there is one whenever a
+        // kernel call is made).
+        for s in nt..nt + LANES {
+            self.picked[s] = self.picked[0];
+            self.pi[s] = self.pi[0];
+            self.pj[s] = self.pj[0];
+        }
         nt
     }
 
     /// The picking itself, by the widest path the CPU has.
-    fn pick_touching(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
+    fn pick_touching(
+        &mut self,
+        touch: &mut [bool],
+        shear: &mut [[f64; 3]],
+        (bi, bj): (&[u32], &[u32]),
+    ) -> usize {
         #[cfg(target_arch = "x86_64")]
         if crate::engine::avx512() {
             // SAFETY: the CPU has the features the function is built for.
-            return unsafe { self.pick_avx512(touch, shear) };
+            return unsafe { self.pick_avx512(touch, shear, (bi, bj)) };
         }
-        self.pick_scalar(touch, shear, 0, 0)
+        self.pick_scalar(touch, shear, (bi, bj), 0, 0)
     }
 
     /// [`Sieve::pick`] from candidate `t0` on, `nt` picked so far. (Its
@@ -787,10 +817,16 @@ impl Sieve {
         &mut self,
         touch: &mut [bool],
         shear: &mut [[f64; 3]],
+        (bi, bj): (&[u32], &[u32]),
         t0: usize,
         mut nt: usize,
     ) -> usize {
-        let m = touch.len().min(shear.len()).min(SIEVE);
+        let m = touch
+            .len()
+            .min(shear.len())
+            .min(bi.len())
+            .min(bj.len())
+            .min(SIEVE);
         for t in t0..m {
             let touching = self.touching[t];
             // A pair that stopped touching loses its history, as in LAMMPS
@@ -799,28 +835,43 @@ impl Sieve {
                 shear[t] = [0.0; 3];
             }
             touch[t] = touching;
-            self.picked[nt & (SIEVE - 1)] = t as u32;
+            // Every candidate written at the next place, the touching ones
+            // advancing it (nt <= t < SIEVE).
+            let s = nt % SIEVE;
+            self.picked[s] = t as u32;
+            self.pi[s] = bi[t];
+            self.pj[s] = bj[t];
             nt += touching as usize;
         }
         nt
     }
 
     /// [`Sieve::pick`] sixteen candidates at a time: their flags as a bit
-    /// mask, the touching ones' places compressed into `picked` by one
-    /// vector store (the room past the end takes its spare lanes).
+    /// mask, the touching ones' places, i and j compressed by one vector
+    /// each, stored whole (the room past the end takes the spare lanes).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
     #[inline(never)]
-    unsafe fn pick_avx512(&mut self, touch: &mut [bool], shear: &mut [[f64; 3]]) -> usize {
+    unsafe fn pick_avx512(
+        &mut self,
+        touch: &mut [bool],
+        shear: &mut [[f64; 3]],
+        (bi, bj): (&[u32], &[u32]),
+    ) -> usize {
         use std::arch::x86_64::*;
-        let m = touch.len().min(shear.len()).min(SIEVE);
+        let m = touch
+            .len()
+            .min(shear.len())
+            .min(bi.len())
+            .min(bj.len())
+            .min(SIEVE);
         let mut nt = 0;
         let mut t = 0;
         let mut places = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
         let step = _mm512_set1_epi32(PICK_LANES as i32);
         while t + PICK_LANES <= m {
-            // SAFETY: t + 16 <= m, within `touching` and `touch`; nt <= t,
-            // so the 16 lanes stored at nt stay within `picked`.
+            // SAFETY: t + 16 <= m, within every input slice; nt <= t, so
+            // the 16 lanes stored at nt stay within PICKED_ROOM.
             unsafe {
                 let now = _mm_loadu_si128(self.touching.as_ptr().add(t) as *const __m128i);
                 let was = _mm_loadu_si128(touch.as_ptr().add(t) as *const __m128i);
@@ -835,14 +886,30 @@ impl Sieve {
                     }
                 }
                 _mm_storeu_si128(touch.as_mut_ptr().add(t) as *mut __m128i, now);
-                let kept = _mm512_maskz_compress_epi32(now_mask, places);
-                _mm512_storeu_si512(self.picked.as_mut_ptr().add(nt) as *mut __m512i, kept);
+                // The touching lanes of `v`, compressed, stored at nt.
+                macro_rules! store16 {
+                    ($dst:expr, $v:expr) => {
+                        _mm512_storeu_si512(
+                            $dst.as_mut_ptr().add(nt) as *mut __m512i,
+                            _mm512_maskz_compress_epi32(now_mask, $v),
+                        )
+                    };
+                }
+                store16!(self.picked, places);
+                store16!(
+                    self.pi,
+                    _mm512_loadu_si512(bi.as_ptr().add(t) as *const __m512i)
+                );
+                store16!(
+                    self.pj,
+                    _mm512_loadu_si512(bj.as_ptr().add(t) as *const __m512i)
+                );
                 nt += now_mask.count_ones() as usize;
                 places = _mm512_add_epi32(places, step);
             }
             t += PICK_LANES;
         }
-        self.pick_scalar(touch, shear, t, nt)
+        self.pick_scalar(touch, shear, (bi, bj), t, nt)
     }
 }
 
@@ -1112,25 +1179,30 @@ fn chunk_forces(
     while q0 < shear.len() {
         let q1 = (q0 + SIEVE).min(shear.len());
         let (bi, bj, bs) = (&ci_own[q0..q1], &cj_own[q0..q1], &cs_own[q0..q1]);
-        sv.separations(x, rad, (bi, bj, bs), shifts, uniform.map(|u| u.rad));
-        let nt = sv.pick(&mut touch[q0..q1], &mut shear[q0..q1]);
+        let shifted = sv.separations(x, rad, (bi, bj, bs), shifts, uniform.map(|u| u.rad));
+        let nt = sv.pick(&mut touch[q0..q1], &mut shear[q0..q1], (bi, bj));
         let mut t0 = 0;
         while t0 < nt {
             let take = (BATCH - n).min(nt - t0);
-            for k in 0..take {
-                let t = sv.picked[t0 + k] as usize;
-                let q = q0 + t;
-                owner[n + k] = bi[t];
-                jof[n + k] = bj[t];
-                one_sided[n + k] = acts_on_i_only(two_sided, bs[t]);
-                b.idx[n + k] = q as u32;
+            let (from, to) = (t0..t0 + take, n..n + take);
+            owner[to.clone()].copy_from_slice(&sv.pi[from.clone()]);
+            jof[to.clone()].copy_from_slice(&sv.pj[from.clone()]);
+            let places = &sv.picked[from];
+            for (q, &t) in b.idx[to.clone()].iter_mut().zip(places) {
+                *q = q0 as u32 + t;
+            }
+            if shifted {
+                for (o, &t) in one_sided[to].iter_mut().zip(places) {
+                    *o = acts_on_i_only(two_sided, bs[t as usize]);
+                }
+            } else {
+                one_sided[to].fill(false);
             }
             skernel(
                 p,
                 &u,
                 &mut b,
-                (n, &sv, &sv.picked[t0..t0 + whole_vectors(take)]),
-                (bi, bj),
+                (n, &sv, t0, whole_vectors(take)),
                 atoms,
                 &shear[q0..q1],
                 dt,
@@ -1586,7 +1658,7 @@ pub(crate) mod tests {
             );
             let mut touch = vec![false; pairs.len()];
             let mut hist = shear.clone();
-            let nt = sv.pick(&mut touch, &mut hist);
+            let nt = sv.pick(&mut touch, &mut hist, (&bi, &bj));
             assert_eq!(nt, 11, "the far pair is not touching");
             let radii = match uniform {
                 Some(u) if u.radsum_is_power_of_two() => UNIFORM_POW2,
@@ -1595,23 +1667,29 @@ pub(crate) mod tests {
             };
             let u = uniform.unwrap_or(Uniform::new(0.0, 0.0));
             // As chunk_forces calls it: the picks rounded up to whole
-            // vectors (the spare lanes on the stand-in candidate the pick
-            // leaves after the last), from a lane offset into the batch.
+            // vectors (the spare lanes on copies of the first pick, which
+            // the pick leaves after the last), from a lane offset into the
+            // batch.
             let at = 5;
             let mut b = Batch::new();
-            let padded = sv.picked[..whole_vectors(nt)].to_vec();
-            assert!(padded[nt..].iter().all(|&t| t == 0) && padded.len() == 16);
+            let len = whole_vectors(nt);
+            assert_eq!(len, 16);
+            assert!(sv.picked[nt..len].iter().all(|&t| t == sv.picked[0]));
+            assert!(sv.pi[nt..len].iter().all(|&i| i == sv.pi[0]));
+            assert!(sv.pj[nt..len].iter().all(|&j| j == sv.pj[0]));
             sieve_kernel_for(true, false, radii)(
                 &p,
                 &u,
                 &mut b,
-                (at, &sv, &padded),
-                (&bi, &bj),
+                (at, &sv, 0, len),
                 &a,
                 &hist,
                 1e-4,
             );
-            let picked = &padded[..nt];
+            let picked = &sv.picked[..nt];
+            for (k, &t) in picked.iter().enumerate() {
+                assert_eq!((sv.pi[k], sv.pj[k]), (bi[t as usize], bj[t as usize]));
+            }
             for (k, &t) in picked.iter().enumerate() {
                 let (i, j) = (bi[t as usize] as usize, bj[t as usize] as usize);
                 let del = [
@@ -1647,6 +1725,8 @@ pub(crate) mod tests {
                     let mut sv = Sieve::new();
                     let mut touch = vec![false; m];
                     let mut shear = vec![[0.0; 3]; m];
+                    let bi: Vec<u32> = (0..m as u32).map(|t| 7 * t + 3).collect();
+                    let bj: Vec<u32> = (0..m as u32).map(|t| 5 * t + 1000).collect();
                     for t in 0..m {
                         sv.touching[t] = rnd() < frac;
                         touch[t] = rnd() < 0.0;
@@ -1655,10 +1735,15 @@ pub(crate) mod tests {
                     let mut sv2 = Sieve::new();
                     sv2.touching = sv.touching;
                     let (mut touch2, mut shear2) = (touch.clone(), shear.clone());
-                    let n = unsafe { sv.pick_avx512(&mut touch, &mut shear) };
-                    let n2 = sv2.pick_scalar(&mut touch2, &mut shear2, 0, 0);
+                    let n = unsafe { sv.pick_avx512(&mut touch, &mut shear, (&bi, &bj)) };
+                    let n2 = sv2.pick_scalar(&mut touch2, &mut shear2, (&bi, &bj), 0, 0);
                     assert_eq!(n, n2, "count, m = {m}");
                     assert_eq!(sv.picked[..n], sv2.picked[..n2], "places, m = {m}");
+                    assert_eq!(sv.pi[..n], sv2.pi[..n2], "i, m = {m}");
+                    assert_eq!(sv.pj[..n], sv2.pj[..n2], "j, m = {m}");
+                    for (k, &t) in sv.picked[..n].iter().enumerate() {
+                        assert_eq!((sv.pi[k], sv.pj[k]), (bi[t as usize], bj[t as usize]));
+                    }
                     assert_eq!(touch, touch2, "flags, m = {m}");
                     assert_eq!(shear, shear2, "history, m = {m}");
                     let expect = sv.touching[..m].iter().filter(|&&t| t).count();
