@@ -166,11 +166,29 @@ fn claiming_loops(jobs: usize, claim_jobs: impl Fn() + Sync) {
         .into_par_iter()
         .with_max_len(1)
         .for_each(|_| {
-            running.fetch_add(1, Ordering::AcqRel);
-            claim_jobs();
-            running.fetch_sub(1, Ordering::AcqRel);
+            {
+                let _loop = Running::start(&running);
+                claim_jobs();
+            }
             wait_for_running(&running);
         });
+}
+
+/// One claiming loop counted as running until it ends, however it ends (a
+/// job that panics included, so that no other loop waits for it forever).
+struct Running<'a>(&'a AtomicUsize);
+
+impl<'a> Running<'a> {
+    fn start(count: &'a AtomicUsize) -> Self {
+        count.fetch_add(1, Ordering::AcqRel);
+        Running(count)
+    }
+}
+
+impl Drop for Running<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::AcqRel);
+    }
 }
 
 /// Wait for the loops still running their last job here, not in rayon's
@@ -254,6 +272,32 @@ mod tests {
             // A pass with a different number of jobs starts in job order.
             let out = largest_first(vec![1, 2], &mut costs, |j| j * 2);
             assert_eq!(out, vec![2, 4]);
+        });
+    }
+
+    #[test]
+    fn a_job_that_panics_ends_its_pass_with_the_panic() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut costs = Costs::default();
+            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                largest_first((0..8u64).collect(), &mut costs, |j| {
+                    // Long enough that the other thread is waiting for it.
+                    let t = Instant::now();
+                    while t.elapsed().as_millis() < 20 {
+                        std::hint::spin_loop();
+                    }
+                    assert!(j != 5, "job 5 fails");
+                    j
+                })
+            }));
+            assert!(out.is_err(), "the panic reaches the caller");
+            // The pool still runs passes afterwards.
+            let out = largest_first(vec![1u64, 2], &mut costs, |j| j * 3);
+            assert_eq!(out, vec![3, 6]);
         });
     }
 
