@@ -246,12 +246,16 @@ impl<J, R> Pass<J, R> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn every_job_runs_once_and_results_come_in_job_order() {
-        let pool = rayon::ThreadPoolBuilder::new()
+    fn two_threads() -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
-            .unwrap();
+            .unwrap()
+    }
+
+    #[test]
+    fn every_job_runs_once_and_results_come_in_job_order() {
+        let pool = two_threads();
         pool.install(|| {
             let mut costs = Costs::default();
             let runs = AtomicUsize::new(0);
@@ -277,10 +281,7 @@ mod tests {
 
     #[test]
     fn a_job_that_panics_ends_its_pass_with_the_panic() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let pool = two_threads();
         pool.install(|| {
             let mut costs = Costs::default();
             let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -303,10 +304,7 @@ mod tests {
 
     #[test]
     fn following_a_pass_runs_each_job_once_on_its_leaders_threads() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let pool = two_threads();
         pool.install(|| {
             let (mut lead, mut follow) = (Costs::default(), Costs::default());
             // Jobs of 2-6 ms: far longer than a worker takes to wake.

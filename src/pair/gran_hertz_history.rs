@@ -821,12 +821,7 @@ impl Sieve {
         t0: usize,
         mut nt: usize,
     ) -> usize {
-        let m = touch
-            .len()
-            .min(shear.len())
-            .min(bi.len())
-            .min(bj.len())
-            .min(SIEVE);
+        let m = block_len(touch, shear, (bi, bj));
         for t in t0..m {
             let touching = self.touching[t];
             // A pair that stopped touching loses its history, as in LAMMPS
@@ -859,12 +854,7 @@ impl Sieve {
         (bi, bj): (&[u32], &[u32]),
     ) -> usize {
         use std::arch::x86_64::*;
-        let m = touch
-            .len()
-            .min(shear.len())
-            .min(bi.len())
-            .min(bj.len())
-            .min(SIEVE);
+        let m = block_len(touch, shear, (bi, bj));
         let mut nt = 0;
         let mut t = 0;
         let mut places = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
@@ -911,6 +901,13 @@ impl Sieve {
         }
         self.pick_scalar(touch, shear, (bi, bj), t, nt)
     }
+}
+
+/// Candidates a pick covers: what all its slices hold, at most a block.
+fn block_len(touch: &[bool], shear: &[[f64; 3]], (bi, bj): (&[u32], &[u32])) -> usize {
+    [shear.len(), bi.len(), bj.len(), SIEVE]
+        .into_iter()
+        .fold(touch.len(), usize::min)
 }
 
 /// A chunk's candidate histories, forces and torques, as a flush updates them.
