@@ -337,12 +337,12 @@ impl PairList {
                     // This chunk's candidates whose j lies in another
                     // chunk: (that chunk, candidate), in candidate order.
                     // (A one-sided pair has no share for j.)
-                    let own = a0 / chunk;
+                    // (j is in this chunk when a0 <= j < a1: no division.)
                     let mut halo = Vec::new();
                     for m in 0..count {
-                        let cj = cj[m] as usize / chunk;
-                        if cj != own && !acts_on_i_only(two_sided, cs[m]) {
-                            halo.push((cj as u32, (off + m) as u32));
+                        let j = cj[m] as usize;
+                        if (j < a0 || j >= a1) && !acts_on_i_only(two_sided, cs[m]) {
+                            halo.push(((j / chunk) as u32, (off + m) as u32));
                         }
                     }
                     halo
