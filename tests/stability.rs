@@ -217,3 +217,29 @@ fn damped_collision_reports_dissipated_energy() {
     assert!(last[2] > 0.05 * first[1]);
     assert!((last[2] - (first[1] - last[1])).abs() < 1e-9 * first[1]);
 }
+
+#[test]
+fn elastic_energy_of_a_pair_and_a_wall_contact_is_hertz_by_hand() {
+    // Two spheres (radius 0.5) overlapping by 0.1 and a third pressed 0.1
+    // into a flat region wall: 2/5 kn sqrt(Reff) delta^(5/2) each, with
+    // Reff = 0.25 for the pair and the radius for the wall. No shear yet.
+    let kn = 7259.25925925926;
+    let s = format!(
+        "{BOX}{SOFT}region floor block 0 10 0 10 1 10 side in units box\n\
+         fix w all wall/gran/region hertz/history {kn} 2000 19.1 9.5 0.5 1 region floor\n\
+         create_atoms 1 single 4 5 5\ncreate_atoms 1 single 4.9 5 5\ncreate_atoms 1 single 8 5 1.4\n\
+         set type 1 diameter 1 density 1\nthermo_style custom step eelastic\n\
+         thermo_modify format float %.17g\nrun 0\n"
+    );
+    let (code, text, _) = run_script("elastic_by_hand", &s);
+    assert_eq!(code, 0, "{text}");
+    let row = text
+        .lines()
+        .skip_while(|l| !l.starts_with("Step "))
+        .nth(1)
+        .expect("a thermo row");
+    let got: f64 = row.split_whitespace().nth(1).unwrap().parse().unwrap();
+    let delta: f64 = 0.1;
+    let want = 0.4 * kn * (0.25f64.sqrt() + 0.5f64.sqrt()) * delta.powf(2.5);
+    assert!(((got - want) / want).abs() < 1e-12, "{got} against {want}");
+}

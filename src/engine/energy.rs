@@ -5,6 +5,25 @@
 use super::neighbor::shift_of;
 use super::system::System;
 use crate::fix::Fix;
+use rayon::prelude::*;
+
+/// Items per block of a parallel energy sum.
+const ENERGY_BLOCK: usize = 4096;
+
+/// The terms `term` pushes for items 0..n, per block of items, blocks
+/// evaluated in parallel and returned in order.
+fn in_blocks(n: usize, term: impl Fn(usize, &mut Vec<f64>) + Sync) -> Vec<Vec<f64>> {
+    (0..n.div_ceil(ENERGY_BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let mut terms = Vec::new();
+            for k in b * ENERGY_BLOCK..n.min((b + 1) * ENERGY_BLOCK) {
+                term(k, &mut terms);
+            }
+            terms
+        })
+        .collect()
+}
 
 impl System {
     /// Gravitational potential energy of every gravity fix: -m g . x.
@@ -20,14 +39,16 @@ impl System {
 
     /// Elastic energy of all Hertzian contacts: 2/5 kn sqrt(Reff) delta^(5/2)
     /// normal, plus 1/2 kt sqrt(delta Reff) |shear|^2 tangential, for pairs
-    /// and region walls.
+    /// and region walls. The terms (a power and roots each) are evaluated
+    /// in parallel blocks and summed in list order afterwards, so the total
+    /// is the serial sum's on any thread count.
     pub fn elastic_energy(&self) -> f64 {
         let a = &self.atoms;
-        let mut e = 0.0;
+        let mut blocks: Vec<Vec<f64>> = Vec::new();
         if let (Some(p), Some(d)) = (&self.pair, &self.domain) {
             // Only candidates can touch, and they hold the current history.
             let l = &self.pairlist;
-            for c in 0..l.cand_i.len() {
+            blocks.extend(in_blocks(l.cand_i.len(), |c, terms| {
                 let (i, j) = (l.cand_i[c] as usize, l.cand_j[c] as usize);
                 let s = shift_of(l.cand_shift[c]);
                 let mut rsq = 0.0;
@@ -37,7 +58,7 @@ impl System {
                 }
                 let radsum = a.radius[i] + a.radius[j];
                 if rsq >= radsum * radsum {
-                    continue;
+                    return;
                 }
                 let delta = radsum - rsq.sqrt();
                 let reff = a.radius[i] * a.radius[j] / radsum;
@@ -46,30 +67,29 @@ impl System {
                 let pair = 0.4 * p.kn * reff.sqrt() * delta.powf(2.5)
                     + 0.5 * p.kt * (delta * reff).sqrt() * s2;
                 // A newton-off pair across a periodic boundary is listed from both sides.
-                e += if l.one_sided(l.sub[c] as usize) {
+                terms.push(if l.one_sided(l.sub[c] as usize) {
                     0.5 * pair
                 } else {
                     pair
-                };
-            }
+                });
+            }));
         }
         for f in &self.fixes {
             if let Fix::WallGranRegion(w) = f {
-                let mut cs = Vec::new();
-                for i in 0..a.len() {
+                blocks.extend(in_blocks(a.len(), |i, terms| {
                     if !w.region.matches(&a.x[i], false) {
-                        continue;
+                        return;
                     }
-                    cs.clear();
+                    let mut cs = Vec::new();
                     w.region.surface(&a.x[i], a.radius[i], false, &mut cs);
                     for c in &cs {
                         let delta = a.radius[i] - c.r;
-                        e += 0.4 * w.model.kn * a.radius[i].sqrt() * delta.powf(2.5);
+                        terms.push(0.4 * w.model.kn * a.radius[i].sqrt() * delta.powf(2.5));
                     }
-                }
+                }));
             }
         }
-        e
+        blocks.iter().flatten().fold(0.0, |e, &t| e + t)
     }
 
     /// Total mechanical energy: translational and rotational kinetic,

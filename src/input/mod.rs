@@ -275,7 +275,9 @@ impl RunOutputs<'_> {
         if let Some(w) = sys.lost_check()? {
             self.log.warning(&w);
         }
+        let t = std::time::Instant::now();
         sys.check_energy_growth()?;
+        sys.stats.add("energy audit", t);
         let row = self.thermo.row(sys, &VarView(self.vars))?;
         self.log.msg(&row);
         if self.thermo.flush {
