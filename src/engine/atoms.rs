@@ -44,8 +44,9 @@ impl Atoms {
 
     /// Reorder (and possibly shrink) to `order`: new atom k is old atom order[k].
     pub fn gather(&mut self, order: &[usize]) {
-        fn g<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
-            let n: Vec<T> = order.iter().map(|&k| v[k]).collect();
+        fn g<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[usize]) {
+            use rayon::prelude::*;
+            let n: Vec<T> = order.par_iter().with_min_len(4096).map(|&k| v[k]).collect();
             *v = n;
         }
         g(&mut self.id, order);

@@ -62,6 +62,12 @@ impl System {
     /// the freed slot), dimension by dimension.
     fn exchange(&mut self) {
         let domain = self.domain.clone().expect("box");
+        let (lo, hi) = (domain.lo, domain.hi);
+        // Almost always nobody left: checked in parallel first.
+        let outside = |x: &[f64; 3]| (0..3).any(|d| x[d] < lo[d] || x[d] >= hi[d]);
+        if !self.atoms.x.par_iter().with_min_len(4096).any(outside) {
+            return;
+        }
         let n = self.atoms.len();
         let mut order: Vec<usize> = (0..n).collect();
         let mut changed = false;
@@ -109,9 +115,11 @@ impl System {
     pub fn gather_atoms(&mut self, order: &[usize]) {
         self.atoms.gather(order);
         if self.xhold.len() == order.len() || !self.xhold.is_empty() {
+            let xhold = &self.xhold;
             self.xhold = order
-                .iter()
-                .map(|&k| self.xhold.get(k).copied().unwrap_or([0.0; 3]))
+                .par_iter()
+                .with_min_len(4096)
+                .map(|&k| xhold.get(k).copied().unwrap_or([0.0; 3]))
                 .collect();
         }
         for f in &mut self.fixes {
@@ -144,7 +152,8 @@ impl System {
         let bins: Vec<i64> = self
             .atoms
             .x
-            .iter()
+            .par_iter()
+            .with_min_len(4096)
             .map(|x| {
                 let mut c = [0i64; 3];
                 for k in 0..3 {
@@ -154,7 +163,8 @@ impl System {
             })
             .collect();
         let mut order: Vec<usize> = (0..self.atoms.len()).collect();
-        order.sort_by_key(|&i| bins[i]);
+        // Stable, as LAMMPS's sort by bin keeps index order within a bin.
+        order.par_sort_by_key(|&i| bins[i]);
         if order.iter().enumerate().any(|(k, &i)| k != i) {
             self.gather_atoms(&order);
         }
@@ -175,7 +185,8 @@ impl System {
         if self
             .atoms
             .x
-            .iter()
+            .par_iter()
+            .with_min_len(4096)
             .any(|x| !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()))
         {
             return Err("Non-numeric atom coords - simulation unstable".into());

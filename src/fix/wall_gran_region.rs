@@ -70,17 +70,30 @@ impl WallHistory {
     /// The history with new atom k holding old atom order[k]'s, laid out
     /// in chunks of `chunk` atoms.
     fn relaid(&self, order: &[usize], chunk: usize) -> WallHistory {
+        use rayon::prelude::*;
         let t = self.tmax;
         let mut n = WallHistory::new(t, order.len(), chunk);
-        for (k, &o) in order.iter().enumerate() {
-            n.ncontact[k] = self.ncontact[o];
-            for s in 0..t {
-                let (to, from) = (n.at(k, s), self.at(o, s));
-                n.walls[to] = self.walls[from];
-                n.shear[to] = self.shear[from];
-            }
-            n.exit[k] = self.exit[o];
-            n.inside[k] = self.inside[o];
+        n.ncontact = order.par_iter().map(|&o| self.ncontact[o]).collect();
+        n.exit = order.par_iter().map(|&o| self.exit[o]).collect();
+        n.inside = order.par_iter().map(|&o| self.inside[o]).collect();
+        if t > 0 {
+            // Chunk by chunk of the new layout: slot s of atom li of chunk
+            // b at s * chunk + li of that chunk's block.
+            n.walls
+                .par_chunks_mut(chunk * t)
+                .zip(n.shear.par_chunks_mut(chunk * t))
+                .enumerate()
+                .for_each(|(b, (walls, shear))| {
+                    let atoms =
+                        &order[(b * chunk).min(order.len())..((b + 1) * chunk).min(order.len())];
+                    for (li, &o) in atoms.iter().enumerate() {
+                        for s in 0..t {
+                            let from = self.at(o, s);
+                            walls[s * chunk + li] = self.walls[from];
+                            shear[s * chunk + li] = self.shear[from];
+                        }
+                    }
+                });
         }
         n
     }
