@@ -5,24 +5,43 @@
 use super::neighbor::shift_of;
 use super::system::System;
 use crate::fix::Fix;
+use crate::region::Contacts;
 use rayon::prelude::*;
 
 /// Items per block of a parallel energy sum.
 const ENERGY_BLOCK: usize = 4096;
 
 /// The terms `term` pushes for items 0..n, per block of items, blocks
-/// evaluated in parallel and returned in order.
-fn in_blocks(n: usize, term: impl Fn(usize, &mut Vec<f64>) + Sync) -> Vec<Vec<f64>> {
+/// evaluated in parallel (each with its own scratch `S`) and returned in order.
+fn in_blocks<S: Default>(
+    n: usize,
+    term: impl Fn(usize, &mut S, &mut Vec<f64>) + Sync,
+) -> Vec<Vec<f64>> {
     (0..n.div_ceil(ENERGY_BLOCK))
         .into_par_iter()
         .map(|b| {
-            let mut terms = Vec::new();
+            let (mut scratch, mut terms) = (S::default(), Vec::new());
             for k in b * ENERGY_BLOCK..n.min((b + 1) * ENERGY_BLOCK) {
-                term(k, &mut terms);
+                term(k, &mut scratch, &mut terms);
             }
             terms
         })
         .collect()
+}
+
+/// The parts of the mechanical energy, each evaluated once.
+pub struct EnergyParts {
+    pub kinetic: f64,
+    pub rotational: f64,
+    pub gravitational: f64,
+    pub elastic: f64,
+}
+
+impl EnergyParts {
+    /// Their sum: translational and rotational kinetic, gravitational and elastic.
+    pub fn mechanical(&self) -> f64 {
+        self.kinetic + self.rotational + self.gravitational + self.elastic
+    }
 }
 
 impl System {
@@ -48,7 +67,7 @@ impl System {
         if let (Some(p), Some(d)) = (&self.pair, &self.domain) {
             // Only candidates can touch, and they hold the current history.
             let l = &self.pairlist;
-            blocks.extend(in_blocks(l.cand_i.len(), |c, terms| {
+            blocks.extend(in_blocks(l.cand_i.len(), |c, _: &mut (), terms| {
                 let (i, j) = (l.cand_i[c] as usize, l.cand_j[c] as usize);
                 let s = shift_of(l.cand_shift[c]);
                 let mut rsq = 0.0;
@@ -76,13 +95,13 @@ impl System {
         }
         for f in &self.fixes {
             if let Fix::WallGranRegion(w) = f {
-                blocks.extend(in_blocks(a.len(), |i, terms| {
+                blocks.extend(in_blocks(a.len(), |i, cs: &mut Contacts, terms| {
                     if !w.region.matches(&a.x[i], false) {
                         return;
                     }
-                    let mut cs = Vec::new();
-                    w.region.surface(&a.x[i], a.radius[i], false, &mut cs);
-                    for c in &cs {
+                    cs.clear();
+                    w.region.surface(&a.x[i], a.radius[i], false, cs);
+                    for c in cs.iter() {
                         let delta = a.radius[i] - c.r;
                         terms.push(0.4 * w.model.kn * a.radius[i].sqrt() * delta.powf(2.5));
                     }
@@ -92,13 +111,20 @@ impl System {
         blocks.iter().flatten().fold(0.0, |e, &t| e + t)
     }
 
+    /// The parts of the mechanical energy.
+    pub fn energy_parts(&self) -> EnergyParts {
+        EnergyParts {
+            kinetic: self.kinetic_energy_exact(),
+            rotational: self.rotational_energy(),
+            gravitational: self.gravitational_energy(),
+            elastic: self.elastic_energy(),
+        }
+    }
+
     /// Total mechanical energy: translational and rotational kinetic,
     /// gravitational and elastic.
     pub fn mechanical_energy(&self) -> f64 {
-        self.kinetic_energy_exact()
-            + self.rotational_energy()
-            + self.gravitational_energy()
-            + self.elastic_energy()
+        self.energy_parts().mechanical()
     }
 
     /// Kinetic (translational and rotational) and gravitational energy of

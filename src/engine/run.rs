@@ -63,20 +63,20 @@ impl System {
     fn exchange(&mut self) {
         let domain = self.domain.clone().expect("box");
         let (lo, hi) = (domain.lo, domain.hi);
+        let beyond = |x: &[f64; 3], d: usize| x[d] < lo[d] || x[d] >= hi[d];
         // Almost always nobody left: checked in parallel first.
-        let outside = |x: &[f64; 3]| (0..3).any(|d| x[d] < lo[d] || x[d] >= hi[d]);
-        if !self.atoms.x.par_iter().with_min_len(4096).any(outside) {
+        let any_beyond = |x: &[f64; 3]| (0..3).any(|d| beyond(x, d));
+        if !self.atoms.x.par_iter().with_min_len(4096).any(any_beyond) {
             return;
         }
         let n = self.atoms.len();
         let mut order: Vec<usize> = (0..n).collect();
         let mut changed = false;
         for d in 0..3 {
-            let (lo, hi) = (domain.lo[d], domain.hi[d]);
             let mut i = 0;
             while i < order.len() {
-                let xd = self.atoms.x[order[i]][d];
-                if xd < lo || xd >= hi {
+                let x = self.atoms.x[order[i]];
+                if beyond(&x, d) {
                     self.energy_lost += self.atom_energy(order[i]);
                     let exit = self
                         .fixes
@@ -94,7 +94,7 @@ impl System {
                         step: self.step,
                         id: self.atoms.id[order[i]],
                         dim: d,
-                        upper: xd >= hi,
+                        upper: x[d] >= hi[d],
                         exit,
                     });
                     let last = order.len() - 1;

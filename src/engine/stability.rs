@@ -242,12 +242,10 @@ impl System {
     /// magnitude since its lowest value in this run, with nothing to supply
     /// it (walls are static, gravity is part of the energy).
     pub fn check_energy_growth(&mut self) -> Result<(), String> {
-        // Each part once (the elastic one is the costly one), added as
-        // `mechanical_energy` adds them.
-        let (kinetic, rotational) = (self.kinetic_energy_exact(), self.rotational_energy());
-        let (gravitational, elastic) = (self.gravitational_energy(), self.elastic_energy());
-        let e = kinetic + rotational + gravitational + elastic + self.energy_lost;
-        let scale = kinetic + rotational + elastic + gravitational.abs();
+        // Each part once (the elastic one is the costly one).
+        let p = self.energy_parts();
+        let e = p.mechanical() + self.energy_lost;
+        let scale = p.kinetic + p.rotational + p.elastic + p.gravitational.abs();
         let n = self.atoms.len();
         let step = self.step;
         match self.energy_ref {

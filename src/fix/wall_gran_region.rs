@@ -73,9 +73,14 @@ impl WallHistory {
         use rayon::prelude::*;
         let t = self.tmax;
         let mut n = WallHistory::new(t, order.len(), chunk);
-        n.ncontact = order.par_iter().map(|&o| self.ncontact[o]).collect();
-        n.exit = order.par_iter().map(|&o| self.exit[o]).collect();
-        n.inside = order.par_iter().map(|&o| self.inside[o]).collect();
+        fn fill<T: Copy + Send + Sync>(to: &mut [T], from: &[T], order: &[usize]) {
+            to.par_iter_mut()
+                .zip(order)
+                .for_each(|(t, &o)| *t = from[o]);
+        }
+        fill(&mut n.ncontact, &self.ncontact, order);
+        fill(&mut n.exit, &self.exit, order);
+        fill(&mut n.inside, &self.inside, order);
         if t > 0 {
             // Chunk by chunk of the new layout: slot s of atom li of chunk
             // b at s * chunk + li of that chunk's block.
