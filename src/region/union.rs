@@ -4,7 +4,7 @@
 //! not inside another member: this is how the thesis opens its outlet, by
 //! uniting the silo block with a zero-thickness block in its floor.
 
-use super::{Contacts, Region, BIG};
+use super::{Contact, Contacts, Region, BIG};
 
 #[derive(Clone, Debug)]
 pub struct Union {
@@ -31,26 +31,24 @@ impl Union {
         Some((lo, hi))
     }
 
+    /// Each member's contacts are appended to `out` and the ones this
+    /// union does not keep dropped in place (no scratch list: the wall's
+    /// general path calls this for every atom it takes, every step).
     pub fn surface_interior(&self, x: &[f64; 3], cutoff: f64, out: &mut Contacts) -> usize {
         let before = out.len();
         let mut walloffset = 0;
-        let mut mine = Vec::with_capacity(6);
         for (i, m) in self.members.iter().enumerate() {
-            mine.clear();
-            m.surface(x, cutoff, false, &mut mine);
-            for c in &mine {
-                let s = [x[0] - c.del[0], x[1] - c.del[1], x[2] - c.del[2]];
-                let covered = self
+            let start = out.len();
+            m.surface(x, cutoff, false, out);
+            // A contact counts if its surface point is inside no other member.
+            Self::keep_where(out, start, x, |c, s| {
+                c.iwall += walloffset;
+                !self
                     .members
                     .iter()
                     .enumerate()
-                    .any(|(j, o)| j != i && o.matches(&s, false));
-                if !covered {
-                    let mut c = *c;
-                    c.iwall += walloffset;
-                    out.push(c);
-                }
-            }
+                    .any(|(j, o)| j != i && o.matches(s, false))
+            });
             walloffset += m.cmax();
         }
         out.len() - before
@@ -58,25 +56,39 @@ impl Union {
 
     pub fn surface_exterior(&self, x: &[f64; 3], cutoff: f64, out: &mut Contacts) -> usize {
         let before = out.len();
-        let mut mine = Vec::with_capacity(6);
         for (i, m) in self.members.iter().enumerate() {
-            mine.clear();
-            m.surface(x, cutoff, true, &mut mine);
-            for c in &mine {
-                let s = [x[0] - c.del[0], x[1] - c.del[1], x[2] - c.del[2]];
-                let all_outside = self
-                    .members
+            let start = out.len();
+            m.surface(x, cutoff, true, out);
+            // A contact counts if its surface point is outside every other member.
+            Self::keep_where(out, start, x, |c, s| {
+                c.iwall = i;
+                self.members
                     .iter()
                     .enumerate()
-                    .all(|(j, o)| j == i || o.matches(&s, true));
-                if all_outside {
-                    let mut c = *c;
-                    c.iwall = i;
-                    out.push(c);
-                }
-            }
+                    .all(|(j, o)| j == i || o.matches(s, true))
+            });
         }
         out.len() - before
+    }
+
+    /// Keep, in order, the contacts `out[start..]` of a sphere at `x` for
+    /// which `keep` holds, given the contact (to relabel) and its surface point.
+    fn keep_where(
+        out: &mut Contacts,
+        start: usize,
+        x: &[f64; 3],
+        keep: impl Fn(&mut Contact, &[f64; 3]) -> bool,
+    ) {
+        let mut kept = start;
+        for k in start..out.len() {
+            let mut c = out[k];
+            let s = [x[0] - c.del[0], x[1] - c.del[1], x[2] - c.del[2]];
+            if keep(&mut c, &s) {
+                out[kept] = c;
+                kept += 1;
+            }
+        }
+        out.truncate(kept);
     }
 }
 
