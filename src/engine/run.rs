@@ -343,7 +343,6 @@ impl System {
                     update,
                     self.uniform_atoms,
                     (&mut f, &mut t, self.forces_zeroed),
-                    (&self.sweep_costs, &mut self.pair_costs),
                 );
                 (a.f, a.torque) = (f, t);
                 self.virial = pass.virial;
@@ -440,8 +439,9 @@ impl System {
             cleared: bool,
         }
         let results: Vec<Swept> =
-            // Each chunk on the core that has just summed its forces.
-            super::schedule::after(jobs, &self.pair_costs, &mut self.sweep_costs, |job| {
+            // Mostly on the core that has just summed the chunk's forces
+            // (the same run of chunks as the pair pass's).
+            super::schedule::from_both_ends(jobs, |job| {
                 let Job {
                     c,
                     x,

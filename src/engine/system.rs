@@ -156,10 +156,6 @@ pub struct System {
     /// `Atoms::uniform_radius_mass` at run setup: radii and masses do not
     /// change during a run.
     pub uniform_atoms: Option<(f64, f64)>,
-    /// Each chunk's time in the last pair pass and sweep, to start the
-    /// next ones largest first.
-    pub pair_costs: super::schedule::Costs,
-    pub sweep_costs: super::schedule::Costs,
 }
 
 impl Default for System {
@@ -220,8 +216,6 @@ impl System {
             chunk: super::MAX_CHUNK,
             forces_zeroed: false,
             uniform_atoms: None,
-            pair_costs: Default::default(),
-            sweep_costs: Default::default(),
         }
     }
 

@@ -1233,8 +1233,7 @@ pub struct PairPass {
 /// the result depends neither on the number of threads nor on the chunks.
 /// The virial is summed only when asked for (0 otherwise); with
 /// `uniform_atoms` (every radius and mass the same) the kernels take them
-/// as constants. Chunks run where the pass `leader` measured ran them
-/// (the previous fix sweep), and `costs` records this pass.
+/// as constants. Chunks run as `engine::schedule` places them.
 #[allow(clippy::too_many_arguments)]
 pub fn compute(
     p: &GranHertzHistory,
@@ -1245,10 +1244,6 @@ pub fn compute(
     update: bool,
     uniform_atoms: Option<(f64, f64)>,
     (f, torque, zeroed): (&mut [[f64; 3]], &mut [[f64; 3]], bool),
-    (leader, costs): (
-        &crate::engine::schedule::Costs,
-        &mut crate::engine::schedule::Costs,
-    ),
 ) -> PairPass {
     use crate::engine::neighbor::shift_of;
     let mut shifts = [[0.0f64; 3]; 27];
@@ -1316,7 +1311,7 @@ pub fn compute(
         (&list.cand_i[..], &list.cand_j[..], &list.cand_shift[..]),
         list.two_sided_images,
     );
-    let results = crate::engine::schedule::after(chunks, leader, costs, |c| {
+    let results = crate::engine::schedule::from_both_ends(chunks, |c| {
         chunk_forces(p, kernel, (dt, virial), atoms, lists, &shifts, c)
     });
     PairPass {
