@@ -140,7 +140,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     log.msg(&format!(
         "  lmpgran {} granular engine, {} threads\n",
         env!("CARGO_PKG_VERSION"),
-        rayon::current_num_threads()
+        crate::engine::run::default_threads()
     ));
     for g in &ignored {
         log.msg(&format!(

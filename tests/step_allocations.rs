@@ -1,9 +1,8 @@
-//! What a step allocates: steps that neither rebuild the neighbor list nor
-//! refilter its contact candidates (nearly all of a run) allocate only the
-//! passes' job lists, a few small vectors per chunk of atoms, never per
-//! atom or per contact; on one thread and on two, with gravity, pair
-//! contacts and a wall on a union region. Counted by a global allocator
-//! over windows of steps between outputs.
+//! A step allocates nothing: steps that neither rebuild the neighbor list
+//! nor refilter its contact candidates (nearly all of a run) make no heap
+//! allocation, on one thread or two, with gravity, pair contacts and a
+//! wall on a union region. Counted by a global allocator over windows of
+//! steps between outputs.
 
 use lmpgran::engine::run::Observer;
 use lmpgran::engine::system::System;
@@ -40,12 +39,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Every `every` steps: allocations so far, list builds and candidate
-/// refilters so far. (Its own records go into room reserved up front.)
+/// Every `every` steps: the step, allocations so far, list builds and
+/// candidate refilters so far. (Its records go into room reserved up front.)
 struct Windows {
     every: i64,
     next: i64,
-    marks: Vec<(u64, i64, u64)>,
+    marks: Vec<(i64, u64, i64, u64)>,
 }
 
 fn refilters(sys: &System) -> u64 {
@@ -60,8 +59,8 @@ impl Windows {
     fn mark(&mut self, sys: &System) {
         let allocations = ALLOCATIONS.load(Relaxed);
         assert!(self.marks.len() < self.marks.capacity());
-        self.marks
-            .push((allocations, sys.stats.neighbor_builds, refilters(sys)));
+        let (builds, refilters) = (sys.stats.neighbor_builds, refilters(sys));
+        self.marks.push((sys.step, allocations, builds, refilters));
         self.next = sys.step + self.every;
     }
 }
@@ -86,8 +85,12 @@ impl Observer for Windows {
 /// settle it), the wall on a union region as after the silo's outlet
 /// opens (here far above the atoms); then `steps` steps observed in
 /// windows of 10. Returns (quiet windows, their allocations, all windows,
-/// chunks).
-fn quiet_window_allocations(threads: usize, steps: i64) -> (usize, u64, usize, usize) {
+/// chunks) and the interpreter, which the caller keeps until the end: its
+/// pool's threads, exiting, would allocate in another case's windows.
+fn quiet_window_allocations(
+    threads: usize,
+    steps: i64,
+) -> ((usize, u64, usize, usize), Interpreter) {
     let src = std::fs::read_to_string(common::golden("silo_small/seed1").join("in.lmp")).unwrap();
     let mut grid = String::new();
     for row in 0..21 {
@@ -106,7 +109,7 @@ fn quiet_window_allocations(threads: usize, steps: i64) -> (usize, u64, usize, u
     log.screen = None;
     let mut it = Interpreter::new(log);
     // Each run builds its own pool, of RAYON_NUM_THREADS threads (the
-    // other test in this binary reads no environment).
+    // only test in this binary: nothing else reads the environment).
     std::env::set_var("RAYON_NUM_THREADS", threads.to_string());
     it.source("grid", &scene).expect("the scene runs");
     let mut obs = Windows {
@@ -117,20 +120,27 @@ fn quiet_window_allocations(threads: usize, steps: i64) -> (usize, u64, usize, u
     it.sys.run(steps, &mut obs).expect("the run runs");
     let (mut quiet, mut allocated) = (0, 0);
     for w in obs.marks.windows(2) {
-        let ((a0, b0, r0), (a1, b1, r1)) = (w[0], w[1]);
+        let ((_, a0, b0, r0), (_, a1, b1, r1)) = (w[0], w[1]);
         if b1 == b0 && r1 == r0 {
             quiet += 1;
             allocated += a1 - a0;
         }
     }
     let chunks = it.sys.atoms.len().div_ceil(it.sys.chunk);
-    (quiet, allocated, obs.marks.len() - 1, chunks)
+    ((quiet, allocated, obs.marks.len() - 1, chunks), it)
 }
 
 #[test]
-fn steps_allocate_per_chunk_not_per_atom() {
+fn steps_without_list_work_allocate_nothing() {
+    // The counter counts. (One test in this binary: no other test's
+    // bookkeeping allocates while the steps are counted.)
+    let before = ALLOCATIONS.load(Relaxed);
+    let v = std::hint::black_box(vec![0u8; 100]);
+    assert!(ALLOCATIONS.load(Relaxed) > before && v.len() == 100);
+    let mut kept = Vec::new();
     for threads in [1, 2] {
-        let (quiet, allocated, windows, chunks) = quiet_window_allocations(threads, 1000);
+        let ((quiet, allocated, windows, chunks), it) = quiet_window_allocations(threads, 1000);
+        kept.push(it);
         assert_eq!(windows, 100);
         assert_eq!(chunks, threads, "609 atoms: one chunk per thread");
         // Most windows have no list build or refilter (the check must test something).
@@ -138,19 +148,9 @@ fn steps_allocate_per_chunk_not_per_atom() {
             quiet >= 50,
             "{threads} threads: only {quiet} quiet windows of {windows}"
         );
-        // The passes' job lists (5 per step on one thread, 13 on two, as
-        // measured), nothing per atom (609) or per contact.
-        let per_step = allocated as f64 / (10 * quiet) as f64;
-        assert!(
-            per_step <= (8 * chunks) as f64,
-            "{threads} threads, {chunks} chunks: {per_step} allocations per step"
+        assert_eq!(
+            allocated, 0,
+            "{threads} threads: {allocated} allocations in {quiet} windows of 10 steps"
         );
     }
-}
-
-#[test]
-fn the_counter_counts() {
-    let before = ALLOCATIONS.load(Relaxed);
-    let v = std::hint::black_box(vec![0u8; 100]);
-    assert!(ALLOCATIONS.load(Relaxed) > before && v.len() == 100);
 }

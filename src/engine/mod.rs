@@ -9,6 +9,7 @@ pub mod energy;
 pub mod neighbor;
 pub mod pool;
 pub mod random_park;
+pub mod reuse;
 pub mod run;
 pub mod schedule;
 pub mod scratch;

@@ -109,9 +109,15 @@ fn poll(shared: &Shared) {
 
 /// Whether more threads are runnable than the pool has: the kernel's
 /// count of runnable threads (the fourth field of /proc/loadavg, "2/150").
-/// Where it cannot be read, assume so.
+/// Where it cannot be read, assume so. (Read into a buffer on the stack:
+/// a run's steps allocate nothing.)
 fn others_want_cores(threads: usize) -> bool {
-    let runnable = std::fs::read_to_string("/proc/loadavg").ok().and_then(|s| {
+    use std::io::Read;
+    let mut buf = [0u8; 128];
+    let len = std::fs::File::open("/proc/loadavg")
+        .and_then(|mut f| f.read(&mut buf))
+        .unwrap_or(0);
+    let runnable = std::str::from_utf8(&buf[..len]).ok().and_then(|s| {
         let field = s.split_whitespace().nth(3)?;
         field.split('/').next()?.parse::<usize>().ok()
     });

@@ -21,6 +21,54 @@ pub trait Observer: Send {
     fn warning(&mut self, msg: &str);
 }
 
+/// Threads a run uses when it has atoms enough for two chunks: as rayon
+/// counts them (`RAYON_NUM_THREADS`, else one per core), without starting
+/// rayon's global pool, which nothing here uses.
+pub fn default_threads() -> usize {
+    std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|s| s.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// The runs' thread pools: one thread (for atoms too few for two chunks)
+/// and all threads (`RAYON_NUM_THREADS` or one per core), each built at
+/// its first run and kept.
+#[derive(Clone, Debug, Default)]
+pub struct RunPools {
+    one: Option<std::sync::Arc<rayon::ThreadPool>>,
+    all: Option<std::sync::Arc<rayon::ThreadPool>>,
+}
+
+impl RunPools {
+    fn get(&mut self, single: bool) -> Result<std::sync::Arc<rayon::ThreadPool>, String> {
+        let slot = if single { &mut self.one } else { &mut self.all };
+        if slot.is_none() {
+            let mut builder = rayon::ThreadPoolBuilder::new();
+            if single {
+                builder = builder.num_threads(1);
+            }
+            *slot = Some(std::sync::Arc::new(
+                builder.build().map_err(|e| e.to_string())?,
+            ));
+        }
+        Ok(std::sync::Arc::clone(slot.as_ref().expect("built above")))
+    }
+}
+
+/// What the sweep after the pair pass keeps from step to step, so that it
+/// allocates nothing (see [`super::reuse`]).
+#[derive(Clone, Debug, Default)]
+pub struct SweepMemory {
+    posts: super::reuse::Reused,
+    views_by_wall: super::reuse::Reused,
+    views: super::reuse::Reused,
+    jobs: super::reuse::Reused,
+    results: super::reuse::Reused,
+    pass: super::schedule::PassMemory,
+}
+
 /// Contact candidates are the listed pairs within `radsum + this * skin`:
 /// a quarter of the skin keeps them few while refiltering stays rare.
 const CANDIDATE_FRACTION: f64 = 0.25;
@@ -343,6 +391,7 @@ impl System {
                     update,
                     self.uniform_atoms,
                     (&mut f, &mut t, self.forces_zeroed),
+                    &mut self.pair_memory,
                 );
                 (a.f, a.torque) = (f, t);
                 self.virial = pass.virial;
@@ -378,14 +427,14 @@ impl System {
             Gravity(&'a crate::fix::Gravity),
             Wall(WallParams<'a>),
         }
-        struct Job<'a> {
+        struct Job<'a, 'w> {
             c: usize,
             x: &'a mut [[f64; 3]],
             v: &'a mut [[f64; 3]],
             w: &'a mut [[f64; 3]],
             f: &'a mut [[f64; 3]],
             t: &'a mut [[f64; 3]],
-            walls: Vec<WallChunk<'a>>,
+            walls: &'w mut [WallChunk<'a>],
         }
         let nve = self
             .fixes
@@ -394,7 +443,40 @@ impl System {
             .count();
         let (radius, rmass) = (&a.radius, &a.rmass);
         let uniform_mass = self.uniform_atoms.map(|(_, m0)| m0);
-        let mut jobs: Vec<Job> =
+        // The job lists live on memory kept from the last step (a step
+        // allocates nothing): the post-force fixes in order, each wall's
+        // history views (by wall, then regrouped by chunk), the jobs.
+        let memory = &mut self.sweep_memory;
+        let mut post: Vec<Post> = memory.posts.take();
+        let mut by_wall: Vec<Option<WallChunk>> = memory.views_by_wall.take();
+        for fix in &mut self.fixes {
+            match fix {
+                Fix::Gravity(g) => post.push(Post::Gravity(g)),
+                Fix::WallGranRegion(w) => {
+                    let (params, history) = w.parts();
+                    by_wall.extend(history.chunks_mut().map(Some));
+                    post.push(Post::Wall(params));
+                }
+                Fix::NveSphere(_) | Fix::Balance(_) => {}
+            }
+        }
+        let nchunks = a.x.len().div_ceil(chunk.max(1));
+        let nwalls = post.iter().filter(|p| matches!(p, Post::Wall(_))).count();
+        assert_eq!(
+            by_wall.len(),
+            nwalls * nchunks,
+            "one history view per wall and chunk"
+        );
+        let mut views: Vec<WallChunk> = memory.views.take();
+        for c in 0..nchunks {
+            for w in 0..nwalls {
+                views.extend(by_wall[w * nchunks + c].take());
+            }
+        }
+        memory.views_by_wall.put(by_wall);
+        let mut chunk_views = views.chunks_mut(nwalls.max(1));
+        let mut jobs: Vec<Job> = memory.jobs.take();
+        jobs.extend(
             a.x.chunks_mut(chunk)
                 .zip(a.v.chunks_mut(chunk))
                 .zip(a.omega.chunks_mut(chunk))
@@ -408,23 +490,13 @@ impl System {
                     w,
                     f,
                     t,
-                    walls: Vec::new(),
-                })
-                .collect();
-        let mut post = Vec::new();
-        for fix in &mut self.fixes {
-            match fix {
-                Fix::Gravity(g) => post.push(Post::Gravity(g)),
-                Fix::WallGranRegion(w) => {
-                    let (params, history) = w.parts();
-                    for (job, hc) in jobs.iter_mut().zip(history.chunks_mut()) {
-                        job.walls.push(hc);
-                    }
-                    post.push(Post::Wall(params));
-                }
-                Fix::NveSphere(_) | Fix::Balance(_) => {}
-            }
-        }
+                    walls: if nwalls > 0 {
+                        chunk_views.next().expect("views for every chunk")
+                    } else {
+                        &mut []
+                    },
+                }),
+        );
         /// What the sweep found in one chunk.
         struct Swept {
             /// Wall contacts within the region's limit.
@@ -438,102 +510,109 @@ impl System {
             /// The chunk's forces were cleared for the next pair pass.
             cleared: bool,
         }
-        let results: Vec<Swept> =
-            // Mostly on the core that has just summed the chunk's forces
-            // (the same run of chunks as the pair pass's).
-            super::schedule::from_both_ends(jobs, |job| {
-                let Job {
-                    c,
-                    x,
-                    v,
-                    w,
-                    f,
-                    t,
-                    walls,
-                } = job;
-                let r = c * chunk..c * chunk + x.len();
-                let (rad, m) = (&radius[r.clone()], &rmass[r]);
-                if !paired {
-                    f.as_flattened_mut().fill(0.0);
-                    t.as_flattened_mut().fill(0.0);
-                }
-                let mut ok = true;
-                let mut walls = walls.into_iter();
-                for p in &post {
-                    match p {
-                        Post::Gravity(g) => g.post_force(m, uniform_mass, f),
-                        Post::Wall(wp) => {
-                            let hc = walls.next().expect("one history view per wall");
-                            let ac = AtomsChunk {
-                                x,
-                                v,
-                                omega: w,
-                                radius: rad,
-                                rmass: m,
-                            };
-                            ok &= wp.post_force_chunk(ac, hc, f, t, dt, update);
-                        }
+        let mut results: Vec<Swept> = memory.results.take();
+        // Mostly on the core that has just summed the chunk's forces (the
+        // same run of chunks as the pair pass's).
+        super::schedule::from_both_ends(&mut jobs, &mut results, &mut memory.pass, |job| {
+            let Job {
+                c,
+                x,
+                v,
+                w,
+                f,
+                t,
+                walls,
+            } = job;
+            let r = c * chunk..c * chunk + x.len();
+            let (rad, m) = (&radius[r.clone()], &rmass[r]);
+            if !paired {
+                f.as_flattened_mut().fill(0.0);
+                t.as_flattened_mut().fill(0.0);
+            }
+            let mut ok = true;
+            let mut walls = walls.iter_mut();
+            for p in &post {
+                match p {
+                    Post::Gravity(g) => g.post_force(m, uniform_mass, f),
+                    Post::Wall(wp) => {
+                        let hc = walls.next().expect("one history view per wall").reborrow();
+                        let ac = AtomsChunk {
+                            x,
+                            v,
+                            omega: w,
+                            radius: rad,
+                            rmass: m,
+                        };
+                        ok &= wp.post_force_chunk(ac, hc, f, t, dt, update);
                     }
                 }
-                let (mut bad, mut speed, mut nonfinite) = (false, 0.0, false);
-                let mut cleared = false;
-                if integrate && next_initial && nve == 1 {
-                    // A few hundred atoms at a time, so that each piece's
-                    // forces are cleared while still in the L1 cache:
-                    // nothing reads them again (an error report would, so
-                    // a bad piece keeps them).
-                    const PIECE: usize = 256;
-                    let mut vmax2 = 0.0f64;
-                    cleared = paired;
-                    let pieces = x
-                        .chunks_mut(PIECE)
-                        .zip(v.chunks_mut(PIECE))
-                        .zip(w.chunks_mut(PIECE))
-                        .zip(f.chunks_mut(PIECE).zip(t.chunks_mut(PIECE)))
-                        .zip(rad.chunks(PIECE).zip(m.chunks(PIECE)));
-                    for ((((xp, vp), wp), (fp, tp)), (rp, mp)) in pieces {
-                        let (b, mc) = final_then_initial_chunk(&h, (xp, vp, wp), (fp, tp, rp, mp));
-                        bad |= b;
-                        vmax2 = vmax2.max(mc.vmax2);
-                        nonfinite |= mc.nonfinite;
-                        if paired && !b && !mc.nonfinite {
-                            fp.as_flattened_mut().fill(0.0);
-                            tp.as_flattened_mut().fill(0.0);
-                        } else {
-                            cleared = false;
-                        }
+            }
+            let (mut bad, mut speed, mut nonfinite) = (false, 0.0, false);
+            let mut cleared = false;
+            if integrate && next_initial && nve == 1 {
+                // A few hundred atoms at a time, so that each piece's
+                // forces are cleared while still in the L1 cache:
+                // nothing reads them again (an error report would, so
+                // a bad piece keeps them).
+                const PIECE: usize = 256;
+                let mut vmax2 = 0.0f64;
+                cleared = paired;
+                let pieces = x
+                    .chunks_mut(PIECE)
+                    .zip(v.chunks_mut(PIECE))
+                    .zip(w.chunks_mut(PIECE))
+                    .zip(f.chunks_mut(PIECE).zip(t.chunks_mut(PIECE)))
+                    .zip(rad.chunks(PIECE).zip(m.chunks(PIECE)));
+                for ((((xp, vp), wp), (fp, tp)), (rp, mp)) in pieces {
+                    let (b, mc) = final_then_initial_chunk(&h, (xp, vp, wp), (fp, tp, rp, mp));
+                    bad |= b;
+                    vmax2 = vmax2.max(mc.vmax2);
+                    nonfinite |= mc.nonfinite;
+                    if paired && !b && !mc.nonfinite {
+                        fp.as_flattened_mut().fill(0.0);
+                        tp.as_flattened_mut().fill(0.0);
+                    } else {
+                        cleared = false;
                     }
-                    speed = vmax2.sqrt();
-                } else if integrate {
+                }
+                speed = vmax2.sqrt();
+            } else if integrate {
+                for _ in 0..nve {
+                    bad |= final_chunk(&h, (v, w), (f, t, rad, m));
+                }
+                if next_initial && !bad {
                     for _ in 0..nve {
-                        bad |= final_chunk(&h, (v, w), (f, t, rad, m));
-                    }
-                    if next_initial && !bad {
-                        for _ in 0..nve {
-                            let mc = initial_chunk(&h, (x, v, w), (f, t, rad, m));
-                            speed += mc.vmax2.sqrt();
-                            nonfinite |= mc.nonfinite;
-                        }
+                        let mc = initial_chunk(&h, (x, v, w), (f, t, rad, m));
+                        speed += mc.vmax2.sqrt();
+                        nonfinite |= mc.nonfinite;
                     }
                 }
-                Swept {
-                    walls_ok: ok,
-                    bad,
-                    speed,
-                    nonfinite,
-                    cleared,
-                }
-            });
-        if results.iter().any(|r| !r.walls_ok) {
+            }
+            Swept {
+                walls_ok: ok,
+                bad,
+                speed,
+                nonfinite,
+                cleared,
+            }
+        });
+        memory.jobs.put(jobs);
+        memory.views.put(views);
+        memory.posts.put(post);
+        let walls_ok = results.iter().all(|r| r.walls_ok);
+        let bad = results.iter().any(|r| r.bad);
+        let cleared = results.iter().all(|r| r.cleared);
+        let speed = results.iter().map(|r| r.speed).fold(0.0, f64::max);
+        let nonfinite = results.iter().any(|r| r.nonfinite);
+        memory.results.put(results);
+        if !walls_ok {
             return Err("Too many wall/gran/region contacts for one particle".into());
         }
-        let bad = results.iter().any(|r| r.bad);
-        self.forces_zeroed = results.iter().all(|r| r.cleared);
+        self.forces_zeroed = cleared;
         if integrate && next_initial && !bad {
-            let speed = results.iter().map(|r| r.speed).fold(0.0, f64::max);
             self.pending_initial = Some(Moved {
                 vmax2: speed * speed,
-                nonfinite: results.iter().any(|r| r.nonfinite),
+                nonfinite,
             });
         }
         self.stats.add("fixes and integration", t1);
@@ -690,14 +769,13 @@ impl System {
         // slower split in two on two threads than whole on one; with the
         // pollers and chunks kept on their cores it runs 27 % faster:
         // 5.5-5.9 s against 7.5-7.6 s. The thread count never changes
-        // results.)
-        let mut builder = rayon::ThreadPoolBuilder::new();
-        if self.atoms.len() <= super::MIN_CHUNK {
-            builder = builder.num_threads(1);
-        }
-        let pool = builder.build().map_err(|e| e.to_string())?;
+        // results.) The pools are kept for the next runs: their threads
+        // keep their scratch buffers, and none exits during a later run.
+        let pool = self.pools.get(self.atoms.len() <= super::MIN_CHUNK)?;
+        self.run_threads = pool.current_num_threads();
         // The other workers poll for the kernels' tasks (see engine::pool).
         super::pool::run_with_pollers(&pool, |pollers| {
+            super::scratch::warm();
             self.setup()?;
             for w in self.setup_warnings() {
                 obs.warning(&w);

@@ -19,23 +19,39 @@
 //! its own work alone, returned in chunk order, so results do not depend on
 //! the schedule or the thread count.
 
+use super::reuse::Reused;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-/// Runs `work` on every job on the current rayon pool, each thread taking
-/// jobs from its end of its segment (see the module's notes), and returns
-/// the results in job order.
-pub fn from_both_ends<J: Send, R: Send>(jobs: Vec<J>, work: impl Fn(J) -> R + Sync) -> Vec<R> {
+/// What one call site's passes keep from step to step (the jobs' and the
+/// results' slots, the segments' ends), so that a pass allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub struct PassMemory {
+    slots: Reused,
+    done: Reused,
+    ends: Reused,
+}
+
+/// Runs `work` on every job of `jobs` (which it empties) on the current
+/// rayon pool, each thread taking jobs from its end of its segment (see the
+/// module's notes), and puts the results in `results` in job order.
+pub fn from_both_ends<J: Send, R: Send>(
+    jobs: &mut Vec<J>,
+    results: &mut Vec<R>,
+    memory: &mut PassMemory,
+    work: impl Fn(J) -> R + Sync,
+) {
+    results.clear();
     let n = jobs.len();
     let threads = rayon::current_num_threads().max(1);
     if threads == 1 || n < 2 {
-        return jobs.into_iter().map(work).collect();
+        results.extend(jobs.drain(..).map(work));
+        return;
     }
     let segments = threads.div_ceil(2);
     // Each segment's unclaimed range [front, back).
-    let ends: Vec<Mutex<(usize, usize)>> = (0..segments)
-        .map(|s| Mutex::new((s * n / segments, (s + 1) * n / segments)))
-        .collect();
+    let mut ends: Vec<Mutex<(usize, usize)>> = memory.ends.take();
+    ends.extend((0..segments).map(|s| Mutex::new((s * n / segments, (s + 1) * n / segments))));
     let claim = |s: usize, front: bool| {
         let mut e = ends[s].lock().ok()?;
         (e.0 < e.1).then(|| {
@@ -48,7 +64,7 @@ pub fn from_both_ends<J: Send, R: Send>(jobs: Vec<J>, work: impl Fn(J) -> R + Sy
             }
         })
     };
-    let pass = Pass::new(jobs);
+    let pass = Pass::new(jobs, memory);
     // Each loop serves whichever thread runs it: thread t works segment
     // t / 2 from its front (even t) or back (odd t), then the others'.
     claiming_loops(n, || {
@@ -62,7 +78,8 @@ pub fn from_both_ends<J: Send, R: Send>(jobs: Vec<J>, work: impl Fn(J) -> R + Sy
             pass.run(c, &work);
         }
     });
-    pass.results()
+    pass.results(results, memory);
+    memory.ends.put(ends);
 }
 
 /// Run `claim_jobs` once per thread of the pool (at most once per job), as
@@ -126,12 +143,12 @@ struct Pass<J, R> {
 }
 
 impl<J, R> Pass<J, R> {
-    fn new(jobs: Vec<J>) -> Self {
+    fn new(jobs: &mut Vec<J>, memory: &mut PassMemory) -> Self {
         let n = jobs.len();
-        Pass {
-            slots: jobs.into_iter().map(|j| Mutex::new(Some(j))).collect(),
-            done: (0..n).map(|_| Mutex::new(None)).collect(),
-        }
+        let (mut slots, mut done): (Vec<_>, Vec<_>) = (memory.slots.take(), memory.done.take());
+        slots.extend(jobs.drain(..).map(|j| Mutex::new(Some(j))));
+        done.extend((0..n).map(|_| Mutex::new(None)));
+        Pass { slots, done }
     }
 
     /// Run job `c` on this thread.
@@ -143,17 +160,17 @@ impl<J, R> Pass<J, R> {
         }
     }
 
-    /// The results in job order.
-    fn results(self) -> Vec<R> {
-        self.done
-            .into_iter()
-            .map(|m| {
-                m.into_inner()
-                    .ok()
-                    .flatten()
-                    .expect("every job ran to the end")
-            })
-            .collect()
+    /// The results in job order, into `out`.
+    fn results(self, out: &mut Vec<R>, memory: &mut PassMemory) {
+        let Pass { slots, mut done } = self;
+        out.extend(done.drain(..).map(|m| {
+            m.into_inner()
+                .ok()
+                .flatten()
+                .expect("every job ran to the end")
+        }));
+        memory.slots.put(slots);
+        memory.done.put(done);
     }
 }
 
@@ -161,6 +178,13 @@ impl<J, R> Pass<J, R> {
 mod tests {
     use super::*;
     use std::time::Instant;
+
+    /// One pass on fresh memory.
+    fn from_both_ends<J: Send, R: Send>(mut jobs: Vec<J>, work: impl Fn(J) -> R + Sync) -> Vec<R> {
+        let mut out = Vec::new();
+        super::from_both_ends(&mut jobs, &mut out, &mut PassMemory::default(), work);
+        out
+    }
 
     fn pool(threads: usize) -> rayon::ThreadPool {
         rayon::ThreadPoolBuilder::new()

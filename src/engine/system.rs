@@ -156,6 +156,12 @@ pub struct System {
     /// `Atoms::uniform_radius_mass` at run setup: radii and masses do not
     /// change during a run.
     pub uniform_atoms: Option<(f64, f64)>,
+    /// The passes' job lists' memory, kept from step to step.
+    pub sweep_memory: super::run::SweepMemory,
+    pub pair_memory: crate::pair::gran_hertz_history::PairPassMemory,
+    pub pools: super::run::RunPools,
+    /// Threads of the last run's pool, for its summary.
+    pub run_threads: usize,
 }
 
 impl Default for System {
@@ -216,6 +222,10 @@ impl System {
             chunk: super::MAX_CHUNK,
             forces_zeroed: false,
             uniform_atoms: None,
+            sweep_memory: Default::default(),
+            pair_memory: Default::default(),
+            pools: Default::default(),
+            run_threads: 1,
         }
     }
 

@@ -47,6 +47,20 @@ pub struct WallChunk<'a> {
     exit: &'a mut [u8],
 }
 
+impl WallChunk<'_> {
+    /// The same view, borrowed from this one.
+    pub fn reborrow(&mut self) -> WallChunk<'_> {
+        WallChunk {
+            ncontact: &mut *self.ncontact,
+            stride: self.stride,
+            walls: &mut *self.walls,
+            shear: &mut *self.shear,
+            inside: &mut *self.inside,
+            exit: &mut *self.exit,
+        }
+    }
+}
+
 impl WallHistory {
     fn new(tmax: usize, n: usize, chunk: usize) -> Self {
         let padded = n.div_ceil(chunk) * chunk * tmax;
@@ -655,6 +669,25 @@ fn kernel_for(update: bool, limit: bool, axis: bool) -> Kernel {
     }
 }
 
+/// A general-path atom's contacts, with room for a union's most.
+struct GeneralContacts(Vec<Contact>);
+
+impl GeneralContacts {
+    fn new() -> Box<Self> {
+        Box::new(GeneralContacts(Vec::with_capacity(MAX_SLOTS * 2)))
+    }
+}
+
+/// This thread's scratch buffers for [`WallParams::post_force_chunk`],
+/// created now if it has none (see [`crate::engine::scratch::warm`]).
+pub fn warm_scratch() {
+    let _held = (
+        crate::engine::scratch::take(Batch::new),
+        crate::engine::scratch::take(GeneralContacts::new),
+        crate::engine::scratch::take(WallSieve::new),
+    );
+}
+
 /// The atoms of one chunk, as the wall reads them.
 pub struct AtomsChunk<'a> {
     pub x: &'a [[f64; 3]],
@@ -764,7 +797,7 @@ impl WallParams<'_> {
         let mut b = crate::engine::scratch::take(Batch::new);
         b.n = 0;
         let mut contacts = [Contact::default(); MAX_SLOTS * 2];
-        let mut generic = Vec::new();
+        let mut generic = crate::engine::scratch::take(GeneralContacts::new);
         let flush =
             |b: &mut Batch, fc: &mut [[f64; 3]], tc: &mut [[f64; 3]], shear: &mut [[f64; 3]]| {
                 kernel(model, b, dt);
@@ -822,9 +855,9 @@ impl WallParams<'_> {
                     if !region.matches(xi, false) {
                         continue;
                     }
-                    generic.clear();
-                    let nc = region.surface(xi, a.radius[li], false, &mut generic);
-                    for (k, g) in generic.iter().enumerate().take(contacts.len()) {
+                    generic.0.clear();
+                    let nc = region.surface(xi, a.radius[li], false, &mut generic.0);
+                    for (k, g) in generic.0.iter().enumerate().take(contacts.len()) {
                         contacts[k] = *g;
                     }
                     nc

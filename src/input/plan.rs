@@ -164,7 +164,7 @@ pub fn loop_summary(sys: &System, nsteps: i64, elapsed: f64) -> String {
         "Loop time of {} on 1 procs for {nsteps} steps with {n} atoms\n\n",
         cformat::fmt_f64("%.6g", elapsed)
     );
-    let threads = rayon::current_num_threads();
+    let threads = sys.run_threads;
     o.push_str(&format!(
         "100.0% CPU use with 1 MPI tasks x {threads} OpenMP threads\n\n"
     ));

@@ -654,7 +654,7 @@ impl DeepContact {
 
 /// What one chunk's force loop hands back: its virial sum and the first
 /// pair found passing through each other.
-#[derive(Default)]
+#[derive(Clone, Debug, Default)]
 struct ChunkOut {
     virial: f64,
     deep: Option<DeepContact>,
@@ -1219,6 +1219,26 @@ fn chunk_forces(
     res
 }
 
+/// This thread's scratch buffers for [`chunk_forces`], created now if it
+/// has none (see [`crate::engine::scratch::warm`]).
+pub fn warm_scratch() {
+    let _held = (
+        crate::engine::scratch::take(Batch::new),
+        crate::engine::scratch::take(Batch::new),
+        crate::engine::scratch::take(Sieve::new),
+    );
+}
+
+/// What the pair pass keeps from step to step, so that it allocates
+/// nothing: its chunks' job list, the halo histories, the chunks' results.
+#[derive(Clone, Debug, Default)]
+pub struct PairPassMemory {
+    chunks: crate::engine::reuse::Reused,
+    halo_shear: Vec<[f64; 3]>,
+    results: Vec<ChunkOut>,
+    pass: crate::engine::schedule::PassMemory,
+}
+
 /// The result of the pair sweep: the pair virial (sum of del . f, for
 /// pressure) and the first pair found passing through each other, if any.
 pub struct PairPass {
@@ -1244,6 +1264,7 @@ pub fn compute(
     update: bool,
     uniform_atoms: Option<(f64, f64)>,
     (f, torque, zeroed): (&mut [[f64; 3]], &mut [[f64; 3]], bool),
+    memory: &mut PairPassMemory,
 ) -> PairPass {
     use crate::engine::neighbor::shift_of;
     let mut shifts = [[0.0f64; 3]; 27];
@@ -1268,16 +1289,20 @@ pub fn compute(
     );
     let n = atoms.len();
     // Halo history as it is before this pass (the owning chunks update it).
-    let halo_shear: Vec<[f64; 3]> = list
-        .halo
-        .iter()
-        .map(|&c| list.cand_shear[c as usize])
-        .collect();
+    let PairPassMemory {
+        chunks: chunks_memory,
+        halo_shear,
+        results,
+        pass,
+    } = memory;
+    halo_shear.clear();
+    halo_shear.extend(list.halo.iter().map(|&c| list.cand_shear[c as usize]));
+    let halo_shear = &halo_shear[..];
     let (hs, halo) = (&list.halo_start, &list.halo);
     let sis = &list.sub_i_start;
     // The chunks the candidates' halos were laid out for.
     let per_chunk = list.atoms_per_chunk();
-    let mut chunks = Vec::new();
+    let mut chunks: Vec<Chunk> = chunks_memory.take();
     {
         let (mut shear, mut touch) = (&mut list.cand_shear[..], &mut list.cand_touch[..]);
         let (mut fr, mut tr) = (&mut f[..], &mut torque[..]);
@@ -1311,9 +1336,10 @@ pub fn compute(
         (&list.cand_i[..], &list.cand_j[..], &list.cand_shift[..]),
         list.two_sided_images,
     );
-    let results = crate::engine::schedule::from_both_ends(chunks, |c| {
+    crate::engine::schedule::from_both_ends(&mut chunks, results, pass, |c| {
         chunk_forces(p, kernel, (dt, virial), atoms, lists, &shifts, c)
     });
+    chunks_memory.put(chunks);
     PairPass {
         virial: results.iter().map(|r| r.virial).sum(),
         deep: results.iter().fold(None, |mut slot, r| {
