@@ -447,6 +447,7 @@ impl System {
         // allocates nothing): the post-force fixes in order, each wall's
         // history views (by wall, then regrouped by chunk), the jobs.
         let memory = &mut self.sweep_memory;
+        let nchunks = a.x.len().div_ceil(chunk.max(1));
         let mut post: Vec<Post> = memory.posts.take();
         let mut by_wall: Vec<Option<WallChunk>> = memory.views_by_wall.take();
         for fix in &mut self.fixes {
@@ -454,13 +455,12 @@ impl System {
                 Fix::Gravity(g) => post.push(Post::Gravity(g)),
                 Fix::WallGranRegion(w) => {
                     let (params, history) = w.parts();
-                    by_wall.extend(history.chunks_mut().map(Some));
+                    by_wall.extend(history.chunks_mut().take(nchunks).map(Some));
                     post.push(Post::Wall(params));
                 }
                 Fix::NveSphere(_) | Fix::Balance(_) => {}
             }
         }
-        let nchunks = a.x.len().div_ceil(chunk.max(1));
         let nwalls = post.iter().filter(|p| matches!(p, Post::Wall(_))).count();
         assert_eq!(
             by_wall.len(),
