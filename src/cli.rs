@@ -138,7 +138,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     }
     log.msg("LAMMPS (29 Sep 2021 - Update 2)\n");
     log.msg(&format!(
-        "  lmpgran {} granular engine, {} threads\n",
+        "  lmpgran {} granular engine, up to {} threads\n",
         env!("CARGO_PKG_VERSION"),
         crate::engine::run::default_threads()
     ));
