@@ -21,9 +21,9 @@ pub trait Observer: Send {
     fn warning(&mut self, msg: &str);
 }
 
-/// Threads a run uses when it has atoms enough for two chunks: as rayon
-/// counts them (`RAYON_NUM_THREADS`, else one per core), without starting
-/// rayon's global pool, which nothing here uses.
+/// Threads a run uses when it has atoms enough for two chunks:
+/// `RAYON_NUM_THREADS`, else one per core (as rayon counts them, without
+/// starting rayon's global pool, which nothing here uses).
 pub fn default_threads() -> usize {
     std::env::var("RAYON_NUM_THREADS")
         .ok()
@@ -32,9 +32,22 @@ pub fn default_threads() -> usize {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
+/// Give every thread of the current pool what the step's kernels take,
+/// before the steps: a thread that first joins the passes late would
+/// otherwise allocate its scratch mid-run. (It also looks for work in its
+/// own queue once: the first look registers the thread with the
+/// work-stealing queues' memory reclamation, which allocates.)
+fn warm_threads() {
+    rayon::broadcast(|_| {
+        super::scratch::reserve(4);
+        crate::pair::gran_hertz_history::warm_scratch();
+        crate::fix::wall_gran_region::warm_scratch();
+        rayon::yield_local();
+    });
+}
+
 /// The runs' thread pools: one thread (for atoms too few for two chunks)
-/// and all threads (`RAYON_NUM_THREADS` or one per core), each built at
-/// its first run and kept.
+/// and [`default_threads`], each built at its first run and kept.
 #[derive(Clone, Debug, Default)]
 pub struct RunPools {
     one: Option<std::sync::Arc<rayon::ThreadPool>>,
@@ -45,10 +58,8 @@ impl RunPools {
     fn get(&mut self, single: bool) -> Result<std::sync::Arc<rayon::ThreadPool>, String> {
         let slot = if single { &mut self.one } else { &mut self.all };
         if slot.is_none() {
-            let mut builder = rayon::ThreadPoolBuilder::new();
-            if single {
-                builder = builder.num_threads(1);
-            }
+            let threads = if single { 1 } else { default_threads() };
+            let builder = rayon::ThreadPoolBuilder::new().num_threads(threads);
             *slot = Some(std::sync::Arc::new(
                 builder.build().map_err(|e| e.to_string())?,
             ));
@@ -775,7 +786,7 @@ impl System {
         self.run_threads = pool.current_num_threads();
         // The other workers poll for the kernels' tasks (see engine::pool).
         super::pool::run_with_pollers(&pool, |pollers| {
-            super::scratch::warm();
+            warm_threads();
             self.setup()?;
             for w in self.setup_warnings() {
                 obs.warning(&w);

@@ -25,26 +25,12 @@ pub fn take<T: Any>(make: fn() -> Box<T>) -> Scratch<T> {
 }
 
 /// Room in this thread's free list for `n` buffers, so that returning
-/// them never grows it (see [`warm`]).
+/// them never grows it.
 pub fn reserve(n: usize) {
     FREE.with(|f| {
         let mut f = f.borrow_mut();
         let more = n.saturating_sub(f.len());
         f.reserve(more);
-    });
-}
-
-/// Give every thread of the current pool the buffers the step's kernels
-/// take, before the steps: a thread that first joins the passes late would
-/// otherwise allocate them mid-run. (It also looks for work in its own
-/// queue once: the first look registers the thread with the work-stealing
-/// queues' memory reclamation, which allocates.)
-pub fn warm() {
-    rayon::broadcast(|_| {
-        reserve(16);
-        crate::pair::gran_hertz_history::warm_scratch();
-        crate::fix::wall_gran_region::warm_scratch();
-        rayon::yield_local();
     });
 }
 

@@ -8,7 +8,7 @@
 
 use crate::engine::MAX_CHUNK;
 use crate::pair::gran_hertz_history::{tangential, GranHertzHistory};
-use crate::region::{Contact, Region, Shape};
+use crate::region::{Contact, Contacts, Region, Shape};
 
 /// Per-atom contact history with `tmax` slots per atom, moved with the
 /// atoms when they are sorted. Slots are stored by chunk of atoms (the
@@ -669,23 +669,28 @@ fn kernel_for(update: bool, limit: bool, axis: bool) -> Kernel {
     }
 }
 
-/// A general-path atom's contacts, with room for a union's most.
-struct GeneralContacts(Vec<Contact>);
+/// What [`WallParams::post_force_chunk`] works in, one per thread: the
+/// batch of contacts, a general-path atom's contacts (with room for a
+/// union's most), the chunk's classification.
+struct WallScratch {
+    batch: Box<Batch>,
+    general: Contacts,
+    sieve: Box<WallSieve>,
+}
 
-impl GeneralContacts {
+impl WallScratch {
     fn new() -> Box<Self> {
-        Box::new(GeneralContacts(Vec::with_capacity(MAX_SLOTS * 2)))
+        Box::new(WallScratch {
+            batch: Batch::new(),
+            general: Vec::with_capacity(MAX_SLOTS * 2),
+            sieve: WallSieve::new(),
+        })
     }
 }
 
-/// This thread's scratch buffers for [`WallParams::post_force_chunk`],
-/// created now if it has none (see [`crate::engine::scratch::warm`]).
+/// Make this thread's scratch for [`WallParams::post_force_chunk`] if it has none.
 pub fn warm_scratch() {
-    let _held = (
-        crate::engine::scratch::take(Batch::new),
-        crate::engine::scratch::take(GeneralContacts::new),
-        crate::engine::scratch::take(WallSieve::new),
-    );
+    drop(crate::engine::scratch::take(WallScratch::new));
 }
 
 /// The atoms of one chunk, as the wall reads them.
@@ -794,10 +799,15 @@ impl WallParams<'_> {
             exit,
         } = h;
         let mut ok = true;
-        let mut b = crate::engine::scratch::take(Batch::new);
+        let mut scratch = crate::engine::scratch::take(WallScratch::new);
+        let WallScratch {
+            batch: b,
+            general: generic,
+            sieve: sv,
+        } = &mut *scratch;
+        let (b, generic, sv): (&mut Batch, &mut Contacts, &mut WallSieve) = (b, generic, sv);
         b.n = 0;
         let mut contacts = [Contact::default(); MAX_SLOTS * 2];
-        let mut generic = crate::engine::scratch::take(GeneralContacts::new);
         let flush =
             |b: &mut Batch, fc: &mut [[f64; 3]], tc: &mut [[f64; 3]], shear: &mut [[f64; 3]]| {
                 kernel(model, b, dt);
@@ -818,13 +828,12 @@ impl WallParams<'_> {
         // (no contact), or one face, the same one as last step, so the
         // history keeps slot 0 and needs no bookkeeping. Atoms touch the
         // walls independently, so the fast ones form batches of their own.
-        let mut sv = crate::engine::scratch::take(WallSieve::new);
         let nslow = match blocks {
             Some(bl) => {
-                bl.classify(a.x, a.radius, &mut sv);
+                bl.classify(a.x, a.radius, sv);
                 let ns = sv.split(bl.members[0].2, ncs, walls, inside);
                 let dense = dense_kernel_for(update, model.limit_damping);
-                dense(model, &sv, &a, (&mut *fc, &mut *tc, &mut *shear), dt);
+                dense(model, sv, &a, (&mut *fc, &mut *tc, &mut *shear), dt);
                 ns
             }
             None => {
@@ -855,9 +864,9 @@ impl WallParams<'_> {
                     if !region.matches(xi, false) {
                         continue;
                     }
-                    generic.0.clear();
-                    let nc = region.surface(xi, a.radius[li], false, &mut generic.0);
-                    for (k, g) in generic.0.iter().enumerate().take(contacts.len()) {
+                    generic.clear();
+                    let nc = region.surface(xi, a.radius[li], false, generic);
+                    for (k, g) in generic.iter().enumerate().take(contacts.len()) {
                         contacts[k] = *g;
                     }
                     nc
@@ -891,7 +900,7 @@ impl WallParams<'_> {
                 update_contacts(&mut ncs[li], &mut slots, cs, &mut c2r);
             }
             if b.n + nc > BATCH {
-                flush(&mut b, fc, tc, shear);
+                flush(b, fc, tc, shear);
             }
             for (ic, ct) in cs.iter().enumerate() {
                 // LAMMPS indexes history by c2r[contact], so do we.
@@ -900,7 +909,7 @@ impl WallParams<'_> {
                 b.push((li, slot), ct, state, a.radius[li], a.rmass[li]);
             }
         }
-        flush(&mut b, fc, tc, shear);
+        flush(b, fc, tc, shear);
         ok
     }
 }

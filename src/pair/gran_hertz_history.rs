@@ -1095,7 +1095,13 @@ fn chunk_forces(
     });
     let per_pair = uniform.is_none();
     let mut res = ChunkOut::default();
-    let mut b = crate::engine::scratch::take(Batch::new);
+    let mut scratch = crate::engine::scratch::take(ChunkScratch::new);
+    let ChunkScratch {
+        batch: b,
+        halo: b_halo,
+        sieve: sv,
+    } = &mut *scratch;
+    let (b, b_halo, sv): (&mut Batch, &mut Batch, &mut Sieve) = (b, b_halo, sv);
     b.n = 0;
     let mut owner = [0u32; BATCH];
     let mut jof = [0u32; BATCH];
@@ -1120,7 +1126,6 @@ fn chunk_forces(
         b.n = 0;
     };
     // The halo first: j-side shares from atoms of earlier chunks.
-    let mut b_halo = crate::engine::scratch::take(Batch::new);
     b_halo.n = 0;
     let mut jh = [0u32; BATCH];
     let mut rjh = [0f64; BATCH];
@@ -1153,7 +1158,7 @@ fn chunk_forces(
         if rsq >= radsum * radsum {
             continue;
         }
-        let b = &mut b_halo;
+        let b = &mut *b_halo;
         let k = b.n;
         jh[k] = j as u32;
         rjh[k] = rad[j];
@@ -1165,12 +1170,11 @@ fn chunk_forces(
             flush_halo(b, &jh, &rjh, f, tsum);
         }
     }
-    flush_halo(&mut b_halo, &jh, &rjh, f, tsum);
+    flush_halo(b_halo, &jh, &rjh, f, tsum);
     // The chunk's own candidates, a block at a time: separations of all
     // (vectorised), then the touching ones picked out in order, then the
     // kernel, which gathers their inputs itself, a batch at a time.
     let ci_own = &ci[c0..c0 + shear.len()];
-    let mut sv = crate::engine::scratch::take(Sieve::new);
     let mut n = 0usize;
     let mut q0 = 0;
     while q0 < shear.len() {
@@ -1198,8 +1202,8 @@ fn chunk_forces(
             skernel(
                 p,
                 &u,
-                &mut b,
-                (n, &sv, t0, whole_vectors(take)),
+                b,
+                (n, sv, t0, whole_vectors(take)),
                 atoms,
                 &shear[q0..q1],
                 dt,
@@ -1208,25 +1212,38 @@ fn chunk_forces(
             t0 += take;
             if n == BATCH {
                 b.n = n;
-                flush(&mut b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
+                flush(b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
                 n = 0;
             }
         }
         q0 = q1;
     }
     b.n = n;
-    flush(&mut b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
+    flush(b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
     res
 }
 
-/// This thread's scratch buffers for [`chunk_forces`], created now if it
-/// has none (see [`crate::engine::scratch::warm`]).
+/// What [`chunk_forces`] works in, one per thread: the batch of its own
+/// pairs, the batch of its halo's, the separation sieve.
+struct ChunkScratch {
+    batch: Box<Batch>,
+    halo: Box<Batch>,
+    sieve: Box<Sieve>,
+}
+
+impl ChunkScratch {
+    fn new() -> Box<Self> {
+        Box::new(ChunkScratch {
+            batch: Batch::new(),
+            halo: Batch::new(),
+            sieve: Sieve::new(),
+        })
+    }
+}
+
+/// Make this thread's scratch for [`chunk_forces`] if it has none.
 pub fn warm_scratch() {
-    let _held = (
-        crate::engine::scratch::take(Batch::new),
-        crate::engine::scratch::take(Batch::new),
-        crate::engine::scratch::take(Sieve::new),
-    );
+    drop(crate::engine::scratch::take(ChunkScratch::new));
 }
 
 /// What the pair pass keeps from step to step, so that it allocates
