@@ -108,8 +108,9 @@ fn quiet_window_allocations(
     let mut log = Log::new();
     log.screen = None;
     let mut it = Interpreter::new(log);
-    // Each run builds its own pool, of RAYON_NUM_THREADS threads (the
-    // only test in this binary: nothing else reads the environment).
+    // Each system builds its pool at its first run, of RAYON_NUM_THREADS
+    // threads (the only test in this binary: nothing else reads the
+    // environment), and keeps it for its later runs.
     std::env::set_var("RAYON_NUM_THREADS", threads.to_string());
     it.source("grid", &scene).expect("the scene runs");
     let mut obs = Windows {
