@@ -87,6 +87,9 @@ pub struct PairList {
     pub chunk: usize,
     pub sub_x: Vec<[f64; 3]>,
     pub delta: f64,
+    /// Per pair, whether the last filter kept it (the candidates are the
+    /// kept pairs in pair order).
+    kept: Vec<bool>,
     /// The candidate arrays the last filter replaced, reused by the next
     /// (candidates are refiltered every few steps: fresh zeroed arrays
     /// each time were a sixth of a filter).
@@ -279,12 +282,12 @@ impl PairList {
                     )
                 })
                 .collect();
-            // A kept pair's history: the old candidates hold it (both
-            // lists are in pair order, so one walk finds it); any other
+            // A kept pair's history: the old candidates hold it (the
+            // pairs the last filter kept, in pair order); any other
             // pair has none, it was cleared when it left them (a pair out
             // of reach does not touch: the force loop would clear it).
             // Right after a build, the list's own seeds.
-            let (shear, touch) = (&self.shear, &self.touch);
+            let (shear, touch, kept) = (&self.shear, &self.touch, &self.kept);
             let two_sided = self.two_sided_images;
             halo_parts = outs
                 .into_par_iter()
@@ -292,47 +295,76 @@ impl PairList {
                 .map(|(a0, a1, off, (sub, ci, cj, cs, csh, ct, starts))| {
                     let count = sub.len();
                     let (p0, p1) = (is[a0] as usize, is[a1] as usize);
-                    // The kept pairs, branch-free: every pair is written
-                    // to the next slot, only kept ones advance (keeping
-                    // follows no pattern); past the last one nothing is left.
-                    let mut m = 0;
-                    for (p, &k) in keep.iter().enumerate().take(p1).skip(p0) {
-                        if m == count {
-                            break;
+                    // One branch-free walk over the chunk's pairs up to its
+                    // last kept one: every pair is written to the next
+                    // slot, only kept ones advance (keeping follows no
+                    // pattern), so no write passes the chunk's share. The
+                    // old candidates are the pairs the last filter kept,
+                    // in pair order: counting them along gives each kept
+                    // pair's old slot. Each pair also writes the count so
+                    // far as its i's end, which the last pair of i leaves.
+                    let last = keep[p0..p1]
+                        .iter()
+                        .rposition(|&k| k)
+                        .map_or(p0, |q| p0 + q + 1);
+                    let (mut m, mut c) = (0usize, if held { old_start[a0] as usize } else { 0 });
+                    // Plain slices, so that the loop keeps their pointers
+                    // in registers.
+                    let (li, lj, ls, keep) =
+                        (&li[p0..last], &lj[p0..last], &ls[p0..last], &keep[p0..last]);
+                    let (sub, ci, cj, cs, csh, ct) = (
+                        &mut sub[..],
+                        &mut ci[..],
+                        &mut cj[..],
+                        &mut cs[..],
+                        &mut csh[..],
+                        &mut ct[..],
+                    );
+                    let starts = &mut starts[..];
+                    if held && !old.0.is_empty() {
+                        let (kept, old_sh, old_t) = (&kept[p0..last], &old.1[..], &old.2[..]);
+                        let top = old_sh.len().min(old_t.len()) - 1;
+                        for q in 0..li.len() {
+                            let i = li[q];
+                            // The old slot (clamped: read only while valid),
+                            // its history zeroed unless the pair was kept
+                            // (a mask, not a branch: kept follows no pattern).
+                            let was = kept[q];
+                            let at = c.min(top);
+                            let mask = (was as u64).wrapping_neg();
+                            let h = old_sh[at].map(|v| f64::from_bits(v.to_bits() & mask));
+                            let t = was & old_t[at];
+                            sub[m] = (p0 + q) as u32;
+                            ci[m] = i;
+                            cj[m] = lj[q];
+                            cs[m] = ls[q];
+                            csh[m] = h;
+                            ct[m] = t;
+                            c += was as usize;
+                            m += keep[q] as usize;
+                            starts[i as usize - a0] = (off + m) as u32;
                         }
-                        sub[m] = p as u32;
-                        m += k as usize;
-                    }
-                    let (mut c, c_end) = if held {
-                        (old_start[a0] as usize, old_start[a1] as usize)
                     } else {
-                        (0, 0)
-                    };
-                    for (m, &p) in sub.iter().enumerate() {
-                        let p = p as usize;
-                        ci[m] = li[p];
-                        cj[m] = lj[p];
-                        cs[m] = ls[p];
-                        (csh[m], ct[m]) = if held {
-                            while c < c_end && (old.0[c] as usize) < p {
-                                c += 1;
-                            }
-                            if c < c_end && old.0[c] as usize == p {
-                                (old.1[c], old.2[c])
-                            } else {
-                                ([0.0; 3], false)
-                            }
-                        } else {
-                            (shear[p], touch[p])
-                        };
-                    }
-                    let mut m = 0;
-                    for i in a0..a1 {
-                        let end = is[i + 1];
-                        while m < count && sub[m] < end {
-                            m += 1;
+                        let (shear, touch) = (&shear[p0..last], &touch[p0..last]);
+                        for q in 0..li.len() {
+                            let i = li[q];
+                            sub[m] = (p0 + q) as u32;
+                            ci[m] = i;
+                            cj[m] = lj[q];
+                            cs[m] = ls[q];
+                            csh[m] = if held { [0.0; 3] } else { shear[q] };
+                            ct[m] = !held && touch[q];
+                            m += keep[q] as usize;
+                            starts[i as usize - a0] = (off + m) as u32;
                         }
-                        starts[i - a0] = (off + m) as u32;
+                    }
+                    // Atoms none of whose pairs were walked end where the
+                    // atom before them ends.
+                    let mut end = off as u32;
+                    for (a, st) in (a0..a1).zip(starts.iter_mut()) {
+                        let walked = is[a] < is[a + 1] && (is[a] as usize) < last;
+                        *st = if walked { *st } else { end };
+                        end = *st;
                     }
                     // This chunk's candidates whose j lies in another
                     // chunk: (that chunk, candidate), in candidate order.
@@ -349,7 +381,7 @@ impl PairList {
                 })
                 .collect();
         }
-        spare.keep = keep;
+        spare.keep = std::mem::replace(&mut self.kept, keep);
         (spare.sub, spare.shear, spare.touch) = old;
         spare.starts = old_start;
         self.spare = spare;
@@ -404,6 +436,10 @@ pub struct PriorHistory {
     start: Vec<u32>,
     partner: Vec<u32>,
     shear: Vec<[f64; 3]>,
+    /// Per old atom, whether a record of it may name a lower index: a
+    /// pair inside the box is listed from its lower index only, so only
+    /// a pair with a periodic image can (empty: any may).
+    names_lower: Vec<bool>,
 }
 
 impl PriorHistory {
@@ -431,7 +467,30 @@ impl PriorHistory {
             start,
             partner,
             shear,
+            names_lower: Vec::new(),
         }
+    }
+
+    /// The shear a pair of old atoms a (as i) and b (as j) carries over:
+    /// a's record of b, else b's record of a negated, else none. A record
+    /// that would name a lower index than its own is looked for only where
+    /// one can exist (half the lookups of a rebuild, nearly all of them
+    /// for pairs that do not touch).
+    fn carried(&self, a: u32, b: u32) -> [f64; 3] {
+        let may_name = |from: u32, to: u32| {
+            from < to || self.names_lower.get(from as usize).is_none_or(|&l| l)
+        };
+        if may_name(a, b) {
+            if let Some(s) = self.record(a, b) {
+                return s;
+            }
+        }
+        if may_name(b, a) {
+            if let Some(s) = self.record(b, a) {
+                return [-s[0], -s[1], -s[2]];
+            }
+        }
+        [0.0; 3]
     }
 
     /// Old atom a's record of old atom b, if any (the first, in list order).
@@ -506,6 +565,7 @@ impl PairList {
             &self.cand_shear[..nc],
             &self.cand_touch[..nc],
         );
+        let mut names_lower = vec![false; n];
         let mut m = 0;
         for a in 0..n {
             if held {
@@ -513,11 +573,14 @@ impl PairList {
                     self.sub_i_start[a] as usize,
                     self.sub_i_start[a + 1] as usize,
                 );
+                let mut lower = false;
                 for c in c0..c1.min(nc) {
                     partner[m] = cj[c];
                     shear[m] = csh[c];
+                    lower |= ct[c] && (cj[c] as usize) <= a;
                     m += ct[c] as usize;
                 }
+                names_lower[a] = lower;
             }
             start[a + 1] = m as u32;
         }
@@ -528,6 +591,7 @@ impl PairList {
             start,
             partner,
             shear,
+            names_lower,
         }
     }
 }
@@ -560,20 +624,22 @@ struct Probe {
 }
 
 impl CellPoints {
-    /// Append to `out` the places in `a..b` of the points that are `p`'s
-    /// neighbors: within `radi + radj + skin`, and listed from this side
-    /// (owned atoms after i; images, with newton off every one, a ghost
-    /// atom in LAMMPS, whose index follows all owned ones, so the pair is
-    /// listed from both sides; with newton on once, from the lower index).
+    /// Append to `out` the places in the runs `a..b` of the points that
+    /// are `p`'s neighbors: within `radi + radj + skin`, and listed from
+    /// this side (owned atoms after i; images, with newton off every one, a
+    /// ghost atom in LAMMPS, whose index follows all owned ones, so the pair
+    /// is listed from both sides; with newton on once, from the lower index).
     /// With AVX-512 eight points at a time, else one at a time: the same.
-    fn scan(&self, (a, b): (usize, usize), p: &Probe, out: &mut Vec<u64>) {
+    fn scan(&self, runs: &[(usize, usize)], p: &Probe, out: &mut Vec<u64>) {
         #[cfg(target_arch = "x86_64")]
         if crate::engine::avx512() {
             // SAFETY: the CPU has the features the function is built for.
-            unsafe { self.scan_avx512((a, b), p, out) };
+            unsafe { self.scan_avx512(runs, p, out) };
             return;
         }
-        self.scan_scalar((a, b), p, out);
+        for &run in runs {
+            self.scan_scalar(run, p, out);
+        }
     }
 
     fn scan_scalar(&self, (a, b): (usize, usize), p: &Probe, out: &mut Vec<u64>) {
@@ -605,10 +671,10 @@ impl CellPoints {
     /// scalar test, the hits' places compressed into `out`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
-    unsafe fn scan_avx512(&self, (a, b): (usize, usize), p: &Probe, out: &mut Vec<u64>) {
+    unsafe fn scan_avx512(&self, runs: &[(usize, usize)], p: &Probe, out: &mut Vec<u64>) {
         use std::arch::x86_64::*;
         assert!(
-            b <= self.x.len()
+            runs.iter().all(|&(a, b)| a <= b && b <= self.x.len())
                 && [&self.y, &self.z, &self.r]
                     .iter()
                     .all(|v| v.len() == self.x.len())
@@ -625,63 +691,85 @@ impl CellPoints {
         // Room for every point and one vector's spare lanes, reserved up
         // front: a possible call inside the loop would make the compiler
         // keep its vectors on the stack around it.
-        out.reserve(b - a + 8);
-        let mut s = a;
-        while s < b {
-            let len = (b - s).min(8);
-            let live: __mmask8 = (0xffu16 >> (8 - len)) as u8;
-            // SAFETY: lanes past b are masked off (never read); s < b is
-            // within every array (checked above); `out` has room for the
-            // eight lanes stored at its end.
-            unsafe {
-                let load = |v: &[f64]| _mm512_maskz_loadu_pd(live, v.as_ptr().add(s));
-                let (px, py, pz, pr) = (load(&self.x), load(&self.y), load(&self.z), load(&self.r));
-                let k = _mm256_maskz_loadu_epi32(live, self.k.as_ptr().add(s) as *const i32);
-                let code8 =
-                    _mm_maskz_loadu_epi8(live as u16, self.code.as_ptr().add(s) as *const i8);
-                let code = _mm256_cvtepu8_epi32(code8);
-                let dx = _mm512_sub_pd(xi[0], px);
-                let dy = _mm512_sub_pd(xi[1], py);
-                let dz = _mm512_sub_pd(xi[2], pz);
-                let rsq = _mm512_add_pd(
-                    _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                    _mm512_mul_pd(dz, dz),
-                );
-                let t = _mm512_add_pd(_mm512_add_pd(ri, pr), skin);
-                let near = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(rsq, _mm512_mul_pd(t, t));
-                let owned = _mm256_cmpeq_epi32_mask(code, thirteen);
-                let either = if p.newton { 0xff } else { owned };
-                let before = _mm256_cmplt_epu32_mask(k, iv)
-                    | (_mm256_cmpeq_epi32_mask(k, iv) & _mm256_cmple_epu32_mask(code, thirteen));
-                let hit = near & !(either & before) & live;
-                let places = _mm512_add_epi64(_mm512_set1_epi64(s as i64), lanes);
-                let end = out.len();
-                _mm512_storeu_si512(
-                    out.as_mut_ptr().add(end) as *mut __m512i,
-                    _mm512_maskz_compress_epi64(hit, places),
-                );
-                out.set_len(end + hit.count_ones() as usize);
+        out.reserve(runs.iter().map(|&(a, b)| b - a).sum::<usize>() + 8);
+        for &(a, b) in runs {
+            let mut s = a;
+            while s < b {
+                let len = (b - s).min(8);
+                let live: __mmask8 = (0xffu16 >> (8 - len)) as u8;
+                // SAFETY: lanes past b are masked off (never read); s < b is
+                // within every array (checked above); `out` has room for the
+                // eight lanes stored at its end.
+                unsafe {
+                    let load = |v: &[f64]| _mm512_maskz_loadu_pd(live, v.as_ptr().add(s));
+                    let (px, py, pz, pr) =
+                        (load(&self.x), load(&self.y), load(&self.z), load(&self.r));
+                    let k = _mm256_maskz_loadu_epi32(live, self.k.as_ptr().add(s) as *const i32);
+                    let code8 =
+                        _mm_maskz_loadu_epi8(live as u16, self.code.as_ptr().add(s) as *const i8);
+                    let code = _mm256_cvtepu8_epi32(code8);
+                    let dx = _mm512_sub_pd(xi[0], px);
+                    let dy = _mm512_sub_pd(xi[1], py);
+                    let dz = _mm512_sub_pd(xi[2], pz);
+                    let rsq = _mm512_add_pd(
+                        _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                        _mm512_mul_pd(dz, dz),
+                    );
+                    let t = _mm512_add_pd(_mm512_add_pd(ri, pr), skin);
+                    let near = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(rsq, _mm512_mul_pd(t, t));
+                    let owned = _mm256_cmpeq_epi32_mask(code, thirteen);
+                    let either = if p.newton { 0xff } else { owned };
+                    let before = _mm256_cmplt_epu32_mask(k, iv)
+                        | (_mm256_cmpeq_epi32_mask(k, iv)
+                            & _mm256_cmple_epu32_mask(code, thirteen));
+                    let hit = near & !(either & before) & live;
+                    let places = _mm512_add_epi64(_mm512_set1_epi64(s as i64), lanes);
+                    let end = out.len();
+                    _mm512_storeu_si512(
+                        out.as_mut_ptr().add(end) as *mut __m512i,
+                        _mm512_maskz_compress_epi64(hit, places),
+                    );
+                    out.set_len(end + hit.count_ones() as usize);
+                }
+                s += 8;
             }
-            s += 8;
         }
     }
 
     fn of(pts: &[([f64; 3], u32, u8)], order: &[u32], rad: &[f64], lb: &LammpsBins) -> Self {
-        let at = |s: usize| &pts[order[s] as usize];
         let n = order.len();
-        Self {
-            x: (0..n).into_par_iter().map(|s| at(s).0[0]).collect(),
-            y: (0..n).into_par_iter().map(|s| at(s).0[1]).collect(),
-            z: (0..n).into_par_iter().map(|s| at(s).0[2]).collect(),
-            r: (0..n)
-                .into_par_iter()
-                .map(|s| rad[at(s).1 as usize])
-                .collect(),
+        let mut c = Self {
+            x: vec![0.0; n],
+            y: vec![0.0; n],
+            z: vec![0.0; n],
+            r: vec![0.0; n],
             q: order.to_vec(),
-            k: (0..n).into_par_iter().map(|s| at(s).1).collect(),
-            code: (0..n).into_par_iter().map(|s| at(s).2).collect(),
-            bin: (0..n).into_par_iter().map(|s| lb.bin(&at(s).0)).collect(),
-        }
+            k: vec![0; n],
+            code: vec![0; n],
+            bin: vec![[0; 3]; n],
+        };
+        // One pass over the points in blocks, each block filling its part
+        // of every field.
+        const BLOCK: usize = 4096;
+        c.x.par_chunks_mut(BLOCK)
+            .zip(c.y.par_chunks_mut(BLOCK))
+            .zip(c.z.par_chunks_mut(BLOCK))
+            .zip(c.r.par_chunks_mut(BLOCK))
+            .zip(c.k.par_chunks_mut(BLOCK))
+            .zip(c.code.par_chunks_mut(BLOCK))
+            .zip(c.bin.par_chunks_mut(BLOCK))
+            .zip(order.par_chunks(BLOCK))
+            .for_each(|(((((((x, y), z), r), k), code), bin), order)| {
+                for (s, &q) in order.iter().enumerate() {
+                    let (p, atom, image) = pts[q as usize];
+                    (x[s], y[s], z[s]) = (p[0], p[1], p[2]);
+                    r[s] = rad[atom as usize];
+                    k[s] = atom;
+                    code[s] = image;
+                    bin[s] = lb.bin(&p);
+                }
+            });
+        c
     }
 }
 
@@ -802,17 +890,21 @@ fn pieces<'a, T>(mut s: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
     out
 }
 
-/// Sort a handful of distinct keys (an atom's few neighbors): for so few,
-/// plain insertion beats the general sort's setup.
-fn insertion_sort(v: &mut [u64]) {
-    for k in 1..v.len() {
-        let x = v[k];
-        let mut m = k;
-        while m > 0 && v[m - 1] > x {
-            v[m] = v[m - 1];
-            m -= 1;
-        }
-        v[m] = x;
+/// Sort a handful of distinct keys (an atom's few neighbors): each key's
+/// place is the number of keys below it, counted without a branch (which
+/// key is below which follows no pattern: insertion's exits mispredict).
+fn sort_few(v: &mut [u64]) {
+    const FEW: usize = 32;
+    if v.len() > FEW {
+        v.sort_unstable();
+        return;
+    }
+    let mut keys = [0u64; FEW];
+    keys[..v.len()].copy_from_slice(v);
+    let keys = &keys[..v.len()];
+    for &k in keys {
+        let place: usize = keys.iter().map(|&o| (o < k) as usize).sum();
+        v[place] = k;
     }
 }
 
@@ -950,23 +1042,34 @@ pub fn build(
             let mut nbrs = Vec::with_capacity(CHUNK * 4);
             let mut counts = Vec::with_capacity(CHUNK);
             let mut out: Vec<u64> = Vec::new();
-            let mut runs: Vec<(usize, usize)> = Vec::with_capacity(9);
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
                 let xi = x[i];
                 let ri = rad[i];
                 let ci = cell_of(&xi);
                 // The 3x3x3 cells around i as runs of points: a row of
-                // cells is one run, and rows that meet are merged.
-                runs.clear();
+                // cells is one run, rows that meet are merged (when the
+                // rows span the grid's width, a plane's rows are one run).
+                let mut runs = [(0usize, 0usize); 9];
+                let mut nruns = 0;
                 let (x0, x1) = (ci[0].saturating_sub(1), (ci[0] + 1).min(nc[0] - 1));
+                let (y0, y1) = (ci[1].saturating_sub(1), (ci[1] + 1).min(nc[1] - 1));
+                let whole_rows = x0 == 0 && x1 == nc[0] - 1;
                 for cz in ci[2].saturating_sub(1)..=(ci[2] + 1).min(nc[2] - 1) {
-                    for cy in ci[1].saturating_sub(1)..=(ci[1] + 1).min(nc[1] - 1) {
-                        let a = count[flat([x0, cy, cz])] as usize;
-                        let b = count[flat([x1, cy, cz]) + 1] as usize;
-                        match runs.last_mut() {
-                            Some(last) if last.1 == a => last.1 = b,
-                            _ => runs.push((a, b)),
+                    let mut ya = y0;
+                    loop {
+                        let yb = if whole_rows { y1 } else { ya };
+                        let a = count[flat([x0, ya, cz])] as usize;
+                        let b = count[flat([x1, yb, cz]) + 1] as usize;
+                        if nruns > 0 && runs[nruns - 1].1 == a {
+                            runs[nruns - 1].1 = b;
+                        } else {
+                            runs[nruns] = (a, b);
+                            nruns += 1;
                         }
+                        if yb >= y1 {
+                            break;
+                        }
+                        ya = yb + 1;
                     }
                 }
                 out.clear();
@@ -977,9 +1080,7 @@ pub fn build(
                     skin,
                     newton,
                 };
-                for &run in &runs {
-                    sorted.scan(run, &probe, &mut out);
-                }
+                sorted.scan(&runs[..nruns], &probe, &mut out);
                 let bi = lb.bin(&xi);
                 for key in out.iter_mut() {
                     // One integer key: stencil rank, then point index.
@@ -988,7 +1089,7 @@ pub fn build(
                     *key = ((r as u64) << 32) | sorted.q[s] as u64;
                 }
                 // LAMMPS's order: stencil bin, then index (owned atoms before images).
-                insertion_sort(&mut out);
+                sort_few(&mut out);
                 let a = old[i];
                 nbrs.extend(out.iter().map(|&key| {
                     let (_, k, code) = pts[(key & 0xffff_ffff) as usize];
@@ -996,13 +1097,7 @@ pub fn build(
                     let shear = if a == u32::MAX || b == u32::MAX {
                         [0.0; 3]
                     } else {
-                        match history.record(a, b) {
-                            Some(s) => s,
-                            None => match history.record(b, a) {
-                                Some(s) => [-s[0], -s[1], -s[2]],
-                                None => [0.0; 3],
-                            },
-                        }
+                        history.carried(a, b)
                     };
                     (k, code, shear)
                 }));
@@ -1160,6 +1255,28 @@ mod tests {
         assert_eq!(l.len(), 2);
         assert_eq!((l.i[0], l.j[0], l.shear[0]), (0, 1, [0.0, 1e-3, 0.0]));
         assert_eq!((l.i[1], l.j[1], l.shear[1]), (1, 0, [0.0, 2e-3, 0.0]));
+        // Carried through the list's own records to the next build: the
+        // higher index's record names the lower one (only an image pair
+        // can), and is found, not replaced by the other side's negated.
+        let mut l = l;
+        l.filter_candidates(&a, [10.0; 3], 0.1);
+        assert_eq!(l.cand_shear, vec![[0.0, 1e-3, 0.0], [0.0, 2e-3, 0.0]]);
+        let again = fresh(&a, &l.prior_history(&a.id), false);
+        assert_eq!(again.shear, vec![[0.0, 1e-3, 0.0], [0.0, 2e-3, 0.0]]);
+        // A pair inside the box is recorded from its lower index: its
+        // higher index takes the record negated.
+        let mut b = Atoms::default();
+        b.push_default(1, 1, [5.0, 5.0, 5.0]);
+        b.push_default(2, 1, [5.9, 5.0, 5.0]);
+        let hist = PriorHistory::from_records(vec![1, 2], &[(0, 1, [0.0, 1e-3, 0.0])]);
+        let mut l = fresh(&b, &hist, false);
+        l.filter_candidates(&b, [10.0; 3], 0.1);
+        let mut swapped = Atoms::default();
+        swapped.push_default(2, 1, [5.9, 5.0, 5.0]);
+        swapped.push_default(1, 1, [5.0, 5.0, 5.0]);
+        let again = fresh(&swapped, &l.prior_history(&b.id), false);
+        assert_eq!((again.i[0], again.j[0]), (0, 1));
+        assert_eq!(again.shear, vec![[0.0, -1e-3, 0.0]]);
     }
 
     #[test]
@@ -1248,7 +1365,7 @@ mod tests {
                 // Runs of every length from empty to longer than a vector.
                 for (a, b) in [(0, 0), (3, 4), (0, 7), (5, 13), (6, 27), (10, 26), (0, n)] {
                     let (mut v, mut w) = (vec![7u64], vec![7u64]);
-                    unsafe { pts.scan_avx512((a, b), &probe, &mut v) };
+                    unsafe { pts.scan_avx512(&[(a, b)], &probe, &mut v) };
                     pts.scan_scalar((a, b), &probe, &mut w);
                     assert_eq!(v, w, "trial {trial}, run {a}..{b}");
                     kept += v.len() - 1;
@@ -1256,6 +1373,14 @@ mod tests {
                         assert!(v.contains(&5), "a point at the cutoff is a neighbor");
                     }
                 }
+                // Several runs in one call: the runs' hits in run order.
+                let runs = [(3, 4), (5, 13), (13, 13), (20, 45), (250, 300)];
+                let (mut v, mut w) = (vec![], vec![]);
+                unsafe { pts.scan_avx512(&runs, &probe, &mut v) };
+                for run in runs {
+                    pts.scan_scalar(run, &probe, &mut w);
+                }
+                assert_eq!(v, w, "trial {trial}, several runs");
             }
             assert!(kept > 1000, "the scans found neighbors ({kept})");
         }
