@@ -358,14 +358,7 @@ impl PairList {
                             starts[i as usize - a0] = (off + m) as u32;
                         }
                     }
-                    // Atoms none of whose pairs were walked end where the
-                    // atom before them ends.
-                    let mut end = off as u32;
-                    for (a, st) in (a0..a1).zip(starts.iter_mut()) {
-                        let walked = is[a] < is[a + 1] && (is[a] as usize) < last;
-                        *st = if walked { *st } else { end };
-                        end = *st;
-                    }
+                    carry_ends(starts, is, a0, last, off as u32);
                     // This chunk's candidates whose j lies in another
                     // chunk: (that chunk, candidate), in candidate order.
                     // (A one-sided pair has no share for j.)
@@ -554,38 +547,71 @@ impl PairList {
     pub fn prior_history(&self, ids: &[i64]) -> PriorHistory {
         let n = ids.len();
         let mut start = vec![0u32; n + 1];
+        let mut names_lower = vec![false; n];
         let held = self.sub_i_start.len() == n + 1;
-        let nc = if held { self.cand_touch.len() } else { 0 };
-        // Branch-free (which candidates touch follows no pattern): every
-        // candidate is written to the next slot, only touching ones
-        // advance; the arrays are then cut to the touching ones.
-        let (mut partner, mut shear) = (vec![0u32; nc], vec![[0.0f64; 3]; nc]);
-        let (cj, csh, ct) = (
+        if !held {
+            return PriorHistory {
+                ids: ids.to_vec(),
+                start,
+                names_lower,
+                ..Default::default()
+            };
+        }
+        let nc = self.cand_touch.len();
+        let (ci, cj, csh, ct, cs) = (
+            &self.cand_i[..nc],
             &self.cand_j[..nc],
             &self.cand_shear[..nc],
             &self.cand_touch[..nc],
+            &self.sub_i_start,
         );
-        let mut names_lower = vec![false; n];
-        let mut m = 0;
-        for a in 0..n {
-            if held {
-                let (c0, c1) = (
-                    self.sub_i_start[a] as usize,
-                    self.sub_i_start[a + 1] as usize,
-                );
-                let mut lower = false;
-                for c in c0..c1.min(nc) {
-                    partner[m] = cj[c];
-                    shear[m] = csh[c];
-                    lower |= ct[c] && (cj[c] as usize) <= a;
-                    m += ct[c] as usize;
-                }
-                names_lower[a] = lower;
-            }
-            start[a + 1] = m as u32;
+        // In blocks of atoms, in parallel: first each block's touching
+        // candidates counted, then each block writes its share.
+        const BLOCK: usize = 4096;
+        let cands_of = |a0: usize| cs[a0] as usize..(cs[(a0 + BLOCK).min(n)] as usize).min(nc);
+        let counts: Vec<usize> = (0..n.div_ceil(BLOCK))
+            .into_par_iter()
+            .map(|b| ct[cands_of(b * BLOCK)].iter().filter(|&&t| t).count())
+            .collect();
+        let total = counts.iter().sum();
+        let (mut partner, mut shear) = (vec![0u32; total], vec![[0.0f64; 3]; total]);
+        let mut offsets = Vec::with_capacity(counts.len());
+        let mut off = 0;
+        for &c in &counts {
+            offsets.push(off);
+            off += c;
         }
-        partner.truncate(m);
-        shear.truncate(m);
+        let lens: Vec<usize> = (0..counts.len())
+            .map(|b| (n - b * BLOCK).min(BLOCK))
+            .collect();
+        pieces(&mut partner, &counts)
+            .into_par_iter()
+            .zip(pieces(&mut shear, &counts))
+            .zip(pieces(&mut start[1..], &lens))
+            .zip(pieces(&mut names_lower, &lens))
+            .enumerate()
+            .for_each(|(b, (((partner, shear), start), names_lower))| {
+                // Branch-free (which candidates touch follows no pattern):
+                // each candidate up to the block's last touching one is
+                // written to the next slot, only touching ones advance, and
+                // each writes the count so far as its i's end.
+                let a0 = b * BLOCK;
+                let range = cands_of(a0);
+                let last = ct[range.clone()]
+                    .iter()
+                    .rposition(|&t| t)
+                    .map_or(range.start, |q| range.start + q + 1);
+                let mut m = 0;
+                for c in range.start..last {
+                    let (i, j, t) = (ci[c] as usize, cj[c], ct[c]);
+                    partner[m] = j;
+                    shear[m] = csh[c];
+                    names_lower[i - a0] |= t && (j as usize) <= i;
+                    m += t as usize;
+                    start[i - a0] = (offsets[b] + m) as u32;
+                }
+                carry_ends(start, cs, a0, last, offsets[b] as u32);
+            });
         PriorHistory {
             ids: ids.to_vec(),
             start,
@@ -875,6 +901,19 @@ impl LammpsBins {
             };
         }
         c
+    }
+}
+
+/// The end of each of a run of atoms (from `a0`) after a branch-free walk
+/// over their items (`first[a]..first[a + 1]` are atom a's) up to `last`,
+/// each walked item having written the count so far as its atom's end: an
+/// atom none of whose items was walked ends where the atom before it does
+/// (the first such, at `end`).
+fn carry_ends(ends: &mut [u32], first: &[u32], a0: usize, last: usize, mut end: u32) {
+    for (a, e) in (a0..).zip(ends.iter_mut()) {
+        let walked = first[a] < first[a + 1] && (first[a] as usize) < last;
+        *e = if walked { *e } else { end };
+        end = *e;
     }
 }
 
