@@ -350,7 +350,9 @@ impl System {
         if self.moved_since_filter * (1.0 + 1e-9) < lim {
             return;
         }
+        let tc = Instant::now();
         let d2 = neighbor::max_d2(&self.atoms.x, &self.pairlist.sub_x);
+        self.stats.add("candidate displacement check", tc);
         if d2 > lim * lim {
             let t = Instant::now();
             self.pairlist.filter_candidates(
