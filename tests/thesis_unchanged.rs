@@ -77,3 +77,30 @@ fn plan_reports_resolved_scene_without_running() {
                 .is_empty()
     );
 }
+
+/// LAMMPS times a run's loop, not its setup (`Run::command` starts the
+/// timer after the setup's list build, forces and step-0 output): a
+/// `run 0` after the settling shows every section at 0.
+#[test]
+fn run_zero_times_no_setup() {
+    let src = std::fs::read_to_string(shared_inputs().join("thesis_a1.in")).unwrap();
+    let cut = src.find("run 600000").expect("the settling run");
+    let script = format!("{}run 20\nrun 0\n", &src[..cut]);
+    let (code, text, dir) = run_script("run_zero_times_no_setup", &script);
+    assert_eq!(code, 0, "{text}");
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    let zero_run = log
+        .split("Loop time of ")
+        .find(|b| b.contains(" for 0 steps "))
+        .expect("the run 0's summary");
+    for section in ["Pair", "Neigh", "Modify"] {
+        let line = zero_run
+            .lines()
+            .find(|l| l.starts_with(section))
+            .unwrap_or_else(|| panic!("no {section} line:\n{zero_run}"));
+        let min_time = line.split('|').nth(1).map(str::trim);
+        assert_eq!(min_time, Some("0"), "{line}");
+    }
+    // And the 20-step run's own breakdown is not empty.
+    assert!(log.contains(" for 20 steps "));
+}

@@ -771,7 +771,7 @@ impl System {
 
     /// `run N`: setup, then N steps, calling the observer where it asks.
     pub fn run(&mut self, nsteps: i64, obs: &mut dyn Observer) -> Result<(), String> {
-        self.run_start = Some(Instant::now());
+        self.run_start = None;
         self.firststep = self.step;
         self.laststep = self.step + nsteps;
         self.first_thermo = false;
@@ -794,6 +794,11 @@ impl System {
                 obs.warning(&w);
             }
             obs.setup(self)?;
+            // LAMMPS's timer starts here (`Run::command` after setup): the
+            // setup's list build and forces and the step-0 output are in
+            // neither the loop time nor its breakdown.
+            self.stats.restart_timing();
+            self.run_start = Some(Instant::now());
             for _ in 0..nsteps {
                 pollers.keep();
                 // Fuse the next first half-step unless this step is output

@@ -68,6 +68,18 @@ pub struct RunStats {
 }
 
 impl RunStats {
+    /// Start the loop's timing afresh: the section times and stages count
+    /// the loop only, as LAMMPS's breakdown does (its setup is untimed).
+    pub fn restart_timing(&mut self) {
+        (
+            self.pair_time,
+            self.neigh_time,
+            self.modify_time,
+            self.output_time,
+        ) = (0.0, 0.0, 0.0, 0.0);
+        self.stages.clear();
+    }
+
     pub fn add(&mut self, stage: &'static str, t: std::time::Instant) {
         let dt = t.elapsed().as_secs_f64();
         match self.stages.iter_mut().find(|s| s.0 == stage) {
@@ -112,7 +124,9 @@ pub struct System {
     pub cutneighmax: f64,
     pub stats: RunStats,
     pub newton_pair: bool,
-    /// Wall time of the current run's start, for the `cpu` keyword.
+    /// When the current run's loop began (after its setup and step-0
+    /// output, where LAMMPS starts its timer): the `cpu` keyword and the
+    /// loop time count from here.
     pub run_start: Option<std::time::Instant>,
     pub first_thermo: bool,
     /// Degrees of freedom for temperature, fixed at run setup as LAMMPS does.

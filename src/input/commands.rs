@@ -1536,9 +1536,9 @@ impl Interpreter {
             thermo,
             dumps,
         };
-        let t0 = std::time::Instant::now();
         let result = sys.run(nsteps, &mut outs);
-        let elapsed = t0.elapsed().as_secs_f64();
+        // From the loop's start (after setup), as LAMMPS's "Loop time".
+        let elapsed = sys.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64());
         for w in std::mem::take(&mut self.sys.pending_warnings) {
             self.log.warning(&w);
         }
