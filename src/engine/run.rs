@@ -774,7 +774,6 @@ impl System {
         self.run_start = None;
         self.firststep = self.step;
         self.laststep = self.step + nsteps;
-        self.first_thermo = false;
         // The loop runs on a worker of the thread pool, so each parallel
         // kernel starts at once instead of waking the pool from outside.
         // Only atoms too few for two chunks run on one thread. (With workers

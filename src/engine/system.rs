@@ -128,7 +128,6 @@ pub struct System {
     /// output, where LAMMPS starts its timer): the `cpu` keyword and the
     /// loop time count from here.
     pub run_start: Option<std::time::Instant>,
-    pub first_thermo: bool,
     /// Degrees of freedom for temperature, fixed at run setup as LAMMPS does.
     pub dof: f64,
     /// First and last step of the current run.
@@ -218,7 +217,6 @@ impl System {
             stats: RunStats::default(),
             newton_pair: true,
             run_start: None,
-            first_thermo: false,
             dof: 0.0,
             firststep: 0,
             laststep: 0,

@@ -283,7 +283,6 @@ impl RunOutputs<'_> {
         if self.thermo.flush {
             self.log.flush_all();
         }
-        sys.first_thermo = true;
         Ok(())
     }
 

@@ -67,15 +67,8 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
         "elapsed" | "elaplong" => (sys.step - sys.run_first_step()) as f64,
         "dt" => sys.dt,
         "time" => sys.time(),
-        "cpu" => {
-            if sys.first_thermo {
-                sys.run_start
-                    .map(|t| t.elapsed().as_secs_f64())
-                    .unwrap_or(0.0)
-            } else {
-                0.0
-            }
-        }
+        // 0 until the run's loop starts (its setup row), as LAMMPS's.
+        "cpu" => sys.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64()),
         "atoms" => sys.atoms.len() as f64,
         "temp" => sys.temperature(),
         "ke" => sys.kinetic_energy(),
