@@ -42,6 +42,21 @@ impl Atoms {
         self.image.push([0; 3]);
     }
 
+    /// Atom i leaves and the last atom takes its slot, as LAMMPS's
+    /// `AtomVec::copy(nlocal-1, i)` does when an atom leaves the box.
+    pub fn swap_remove(&mut self, i: usize) {
+        self.id.swap_remove(i);
+        self.typ.swap_remove(i);
+        self.x.swap_remove(i);
+        self.v.swap_remove(i);
+        self.f.swap_remove(i);
+        self.omega.swap_remove(i);
+        self.torque.swap_remove(i);
+        self.radius.swap_remove(i);
+        self.rmass.swap_remove(i);
+        self.image.swap_remove(i);
+    }
+
     /// Reorder (and possibly shrink) to `order`: new atom k is old atom order[k].
     pub fn gather(&mut self, order: &[usize]) {
         fn g<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[usize]) {

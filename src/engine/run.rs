@@ -128,21 +128,18 @@ impl System {
         if !self.atoms.x.par_iter().with_min_len(4096).any(any_beyond) {
             return;
         }
-        let n = self.atoms.len();
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut changed = false;
         for d in 0..3 {
             let mut i = 0;
-            while i < order.len() {
-                let x = self.atoms.x[order[i]];
+            while i < self.atoms.len() {
+                let x = self.atoms.x[i];
                 if beyond(&x, d) {
-                    self.energy_lost += self.atom_energy(order[i]);
+                    self.energy_lost += self.atom_energy(i);
                     let exit = self
                         .fixes
                         .iter()
                         .filter_map(|f| {
                             if let Fix::WallGranRegion(w) = f {
-                                w.history.exit.get(order[i]).copied()
+                                w.history.exit.get(i).copied()
                             } else {
                                 None
                             }
@@ -151,22 +148,30 @@ impl System {
                         .unwrap_or(0);
                     self.lost_atoms.push(super::stability::LostAtom {
                         step: self.step,
-                        id: self.atoms.id[order[i]],
+                        id: self.atoms.id[i],
                         dim: d,
                         upper: x[d] >= hi[d],
                         exit,
                     });
-                    let last = order.len() - 1;
-                    order[i] = order[last];
-                    order.pop();
-                    changed = true;
+                    self.swap_remove_atom(i);
                 } else {
                     i += 1;
                 }
             }
         }
-        if changed {
-            self.gather_atoms(&order);
+    }
+
+    /// Atom i leaves; the last atom takes its index in every per-atom
+    /// array (in place: a few atoms leave at a rebuild, of thousands).
+    fn swap_remove_atom(&mut self, i: usize) {
+        if self.xhold.len() == self.atoms.len() {
+            self.xhold.swap_remove(i);
+        }
+        self.atoms.swap_remove(i);
+        for f in &mut self.fixes {
+            if let Fix::WallGranRegion(w) = f {
+                w.swap_remove(i);
+            }
         }
     }
 

@@ -15,7 +15,7 @@ use crate::region::{Contact, Contacts, Region, Shape};
 /// sweep's, `chunk` atoms) and, inside a chunk, slot-major: slot k of the
 /// chunk's atom li is at `k * chunk + li`. Most atoms touch one wall, so a
 /// sweep reads slot 0 of consecutive atoms from consecutive memory.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct WallHistory {
     pub tmax: usize,
     /// Atoms per chunk of the layout.
@@ -115,6 +115,26 @@ impl WallHistory {
                 });
         }
         n
+    }
+
+    /// Atom i's history replaced by the last atom's, which leaves (as
+    /// [`Atoms::swap_remove`](crate::engine::atoms::Atoms::swap_remove)):
+    /// the vacated slots are cleared, as a fresh layout has them.
+    fn swap_remove(&mut self, i: usize) {
+        let last = self.ncontact.len() - 1;
+        for k in 0..self.tmax {
+            let (to, from) = (self.at(i, k), self.at(last, k));
+            self.walls[to] = self.walls[from];
+            self.shear[to] = self.shear[from];
+            self.walls[from] = 0;
+            self.shear[from] = [0.0; 3];
+        }
+        self.ncontact.swap_remove(i);
+        self.exit.swap_remove(i);
+        self.inside.swap_remove(i);
+        let padded = last.div_ceil(self.chunk) * self.chunk * self.tmax;
+        self.walls.truncate(padded);
+        self.shear.truncate(padded);
     }
 
     /// Shear history of atom i's slot k (tests and diagnostics).
@@ -753,6 +773,11 @@ impl WallGranRegion {
         self.history = self.history.relaid(order, self.history.chunk);
     }
 
+    /// Atom i leaves; the last atom takes its place.
+    pub fn swap_remove(&mut self, i: usize) {
+        self.history.swap_remove(i);
+    }
+
     /// Lay the history out for chunks of `chunk` atoms (the sweep's).
     pub fn set_chunk(&mut self, chunk: usize) {
         if chunk != self.history.chunk {
@@ -976,6 +1001,34 @@ fn update_contacts(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_atom_leaving_in_place_matches_the_history_relaid_without_it() {
+        // 10 atoms in chunks of 4 (the last chunk partly padding), 3 slots
+        // each, every slot distinct.
+        let mut h = WallHistory::new(3, 10, 4);
+        for i in 0..10 {
+            h.ncontact[i] = (i % 3) as u8 + 1;
+            h.exit[i] = (i % 2) as u8;
+            h.inside[i] = i % 3 == 0;
+            for k in 0..3 {
+                let at = h.at(i, k);
+                h.walls[at] = (10 * i + k) as u8;
+                h.shear[at] = [i as f64, k as f64, 0.5];
+            }
+        }
+        // Atom 2 leaves (atom 9's slots become padding), then atom 8, the
+        // last (the layout loses its last chunk).
+        let original = h.clone();
+        let mut order: Vec<usize> = (0..10).collect();
+        for leaving in [2, 8] {
+            order.swap_remove(leaving);
+            h.swap_remove(leaving);
+            assert_eq!(h, original.relaid(&order, 4), "after atom {leaving} left");
+        }
+        assert_eq!(h.walls.len(), 8 * 3);
+        assert_eq!(h.shear_of(2, 1), [9.0, 1.0, 0.5]);
+    }
 
     #[test]
     fn resting_sphere_on_flat_wall() {
