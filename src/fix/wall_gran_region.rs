@@ -121,7 +121,10 @@ impl WallHistory {
     /// [`Atoms::swap_remove`](crate::engine::atoms::Atoms::swap_remove)):
     /// the vacated slots are cleared, as a fresh layout has them.
     fn swap_remove(&mut self, i: usize) {
-        let last = self.ncontact.len() - 1;
+        // (The history covers every atom from the run's setup on.)
+        let Some(last) = self.ncontact.len().checked_sub(1).filter(|&l| i <= l) else {
+            return;
+        };
         for k in 0..self.tmax {
             let (to, from) = (self.at(i, k), self.at(last, k));
             self.walls[to] = self.walls[from];
