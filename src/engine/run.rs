@@ -163,10 +163,8 @@ impl System {
 
     /// Atom i leaves; the last atom takes its index in every per-atom
     /// array (in place: a few atoms leave at a rebuild, of thousands).
+    /// (`xhold` is not among them: the rebuild sets it afresh after.)
     fn swap_remove_atom(&mut self, i: usize) {
-        if self.xhold.len() == self.atoms.len() {
-            self.xhold.swap_remove(i);
-        }
         self.atoms.swap_remove(i);
         for f in &mut self.fixes {
             if let Fix::WallGranRegion(w) = f {
@@ -175,17 +173,10 @@ impl System {
         }
     }
 
-    /// Apply an atom permutation (with deletions) to every per-atom array.
-    pub fn gather_atoms(&mut self, order: &[usize]) {
+    /// Apply an atom permutation (with deletions) to every per-atom array
+    /// (but `xhold`, which the rebuild sets afresh after).
+    fn gather_atoms(&mut self, order: &[usize]) {
         self.atoms.gather(order);
-        if self.xhold.len() == order.len() || !self.xhold.is_empty() {
-            let xhold = &self.xhold;
-            self.xhold = order
-                .par_iter()
-                .with_min_len(4096)
-                .map(|&k| xhold.get(k).copied().unwrap_or([0.0; 3]))
-                .collect();
-        }
         for f in &mut self.fixes {
             if let Fix::WallGranRegion(w) = f {
                 w.gather(order);
