@@ -540,9 +540,18 @@ impl System {
             }
             let mut ok = true;
             let mut walls = walls.iter_mut();
-            for p in &post {
+            // Gravity on equal masses right before a wall that passes over
+            // every atom anyway is added in that pass (one pass over the
+            // forces fewer; the same sums in the same order).
+            let mut first = None;
+            for (k, p) in post.iter().enumerate() {
                 match p {
-                    Post::Gravity(g) => g.post_force(m, uniform_mass, f),
+                    Post::Gravity(g) => match (uniform_mass, post.get(k + 1)) {
+                        (Some(m0), Some(Post::Wall(wp))) if wp.adds_first() => {
+                            first = Some(g.force_on(m0))
+                        }
+                        _ => g.post_force(m, uniform_mass, f),
+                    },
                     Post::Wall(wp) => {
                         let hc = walls.next().expect("one history view per wall").reborrow();
                         let ac = AtomsChunk {
@@ -552,7 +561,7 @@ impl System {
                             radius: rad,
                             rmass: m,
                         };
-                        ok &= wp.post_force_chunk(ac, hc, f, t, dt, update);
+                        ok &= wp.post_force_chunk(ac, hc, f, t, first.take(), dt, update);
                     }
                 }
             }

@@ -51,7 +51,7 @@ impl Gravity {
         let n = f.len().min(rmass.len());
         let mut done = 0;
         if let Some(m) = uniform_mass {
-            let add = [m * a[0], m * a[1], m * a[2]];
+            let add = self.force_on(m);
             let pattern: [f64; 24] = std::array::from_fn(|k| add[k % 3]);
             done = n / 8 * 8;
             for b in f[..done].as_flattened_mut().chunks_exact_mut(24) {
@@ -65,6 +65,12 @@ impl Gravity {
             f[1] += m * a[1];
             f[2] += m * a[2];
         }
+    }
+
+    /// The force on an atom of mass `m`, as `post_force` adds it.
+    pub fn force_on(&self, m: f64) -> [f64; 3] {
+        let a = self.acc;
+        [m * a[0], m * a[1], m * a[2]]
     }
 
     /// Gravitational potential energy, as `FixGravity::compute_scalar`.

@@ -611,12 +611,16 @@ fn lane<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
 /// every atom of the chunk in one vectorised loop straight from the atom
 /// arrays and kept only where `fast` is set (selects: the other lanes'
 /// results are dropped, and their forces stay bit for bit as they were).
+/// With `FIRST`, every atom's force first gets `first` (a fix before the
+/// wall adding one vector to all: gravity on equal masses), the wall's
+/// contact then, so the sums are the ones the two passes would make.
 #[inline(never)]
-fn single_faces_dense<const UPDATE: bool, const LIMIT: bool>(
+fn single_faces_dense<const UPDATE: bool, const LIMIT: bool, const FIRST: bool>(
     p: &GranHertzHistory,
     sv: &WallSieve,
     a: &AtomsChunk,
     (fc, tc, shear): ForceTorqueShear,
+    first: [f64; 3],
     dt: f64,
 ) {
     let n = fc.len().min(MAX_CHUNK);
@@ -642,7 +646,10 @@ fn single_faces_dense<const UPDATE: bool, const LIMIT: bool>(
             shear[li],
             dt,
         );
-        let (f0, t0, h0) = (fc[li], tc[li], shear[li]);
+        let (mut f0, t0, h0) = (fc[li], tc[li], shear[li]);
+        if FIRST {
+            f0 = [f0[0] + first[0], f0[1] + first[1], f0[2] + first[2]];
+        }
         let radius = rad[li];
         fc[li] = [
             if fast { f0[0] + f[0] } else { f0[0] },
@@ -666,14 +673,18 @@ fn single_faces_dense<const UPDATE: bool, const LIMIT: bool>(
 type ForceTorqueShear<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f64; 3]]);
 
 /// The chunk's fast contacts, from [`WallSieve::split`]'s marks.
-type DenseKernel = fn(&GranHertzHistory, &WallSieve, &AtomsChunk, ForceTorqueShear, f64);
+type DenseKernel = fn(&GranHertzHistory, &WallSieve, &AtomsChunk, ForceTorqueShear, [f64; 3], f64);
 
-fn dense_kernel_for(update: bool, limit: bool) -> DenseKernel {
-    match (update, limit) {
-        (true, false) => single_faces_dense::<true, false>,
-        (false, false) => single_faces_dense::<false, false>,
-        (true, true) => single_faces_dense::<true, true>,
-        (false, true) => single_faces_dense::<false, true>,
+fn dense_kernel_for(update: bool, limit: bool, first: bool) -> DenseKernel {
+    match (update, limit, first) {
+        (true, false, false) => single_faces_dense::<true, false, false>,
+        (false, false, false) => single_faces_dense::<false, false, false>,
+        (true, true, false) => single_faces_dense::<true, true, false>,
+        (false, true, false) => single_faces_dense::<false, true, false>,
+        (true, false, true) => single_faces_dense::<true, false, true>,
+        (false, false, true) => single_faces_dense::<false, false, true>,
+        (true, true, true) => single_faces_dense::<true, true, true>,
+        (false, true, true) => single_faces_dense::<false, true, true>,
     }
 }
 
@@ -803,9 +814,18 @@ impl WallGranRegion {
 }
 
 impl WallParams<'_> {
+    /// Whether [`WallParams::post_force_chunk`] can add a force to every
+    /// atom of a chunk before its contacts: a block region's pass over
+    /// all the chunk's atoms can, on its way.
+    pub fn adds_first(&self) -> bool {
+        self.blocks.is_some()
+    }
+
     /// Add wall forces and torques to one chunk of atoms (`fc`, `tc`), in
     /// atom and contact order. `update` is false during run setup. Returns
     /// false when an atom has more contacts than the region allows.
+    /// `first`, a force to add to every atom before its wall contacts,
+    /// is taken only where [`WallParams::adds_first`] says so.
     #[allow(clippy::too_many_arguments)]
     pub fn post_force_chunk(
         &self,
@@ -813,6 +833,7 @@ impl WallParams<'_> {
         h: WallChunk,
         fc: &mut [[f64; 3]],
         tc: &mut [[f64; 3]],
+        first: Option<[f64; 3]>,
         dt: f64,
         update: bool,
     ) -> bool {
@@ -860,11 +881,17 @@ impl WallParams<'_> {
             Some(bl) => {
                 bl.classify(a.x, a.radius, sv);
                 let ns = sv.split(bl.members[0].2, ncs, walls, inside);
-                let dense = dense_kernel_for(update, model.limit_damping);
-                dense(model, sv, &a, (&mut *fc, &mut *tc, &mut *shear), dt);
+                assert!(
+                    first.is_none() || fc.len() <= MAX_CHUNK,
+                    "a chunk the dense pass covers"
+                );
+                let dense = dense_kernel_for(update, model.limit_damping, first.is_some());
+                let add = first.unwrap_or_default();
+                dense(model, sv, &a, (&mut *fc, &mut *tc, &mut *shear), add, dt);
                 ns
             }
             None => {
+                assert!(first.is_none(), "only the dense pass adds a force first");
                 for li in 0..fc.len() {
                     sv.slow[li] = li as u32;
                 }
@@ -1031,6 +1058,74 @@ mod tests {
         }
         assert_eq!(h.walls.len(), 8 * 3);
         assert_eq!(h.shear_of(2, 1), [9.0, 1.0, 0.5]);
+    }
+
+    #[test]
+    fn gravity_added_in_the_dense_pass_is_the_gravity_pass_then_the_wall() {
+        // 37 atoms, every third off the fast path; forces with -0.0
+        // components (adding gravity's +0.0 to one makes +0.0 both ways).
+        let p = GranHertzHistory::new(1.0e5, None, 20.0, None, 0.5, 1, false).unwrap();
+        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(11);
+        let n = 37;
+        let mut sv = WallSieve::new();
+        for li in 0..n {
+            sv.fast[li] = li % 3 != 0;
+            sv.code[li] = (li % 6) as u8;
+            sv.dist[li] = 0.45 + 0.04 * rnd();
+        }
+        let vec3 = |rnd: &mut dyn FnMut() -> f64, s: f64| -> Vec<[f64; 3]> {
+            (0..n).map(|_| [s * rnd(), s * rnd(), s * rnd()]).collect()
+        };
+        let (x, v, w) = (
+            vec3(&mut rnd, 5.0),
+            vec3(&mut rnd, 1.0),
+            vec3(&mut rnd, 3.0),
+        );
+        let (radius, rmass) = (vec![0.5; n], vec![0.52; n]);
+        let a = AtomsChunk {
+            x: &x,
+            v: &v,
+            omega: &w,
+            radius: &radius,
+            rmass: &rmass,
+        };
+        let mut f0 = vec3(&mut rnd, 2.0);
+        for (li, f) in f0.iter_mut().enumerate().step_by(4) {
+            f[li % 3] = -0.0;
+        }
+        let (t0, h0) = (vec3(&mut rnd, 1.0), vec3(&mut rnd, 1e-3));
+        let g = crate::fix::Gravity::vector("g".into(), 9.81, [0.0, 0.0, -1.0]).unwrap();
+        // Apart: the gravity pass, then the dense wall pass.
+        let (mut fa, mut ta, mut ha) = (f0.clone(), t0.clone(), h0.clone());
+        g.post_force(&rmass, Some(0.52), &mut fa);
+        single_faces_dense::<true, false, false>(
+            &p,
+            &sv,
+            &a,
+            (&mut fa, &mut ta, &mut ha),
+            [0.0; 3],
+            1e-4,
+        );
+        // Together.
+        let (mut fb, mut tb, mut hb) = (f0.clone(), t0.clone(), h0.clone());
+        let first = g.force_on(0.52);
+        single_faces_dense::<true, false, true>(
+            &p,
+            &sv,
+            &a,
+            (&mut fb, &mut tb, &mut hb),
+            first,
+            1e-4,
+        );
+        let bits =
+            |v: &[[f64; 3]]| -> Vec<u64> { v.as_flattened().iter().map(|x| x.to_bits()).collect() };
+        assert_eq!(bits(&fa), bits(&fb));
+        assert_eq!(bits(&ta), bits(&tb));
+        assert_eq!(bits(&ha), bits(&hb));
+        // The wall did act, and gravity reached the atoms off the fast path.
+        assert_ne!(bits(&fa[1..2]), bits(&f0[1..2]));
+        assert_eq!(fb[0][2], f0[0][2] + 0.52 * -9.81);
+        assert_eq!(fb[0][0].to_bits(), 0.0f64.to_bits());
     }
 
     #[test]
