@@ -675,32 +675,31 @@ type ForceTorqueShear<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f
 /// The chunk's fast contacts, from [`WallSieve::split`]'s marks.
 type DenseKernel = fn(&GranHertzHistory, &WallSieve, &AtomsChunk, ForceTorqueShear, [f64; 3], f64);
 
+/// `$f::<A, B, C>` for the values of three flags: the kernel
+/// monomorphised for that combination.
+macro_rules! for_flags {
+    ($f:ident, $a:expr, $b:expr, $c:expr) => {
+        match ($a, $b, $c) {
+            (false, false, false) => $f::<false, false, false>,
+            (true, false, false) => $f::<true, false, false>,
+            (false, true, false) => $f::<false, true, false>,
+            (true, true, false) => $f::<true, true, false>,
+            (false, false, true) => $f::<false, false, true>,
+            (true, false, true) => $f::<true, false, true>,
+            (false, true, true) => $f::<false, true, true>,
+            (true, true, true) => $f::<true, true, true>,
+        }
+    };
+}
+
 fn dense_kernel_for(update: bool, limit: bool, first: bool) -> DenseKernel {
-    match (update, limit, first) {
-        (true, false, false) => single_faces_dense::<true, false, false>,
-        (false, false, false) => single_faces_dense::<false, false, false>,
-        (true, true, false) => single_faces_dense::<true, true, false>,
-        (false, true, false) => single_faces_dense::<false, true, false>,
-        (true, false, true) => single_faces_dense::<true, false, true>,
-        (false, false, true) => single_faces_dense::<false, false, true>,
-        (true, true, true) => single_faces_dense::<true, true, true>,
-        (false, true, true) => single_faces_dense::<false, true, true>,
-    }
+    for_flags!(single_faces_dense, update, limit, first)
 }
 
 type Kernel = fn(&GranHertzHistory, &mut Batch, f64);
 
 fn kernel_for(update: bool, limit: bool, axis: bool) -> Kernel {
-    match (update, limit, axis) {
-        (true, false, true) => batch_kernel::<true, false, true>,
-        (false, false, true) => batch_kernel::<false, false, true>,
-        (true, true, true) => batch_kernel::<true, true, true>,
-        (false, true, true) => batch_kernel::<false, true, true>,
-        (true, false, false) => batch_kernel::<true, false, false>,
-        (false, false, false) => batch_kernel::<false, false, false>,
-        (true, true, false) => batch_kernel::<true, true, false>,
-        (false, true, false) => batch_kernel::<false, true, false>,
-    }
+    for_flags!(batch_kernel, update, limit, axis)
 }
 
 /// What [`WallParams::post_force_chunk`] works in, one per thread: the
