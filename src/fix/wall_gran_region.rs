@@ -61,9 +61,15 @@ impl WallChunk<'_> {
     }
 }
 
+/// Slots to store for `n` atoms in chunks of `chunk`, `tmax` slots each:
+/// whole chunks, the last one padded.
+fn padded_slots(n: usize, chunk: usize, tmax: usize) -> usize {
+    n.div_ceil(chunk) * chunk * tmax
+}
+
 impl WallHistory {
     fn new(tmax: usize, n: usize, chunk: usize) -> Self {
-        let padded = n.div_ceil(chunk) * chunk * tmax;
+        let padded = padded_slots(n, chunk, tmax);
         Self {
             tmax,
             chunk,
@@ -135,7 +141,7 @@ impl WallHistory {
         self.ncontact.swap_remove(i);
         self.exit.swap_remove(i);
         self.inside.swap_remove(i);
-        let padded = last.div_ceil(self.chunk) * self.chunk * self.tmax;
+        let padded = padded_slots(last, self.chunk, self.tmax);
         self.walls.truncate(padded);
         self.shear.truncate(padded);
     }
@@ -806,7 +812,7 @@ impl WallGranRegion {
         h.ncontact.resize(n, 0);
         h.exit.resize(n, 0);
         h.inside.resize(n, false);
-        let padded = n.div_ceil(h.chunk) * h.chunk * self.tmax;
+        let padded = padded_slots(n, h.chunk, h.tmax);
         h.walls.resize(padded, 0);
         h.shear.resize(padded, [0.0; 3]);
     }
