@@ -149,6 +149,17 @@ fn create_atoms_random_seeds_and_regions_bit_for_bit() {
     assert_dumps_match(&case, &dir, "fine.dump", 0.0);
 }
 
+/// Two sizes and two densities: the contacts' and walls' per-pair radii
+/// and masses (every other case has one size), pairs across a periodic
+/// boundary, lost atoms; bit for bit as LAMMPS serial, far inside the
+/// noise floor of its 1-rank vs 2-rank runs (up to 5e-10 here).
+#[test]
+fn two_sizes_and_densities_bit_for_bit() {
+    let (case, dir, _) = run_case("polydisperse");
+    assert_dumps_match(&case, &dir, "fine.dump", 0.0);
+    assert_logs_match(&case, &dir);
+}
+
 /// Many-particle rule: at every frame the largest position error is at
 /// most 10x LAMMPS's own 1-rank vs 2-rank divergence (floor 1e-12).
 fn assert_within_noise_floor(case: &Path, dir: &Path) {
