@@ -918,71 +918,119 @@ type ShearForceTorque<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f
 /// this chunk and the pair acts on both) and store its histories. Lanes
 /// overlapping beyond [`MAX_APPROACH_OVERLAP`] are only listed here, for
 /// [`check_deep`] after the loop: their test calls `powf`, and a call in
-/// this loop made the compiler keep its values on the stack.
+/// this loop made the compiler keep its values on the stack. With
+/// `UNIFORM` every radius is `u.rad` (one product serves i and j); one
+/// instance per case, because the loop is about 60 instructions per pair
+/// and a run-time test of the radii in it cost a sixth of them.
 #[inline(never)]
-fn flush<const VIRIAL: bool>(
+fn flush<const VIRIAL: bool, const UNIFORM: bool>(
     b: &Batch,
     (owner, jof, one_sided): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
     (shear, f, tsum): ShearForceTorque,
     (a0, a1): (usize, usize),
-    uniform: Option<Uniform>,
+    u: Uniform,
     res: &mut ChunkOut,
 ) -> DeepLanes {
-    // Uniform radii: the radius, and the squared separation below which a
-    // pair overlaps deeply.
-    let uniform = uniform.map(|u| {
-        let thr = u.rad + u.rad - MAX_APPROACH_OVERLAP * u.rad;
-        (u.rad, thr * thr)
-    });
+    let n = b.n.min(BATCH);
+    let deep = deep_lanes::<UNIFORM>(b, n, u);
+    // Every index is checked once, up front (folds that vectorise), so the
+    // loop below has no bounds checks: i and j (when used) in this chunk's
+    // rows, the history places in its slice.
+    let rows = f.len().min(tsum.len());
+    let span = (a1 - a0).min(rows);
+    let owned = owner[..n]
+        .iter()
+        .fold(true, |ok, &o| ok & ((o as usize).wrapping_sub(a0) < rows));
+    assert!(owned && all_below(&b.idx[..n], shear.len()));
+    for k in 0..n {
+        // SAFETY: k < n <= BATCH; i, jl and the history place were checked
+        // against their slices above (jl by the branch's own test).
+        unsafe {
+            let pf = [
+                *b.f[0].get_unchecked(k),
+                *b.f[1].get_unchecked(k),
+                *b.f[2].get_unchecked(k),
+            ];
+            let tor = [
+                *b.tor[0].get_unchecked(k),
+                *b.tor[1].get_unchecked(k),
+                *b.tor[2].get_unchecked(k),
+            ];
+            if VIRIAL {
+                // Half from each side for a pair stored on both, as LAMMPS tallies.
+                let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
+                let w = del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
+                res.virial += if one_sided[k] { 0.5 * w } else { w };
+            }
+            let ri = if UNIFORM {
+                u.rad
+            } else {
+                *b.radi.get_unchecked(k)
+            };
+            let ti = [ri * tor[0], ri * tor[1], ri * tor[2]];
+            // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
+            // then the same for j. (Straight into memory: keeping i's sums
+            // in registers costs a mispredicted branch whenever i changes.)
+            let i = *owner.get_unchecked(k) as usize - a0;
+            let (fi, qi) = (f.get_unchecked_mut(i), tsum.get_unchecked_mut(i));
+            for d in 0..3 {
+                fi[d] += pf[d];
+            }
+            for d in 0..3 {
+                qi[d] -= ti[d];
+            }
+            let jl = (*jof.get_unchecked(k) as usize).wrapping_sub(a0);
+            if jl < span && !*one_sided.get_unchecked(k) {
+                // Uniform radii: radj tor is radi tor, the same product.
+                let tj = if UNIFORM {
+                    ti
+                } else {
+                    let rj = *b.radj.get_unchecked(k);
+                    [rj * tor[0], rj * tor[1], rj * tor[2]]
+                };
+                let (fj, qj) = (f.get_unchecked_mut(jl), tsum.get_unchecked_mut(jl));
+                for d in 0..3 {
+                    fj[d] -= pf[d];
+                }
+                for d in 0..3 {
+                    qj[d] -= tj[d];
+                }
+            }
+            // (j in a later chunk: that chunk adds this share, as halo;
+            // a one-sided pair has no share for j.)
+            *shear.get_unchecked_mut(*b.idx.get_unchecked(k) as usize) = [
+                *b.shear[0].get_unchecked(k),
+                *b.shear[1].get_unchecked(k),
+                *b.shear[2].get_unchecked(k),
+            ];
+        }
+    }
+    deep
+}
+
+/// The batch's lanes overlapping beyond [`MAX_APPROACH_OVERLAP`], listed
+/// for [`check_deep`]: rare, so a vector test of all lanes comes first.
+#[inline(always)]
+fn deep_lanes<const UNIFORM: bool>(b: &Batch, n: usize, u: Uniform) -> DeepLanes {
     let mut deep = DeepLanes {
         lanes: [0; BATCH],
         n: 0,
     };
-    let n = b.n.min(BATCH);
-    for k in 0..n {
-        let del = [b.del[0][k], b.del[1][k], b.del[2][k]];
-        let pf = [b.f[0][k], b.f[1][k], b.f[2][k]];
-        let tor = [b.tor[0][k], b.tor[1][k], b.tor[2][k]];
-        if VIRIAL {
-            // Half from each side for a pair stored on both, as LAMMPS tallies.
-            let w = del[0] * pf[0] + del[1] * pf[1] + del[2] * pf[2];
-            res.virial += if one_sided[k] { 0.5 * w } else { w };
-        }
-        let (ri, rj, thr2) = match uniform {
-            Some((r0, deep2)) => (r0, r0, deep2),
-            None => {
-                let (ri, rj) = (b.radi[k], b.radj[k]);
-                let thr = ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj);
-                (ri, rj, thr * thr)
-            }
+    let threshold = |k: usize| {
+        let thr = if UNIFORM {
+            u.rad + u.rad - MAX_APPROACH_OVERLAP * u.rad
+        } else {
+            let (ri, rj) = (b.radi[k], b.radj[k]);
+            ri + rj - MAX_APPROACH_OVERLAP * ri.min(rj)
         };
-        // Rare: only pairs overlapping beyond MAX_APPROACH_OVERLAP
-        // (branch-free: every lane is written, deep ones advance).
-        deep.lanes[deep.n % BATCH] = k as u8;
-        deep.n += (b.rsq[k] < thr2) as usize;
-        // LAMMPS's order of operations: f[i] += f, torque[i] -= radi tor,
-        // then the same for j. (Straight into memory: keeping i's sums
-        // in registers costs a mispredicted branch whenever i changes.)
-        let i = owner[k] as usize - a0;
-        for d in 0..3 {
-            f[i][d] += pf[d];
+        thr * thr
+    };
+    let any = (0..n).fold(false, |any, k| any | (b.rsq[k] < threshold(k)));
+    if any {
+        for k in 0..n {
+            deep.lanes[deep.n] = k as u8;
+            deep.n += (b.rsq[k] < threshold(k)) as usize;
         }
-        for d in 0..3 {
-            tsum[i][d] -= ri * tor[d];
-        }
-        let j = jof[k] as usize;
-        if j < a1 && !one_sided[k] {
-            let jl = j - a0;
-            for d in 0..3 {
-                f[jl][d] -= pf[d];
-            }
-            for d in 0..3 {
-                tsum[jl][d] -= rj * tor[d];
-            }
-        }
-        // (j in a later chunk: that chunk adds this share, as halo;
-        // a one-sided pair has no share for j.)
-        shear[b.idx[k] as usize] = [b.shear[0][k], b.shear[1][k], b.shear[2][k]];
     }
     deep
 }
@@ -1108,10 +1156,11 @@ fn chunk_forces(
     // Pairs across a periodic boundary: stored once per side, as in
     // LAMMPS's newton-off lists, each acting on its own i only.
     let mut one_sided = [false; BATCH];
-    let flush_for = if virial {
-        flush::<true>
-    } else {
-        flush::<false>
+    let flush_for = match (virial, uniform.is_some()) {
+        (true, true) => flush::<true, true>,
+        (true, false) => flush::<true, false>,
+        (false, true) => flush::<false, true>,
+        (false, false) => flush::<false, false>,
     };
     let flush = |b: &mut Batch,
                  lanes: (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
@@ -1119,7 +1168,7 @@ fn chunk_forces(
                  f: &mut [[f64; 3]],
                  tsum: &mut [[f64; 3]],
                  res: &mut ChunkOut| {
-        let deep = flush_for(b, lanes, (shear, f, tsum), (a0, a1), uniform, res);
+        let deep = flush_for(b, lanes, (shear, f, tsum), (a0, a1), u, res);
         if deep.n > 0 {
             check_deep(p, b, lanes, v, uniform, &deep, res);
         }
