@@ -1181,11 +1181,16 @@ pub fn build(
         .into_par_iter()
         .for_each(|(c, (li, lj, ls, lh, lt, starts))| {
             let (flat, counts) = &chunks[c];
-            for (q, &(k, code, shear)) in flat.iter().enumerate() {
-                lj[q] = k;
-                ls[q] = code;
-                lh[q] = shear;
-                lt[q] = shear[0] != 0.0 || shear[1] != 0.0 || shear[2] != 0.0;
+            // (Zipped, so that no store is bounds-checked.)
+            let fields = lj
+                .iter_mut()
+                .zip(ls.iter_mut())
+                .zip(lh.iter_mut().zip(lt.iter_mut()));
+            for (((j, s), (h, t)), &(k, code, shear)) in fields.zip(flat) {
+                *j = k;
+                *s = code;
+                *h = shear;
+                *t = shear[0] != 0.0 || shear[1] != 0.0 || shear[2] != 0.0;
             }
             let mut at = 0;
             for (a, &cnt) in counts.iter().enumerate() {
