@@ -1233,7 +1233,10 @@ fn chunk_forces(
         let nt = sv.pick(&mut touch[q0..q1], &mut shear[q0..q1], (bi, bj));
         let mut t0 = 0;
         while t0 < nt {
-            let take = (BATCH - n).min(nt - t0);
+            // Whole vectors while the batch limits the call: the kernel
+            // computes whole vectors, and lanes cut off here would be
+            // computed twice. (Only a block's last call rounds up.)
+            let take = ((BATCH - n) / LANES * LANES).min(nt - t0);
             let (from, to) = (t0..t0 + take, n..n + take);
             owner[to.clone()].copy_from_slice(&sv.pi[from.clone()]);
             jof[to.clone()].copy_from_slice(&sv.pj[from.clone()]);
@@ -1259,7 +1262,7 @@ fn chunk_forces(
             );
             n += take;
             t0 += take;
-            if n == BATCH {
+            if BATCH - n < LANES {
                 b.n = n;
                 flush(b, (&owner, &jof, &one_sided), shear, f, tsum, &mut res);
                 n = 0;
