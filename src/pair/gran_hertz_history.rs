@@ -942,9 +942,34 @@ fn flush<const VIRIAL: bool, const UNIFORM: bool>(
         .iter()
         .fold(true, |ok, &o| ok & ((o as usize).wrapping_sub(a0) < rows));
     assert!(owned && all_below(&b.idx[..n], shear.len()));
+    // Most batches have no pair across a periodic boundary: their loop
+    // does not look at the flags.
+    let sided = one_sided[..n].iter().fold(false, |any, &o| any | o);
+    let lanes = (owner, jof, one_sided);
+    if sided {
+        add_batch::<VIRIAL, UNIFORM, true>(b, lanes, (shear, f, tsum), (a0, span), u, res);
+    } else {
+        add_batch::<VIRIAL, UNIFORM, false>(b, lanes, (shear, f, tsum), (a0, span), u, res);
+    }
+    deep
+}
+
+/// [`flush`]'s loop over the batch's `b.n` pairs (at most `BATCH`), their
+/// i and history places checked by it, j added when below `a0 + span`;
+/// with `SIDED` some pairs may act on i only.
+#[inline(always)]
+fn add_batch<const VIRIAL: bool, const UNIFORM: bool, const SIDED: bool>(
+    b: &Batch,
+    (owner, jof, one_sided): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
+    (shear, f, tsum): ShearForceTorque,
+    (a0, span): (usize, usize),
+    u: Uniform,
+    res: &mut ChunkOut,
+) {
+    let n = b.n.min(BATCH);
     for k in 0..n {
-        // SAFETY: k < n <= BATCH; i, jl and the history place were checked
-        // against their slices above (jl by the branch's own test).
+        // SAFETY: k < n <= BATCH; i and the history place were checked
+        // against their slices by `flush`, jl by the branch's own test.
         unsafe {
             let pf = [
                 *b.f[0].get_unchecked(k),
@@ -980,7 +1005,7 @@ fn flush<const VIRIAL: bool, const UNIFORM: bool>(
                 qi[d] -= ti[d];
             }
             let jl = (*jof.get_unchecked(k) as usize).wrapping_sub(a0);
-            if jl < span && !*one_sided.get_unchecked(k) {
+            if jl < span && !(SIDED && *one_sided.get_unchecked(k)) {
                 // Uniform radii: radj tor is radi tor, the same product.
                 let tj = if UNIFORM {
                     ti
@@ -1005,7 +1030,6 @@ fn flush<const VIRIAL: bool, const UNIFORM: bool>(
             ];
         }
     }
-    deep
 }
 
 /// The batch's lanes overlapping beyond [`MAX_APPROACH_OVERLAP`], listed
