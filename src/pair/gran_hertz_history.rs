@@ -920,7 +920,7 @@ type ShearForceTorque<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]], &'a mut [[f
 /// [`check_deep`] after the loop: their test calls `powf`, and a call in
 /// this loop made the compiler keep its values on the stack. With
 /// `UNIFORM` every radius is `u.rad` (one product serves i and j); one
-/// instance per case, because the loop is about 60 instructions per pair
+/// instance per case, because the loop is about 50 instructions per pair
 /// and a run-time test of the radii in it cost a sixth of them.
 #[inline(never)]
 fn flush<const VIRIAL: bool, const UNIFORM: bool>(
@@ -946,19 +946,26 @@ fn flush<const VIRIAL: bool, const UNIFORM: bool>(
     // does not look at the flags.
     let sided = one_sided[..n].iter().fold(false, |any, &o| any | o);
     let lanes = (owner, jof, one_sided);
-    if sided {
-        add_batch::<VIRIAL, UNIFORM, true>(b, lanes, (shear, f, tsum), (a0, span), u, res);
-    } else {
-        add_batch::<VIRIAL, UNIFORM, false>(b, lanes, (shear, f, tsum), (a0, span), u, res);
+    // SAFETY: i and the history places were checked just above, and
+    // span is within the rows.
+    unsafe {
+        if sided {
+            add_batch::<VIRIAL, UNIFORM, true>(b, lanes, (shear, f, tsum), (a0, span), u, res);
+        } else {
+            add_batch::<VIRIAL, UNIFORM, false>(b, lanes, (shear, f, tsum), (a0, span), u, res);
+        }
     }
     deep
 }
 
-/// [`flush`]'s loop over the batch's `b.n` pairs (at most `BATCH`), their
-/// i and history places checked by it, j added when below `a0 + span`;
-/// with `SIDED` some pairs may act on i only.
+/// [`flush`]'s loop over the batch's `b.n` pairs (at most `BATCH`), j
+/// added when below `a0 + span`; with `SIDED` some pairs may act on i only.
+///
+/// # Safety
+/// Every pair's `owner - a0` must be below `f.len()` and `tsum.len()`, its
+/// `b.idx` below `shear.len()`, and `span` at most `f.len()` and `tsum.len()`.
 #[inline(always)]
-fn add_batch<const VIRIAL: bool, const UNIFORM: bool, const SIDED: bool>(
+unsafe fn add_batch<const VIRIAL: bool, const UNIFORM: bool, const SIDED: bool>(
     b: &Batch,
     (owner, jof, one_sided): (&[u32; BATCH], &[u32; BATCH], &[bool; BATCH]),
     (shear, f, tsum): ShearForceTorque,
@@ -968,8 +975,8 @@ fn add_batch<const VIRIAL: bool, const UNIFORM: bool, const SIDED: bool>(
 ) {
     let n = b.n.min(BATCH);
     for k in 0..n {
-        // SAFETY: k < n <= BATCH; i and the history place were checked
-        // against their slices by `flush`, jl by the branch's own test.
+        // SAFETY: k < n <= BATCH; i and the history place as the caller
+        // promises, jl by the branch's own test.
         unsafe {
             let pf = [
                 *b.f[0].get_unchecked(k),
