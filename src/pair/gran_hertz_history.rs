@@ -1451,6 +1451,9 @@ pub fn compute(
     }
 }
 
+#[doc(hidden)]
+pub mod microbench;
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -1825,6 +1828,44 @@ pub(crate) mod tests {
                 assert_lane_is(&b, at + k, &pf, &sh, &format!("pair {k}"));
             }
         }
+    }
+
+    #[test]
+    fn flush_adds_in_lammps_order_and_stores_the_history() {
+        // Three pairs of atom 10 (with j = 11, 12, 11): i's sum is order
+        // sensitive ((1e16 + 1) - 1e16 is 0, not 1), j takes the negated
+        // forces, torque terms are scaled by the radius, and each pair's
+        // new history lands in its place.
+        let mut b = Batch::new();
+        b.n = 3;
+        for d in 0..3 {
+            b.f[d][..3].copy_from_slice(&[1e16, 1.0, -1e16]);
+            b.tor[d][..3].copy_from_slice(&[4.0, 8.0, 16.0]);
+            b.shear[d][..3].copy_from_slice(&[0.1, 0.2, 0.3]);
+        }
+        b.rsq[..3].copy_from_slice(&[0.99; 3]);
+        b.idx[..3].copy_from_slice(&[2, 0, 1]);
+        let (mut owner, mut jof) = ([0u32; BATCH], [0u32; BATCH]);
+        owner[..3].copy_from_slice(&[10; 3]);
+        jof[..3].copy_from_slice(&[11, 12, 11]);
+        let mut shear = vec![[0.0; 3]; 4];
+        let (mut f, mut t) = (vec![[0.0; 3]; 16], vec![[0.0; 3]; 16]);
+        let u = Uniform::new(0.5, 0.52);
+        let mut res = ChunkOut::default();
+        let lanes = (&owner, &jof, &[false; BATCH]);
+        let deep = flush::<false, true>(
+            &b,
+            lanes,
+            (&mut shear, &mut f, &mut t),
+            (0, 16),
+            u,
+            &mut res,
+        );
+        assert_eq!(deep.n, 0);
+        assert_eq!((f[10], f[11], f[12]), ([0.0; 3], [0.0; 3], [-1.0; 3]));
+        assert_eq!((t[10], t[11], t[12]), ([-14.0; 3], [-10.0; 3], [-4.0; 3]));
+        assert_eq!(shear[..3], [[0.2; 3], [0.3; 3], [0.1; 3]]);
+        assert_eq!(shear[3], [0.0; 3]);
     }
 
     #[test]
