@@ -1459,14 +1459,9 @@ pub(crate) mod tests {
     use super::*;
 
     /// A reproducible stream of uniform numbers in [-0.5, 0.5) for test
-    /// inputs (a 64-bit linear congruential generator, top 53 bits).
-    pub(crate) fn centred_uniform(mut seed: u64) -> impl FnMut() -> f64 {
-        move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        }
+    /// inputs (the benchmarks' generator).
+    pub(crate) fn centred_uniform(seed: u64) -> impl FnMut() -> f64 {
+        super::microbench::uniform_noise(seed)
     }
 
     /// Lane `k` of a computed batch is bitwise the scalar contact: force,

@@ -48,8 +48,9 @@ pub fn clock_ghz() -> f64 {
 }
 
 /// A row of spheres along y, pairs (2k, 2k + 1) overlapping by about 7 %
-/// of a diameter, random velocities, spins and shear history (most lanes
-/// slide): the thesis's material (E = 1e4 Pa, unit diameters).
+/// of a diameter, random velocities, spins and shear history: the
+/// thesis's material (E = 1e4 Pa, unit diameters). (The kernel is
+/// branch-free, so its time does not depend on which lanes slide.)
 fn touching_row() -> (GranHertzHistory, Atoms, Vec<u32>, Vec<u32>, Vec<[f64; 3]>) {
     let p = GranHertzHistory::new(7259.26, Some(9074.07), 15.3, None, 0.5, 1, false)
         .expect("valid model");
@@ -71,8 +72,10 @@ fn touching_row() -> (GranHertzHistory, Atoms, Vec<u32>, Vec<u32>, Vec<[f64; 3]>
     (p, a, bi, bj, shear)
 }
 
-/// Uniform noise in [-0.5, 0.5), the same sequence for a seed.
-fn uniform_noise(mut seed: u64) -> impl FnMut() -> f64 {
+/// Uniform noise in [-0.5, 0.5) from a 64-bit linear congruential
+/// generator (its top 53 bits), the same sequence for a seed; the unit
+/// tests draw their inputs from it too.
+pub(crate) fn uniform_noise(mut seed: u64) -> impl FnMut() -> f64 {
     move || {
         seed = seed
             .wrapping_mul(6364136223846793005)
