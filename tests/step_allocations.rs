@@ -48,7 +48,7 @@ struct Windows {
 }
 
 fn refilters(sys: &System) -> u64 {
-    let stages = &sys.stats.stages;
+    let stages = &sys.work.stats.stages;
     stages
         .iter()
         .find(|s| s.0 == "contact candidates")
@@ -59,9 +59,9 @@ impl Windows {
     fn mark(&mut self, sys: &System) {
         let allocations = ALLOCATIONS.load(Relaxed);
         assert!(self.marks.len() < self.marks.capacity());
-        let (builds, refilters) = (sys.stats.neighbor_builds, refilters(sys));
-        self.marks.push((sys.step, allocations, builds, refilters));
-        self.next = sys.step + self.every;
+        let (builds, refilters) = (sys.work.stats.neighbor_builds, refilters(sys));
+        self.marks.push((sys.state.step, allocations, builds, refilters));
+        self.next = sys.state.step + self.every;
     }
 }
 
@@ -127,7 +127,7 @@ fn quiet_window_allocations(
             allocated += a1 - a0;
         }
     }
-    let chunks = it.sys.atoms.len().div_ceil(it.sys.chunk);
+    let chunks = it.sys.state.atoms.len().div_ceil(it.sys.state.neigh.chunk);
     ((quiet, allocated, obs.marks.len() - 1, chunks), it)
 }
 

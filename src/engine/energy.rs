@@ -47,10 +47,10 @@ impl EnergyParts {
 impl System {
     /// Gravitational potential energy of every gravity fix: -m g . x.
     pub fn gravitational_energy(&self) -> f64 {
-        self.fixes
+        self.scene.fixes
             .iter()
             .map(|f| match f {
-                Fix::Gravity(g) => g.energy(&self.atoms.rmass, &self.atoms.x),
+                Fix::Gravity(g) => g.energy(&self.state.atoms.rmass, &self.state.atoms.x),
                 _ => 0.0,
             })
             .sum()
@@ -62,11 +62,11 @@ impl System {
     /// in parallel blocks and summed in list order afterwards, so the total
     /// is the serial sum's on any thread count.
     pub fn elastic_energy(&self) -> f64 {
-        let a = &self.atoms;
+        let a = &self.state.atoms;
         let mut blocks: Vec<Vec<f64>> = Vec::new();
-        if let (Some(p), Some(d)) = (&self.pair, &self.domain) {
+        if let (Some(p), Some(d)) = (&self.scene.pair, &self.scene.domain) {
             // Only candidates can touch, and they hold the current history.
-            let l = &self.pairlist;
+            let l = &self.state.neigh.pairlist;
             blocks.extend(in_blocks(l.cand_i.len(), |c, _: &mut (), terms| {
                 let (i, j) = (l.cand_i[c] as usize, l.cand_j[c] as usize);
                 let s = shift_of(l.cand_shift[c]);
@@ -93,7 +93,7 @@ impl System {
                 });
             }));
         }
-        for f in &self.fixes {
+        for f in &self.scene.fixes {
             if let Fix::WallGranRegion(w) = f {
                 blocks.extend(in_blocks(a.len(), |i, cs: &mut Contacts, terms| {
                     if !w.region.matches(&a.x[i], false) {
@@ -130,11 +130,11 @@ impl System {
     /// Kinetic (translational and rotational) and gravitational energy of
     /// one atom: what it takes with it when it is lost.
     pub fn atom_energy(&self, i: usize) -> f64 {
-        let a = &self.atoms;
+        let a = &self.state.atoms;
         let (v, w, m, r) = (a.v[i], a.omega[i], a.rmass[i], a.radius[i]);
         let mut e = 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             + 0.5 * 0.4 * m * r * r * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-        for f in &self.fixes {
+        for f in &self.scene.fixes {
             if let Fix::Gravity(g) = f {
                 e -= m * (g.acc[0] * a.x[i][0] + g.acc[1] * a.x[i][1] + g.acc[2] * a.x[i][2]);
             }
@@ -144,7 +144,7 @@ impl System {
 
     /// 1/2 sum m v^2, summed directly (not through the temperature).
     pub fn kinetic_energy_exact(&self) -> f64 {
-        let a = &self.atoms;
+        let a = &self.state.atoms;
         0.5 * a
             .v
             .iter()

@@ -88,27 +88,27 @@ const CANDIDATE_FRACTION: f64 = 0.25;
 /// message already names it).
 pub fn run_error(sys: &System, msg: impl Into<String>) -> String {
     let msg = msg.into();
-    if msg.contains(&format!("at step {}", sys.step)) {
+    if msg.contains(&format!("at step {}", sys.state.step)) {
         msg
     } else {
-        format!("{msg} (step {})", sys.step)
+        format!("{msg} (step {})", sys.state.step)
     }
 }
 
 impl System {
     fn check_ready(&self) -> Result<(), String> {
-        if self.domain.is_none() {
+        if self.scene.domain.is_none() {
             return Err("Run command before simulation box is defined".into());
         }
-        if self.pair.is_some() && !self.pair_coeff_set {
+        if self.scene.pair.is_some() && !self.scene.pair_coeff_set {
             return Err("All pair coeffs are not set".into());
         }
-        if self.pair.is_some() && !self.ghost_velocity {
+        if self.scene.pair.is_some() && !self.scene.ghost_velocity {
             return Err("Pair granular requires ghost atoms store velocity".into());
         }
-        for f in &self.fixes {
+        for f in &self.scene.fixes {
             if let Fix::NveSphere(_) = f {
-                if self.atoms.radius.contains(&0.0) {
+                if self.state.atoms.radius.contains(&0.0) {
                     return Err("Fix nve/sphere requires extended particles".into());
                 }
             }
@@ -120,22 +120,22 @@ impl System {
     /// `CommBrick::exchange` does on one process (the last atom moves into
     /// the freed slot), dimension by dimension.
     fn exchange(&mut self) {
-        let domain = self.domain.clone().expect("box");
+        let domain = self.scene.domain.clone().expect("box");
         let (lo, hi) = (domain.lo, domain.hi);
         let beyond = |x: &[f64; 3], d: usize| x[d] < lo[d] || x[d] >= hi[d];
         // Almost always nobody left: checked in parallel first.
         let any_beyond = |x: &[f64; 3]| (0..3).any(|d| beyond(x, d));
-        if !self.atoms.x.par_iter().with_min_len(4096).any(any_beyond) {
+        if !self.state.atoms.x.par_iter().with_min_len(4096).any(any_beyond) {
             return;
         }
         for d in 0..3 {
             let mut i = 0;
-            while i < self.atoms.len() {
-                let x = self.atoms.x[i];
+            while i < self.state.atoms.len() {
+                let x = self.state.atoms.x[i];
                 if beyond(&x, d) {
-                    self.energy_lost += self.atom_energy(i);
+                    self.state.run.energy_lost += self.atom_energy(i);
                     let exit = self
-                        .fixes
+                        .scene.fixes
                         .iter()
                         .filter_map(|f| {
                             if let Fix::WallGranRegion(w) = f {
@@ -146,9 +146,9 @@ impl System {
                         })
                         .max()
                         .unwrap_or(0);
-                    self.lost_atoms.push(super::stability::LostAtom {
-                        step: self.step,
-                        id: self.atoms.id[i],
+                    self.state.run.lost_atoms.push(super::stability::LostAtom {
+                        step: self.state.step,
+                        id: self.state.atoms.id[i],
                         dim: d,
                         upper: x[d] >= hi[d],
                         exit,
@@ -165,8 +165,8 @@ impl System {
     /// array (in place: a few atoms leave at a rebuild, of thousands).
     /// (`xhold` is not among them: the rebuild sets it afresh after.)
     fn swap_remove_atom(&mut self, i: usize) {
-        self.atoms.swap_remove(i);
-        for f in &mut self.fixes {
+        self.state.atoms.swap_remove(i);
+        for f in &mut self.scene.fixes {
             if let Fix::WallGranRegion(w) = f {
                 w.swap_remove(i);
             }
@@ -176,8 +176,8 @@ impl System {
     /// Apply an atom permutation (with deletions) to every per-atom array
     /// (but `xhold`, which the rebuild sets afresh after).
     fn gather_atoms(&mut self, order: &[usize]) {
-        self.atoms.gather(order);
-        for f in &mut self.fixes {
+        self.state.atoms.gather(order);
+        for f in &mut self.scene.fixes {
             if let Fix::WallGranRegion(w) = f {
                 w.gather(order);
             }
@@ -187,12 +187,12 @@ impl System {
     /// `Atom::sort`: stable order by spatial bin of size half the neighbor
     /// cutoff over the box, x fastest.
     fn sort_atoms(&mut self) {
-        self.nextsort = (self.step / self.sortfreq) * self.sortfreq + self.sortfreq;
-        let binsize = self.sort_binsize;
+        self.state.neigh.nextsort = (self.state.step / self.scene.sortfreq) * self.scene.sortfreq + self.scene.sortfreq;
+        let binsize = self.state.neigh.sort_binsize;
         if binsize <= 0.0 {
             return;
         }
-        let d = self.domain.as_ref().expect("box");
+        let d = self.scene.domain.as_ref().expect("box");
         let bininv = 1.0 / binsize;
         let mut nb = [0i64; 3];
         let mut inv = [0.0; 3];
@@ -205,7 +205,7 @@ impl System {
         }
         let lo = d.lo;
         let bins: Vec<i64> = self
-            .atoms
+            .state.atoms
             .x
             .par_iter()
             .with_min_len(4096)
@@ -217,7 +217,7 @@ impl System {
                 c[2] * nb[1] * nb[0] + c[1] * nb[0] + c[0]
             })
             .collect();
-        let mut order: Vec<usize> = (0..self.atoms.len()).collect();
+        let mut order: Vec<usize> = (0..self.state.atoms.len()).collect();
         // Stable, as LAMMPS's sort by bin keeps index order within a bin.
         order.par_sort_by_key(|&i| bins[i]);
         if order.iter().enumerate().any(|(k, &i)| k != i) {
@@ -228,17 +228,17 @@ impl System {
     /// Wrap, drop lost atoms, sort when due, rebuild the pair list.
     fn reneighbor(&mut self, sort_due: bool) -> Result<(), String> {
         let t0 = Instant::now();
-        for f in &mut self.fixes {
+        for f in &mut self.scene.fixes {
             if let Fix::Balance(b) = f {
-                b.pre_exchange(self.step);
+                b.pre_exchange(self.state.step);
             }
         }
         let th = Instant::now();
-        let history = self.pairlist.prior_history(&self.atoms.id);
-        self.stats.add("rebuild: history", th);
-        let domain = self.domain.clone().expect("box");
+        let history = self.state.neigh.pairlist.prior_history(&self.state.atoms.id);
+        self.work.stats.add("rebuild: history", th);
+        let domain = self.scene.domain.clone().expect("box");
         if self
-            .atoms
+            .state.atoms
             .x
             .par_iter()
             .with_min_len(4096)
@@ -247,54 +247,54 @@ impl System {
             return Err("Non-numeric atom coords - simulation unstable".into());
         }
         {
-            let a = &mut self.atoms;
+            let a = &mut self.state.atoms;
             a.x.par_iter_mut()
                 .zip(a.image.par_iter_mut())
                 .for_each(|(x, im)| domain.wrap(x, im));
         }
         let tx = Instant::now();
         self.exchange();
-        if sort_due && self.sortfreq > 0 {
+        if sort_due && self.scene.sortfreq > 0 {
             self.sort_atoms();
         }
-        self.stats.add("rebuild: wrap, exchange, sort", tx);
+        self.work.stats.add("rebuild: wrap, exchange, sort", tx);
         self.set_chunk(super::chunk_size(
-            self.atoms.len(),
+            self.state.atoms.len(),
             rayon::current_num_threads(),
         ));
-        if self.pair.is_some() {
+        if self.scene.pair.is_some() {
             let tb = Instant::now();
-            let old = std::mem::take(&mut self.pairlist);
-            self.pairlist = neighbor::build(
-                &self.atoms,
+            let old = std::mem::take(&mut self.state.neigh.pairlist);
+            self.state.neigh.pairlist = neighbor::build(
+                &self.state.atoms,
                 &domain,
-                (self.neighbor.skin, self.cutneighmax),
+                (self.scene.neighbor.skin, self.state.neigh.cutneighmax),
                 &history,
-                self.newton_pair,
+                self.scene.newton_pair,
                 old,
             );
-            self.stats.add("rebuild: pair list", tb);
-            self.pairlist.chunk = self.chunk;
-            self.pairlist.filter_candidates(
-                &self.atoms,
+            self.work.stats.add("rebuild: pair list", tb);
+            self.state.neigh.pairlist.chunk = self.state.neigh.chunk;
+            self.state.neigh.pairlist.filter_candidates(
+                &self.state.atoms,
                 self.prd(),
-                CANDIDATE_FRACTION * self.neighbor.skin,
+                CANDIDATE_FRACTION * self.scene.neighbor.skin,
             );
         }
-        self.xhold.clone_from(&self.atoms.x);
-        self.moved_since_build = 0.0;
-        self.moved_since_filter = 0.0;
-        self.ago = 0;
-        self.stats.neighbor_builds += 1;
-        self.stats.neigh_time += t0.elapsed().as_secs_f64();
+        self.state.neigh.xhold.clone_from(&self.state.atoms.x);
+        self.state.neigh.moved_since_build = 0.0;
+        self.state.neigh.moved_since_filter = 0.0;
+        self.state.neigh.ago = 0;
+        self.work.stats.neighbor_builds += 1;
+        self.work.stats.neigh_time += t0.elapsed().as_secs_f64();
         Ok(())
     }
 
     /// Sweep in chunks of `chunk` atoms from now on: the wall histories
     /// are laid out by chunk (the pair list takes it at its next filter).
     fn set_chunk(&mut self, chunk: usize) {
-        self.chunk = chunk;
-        for f in &mut self.fixes {
+        self.state.neigh.chunk = chunk;
+        for f in &mut self.scene.fixes {
             if let Fix::WallGranRegion(w) = f {
                 w.set_chunk(chunk);
             }
@@ -305,16 +305,16 @@ impl System {
     /// (against `xhold`) runs only when the bound on the displacement
     /// reaches the trigger; below it the check cannot fire.
     fn decide(&mut self) -> bool {
-        for f in &self.fixes {
+        for f in &self.scene.fixes {
             if let Fix::Balance(b) = f {
-                if b.nevery > 0 && self.step == b.next_reneighbor {
+                if b.nevery > 0 && self.state.step == b.next_reneighbor {
                     return true;
                 }
             }
         }
-        self.ago += 1;
-        let nb = &self.neighbor;
-        if self.ago >= nb.delay && self.ago % nb.every == 0 {
+        self.state.neigh.ago += 1;
+        let nb = &self.scene.neighbor;
+        if self.state.neigh.ago >= nb.delay && self.state.neigh.ago % nb.every == 0 {
             if nb.once {
                 return false;
             }
@@ -322,16 +322,16 @@ impl System {
                 return true;
             }
             let half_skin = 0.5 * nb.skin;
-            if self.moved_since_build * (1.0 + 1e-9) < half_skin {
+            if self.state.neigh.moved_since_build * (1.0 + 1e-9) < half_skin {
                 return false;
             }
-            let d2 = neighbor::max_d2(&self.atoms.x, &self.xhold);
+            let d2 = neighbor::max_d2(&self.state.atoms.x, &self.state.neigh.xhold);
             let moved = d2 > half_skin * half_skin;
-            if moved && self.ago == nb.every.max(nb.delay) {
-                self.stats.dangerous_builds += 1;
+            if moved && self.state.neigh.ago == nb.every.max(nb.delay) {
+                self.work.stats.dangerous_builds += 1;
             }
             if !moved {
-                self.moved_since_build = d2.sqrt();
+                self.state.neigh.moved_since_build = d2.sqrt();
             }
             moved
         } else {
@@ -342,26 +342,26 @@ impl System {
     /// Refilter the contact candidates if some atom may have moved far
     /// enough for a left-out pair to touch (exact check past the bound).
     fn refresh_candidates(&mut self) {
-        let lim = self.pairlist.stale_distance();
-        if self.moved_since_filter * (1.0 + 1e-9) < lim {
+        let lim = self.state.neigh.pairlist.stale_distance();
+        if self.state.neigh.moved_since_filter * (1.0 + 1e-9) < lim {
             return;
         }
         let tc = Instant::now();
-        let d2 = neighbor::max_d2(&self.atoms.x, &self.pairlist.sub_x);
-        self.stats.add("candidate displacement check", tc);
+        let d2 = neighbor::max_d2(&self.state.atoms.x, &self.state.neigh.pairlist.sub_x);
+        self.work.stats.add("candidate displacement check", tc);
         if d2 > lim * lim {
             let t = Instant::now();
-            self.pairlist.filter_candidates(
-                &self.atoms,
+            self.state.neigh.pairlist.filter_candidates(
+                &self.state.atoms,
                 self.prd(),
-                CANDIDATE_FRACTION * self.neighbor.skin,
+                CANDIDATE_FRACTION * self.scene.neighbor.skin,
             );
-            self.moved_since_filter = 0.0;
+            self.state.neigh.moved_since_filter = 0.0;
             // Part of neighboring, as LAMMPS's timing breakdown counts it.
-            self.stats.neigh_time += t.elapsed().as_secs_f64();
-            self.stats.add("contact candidates", t);
+            self.work.stats.neigh_time += t.elapsed().as_secs_f64();
+            self.work.stats.add("contact candidates", t);
         } else {
-            self.moved_since_filter = d2.sqrt();
+            self.state.neigh.moved_since_filter = d2.sqrt();
         }
     }
 
@@ -376,16 +376,16 @@ impl System {
         integrate: bool,
         next_initial: bool,
     ) -> Result<(), String> {
-        let chunk = self.chunk;
+        let chunk = self.state.neigh.chunk;
         use crate::fix::nve_sphere::{final_chunk, final_then_initial_chunk, initial_chunk, Moved};
         use crate::fix::wall_gran_region::{AtomsChunk, WallChunk, WallParams};
         let t0 = Instant::now();
-        let d = self.domain.as_ref().expect("box");
+        let d = self.scene.domain.as_ref().expect("box");
         let prd = [d.prd(0), d.prd(1), d.prd(2)];
-        let dt = self.dt;
+        let dt = self.scene.dt;
         let h = self.half_step();
-        let a = &mut self.atoms;
-        let paired = match &self.pair {
+        let a = &mut self.state.atoms;
+        let paired = match &self.scene.pair {
             Some(p) => {
                 let (mut f, mut t) = (std::mem::take(&mut a.f), std::mem::take(&mut a.torque));
                 // Only a step that nothing observes before the next one
@@ -393,21 +393,21 @@ impl System {
                 let virial = !(integrate && next_initial);
                 let pass = gran_hertz_history::compute(
                     p,
-                    &mut self.pairlist,
+                    &mut self.state.neigh.pairlist,
                     a,
                     prd,
                     (dt, virial),
                     update,
-                    self.uniform_atoms,
-                    (&mut f, &mut t, self.forces_zeroed),
-                    &mut self.pair_memory,
+                    self.state.run.uniform_atoms,
+                    (&mut f, &mut t, self.state.forces_zeroed),
+                    &mut self.work.pair_memory,
                 );
                 (a.f, a.torque) = (f, t);
-                self.virial = pass.virial;
+                self.state.virial = pass.virial;
                 if let (Some(d), true) = (pass.deep, update) {
                     let what = format!(
                         "Atoms {} and {} overlap by {:.3} radii while approaching at {:.4e} at step {}",
-                        a.id[d.i], a.id[d.j], d.overlap, d.speed, self.step
+                        a.id[d.i], a.id[d.j], d.overlap, d.speed, self.state.step
                     );
                     if d.passing {
                         return Err(format!(
@@ -416,9 +416,9 @@ impl System {
                     }
                     // Squeezed slowly, as a dense random start relaxes
                     // (LAMMPS carries on, and so does this): warn once.
-                    if !self.deep_warned {
-                        self.deep_warned = true;
-                        self.pending_warnings.push(format!(
+                    if !self.state.run.deep_warned {
+                        self.state.run.deep_warned = true;
+                        self.work.warnings.push(format!(
                             "{what}: too slow to pass through, but deeper than the Hertz model describes"
                         ));
                     }
@@ -427,10 +427,10 @@ impl System {
             }
             None => false,
         };
-        self.forces_zeroed = false;
-        self.stats.add("pair", t0);
+        self.state.forces_zeroed = false;
+        self.work.stats.add("pair", t0);
         let t1 = Instant::now();
-        self.stats.pair_time += (t1 - t0).as_secs_f64();
+        self.work.stats.pair_time += (t1 - t0).as_secs_f64();
 
         enum Post<'a> {
             Gravity(&'a crate::fix::Gravity),
@@ -446,20 +446,20 @@ impl System {
             walls: &'w mut [WallChunk<'a>],
         }
         let nve = self
-            .fixes
+            .scene.fixes
             .iter()
             .filter(|f| matches!(f, Fix::NveSphere(_)))
             .count();
         let (radius, rmass) = (&a.radius, &a.rmass);
-        let uniform_mass = self.uniform_atoms.map(|(_, m0)| m0);
+        let uniform_mass = self.state.run.uniform_atoms.map(|(_, m0)| m0);
         // The job lists live on memory kept from the last step (a step
         // allocates nothing): the post-force fixes in order, each wall's
         // history views (by wall, then regrouped by chunk), the jobs.
-        let memory = &mut self.sweep_memory;
+        let memory = &mut self.work.sweep_memory;
         let nchunks = a.x.len().div_ceil(chunk.max(1));
         let mut post: Vec<Post> = memory.posts.take();
         let mut by_wall: Vec<Option<WallChunk>> = memory.views_by_wall.take();
-        for fix in &mut self.fixes {
+        for fix in &mut self.scene.fixes {
             match fix {
                 Fix::Gravity(g) => post.push(Post::Gravity(g)),
                 Fix::WallGranRegion(w) => {
@@ -626,15 +626,15 @@ impl System {
         if !walls_ok {
             return Err("Too many wall/gran/region contacts for one particle".into());
         }
-        self.forces_zeroed = cleared;
+        self.state.forces_zeroed = cleared;
         if integrate && next_initial && !bad {
-            self.pending_initial = Some(Moved {
+            self.state.pending_initial = Some(Moved {
                 vmax2: speed * speed,
                 nonfinite,
             });
         }
-        self.stats.add("fixes and integration", t1);
-        self.stats.modify_time += t1.elapsed().as_secs_f64();
+        self.work.stats.add("fixes and integration", t1);
+        self.work.stats.modify_time += t1.elapsed().as_secs_f64();
         if bad || (integrate && nve == 0) {
             self.check_finite()?;
         }
@@ -642,27 +642,27 @@ impl System {
     }
 
     fn prd(&self) -> [f64; 3] {
-        let d = self.domain.as_ref().expect("box");
+        let d = self.scene.domain.as_ref().expect("box");
         [d.prd(0), d.prd(1), d.prd(2)]
     }
 
     /// Thermo's lost-atom check; returns a warning to print, if any.
     pub fn lost_check(&mut self) -> Result<Option<String>, String> {
-        let n = self.atoms.len() as i64;
-        if n == self.natoms {
+        let n = self.state.atoms.len() as i64;
+        if n == self.state.natoms {
             return Ok(None);
         }
-        match self.lost {
+        match self.scene.lost {
             LostPolicy::Ignore => Ok(None),
-            LostPolicy::Warn if self.lost_warned => Ok(None),
+            LostPolicy::Warn if self.state.lost_warned => Ok(None),
             LostPolicy::Error => Err(format!(
                 "Lost atoms: original {} current {}",
-                self.natoms, n
+                self.state.natoms, n
             )),
             LostPolicy::Warn => {
-                let w = format!("Lost atoms: original {} current {}", self.natoms, n);
-                self.natoms = n;
-                self.lost_warned = true;
+                let w = format!("Lost atoms: original {} current {}", self.state.natoms, n);
+                self.state.natoms = n;
+                self.state.lost_warned = true;
                 Ok(Some(w))
             }
         }
@@ -671,48 +671,48 @@ impl System {
     /// `Verlet::setup`: prepare lists and forces without advancing history.
     pub fn setup(&mut self) -> Result<(), String> {
         self.check_ready()?;
-        self.stats = Default::default();
-        self.lost_atoms.clear();
-        self.deep_warned = false;
-        self.energy_ref = None;
-        self.energy_lost = 0.0;
-        let maxrad = self.atoms.max_radius();
-        self.cutneighmax = if self.pair.is_some() {
-            2.0 * maxrad + self.neighbor.skin
+        self.work.stats = Default::default();
+        self.state.run.lost_atoms.clear();
+        self.state.run.deep_warned = false;
+        self.state.run.energy_ref = None;
+        self.state.run.energy_lost = 0.0;
+        let maxrad = self.state.atoms.max_radius();
+        self.state.neigh.cutneighmax = if self.scene.pair.is_some() {
+            2.0 * maxrad + self.scene.neighbor.skin
         } else {
             0.0
         };
-        self.sort_binsize = 0.5 * self.cutneighmax;
-        self.dof = 3.0 * self.atoms.len() as f64 - 3.0;
-        for f in &mut self.fixes {
+        self.state.neigh.sort_binsize = 0.5 * self.state.neigh.cutneighmax;
+        self.state.run.dof = 3.0 * self.state.atoms.len() as f64 - 3.0;
+        for f in &mut self.scene.fixes {
             if let Fix::Balance(b) = f {
-                b.setup(self.step);
+                b.setup(self.state.step);
             }
             if let Fix::WallGranRegion(w) = f {
-                w.grow(self.atoms.len());
+                w.grow(self.state.atoms.len());
             }
         }
-        self.pending_initial = None;
-        self.forces_zeroed = false;
-        self.uniform_atoms = self.atoms.uniform_radius_mass();
-        let d = self.domain.as_ref().expect("box");
+        self.state.pending_initial = None;
+        self.state.forces_zeroed = false;
+        self.state.run.uniform_atoms = self.state.atoms.uniform_radius_mass();
+        let d = self.scene.domain.as_ref().expect("box");
         let xmax = (0..3)
             .map(|k| d.lo[k].abs().max(d.hi[k].abs()) + d.prd(k))
             .fold(1.0, f64::max);
-        self.move_slack = 8.0 * f64::EPSILON * xmax;
+        self.state.neigh.move_slack = 8.0 * f64::EPSILON * xmax;
         self.reneighbor(true)?;
-        self.stats.neighbor_builds = 0;
+        self.work.stats.neighbor_builds = 0;
         self.compute_forces(false, false, false)?;
-        self.emech_start = self.mechanical_energy();
+        self.state.run.emech_start = self.mechanical_energy();
         Ok(())
     }
 
     /// The step factors of nve/sphere, constant when all atoms are alike.
     fn half_step(&self) -> crate::fix::nve_sphere::HalfStep {
         use crate::fix::nve_sphere::HalfStep;
-        match self.uniform_atoms {
-            Some(rm) => HalfStep::uniform(self.dt, rm),
-            None => HalfStep::new(self.dt),
+        match self.state.run.uniform_atoms {
+            Some(rm) => HalfStep::uniform(self.scene.dt, rm),
+            None => HalfStep::new(self.scene.dt),
         }
     }
 
@@ -722,9 +722,9 @@ impl System {
         let h = self.half_step();
         let mut moved = crate::fix::nve_sphere::Moved::default();
         let mut speed = 0.0;
-        for fix in &self.fixes {
+        for fix in &self.scene.fixes {
             if let Fix::NveSphere(n) = fix {
-                let a = &mut self.atoms;
+                let a = &mut self.state.atoms;
                 let m = n.initial_integrate(
                     &h,
                     &mut a.x,
@@ -747,28 +747,28 @@ impl System {
     /// half-step is done in this step's final sweep (allowed when nothing
     /// looks at the atoms in between: no output on this step, not the last).
     pub fn step_once(&mut self, fuse_next: bool) -> Result<(), String> {
-        self.step += 1;
+        self.state.step += 1;
         let t0 = Instant::now();
-        let moved = match self.pending_initial.take() {
+        let moved = match self.state.pending_initial.take() {
             Some(m) => m,
             None => self.initial_integrate(),
         };
         // Each atom moved at most dt * (its speed) this step, plus rounding.
-        let travel = self.dt.abs() * moved.vmax2.sqrt() * (1.0 + 1e-12) + self.move_slack;
-        self.moved_since_build += travel;
-        self.moved_since_filter += travel;
-        self.stats.modify_time += t0.elapsed().as_secs_f64();
-        self.stats.add("nve/sphere initial", t0);
+        let travel = self.scene.dt.abs() * moved.vmax2.sqrt() * (1.0 + 1e-12) + self.state.neigh.move_slack;
+        self.state.neigh.moved_since_build += travel;
+        self.state.neigh.moved_since_filter += travel;
+        self.work.stats.modify_time += t0.elapsed().as_secs_f64();
+        self.work.stats.add("nve/sphere initial", t0);
         if moved.nonfinite {
             self.check_finite()?;
         }
         let td = Instant::now();
         let rebuild = self.decide();
-        self.stats.add("neighbor decide", td);
+        self.work.stats.add("neighbor decide", td);
         if rebuild {
-            let sort_due = self.step >= self.nextsort;
+            let sort_due = self.state.step >= self.state.neigh.nextsort;
             self.reneighbor(sort_due)?;
-        } else if self.pair.is_some() {
+        } else if self.scene.pair.is_some() {
             self.refresh_candidates();
         }
         self.compute_forces(true, true, fuse_next)
@@ -776,9 +776,9 @@ impl System {
 
     /// `run N`: setup, then N steps, calling the observer where it asks.
     pub fn run(&mut self, nsteps: i64, obs: &mut dyn Observer) -> Result<(), String> {
-        self.run_start = None;
-        self.firststep = self.step;
-        self.laststep = self.step + nsteps;
+        self.work.run_start = None;
+        self.state.run.firststep = self.state.step;
+        self.state.run.laststep = self.state.step + nsteps;
         // The loop runs on a worker of the thread pool, so each parallel
         // kernel starts at once instead of waking the pool from outside.
         // Only atoms too few for two chunks run on one thread. (With workers
@@ -788,12 +788,16 @@ impl System {
         // 5.5-5.9 s against 7.5-7.6 s. The thread count never changes
         // results.) The pools are kept for the next runs: their threads
         // keep their scratch buffers, and none exits during a later run.
-        let pool = self.pools.get(self.atoms.len() <= super::MIN_CHUNK)?;
-        self.run_threads = pool.current_num_threads();
+        let pool = self.work.pools.get(self.state.atoms.len() <= super::MIN_CHUNK)?;
+        self.work.run_threads = pool.current_num_threads();
         // The other workers poll for the kernels' tasks (see engine::pool).
         super::pool::run_with_pollers(&pool, |pollers| {
             warm_threads();
-            self.setup()?;
+            let set = self.setup();
+            for w in std::mem::take(&mut self.work.warnings) {
+                obs.warning(&w);
+            }
+            set?;
             for w in self.setup_warnings() {
                 obs.warning(&w);
             }
@@ -801,18 +805,24 @@ impl System {
             // LAMMPS's timer starts here (`Run::command` after setup): the
             // setup's list build and forces and the step-0 output are in
             // neither the loop time nor its breakdown.
-            self.stats.restart_timing();
-            self.run_start = Some(Instant::now());
+            self.work.stats.restart_timing();
+            self.work.run_start = Some(Instant::now());
             for _ in 0..nsteps {
                 pollers.keep();
                 // Fuse the next first half-step unless this step is output
                 // (or the run's last): output must see the completed step.
-                let fuse = self.step + 1 != obs.next_step() && self.step + 1 < self.laststep;
-                self.step_once(fuse).map_err(|e| run_error(self, e))?;
-                if self.step == obs.next_step() {
+                let fuse = self.state.step + 1 != obs.next_step() && self.state.step + 1 < self.state.run.laststep;
+                let stepped = self.step_once(fuse);
+                if !self.work.warnings.is_empty() {
+                    for w in std::mem::take(&mut self.work.warnings) {
+                        obs.warning(&w);
+                    }
+                }
+                stepped.map_err(|e| run_error(self, e))?;
+                if self.state.step == obs.next_step() {
                     let t = Instant::now();
                     obs.write(self)?;
-                    self.stats.output_time += t.elapsed().as_secs_f64();
+                    self.work.stats.output_time += t.elapsed().as_secs_f64();
                 }
             }
             Ok(())

@@ -45,18 +45,18 @@ pub fn hertz_collision_time(k: f64, m: f64, v: f64) -> f64 {
 
 impl System {
     fn impact(&self) -> Option<Impact> {
-        let a = &self.atoms;
+        let a = &self.state.atoms;
         if a.is_empty() {
             return None;
         }
-        let wall_kn = self.fixes.iter().find_map(|f| {
+        let wall_kn = self.scene.fixes.iter().find_map(|f| {
             if let Fix::WallGranRegion(w) = f {
                 Some(w.model.kn)
             } else {
                 None
             }
         });
-        let kn = match (&self.pair, wall_kn) {
+        let kn = match (&self.scene.pair, wall_kn) {
             (Some(p), Some(w)) => p.kn.max(w),
             (Some(p), None) => p.kn,
             (None, Some(w)) => w,
@@ -65,7 +65,7 @@ impl System {
         let rmin = a.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let mmin = a.rmass.iter().cloned().fold(f64::INFINITY, f64::min);
         let g: f64 = self
-            .fixes
+            .scene.fixes
             .iter()
             .filter_map(|f| {
                 if let Fix::Gravity(g) = f {
@@ -115,11 +115,11 @@ impl System {
             v_fall,
             v_now,
         } = self.impact()?;
-        let a = &self.atoms;
+        let a = &self.state.atoms;
         // Largest overlap in the current pair list, released into kinetic energy.
         let mut dmax: f64 = 0.0;
-        let l = &self.pairlist;
-        if let Some(d) = &self.domain {
+        let l = &self.state.neigh.pairlist;
+        if let Some(d) = &self.scene.domain {
             for q in 0..l.len() {
                 let (i, j) = (l.i[q] as usize, l.j[q] as usize);
                 let s = super::neighbor::shift_of(l.shift[q]);
@@ -156,11 +156,11 @@ impl System {
         let Some((tcol, v, why, _)) = self.collision() else {
             return w;
         };
-        let ratio = self.dt / tcol;
+        let ratio = self.scene.dt / tcol;
         if ratio > SAFE_FRACTION {
             w.push(format!(
                 "Timestep {} is {:.3} of the Hertz collision time {:.4e} (impact speed {:.4e} {why}); contacts are not resolved: use a timestep below {:.3e}",
-                crate::cformat::g(self.dt),
+                crate::cformat::g(self.scene.dt),
                 ratio,
                 tcol,
                 v,
@@ -201,7 +201,7 @@ impl System {
     /// Stop on the first atom with a non-finite position, velocity or force.
     pub fn check_finite(&self) -> Result<(), String> {
         use rayon::prelude::*;
-        let a = &self.atoms;
+        let a = &self.state.atoms;
         let bad = (0..a.len())
             .into_par_iter()
             .with_min_len(4096)
@@ -221,17 +221,17 @@ impl System {
                 "position"
             };
             let hint = match self.collision_time() {
-                Some((tcol, _, _)) if self.dt > SAFE_FRACTION * tcol => format!(
+                Some((tcol, _, _)) if self.scene.dt > SAFE_FRACTION * tcol => format!(
                     "likely cause: timestep {} is {:.2} of the collision time {:.3e}",
-                    crate::cformat::g(self.dt),
-                    self.dt / tcol,
+                    crate::cformat::g(self.scene.dt),
+                    self.scene.dt / tcol,
                     tcol
                 ),
                 _ => "likely cause: coincident atoms or a timestep too large for the contact stiffness".to_string(),
             };
             return Err(format!(
                 "Non-numeric {what} on atom {} at step {} - simulation unstable ({hint})",
-                a.id[i], self.step
+                a.id[i], self.state.step
             ));
         }
         Ok(())
@@ -244,16 +244,16 @@ impl System {
     pub fn check_energy_growth(&mut self) -> Result<(), String> {
         // Each part once (the elastic one is the costly one).
         let p = self.energy_parts();
-        let e = p.mechanical() + self.energy_lost;
+        let e = p.mechanical() + self.state.run.energy_lost;
         let scale = p.kinetic + p.rotational + p.elastic + p.gravitational.abs();
-        let n = self.atoms.len();
-        let step = self.step;
-        match self.energy_ref {
+        let n = self.state.atoms.len();
+        let step = self.state.step;
+        match self.state.run.energy_ref {
             Some((emin, escale, s0, _)) => {
                 if e < emin {
-                    self.energy_ref = Some((e, scale, step, n));
+                    self.state.run.energy_ref = Some((e, scale, step, n));
                 } else if e - emin > 0.5 * escale.max(f64::MIN_POSITIVE) {
-                    let a = &self.atoms;
+                    let a = &self.state.atoms;
                     let (mut fast, mut vmax) = (0usize, -1.0f64);
                     for i in 0..n {
                         let v = a.v[i];
@@ -266,8 +266,8 @@ impl System {
                     let hint = match self.collision_time() {
                         Some((tcol, _, _)) => format!(
                             "timestep {} is {:.3} of the collision time {:.3e}",
-                            crate::cformat::g(self.dt),
-                            self.dt / tcol,
+                            crate::cformat::g(self.scene.dt),
+                            self.scene.dt / tcol,
                             tcol
                         ),
                         None => "timestep too large".into(),
@@ -279,17 +279,17 @@ impl System {
                     ));
                 }
             }
-            None => self.energy_ref = Some((e, scale, step, n)),
+            None => self.state.run.energy_ref = Some((e, scale, step, n)),
         }
         Ok(())
     }
 
     /// "N atoms lost: ..." summary of this run's losses, if any.
     pub fn lost_report(&self) -> Option<String> {
-        if self.lost_atoms.is_empty() {
+        if self.state.run.lost_atoms.is_empty() {
             return None;
         }
-        let l = &self.lost_atoms;
+        let l = &self.state.run.lost_atoms;
         let mut by_face: Vec<(usize, bool, usize, i64, i64, usize, usize)> = Vec::new();
         for x in l {
             let (o, w) = (

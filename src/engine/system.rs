@@ -1,4 +1,14 @@
-//! The whole simulated system: box, atoms, models, fixes and run state.
+//! The simulated system in three parts, so that each has one job:
+//!
+//! - [`Scene`]: what the script describes (units, box, regions, styles and
+//!   fixes, settings). The input layer builds it; a run only reads it.
+//! - [`State`]: what a run advances (step, atoms, neighbor lists and shear
+//!   histories, each fix's per-atom state, the run's bookkeeping): exactly
+//!   what a checkpoint must hold.
+//! - [`Workspace`]: what makes the run fast (thread pools, reused memory,
+//!   timers); never saved, rebuilt at will.
+//!
+//! [`System`] owns the three; the run loop (`engine::run`) borrows them.
 
 use super::atoms::Atoms;
 use super::domain::Domain;
@@ -92,60 +102,104 @@ impl RunStats {
     }
 }
 
+/// What the script describes: the input layer builds it, a run reads it.
 #[derive(Clone, Debug)]
-pub struct System {
+pub struct Scene {
     pub units: Units,
     pub domain: Option<Domain>,
     pub ntypes: usize,
-    pub atoms: Atoms,
     pub dt: f64,
-    pub step: i64,
-    /// Simulated time at `atimestep` (LAMMPS `atime`), so `time` survives
-    /// timestep changes.
-    pub atime: f64,
-    pub atimestep: i64,
     pub pair: Option<GranHertzHistory>,
+    /// `pair_coeff` has covered every type pair since the last `pair_style`.
     pub pair_coeff_set: bool,
     pub neighbor: NeighborSettings,
     pub regions: Vec<Region>,
     pub fixes: Vec<Fix>,
-    pub pairlist: PairList,
-    /// Pair virial of the last force evaluation (trace, sum of del . f).
-    pub virial: f64,
-    /// Atom count as LAMMPS tracks it (`atom->natoms`), for lost-atom checks.
-    pub natoms: i64,
     pub lost: LostPolicy,
-    pub lost_warned: bool,
     pub sortfreq: i64,
-    pub nextsort: i64,
-    pub sort_binsize: f64,
-    pub xhold: Vec<[f64; 3]>,
-    pub ago: i64,
-    pub cutneighmax: f64,
-    pub stats: RunStats,
     pub newton_pair: bool,
-    /// When the current run's loop began (after its setup and step-0
-    /// output, where LAMMPS starts its timer): the `cpu` keyword and the
-    /// loop time count from here.
-    pub run_start: Option<std::time::Instant>,
-    /// Degrees of freedom for temperature, fixed at run setup as LAMMPS does.
-    pub dof: f64,
-    /// First and last step of the current run.
-    pub firststep: i64,
-    pub laststep: i64,
     /// `comm_modify vel yes`: LAMMPS's granular pair styles refuse to run without it.
     pub ghost_velocity: bool,
-    /// Atoms removed during the current run, for the end-of-run report.
-    pub lost_atoms: Vec<super::stability::LostAtom>,
-    /// Warnings raised during a run, printed at the next output.
-    pub pending_warnings: Vec<String>,
-    pub deep_warned: bool,
-    /// Lowest mechanical energy of this run: (energy, its scale, step, atoms).
-    pub energy_ref: Option<(f64, f64, i64, usize)>,
-    /// Mechanical energy at the start of the run, for `edissip`.
-    pub emech_start: f64,
-    /// Mechanical energy carried off by atoms lost in this run.
-    pub energy_lost: f64,
+}
+
+impl Scene {
+    fn new() -> Self {
+        let units = Units::Lj;
+        Scene {
+            units,
+            domain: None,
+            ntypes: 0,
+            dt: units.default_dt(),
+            pair: None,
+            pair_coeff_set: false,
+            neighbor: NeighborSettings {
+                skin: units.default_skin(),
+                ..Default::default()
+            },
+            regions: Vec::new(),
+            fixes: Vec::new(),
+            lost: LostPolicy::Error,
+            sortfreq: 1000,
+            newton_pair: true,
+            ghost_velocity: false,
+        }
+    }
+
+    pub fn region(&self, id: &str) -> Option<&Region> {
+        self.regions.iter().find(|r| r.id == id)
+    }
+
+    /// `pair_style`: the same style given again keeps its coefficients
+    /// (as LAMMPS re-reads only the settings); a style after none needs
+    /// `pair_coeff` again.
+    pub fn set_pair(&mut self, pair: Option<GranHertzHistory>) {
+        if self.pair.is_none() {
+            self.pair_coeff_set = false;
+        }
+        self.pair = pair;
+    }
+
+    /// `fix`: a new fix, or one replacing the fix of the same ID (and style).
+    pub fn add_fix(&mut self, fix: Fix) -> Result<(), String> {
+        match self.fixes.iter().position(|f| f.id() == fix.id()) {
+            Some(pos) if self.fixes[pos].style() != fix.style() => {
+                Err("Replacing a fix, but new style != old style".into())
+            }
+            Some(pos) => {
+                self.fixes[pos] = fix;
+                Ok(())
+            }
+            None => {
+                self.fixes.push(fix);
+                Ok(())
+            }
+        }
+    }
+
+    /// `unfix`.
+    pub fn remove_fix(&mut self, id: &str) -> Result<(), String> {
+        let pos = self
+            .fixes
+            .iter()
+            .position(|f| f.id() == id)
+            .ok_or("Could not find fix ID to delete")?;
+        self.fixes.remove(pos);
+        Ok(())
+    }
+}
+
+/// The neighbor lists and what decides their rebuilds.
+#[derive(Clone, Debug)]
+pub struct NeighState {
+    pub pairlist: PairList,
+    /// Positions at the last list build (LAMMPS `xhold`).
+    pub xhold: Vec<[f64; 3]>,
+    /// Steps since the last build.
+    pub ago: i64,
+    /// Step of the next spatial sort.
+    pub nextsort: i64,
+    pub sort_binsize: f64,
+    pub cutneighmax: f64,
     /// Upper bounds on how far any atom has moved since the last list
     /// build (`xhold`) and since the last contact-candidate filter, summed
     /// from each step's top speed; exact checks run only when a bound
@@ -155,26 +209,113 @@ pub struct System {
     /// Rounding slack per step of a position update (a few ulps of the
     /// largest coordinate), added to the bounds above.
     pub move_slack: f64,
-    /// The current step's first half-step, when the previous step's
-    /// sweep already did it.
-    pub pending_initial: Option<crate::fix::nve_sphere::Moved>,
     /// Atoms per chunk of the force and integration sweeps, chosen at each
     /// list build for the atom and thread counts (`engine::chunk_size`).
     pub chunk: usize,
+}
+
+/// What one `run` fixes at its setup and accumulates until its end.
+#[derive(Clone, Debug, Default)]
+pub struct RunState {
+    /// First and last step of the current run.
+    pub firststep: i64,
+    pub laststep: i64,
+    /// Degrees of freedom for temperature, fixed at run setup as LAMMPS does.
+    pub dof: f64,
+    /// `Atoms::uniform_radius_mass` at run setup: radii and masses do not
+    /// change during a run.
+    pub uniform_atoms: Option<(f64, f64)>,
+    /// Atoms removed during the current run, for the end-of-run report.
+    pub lost_atoms: Vec<super::stability::LostAtom>,
+    /// The deep-overlap warning has been given in this run.
+    pub deep_warned: bool,
+    /// Lowest mechanical energy of this run: (energy, its scale, step, atoms).
+    pub energy_ref: Option<(f64, f64, i64, usize)>,
+    /// Mechanical energy at the start of the run, for `edissip`.
+    pub emech_start: f64,
+    /// Mechanical energy carried off by atoms lost in this run.
+    pub energy_lost: f64,
+}
+
+/// What a run advances: exactly what a checkpoint must hold.
+#[derive(Clone, Debug)]
+pub struct State {
+    pub step: i64,
+    /// Simulated time at `atimestep` (LAMMPS `atime`), so `time` survives
+    /// timestep changes.
+    pub atime: f64,
+    pub atimestep: i64,
+    pub atoms: Atoms,
+    /// Atom count as LAMMPS tracks it (`atom->natoms`), for lost-atom checks.
+    pub natoms: i64,
+    pub lost_warned: bool,
+    pub neigh: NeighState,
+    pub run: RunState,
+    /// Pair virial of the last force evaluation (trace, sum of del . f).
+    pub virial: f64,
+    /// The current step's first half-step, when the previous step's
+    /// sweep already did it.
+    pub pending_initial: Option<crate::fix::nve_sphere::Moved>,
     /// Force and torque are all zero: the previous step's sweep cleared
     /// each chunk right after its last use (fused steps only, which
     /// nothing observes), while the chunk was still in cache, so the pair
     /// pass need not clear them again from memory.
     pub forces_zeroed: bool,
-    /// `Atoms::uniform_radius_mass` at run setup: radii and masses do not
-    /// change during a run.
-    pub uniform_atoms: Option<(f64, f64)>,
+}
+
+impl State {
+    fn new() -> Self {
+        State {
+            step: 0,
+            atime: 0.0,
+            atimestep: 0,
+            atoms: Atoms::default(),
+            natoms: 0,
+            lost_warned: false,
+            neigh: NeighState {
+                pairlist: PairList::default(),
+                xhold: Vec::new(),
+                ago: 0,
+                nextsort: 0,
+                sort_binsize: 0.0,
+                cutneighmax: 0.0,
+                moved_since_build: 0.0,
+                moved_since_filter: 0.0,
+                move_slack: 0.0,
+                chunk: super::MAX_CHUNK,
+            },
+            run: RunState::default(),
+            virial: 0.0,
+            pending_initial: None,
+            forces_zeroed: false,
+        }
+    }
+}
+
+/// What makes a run fast and what it measures of itself; never saved.
+#[derive(Debug, Default)]
+pub struct Workspace {
+    pub stats: RunStats,
+    /// When the current run's loop began (after its setup and step-0
+    /// output, where LAMMPS starts its timer): the `cpu` keyword and the
+    /// loop time count from here.
+    pub run_start: Option<std::time::Instant>,
     /// The passes' job lists' memory, kept from step to step.
     pub sweep_memory: super::run::SweepMemory,
     pub pair_memory: crate::pair::gran_hertz_history::PairPassMemory,
     pub pools: super::run::RunPools,
     /// Threads of the last run's pool, for its summary.
     pub run_threads: usize,
+    /// Warnings raised inside a step, handed to the observer after it.
+    pub warnings: Vec<String>,
+}
+
+/// The scene, its state and the workspace that runs it.
+#[derive(Debug)]
+pub struct System {
+    pub scene: Scene,
+    pub state: State,
+    pub work: Workspace,
 }
 
 impl Default for System {
@@ -185,94 +326,48 @@ impl Default for System {
 
 impl System {
     pub fn new() -> Self {
-        let units = Units::Lj;
-        Self {
-            units,
-            domain: None,
-            ntypes: 0,
-            atoms: Atoms::default(),
-            dt: units.default_dt(),
-            step: 0,
-            atime: 0.0,
-            atimestep: 0,
-            pair: None,
-            pair_coeff_set: false,
-            neighbor: NeighborSettings {
-                skin: units.default_skin(),
+        System {
+            scene: Scene::new(),
+            state: State::new(),
+            work: Workspace {
+                run_threads: 1,
                 ..Default::default()
             },
-            regions: Vec::new(),
-            fixes: Vec::new(),
-            pairlist: PairList::default(),
-            virial: 0.0,
-            natoms: 0,
-            lost: LostPolicy::Error,
-            lost_warned: false,
-            sortfreq: 1000,
-            nextsort: 0,
-            sort_binsize: 0.0,
-            xhold: Vec::new(),
-            ago: 0,
-            cutneighmax: 0.0,
-            stats: RunStats::default(),
-            newton_pair: true,
-            run_start: None,
-            dof: 0.0,
-            firststep: 0,
-            laststep: 0,
-            ghost_velocity: false,
-            lost_atoms: Vec::new(),
-            pending_warnings: Vec::new(),
-            deep_warned: false,
-            energy_ref: None,
-            emech_start: 0.0,
-            energy_lost: 0.0,
-            moved_since_build: 0.0,
-            moved_since_filter: 0.0,
-            move_slack: 0.0,
-            pending_initial: None,
-            chunk: super::MAX_CHUNK,
-            forces_zeroed: false,
-            uniform_atoms: None,
-            sweep_memory: Default::default(),
-            pair_memory: Default::default(),
-            pools: Default::default(),
-            run_threads: 1,
         }
     }
 
     pub fn set_units(&mut self, units: Units) {
-        self.units = units;
-        self.dt = units.default_dt();
-        self.neighbor.skin = units.default_skin();
+        self.scene.units = units;
+        self.scene.dt = units.default_dt();
+        self.scene.neighbor.skin = units.default_skin();
     }
 
     pub fn region(&self, id: &str) -> Option<&Region> {
-        self.regions.iter().find(|r| r.id == id)
+        self.scene.regions.iter().find(|r| r.id == id)
     }
 
     pub fn run_first_step(&self) -> i64 {
-        self.firststep
+        self.state.run.firststep
     }
 
     /// Simulated time (`time` keyword).
     pub fn time(&self) -> f64 {
-        self.atime + (self.step - self.atimestep) as f64 * self.dt
+        self.state.atime + (self.state.step - self.state.atimestep) as f64 * self.scene.dt
     }
 
     /// `timestep` command: keep elapsed time continuous.
     pub fn set_timestep(&mut self, dt: f64) {
-        self.atime += (self.step - self.atimestep) as f64 * self.dt;
-        self.atimestep = self.step;
-        self.dt = dt;
+        self.state.atime += (self.state.step - self.state.atimestep) as f64 * self.scene.dt;
+        self.state.atimestep = self.state.step;
+        self.scene.dt = dt;
     }
 
     /// Sum of m v^2 over atoms, as `ComputeTemp` accumulates it.
     fn mvv(&self) -> f64 {
-        self.atoms
+        self.state.atoms
             .v
             .iter()
-            .zip(&self.atoms.rmass)
+            .zip(&self.state.atoms.rmass)
             .map(|(v, &m)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * m)
             .sum()
     }
@@ -280,21 +375,21 @@ impl System {
     /// Temperature as `compute temp`, with the degrees of freedom fixed at
     /// run setup.
     pub fn temperature(&self) -> f64 {
-        if self.dof <= 0.0 {
+        if self.state.run.dof <= 0.0 {
             return 0.0;
         }
-        self.mvv() * (1.0 / (self.dof * self.units.boltz()))
+        self.mvv() * (1.0 / (self.state.run.dof * self.scene.units.boltz()))
     }
 
     /// Translational kinetic energy as thermo's `ke`: through the
     /// temperature compute with its degrees of freedom, like LAMMPS.
     pub fn kinetic_energy(&self) -> f64 {
-        self.temperature() * (0.5 * self.dof * self.units.boltz())
+        self.temperature() * (0.5 * self.state.run.dof * self.scene.units.boltz())
     }
 
     /// Rotational kinetic energy of solid spheres.
     pub fn rotational_energy(&self) -> f64 {
-        let a = &self.atoms;
+        let a = &self.state.atoms;
         (0..a.len())
             .map(|i| {
                 let w = a.omega[i];
@@ -310,10 +405,10 @@ impl System {
     /// Scalar pressure as `compute pressure` with the pair virial (the
     /// contact forces of the last force evaluation).
     pub fn pressure(&self) -> f64 {
-        let Some(d) = &self.domain else { return 0.0 };
-        let w = self.virial;
+        let Some(d) = &self.scene.domain else { return 0.0 };
+        let w = self.state.virial;
         let t = self.temperature();
-        (self.dof * self.units.boltz() * t + w) / 3.0 / d.volume()
+        (self.state.run.dof * self.scene.units.boltz() * t + w) / 3.0 / d.volume()
     }
 
     /// Potential energy from fixes that contribute one (gravity).

@@ -128,7 +128,7 @@ impl Interpreter {
     }
 
     fn box_exists(&self) -> bool {
-        self.sys.domain.is_some()
+        self.sys.scene.domain.is_some()
     }
 
     fn units(&mut self, a: &[&str]) -> CmdResult {
@@ -286,7 +286,7 @@ impl Interpreter {
         let every = self.thermo.every;
         self.thermo = Thermo::custom(keys);
         self.thermo.every = every;
-        self.sys.lost = LostPolicy::Error;
+        self.sys.scene.lost = LostPolicy::Error;
         Ok(())
     }
 
@@ -307,7 +307,7 @@ impl Interpreter {
             match a[i] {
                 "lost" => {
                     need(1)?;
-                    self.sys.lost = match a[i + 1] {
+                    self.sys.scene.lost = match a[i + 1] {
                         "ignore" => LostPolicy::Ignore,
                         "warn" => LostPolicy::Warn,
                         "error" => LostPolicy::Error,
@@ -396,7 +396,7 @@ impl Interpreter {
         // The first flag is the pair setting. It decides, as in LAMMPS, how a
         // pair across a periodic boundary is listed: once (on) or from both
         // sides (off).
-        self.sys.newton_pair = a[0] == "on";
+        self.sys.scene.newton_pair = a[0] == "on";
         Ok(())
     }
 
@@ -442,7 +442,7 @@ impl Interpreter {
                                 .into(),
                         );
                     }
-                    self.sys.sortfreq = n;
+                    self.sys.scene.sortfreq = n;
                     i += 3;
                 }
                 "map" | "first" | "id" => {
@@ -519,7 +519,7 @@ impl Interpreter {
             "INF" | "EDGE" => {
                 let dom = self
                     .sys
-                    .domain
+                    .scene.domain
                     .as_ref()
                     .ok_or("Cannot use region INF or EDGE when box does not exist")?;
                 Ok(match (s, hi) {
@@ -573,9 +573,9 @@ impl Interpreter {
         }
         let id = a[0];
         if a[1] == "delete" {
-            let n = self.sys.regions.len();
-            self.sys.regions.retain(|r| r.id != id);
-            if n == self.sys.regions.len() {
+            let n = self.sys.scene.regions.len();
+            self.sys.scene.regions.retain(|r| r.id != id);
+            if n == self.sys.scene.regions.len() {
                 return Err("Delete region does not exist".into());
             }
             return Ok(());
@@ -637,7 +637,7 @@ impl Interpreter {
             }
             _ => return Err(format!("Unrecognized region style '{}'", a[1])),
         };
-        self.sys.regions.push(region);
+        self.sys.scene.regions.push(region);
         Ok(())
     }
 
@@ -672,8 +672,8 @@ impl Interpreter {
         let boundary = self
             .pending_boundary
             .unwrap_or([[Boundary::Periodic; 2]; 3]);
-        self.sys.domain = Some(Domain { lo, hi, boundary });
-        self.sys.ntypes = n as usize;
+        self.sys.scene.domain = Some(Domain { lo, hi, boundary });
+        self.sys.scene.ntypes = n as usize;
         let f = |v: f64| cformat::fmt_f64("%#.8g", v);
         self.log.msg(&format!(
             "Created orthogonal box = ({} {} {}) to ({} {} {})\n  1 by 1 by 1 MPI processor grid\n",
@@ -693,11 +693,11 @@ impl Interpreter {
         }
         let domain = self
             .sys
-            .domain
+            .scene.domain
             .clone()
             .ok_or("Create_atoms command before simulation box is defined")?;
         let typ = inumeric(a[0])?;
-        if typ < 1 || typ as usize > self.sys.ntypes {
+        if typ < 1 || typ as usize > self.sys.scene.ntypes {
             return Err("Invalid atom type in create_atoms command".into());
         }
         let t0 = std::time::Instant::now();
@@ -722,7 +722,7 @@ impl Interpreter {
                     )
                 };
                 let c = create_atoms::random(
-                    &mut self.sys.atoms,
+                    &mut self.sys.state.atoms,
                     &domain,
                     typ as i32,
                     n,
@@ -738,9 +738,9 @@ impl Interpreter {
                 let p = [numeric(a[2])?, numeric(a[3])?, numeric(a[4])?];
                 let mut c = 0;
                 if (0..3).all(|d| p[d] >= domain.lo[d] && p[d] < domain.hi[d]) {
-                    let id = self.id_map.max_id(&self.sys.atoms) + 1;
-                    self.sys.atoms.push_default(id, typ as i32, p);
-                    self.id_map.appended(&self.sys.atoms);
+                    let id = self.id_map.max_id(&self.sys.state.atoms) + 1;
+                    self.sys.state.atoms.push_default(id, typ as i32, p);
+                    self.id_map.appended(&self.sys.state.atoms);
                     c = 1;
                 }
                 (c, &a[5..])
@@ -759,7 +759,7 @@ impl Interpreter {
                 }
             }
         }
-        self.sys.natoms = self.sys.atoms.len() as i64;
+        self.sys.state.natoms = self.sys.state.atoms.len() as i64;
         let f = |v: f64| cformat::fmt_f64("%#.8g", v);
         self.log.msg(&format!(
             "Created {created} atoms\n  using lattice units in orthogonal box = ({} {} {}) to ({} {} {})\n  create_atoms CPU = {:.3} seconds\n",
@@ -781,10 +781,10 @@ impl Interpreter {
         if !self.box_exists() {
             return Err("Set command before simulation box is defined".into());
         }
-        let atoms = &self.sys.atoms;
+        let atoms = &self.sys.state.atoms;
         let selected: Vec<usize> = match a[0] {
             "type" => {
-                let (lo, hi) = type_range(a[1], self.sys.ntypes)?;
+                let (lo, hi) = type_range(a[1], self.sys.scene.ntypes)?;
                 (0..atoms.len())
                     .filter(|&i| (lo..=hi).contains(&(atoms.typ[i] as usize)))
                     .collect()
@@ -821,7 +821,7 @@ impl Interpreter {
                 }
                 let w = [numeric(a[i + 1])?, numeric(a[i + 2])?, numeric(a[i + 3])?];
                 for &k in &selected {
-                    self.sys.atoms.omega[k] = w;
+                    self.sys.state.atoms.omega[k] = w;
                 }
                 report.push_str(&format!("  {} settings made for omega\n", selected.len()));
                 i += 4;
@@ -829,7 +829,7 @@ impl Interpreter {
             }
             let val = a.get(i + 1).ok_or_else(|| illegal("set"))?;
             let v = numeric(val)?;
-            let atoms = &mut self.sys.atoms;
+            let atoms = &mut self.sys.state.atoms;
             for &k in &selected {
                 match key {
                     "diameter" => {
@@ -860,7 +860,7 @@ impl Interpreter {
                     "vy" => atoms.v[k][1] = v,
                     "vz" => atoms.v[k][2] = v,
                     "type" => {
-                        if v < 1.0 || v as usize > self.sys.ntypes {
+                        if v < 1.0 || v as usize > self.sys.scene.ntypes {
                             return Err("Invalid value in set command".into());
                         }
                         atoms.typ[k] = v as i32
@@ -906,14 +906,11 @@ impl Interpreter {
                     inumeric(s[5])?,
                     limit,
                 )?;
-                if self.sys.pair.is_none() {
-                    self.sys.pair_coeff_set = false;
-                }
-                self.sys.pair = Some(p);
+                self.sys.scene.set_pair(Some(p));
                 Ok(())
             }
             "none" => {
-                self.sys.pair = None;
+                self.sys.scene.set_pair(None);
                 Ok(())
             }
             "gran/hooke" | "gran/hooke/history" | "granular" => Err(format!(
@@ -928,13 +925,13 @@ impl Interpreter {
         if !self.box_exists() {
             return Err("Pair_coeff command before simulation box is defined".into());
         }
-        if self.sys.pair.is_none() {
+        if self.sys.scene.pair.is_none() {
             return Err("Pair_coeff command without a pair style".into());
         }
         if a.len() != 2 {
             return Err("Incorrect args for pair coefficients".into());
         }
-        let n = self.sys.ntypes;
+        let n = self.sys.scene.ntypes;
         type_range(a[0], n).map_err(|_| "Incorrect args for pair coefficients".to_string())?;
         type_range(a[1], n).map_err(|_| "Incorrect args for pair coefficients".to_string())?;
         if n > 1 && (a[0] != "*" || a[1] != "*") {
@@ -942,7 +939,7 @@ impl Interpreter {
                 "pair_coeff for a subset of types is not supported by lmpgran: use * *".into(),
             );
         }
-        self.sys.pair_coeff_set = true;
+        self.sys.scene.pair_coeff_set = true;
         Ok(())
     }
 
@@ -958,7 +955,7 @@ impl Interpreter {
             "bin" | "nsq" | "multi" | "multi/old" => {}
             _ => return Err(illegal("neighbor")),
         }
-        self.sys.neighbor.skin = skin;
+        self.sys.scene.neighbor.skin = skin;
         Ok(())
     }
 
@@ -969,7 +966,7 @@ impl Interpreter {
         let mut i = 0;
         while i < a.len() {
             let v = a.get(i + 1).ok_or_else(|| illegal("neigh_modify"))?;
-            let nb = &mut self.sys.neighbor;
+            let nb = &mut self.sys.scene.neighbor;
             match a[i] {
                 "every" => {
                     nb.every = inumeric(v)?;
@@ -1025,7 +1022,7 @@ impl Interpreter {
                             numeric(v)?;
                         }
                         "vel" => {
-                            self.sys.ghost_velocity = yes_no(v, "comm_modify")?;
+                            self.sys.scene.ghost_velocity = yes_no(v, "comm_modify")?;
                         }
                         "group" => {
                             if *v != "all" {
@@ -1159,7 +1156,7 @@ impl Interpreter {
                     .region(args[k + 1])
                     .cloned()
                     .ok_or("Region ID for fix wall/gran/region does not exist")?;
-                Fix::WallGranRegion(Box::new(WallGranRegion::new(id.clone(), model, region, self.sys.atoms.len())?))
+                Fix::WallGranRegion(Box::new(WallGranRegion::new(id.clone(), model, region, self.sys.state.atoms.len())?))
             }
             "balance" => {
                 if args.len() < 3 {
@@ -1186,29 +1183,14 @@ impl Interpreter {
             }
             _ => return Err(format!("Unrecognized fix style '{style}'")),
         };
-        if let Some(pos) = self.sys.fixes.iter().position(|f| f.id() == id) {
-            if self.sys.fixes[pos].style() != fix.style() {
-                return Err("Replacing a fix, but new style != old style".into());
-            }
-            self.sys.fixes[pos] = fix;
-        } else {
-            self.sys.fixes.push(fix);
-        }
-        Ok(())
+        self.sys.scene.add_fix(fix)
     }
 
     fn unfix(&mut self, a: &[&str]) -> CmdResult {
         if a.len() != 1 {
             return Err(illegal("unfix"));
         }
-        let pos = self
-            .sys
-            .fixes
-            .iter()
-            .position(|f| f.id() == a[0])
-            .ok_or("Could not find fix ID to delete")?;
-        self.sys.fixes.remove(pos);
-        Ok(())
+        self.sys.scene.remove_fix(a[0])
     }
 
     fn dump(&mut self, a: &[&str]) -> CmdResult {
@@ -1483,7 +1465,7 @@ impl Interpreter {
         while i < a.len() {
             match a[i] {
                 "upto" => {
-                    nsteps = n - self.sys.step;
+                    nsteps = n - self.sys.state.step;
                     i += 1;
                 }
                 "pre" | "post" => {
@@ -1496,14 +1478,14 @@ impl Interpreter {
         if nsteps < 0 {
             return Err("Invalid run command N value".into());
         }
-        if self.sys.domain.is_none() {
+        if self.sys.scene.domain.is_none() {
             return Err("Run command before simulation box is defined".into());
         }
         self.runs += 1;
         if self.plan_only {
             let text = super::plan::describe(self, nsteps);
             self.log.msg(&text);
-            self.sys.step += nsteps;
+            self.sys.state.step += nsteps;
             return Ok(());
         }
         if !self.no_effect.is_empty() && self.runs == 1 {
@@ -1514,12 +1496,12 @@ impl Interpreter {
             self.log.msg(&s);
         }
         let sys = &self.sys;
-        let mem = (sys.atoms.len() * 300 + sys.pairlist.len() * 100) as f64 / 1048576.0 + 1.0;
+        let mem = (sys.state.atoms.len() * 300 + sys.state.neigh.pairlist.len() * 100) as f64 / 1048576.0 + 1.0;
         self.log.msg(&format!(
             "Setting up Verlet run ...\n  Unit style    : {}\n  Current step  : {}\n  Time step     : {}\nPer MPI rank memory allocation (min/avg/max) = {m:.4} | {m:.4} | {m:.4} Mbytes\n",
-            sys.units.name(),
-            sys.step,
-            cformat::g(sys.dt),
+            sys.scene.units.name(),
+            sys.state.step,
+            cformat::g(sys.scene.dt),
             m = mem
         ));
         let Interpreter {
@@ -1538,10 +1520,7 @@ impl Interpreter {
         };
         let result = sys.run(nsteps, &mut outs);
         // From the loop's start (after setup), as LAMMPS's "Loop time".
-        let elapsed = sys.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64());
-        for w in std::mem::take(&mut self.sys.pending_warnings) {
-            self.log.warning(&w);
-        }
+        let elapsed = sys.work.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64());
         self.log.flush_all();
         result?;
         self.log

@@ -269,15 +269,12 @@ impl EqualVariables for VarView<'_> {
 
 impl RunOutputs<'_> {
     fn thermo_row(&mut self, sys: &mut System) -> Result<(), String> {
-        for w in std::mem::take(&mut sys.pending_warnings) {
-            self.log.warning(&w);
-        }
         if let Some(w) = sys.lost_check()? {
             self.log.warning(&w);
         }
         let t = std::time::Instant::now();
         sys.check_energy_growth()?;
-        sys.stats.add("energy audit", t);
+        sys.work.stats.add("energy audit", t);
         let row = self.thermo.row(sys, &VarView(self.vars))?;
         self.log.msg(&row);
         if self.thermo.flush {
@@ -289,9 +286,9 @@ impl RunOutputs<'_> {
     fn schedule_thermo(&mut self, sys: &System) {
         let every = self.thermo.every;
         self.thermo.next = if every > 0 {
-            ((sys.step / every) * every + every).min(sys.laststep)
+            ((sys.state.step / every) * every + every).min(sys.state.run.laststep)
         } else {
-            sys.laststep
+            sys.state.run.laststep
         };
     }
 }
@@ -321,7 +318,7 @@ impl Observer for RunOutputs<'_> {
     }
 
     fn write(&mut self, sys: &mut System) -> Result<(), String> {
-        let step = sys.step;
+        let step = sys.state.step;
         for d in self.dumps.iter_mut() {
             if d.next == step {
                 d.write(sys, &VarView(self.vars))?;

@@ -38,10 +38,10 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
     let s = &it.sys;
     let mut o = format!(
         "=== plan: run {nsteps} from step {} (dt {}) ===\n",
-        s.step,
-        cformat::fmt_f64("%.17g", s.dt)
+        s.state.step,
+        cformat::fmt_f64("%.17g", s.scene.dt)
     );
-    if let Some(d) = &s.domain {
+    if let Some(d) = &s.scene.domain {
         let b: Vec<String> = d
             .boundary
             .iter()
@@ -60,15 +60,15 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
     }
     o.push_str(&format!(
         "atoms: {} (units {})\n",
-        s.atoms.len(),
-        s.units.name()
+        s.state.atoms.len(),
+        s.scene.units.name()
     ));
     o.push_str("regions:\n");
-    for r in &s.regions {
+    for r in &s.scene.regions {
         o.push_str(&format!("  {}\n", region_text(r)));
     }
     let f17 = |v: f64| cformat::fmt_f64("%.17g", v);
-    match &s.pair {
+    match &s.scene.pair {
         Some(p) => o.push_str(&format!(
             "pair gran/hertz/history: kn {} kt {} gamma_n {} gamma_t {} xmu {} dampflag {} limit_damping {}\n",
             f17(p.kn),
@@ -81,7 +81,7 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
         )),
         None => o.push_str("pair: none\n"),
     }
-    let nb = &s.neighbor;
+    let nb = &s.scene.neighbor;
     o.push_str(&format!(
         "neighbor: skin {} every {} delay {} check {}\n",
         f17(nb.skin),
@@ -90,7 +90,7 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
         if nb.check { "yes" } else { "no" }
     ));
     o.push_str("fixes, in order:\n");
-    for f in &s.fixes {
+    for f in &s.scene.fixes {
         let detail = match f {
             Fix::Gravity(g) => format!(
                 "acceleration ({}, {}, {})",
@@ -158,13 +158,13 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
 
 /// "Loop time of ..." and the statistics LAMMPS prints after a run.
 pub fn loop_summary(sys: &System, nsteps: i64, elapsed: f64) -> String {
-    let st = &sys.stats;
-    let n = sys.atoms.len();
+    let st = &sys.work.stats;
+    let n = sys.state.atoms.len();
     let mut o = format!(
         "Loop time of {} on 1 procs for {nsteps} steps with {n} atoms\n\n",
         cformat::fmt_f64("%.6g", elapsed)
     );
-    let threads = sys.run_threads;
+    let threads = sys.work.run_threads;
     o.push_str(&format!(
         "100.0% CPU use with 1 MPI tasks x {threads} OpenMP threads\n\n"
     ));
@@ -190,7 +190,7 @@ pub fn loop_summary(sys: &System, nsteps: i64, elapsed: f64) -> String {
         cformat::fmt_f64("%-11.4g", other),
         cformat::fmt_f64("%5.2f", 100.0 * other / total)
     ));
-    let neighs = sys.pairlist.len();
+    let neighs = sys.state.neigh.pairlist.len();
     o.push_str(&format!(
         "Nlocal:    {} ave {n} max {n} min\n",
         cformat::fmt_f64("%#.6g", n as f64)

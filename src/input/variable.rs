@@ -138,13 +138,13 @@ impl Variables {
         match self.find(name) {
             Some(Style::Atom(f)) => {
                 let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
-                (0..sys.atoms.len())
+                (0..sys.state.atoms.len())
                     .map(|i| expr::eval(&e, &ctx, Some(i)))
                     .collect()
             }
             Some(_) => {
                 let v = self.compute_equal(name, sys)?;
-                Ok(vec![v; sys.atoms.len()])
+                Ok(vec![v; sys.state.atoms.len()])
             }
             None => Err(format!(
                 "Variable name {name} for dump custom does not exist"
@@ -155,7 +155,7 @@ impl Variables {
 
 /// Per-atom quantities a formula can name in atom-style context.
 fn atom_value(sys: &System, w: &str, i: usize) -> Option<f64> {
-    let a = &sys.atoms;
+    let a = &sys.state.atoms;
     Some(match w {
         "id" => a.id[i] as f64,
         "type" => a.typ[i] as f64,
@@ -232,7 +232,7 @@ impl Context for EvalCtx<'_> {
             return Ok(v);
         }
         if atom_value(self.sys, w, 0).is_some()
-            || self.sys.atoms.is_empty()
+            || self.sys.state.atoms.is_empty()
                 && matches!(
                     w,
                     "x" | "y"
@@ -256,7 +256,7 @@ impl Context for EvalCtx<'_> {
 
     fn index(&self, w: &str, index: f64, _atom: Option<usize>) -> Result<f64, String> {
         let id = index as i64;
-        let a = &self.sys.atoms;
+        let a = &self.sys.state.atoms;
         let i =
             a.id.iter()
                 .position(|&t| t == id)
@@ -282,11 +282,11 @@ impl Context for EvalCtx<'_> {
             )));
         }
         Some(match args.get(1) {
-            None => Ok(self.sys.atoms.len() as f64),
+            None => Ok(self.sys.state.atoms.len() as f64),
             Some(Expr::Word(r)) => match self.sys.region(r) {
                 Some(reg) => Ok(self
                     .sys
-                    .atoms
+                    .state.atoms
                     .x
                     .iter()
                     .filter(|x| reg.matches(x, false))

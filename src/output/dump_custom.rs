@@ -191,7 +191,7 @@ impl DumpCustom {
     /// `Output::setup` for this dump: write at setup unless this step was
     /// already written, and schedule the next frame.
     pub fn setup(&mut self, sys: &System, vars: &dyn AtomVariables) -> Result<(), String> {
-        let step = sys.step;
+        let step = sys.state.step;
         if self.last_written != Some(step)
             && (step % self.every == 0 || (self.first && self.last_written.is_none()))
         {
@@ -202,11 +202,11 @@ impl DumpCustom {
     }
 
     pub fn write(&mut self, sys: &System, vars: &dyn AtomVariables) -> Result<(), String> {
-        let step = sys.step;
-        let a = &sys.atoms;
+        let step = sys.state.step;
+        let a = &sys.state.atoms;
         let n = a.len();
         let d = sys
-            .domain
+            .scene.domain
             .as_ref()
             .ok_or("Dump before simulation box is defined")?;
         let fmts = self.formats()?;

@@ -60,16 +60,16 @@ pub fn keyword_info(k: &str) -> Option<(String, Kind)> {
 
 /// Current value of a thermo keyword (not `v_`), shared with variables.
 pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
-    let d = sys.domain.as_ref();
+    let d = sys.scene.domain.as_ref();
     let box_val = |f: &dyn Fn(&crate::engine::domain::Domain) -> f64| d.map(f).unwrap_or(0.0);
     Some(match k {
-        "step" => sys.step as f64,
-        "elapsed" | "elaplong" => (sys.step - sys.run_first_step()) as f64,
-        "dt" => sys.dt,
+        "step" => sys.state.step as f64,
+        "elapsed" | "elaplong" => (sys.state.step - sys.run_first_step()) as f64,
+        "dt" => sys.scene.dt,
         "time" => sys.time(),
         // 0 until the run's loop starts (its setup row), as LAMMPS's.
-        "cpu" => sys.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64()),
-        "atoms" => sys.atoms.len() as f64,
+        "cpu" => sys.work.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64()),
+        "atoms" => sys.state.atoms.len() as f64,
         "temp" => sys.temperature(),
         "ke" => sys.kinetic_energy(),
         "pe" | "evdwl" | "epair" => sys.potential_energy(),
@@ -80,8 +80,8 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
         "egrav" => sys.gravitational_energy(),
         "eelastic" => sys.elastic_energy(),
         "emech" => sys.mechanical_energy(),
-        "edissip" => sys.emech_start - sys.mechanical_energy() - sys.energy_lost,
-        "elost" => sys.energy_lost,
+        "edissip" => sys.state.run.emech_start - sys.mechanical_energy() - sys.state.run.energy_lost,
+        "elost" => sys.state.run.energy_lost,
         "vol" => box_val(&|d| d.volume()),
         "lx" => box_val(&|d| d.prd(0)),
         "ly" => box_val(&|d| d.prd(1)),
@@ -168,9 +168,9 @@ impl Thermo {
             };
             if self.norm
                 && matches!(k.as_str(), "ke" | "pe" | "etotal" | "evdwl" | "epair")
-                && !sys.atoms.is_empty()
+                && !sys.state.atoms.is_empty()
             {
-                v /= sys.atoms.len() as f64;
+                v /= sys.state.atoms.len() as f64;
             }
             let fmt = self
                 .format_column
