@@ -13,6 +13,7 @@
 // chains would hide the arithmetic that must match LAMMPS's.
 #![allow(clippy::needless_range_loop)]
 
+pub mod args;
 pub mod cformat;
 pub mod cli;
 pub mod diff;

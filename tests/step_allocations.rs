@@ -60,7 +60,8 @@ impl Windows {
         let allocations = ALLOCATIONS.load(Relaxed);
         assert!(self.marks.len() < self.marks.capacity());
         let (builds, refilters) = (sys.work.stats.neighbor_builds, refilters(sys));
-        self.marks.push((sys.state.step, allocations, builds, refilters));
+        self.marks
+            .push((sys.state.step, allocations, builds, refilters));
         self.next = sys.state.step + self.every;
     }
 }

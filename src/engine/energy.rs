@@ -4,8 +4,6 @@
 
 use super::neighbor::shift_of;
 use super::system::System;
-use crate::fix::Fix;
-use crate::region::Contacts;
 use rayon::prelude::*;
 
 /// Items per block of a parallel energy sum.
@@ -13,7 +11,7 @@ const ENERGY_BLOCK: usize = 4096;
 
 /// The terms `term` pushes for items 0..n, per block of items, blocks
 /// evaluated in parallel (each with its own scratch `S`) and returned in order.
-fn in_blocks<S: Default>(
+pub(crate) fn in_blocks<S: Default>(
     n: usize,
     term: impl Fn(usize, &mut S, &mut Vec<f64>) + Sync,
 ) -> Vec<Vec<f64>> {
@@ -47,12 +45,10 @@ impl EnergyParts {
 impl System {
     /// Gravitational potential energy of every gravity fix: -m g . x.
     pub fn gravitational_energy(&self) -> f64 {
-        self.scene.fixes
+        self.scene
+            .fixes
             .iter()
-            .map(|f| match f {
-                Fix::Gravity(g) => g.energy(&self.state.atoms.rmass, &self.state.atoms.x),
-                _ => 0.0,
-            })
+            .map(|f| f.potential_energy(&self.state.atoms))
             .sum()
     }
 
@@ -94,19 +90,7 @@ impl System {
             }));
         }
         for f in &self.scene.fixes {
-            if let Fix::WallGranRegion(w) = f {
-                blocks.extend(in_blocks(a.len(), |i, cs: &mut Contacts, terms| {
-                    if !w.region.matches(&a.x[i], false) {
-                        return;
-                    }
-                    cs.clear();
-                    w.region.surface(&a.x[i], a.radius[i], false, cs);
-                    for c in cs.iter() {
-                        let delta = a.radius[i] - c.r;
-                        terms.push(0.4 * w.model.kn * a.radius[i].sqrt() * delta.powf(2.5));
-                    }
-                }));
-            }
+            blocks.extend(f.elastic_terms(a));
         }
         blocks.iter().flatten().fold(0.0, |e, &t| e + t)
     }
@@ -135,9 +119,7 @@ impl System {
         let mut e = 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             + 0.5 * 0.4 * m * r * r * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
         for f in &self.scene.fixes {
-            if let Fix::Gravity(g) = f {
-                e -= m * (g.acc[0] * a.x[i][0] + g.acc[1] * a.x[i][1] + g.acc[2] * a.x[i][2]);
-            }
+            e += f.atom_potential_energy(a, i);
         }
         e
     }

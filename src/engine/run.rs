@@ -4,7 +4,7 @@
 
 use super::neighbor;
 use super::system::{LostPolicy, System};
-use crate::fix::Fix;
+use crate::fix::PostForce;
 use crate::pair::gran_hertz_history;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -107,11 +107,7 @@ impl System {
             return Err("Pair granular requires ghost atoms store velocity".into());
         }
         for f in &self.scene.fixes {
-            if let Fix::NveSphere(_) = f {
-                if self.state.atoms.radius.contains(&0.0) {
-                    return Err("Fix nve/sphere requires extended particles".into());
-                }
-            }
+            f.init(&self.state.atoms)?;
         }
         Ok(())
     }
@@ -125,7 +121,14 @@ impl System {
         let beyond = |x: &[f64; 3], d: usize| x[d] < lo[d] || x[d] >= hi[d];
         // Almost always nobody left: checked in parallel first.
         let any_beyond = |x: &[f64; 3]| (0..3).any(|d| beyond(x, d));
-        if !self.state.atoms.x.par_iter().with_min_len(4096).any(any_beyond) {
+        if !self
+            .state
+            .atoms
+            .x
+            .par_iter()
+            .with_min_len(4096)
+            .any(any_beyond)
+        {
             return;
         }
         for d in 0..3 {
@@ -135,15 +138,10 @@ impl System {
                 if beyond(&x, d) {
                     self.state.run.energy_lost += self.atom_energy(i);
                     let exit = self
-                        .scene.fixes
+                        .scene
+                        .fixes
                         .iter()
-                        .filter_map(|f| {
-                            if let Fix::WallGranRegion(w) = f {
-                                w.history.exit.get(i).copied()
-                            } else {
-                                None
-                            }
-                        })
+                        .filter_map(|f| f.exit_kind(i))
                         .max()
                         .unwrap_or(0);
                     self.state.run.lost_atoms.push(super::stability::LostAtom {
@@ -167,9 +165,7 @@ impl System {
     fn swap_remove_atom(&mut self, i: usize) {
         self.state.atoms.swap_remove(i);
         for f in &mut self.scene.fixes {
-            if let Fix::WallGranRegion(w) = f {
-                w.swap_remove(i);
-            }
+            f.swap_remove(i);
         }
     }
 
@@ -178,16 +174,15 @@ impl System {
     fn gather_atoms(&mut self, order: &[usize]) {
         self.state.atoms.gather(order);
         for f in &mut self.scene.fixes {
-            if let Fix::WallGranRegion(w) = f {
-                w.gather(order);
-            }
+            f.gather(order);
         }
     }
 
     /// `Atom::sort`: stable order by spatial bin of size half the neighbor
     /// cutoff over the box, x fastest.
     fn sort_atoms(&mut self) {
-        self.state.neigh.nextsort = (self.state.step / self.scene.sortfreq) * self.scene.sortfreq + self.scene.sortfreq;
+        self.state.neigh.nextsort =
+            (self.state.step / self.scene.sortfreq) * self.scene.sortfreq + self.scene.sortfreq;
         let binsize = self.state.neigh.sort_binsize;
         if binsize <= 0.0 {
             return;
@@ -205,7 +200,8 @@ impl System {
         }
         let lo = d.lo;
         let bins: Vec<i64> = self
-            .state.atoms
+            .state
+            .atoms
             .x
             .par_iter()
             .with_min_len(4096)
@@ -229,16 +225,19 @@ impl System {
     fn reneighbor(&mut self, sort_due: bool) -> Result<(), String> {
         let t0 = Instant::now();
         for f in &mut self.scene.fixes {
-            if let Fix::Balance(b) = f {
-                b.pre_exchange(self.state.step);
-            }
+            f.pre_exchange(self.state.step);
         }
         let th = Instant::now();
-        let history = self.state.neigh.pairlist.prior_history(&self.state.atoms.id);
+        let history = self
+            .state
+            .neigh
+            .pairlist
+            .prior_history(&self.state.atoms.id);
         self.work.stats.add("rebuild: history", th);
         let domain = self.scene.domain.clone().expect("box");
         if self
-            .state.atoms
+            .state
+            .atoms
             .x
             .par_iter()
             .with_min_len(4096)
@@ -295,9 +294,7 @@ impl System {
     fn set_chunk(&mut self, chunk: usize) {
         self.state.neigh.chunk = chunk;
         for f in &mut self.scene.fixes {
-            if let Fix::WallGranRegion(w) = f {
-                w.set_chunk(chunk);
-            }
+            f.set_chunk(chunk);
         }
     }
 
@@ -305,12 +302,9 @@ impl System {
     /// (against `xhold`) runs only when the bound on the displacement
     /// reaches the trigger; below it the check cannot fire.
     fn decide(&mut self) -> bool {
-        for f in &self.scene.fixes {
-            if let Fix::Balance(b) = f {
-                if b.nevery > 0 && self.state.step == b.next_reneighbor {
-                    return true;
-                }
-            }
+        let step = self.state.step;
+        if self.scene.fixes.iter().any(|f| f.forces_reneighbor(step)) {
+            return true;
         }
         self.state.neigh.ago += 1;
         let nb = &self.scene.neighbor;
@@ -432,8 +426,9 @@ impl System {
         let t1 = Instant::now();
         self.work.stats.pair_time += (t1 - t0).as_secs_f64();
 
+        /// A fix's work in the sweep; a wall's history views go apart.
         enum Post<'a> {
-            Gravity(&'a crate::fix::Gravity),
+            Field(&'a dyn crate::fix::FieldForce),
             Wall(WallParams<'a>),
         }
         struct Job<'a, 'w> {
@@ -446,9 +441,10 @@ impl System {
             walls: &'w mut [WallChunk<'a>],
         }
         let nve = self
-            .scene.fixes
+            .scene
+            .fixes
             .iter()
-            .filter(|f| matches!(f, Fix::NveSphere(_)))
+            .filter(|f| f.integrates_spheres())
             .count();
         let (radius, rmass) = (&a.radius, &a.rmass);
         let uniform_mass = self.state.run.uniform_atoms.map(|(_, m0)| m0);
@@ -460,14 +456,13 @@ impl System {
         let mut post: Vec<Post> = memory.posts.take();
         let mut by_wall: Vec<Option<WallChunk>> = memory.views_by_wall.take();
         for fix in &mut self.scene.fixes {
-            match fix {
-                Fix::Gravity(g) => post.push(Post::Gravity(g)),
-                Fix::WallGranRegion(w) => {
-                    let (params, history) = w.parts();
+            match fix.post_force() {
+                Some(PostForce::Field(field)) => post.push(Post::Field(field)),
+                Some(PostForce::Wall(params, history)) => {
                     by_wall.extend(history.chunks_mut().take(nchunks).map(Some));
                     post.push(Post::Wall(params));
                 }
-                Fix::NveSphere(_) | Fix::Balance(_) => {}
+                None => {}
             }
         }
         let nwalls = post.iter().filter(|p| matches!(p, Post::Wall(_))).count();
@@ -540,27 +535,34 @@ impl System {
             }
             let mut ok = true;
             let mut walls = walls.iter_mut();
-            // Gravity on equal masses right before a wall that passes over
-            // every atom anyway is added in that pass (one pass over the
-            // forces fewer; the same sums in the same order).
+            // A constant force on equal masses (gravity) right before a
+            // wall that passes over every atom anyway is added in that
+            // pass (one pass over the forces fewer; the same sums in the
+            // same order).
             let mut first = None;
             for (k, p) in post.iter().enumerate() {
+                let ac = AtomsChunk {
+                    x,
+                    v,
+                    omega: w,
+                    radius: rad,
+                    rmass: m,
+                };
                 match p {
-                    Post::Gravity(g) => match (uniform_mass, post.get(k + 1)) {
-                        (Some(m0), Some(Post::Wall(wp))) if wp.adds_first() => {
-                            first = Some(g.force_on(m0))
+                    Post::Field(field) => {
+                        let folded = match (uniform_mass, post.get(k + 1)) {
+                            (Some(m0), Some(Post::Wall(wp))) if wp.adds_first() => {
+                                field.constant_force(m0)
+                            }
+                            _ => None,
+                        };
+                        match folded {
+                            Some(c) => first = Some(c),
+                            None => field.add(&ac, f, t, uniform_mass),
                         }
-                        _ => g.post_force(m, uniform_mass, f),
-                    },
+                    }
                     Post::Wall(wp) => {
                         let hc = walls.next().expect("one history view per wall").reborrow();
-                        let ac = AtomsChunk {
-                            x,
-                            v,
-                            omega: w,
-                            radius: rad,
-                            rmass: m,
-                        };
                         ok &= wp.post_force_chunk(ac, hc, f, t, first.take(), dt, update);
                     }
                 }
@@ -685,12 +687,7 @@ impl System {
         self.state.neigh.sort_binsize = 0.5 * self.state.neigh.cutneighmax;
         self.state.run.dof = 3.0 * self.state.atoms.len() as f64 - 3.0;
         for f in &mut self.scene.fixes {
-            if let Fix::Balance(b) = f {
-                b.setup(self.state.step);
-            }
-            if let Fix::WallGranRegion(w) = f {
-                w.grow(self.state.atoms.len());
-            }
+            f.setup(self.state.step, self.state.atoms.len());
         }
         self.state.pending_initial = None;
         self.state.forces_zeroed = false;
@@ -723,9 +720,9 @@ impl System {
         let mut moved = crate::fix::nve_sphere::Moved::default();
         let mut speed = 0.0;
         for fix in &self.scene.fixes {
-            if let Fix::NveSphere(n) = fix {
+            if fix.integrates_spheres() {
                 let a = &mut self.state.atoms;
-                let m = n.initial_integrate(
+                let m = crate::fix::nve_sphere::initial_integrate(
                     &h,
                     &mut a.x,
                     &mut a.v,
@@ -754,7 +751,8 @@ impl System {
             None => self.initial_integrate(),
         };
         // Each atom moved at most dt * (its speed) this step, plus rounding.
-        let travel = self.scene.dt.abs() * moved.vmax2.sqrt() * (1.0 + 1e-12) + self.state.neigh.move_slack;
+        let travel =
+            self.scene.dt.abs() * moved.vmax2.sqrt() * (1.0 + 1e-12) + self.state.neigh.move_slack;
         self.state.neigh.moved_since_build += travel;
         self.state.neigh.moved_since_filter += travel;
         self.work.stats.modify_time += t0.elapsed().as_secs_f64();
@@ -788,7 +786,10 @@ impl System {
         // 5.5-5.9 s against 7.5-7.6 s. The thread count never changes
         // results.) The pools are kept for the next runs: their threads
         // keep their scratch buffers, and none exits during a later run.
-        let pool = self.work.pools.get(self.state.atoms.len() <= super::MIN_CHUNK)?;
+        let pool = self
+            .work
+            .pools
+            .get(self.state.atoms.len() <= super::MIN_CHUNK)?;
         self.work.run_threads = pool.current_num_threads();
         // The other workers poll for the kernels' tasks (see engine::pool).
         super::pool::run_with_pollers(&pool, |pollers| {
@@ -811,7 +812,8 @@ impl System {
                 pollers.keep();
                 // Fuse the next first half-step unless this step is output
                 // (or the run's last): output must see the completed step.
-                let fuse = self.state.step + 1 != obs.next_step() && self.state.step + 1 < self.state.run.laststep;
+                let fuse = self.state.step + 1 != obs.next_step()
+                    && self.state.step + 1 < self.state.run.laststep;
                 let stepped = self.step_once(fuse);
                 if !self.work.warnings.is_empty() {
                     for w in std::mem::take(&mut self.work.warnings) {

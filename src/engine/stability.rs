@@ -3,7 +3,6 @@
 //! (naming the atom), and account for every atom lost.
 
 use super::system::System;
-use crate::fix::Fix;
 
 /// Fraction of the collision time a timestep may be and still resolve a
 /// contact (LAMMPS's granular documentation recommends a few percent).
@@ -49,13 +48,7 @@ impl System {
         if a.is_empty() {
             return None;
         }
-        let wall_kn = self.scene.fixes.iter().find_map(|f| {
-            if let Fix::WallGranRegion(w) = f {
-                Some(w.model.kn)
-            } else {
-                None
-            }
-        });
+        let wall_kn = self.scene.fixes.iter().find_map(|f| f.contact_stiffness());
         let kn = match (&self.scene.pair, wall_kn) {
             (Some(p), Some(w)) => p.kn.max(w),
             (Some(p), None) => p.kn,
@@ -65,15 +58,10 @@ impl System {
         let rmin = a.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let mmin = a.rmass.iter().cloned().fold(f64::INFINITY, f64::min);
         let g: f64 = self
-            .scene.fixes
+            .scene
+            .fixes
             .iter()
-            .filter_map(|f| {
-                if let Fix::Gravity(g) = f {
-                    Some(g.acc)
-                } else {
-                    None
-                }
-            })
+            .filter_map(|f| f.acceleration())
             .map(|acc| (acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]).sqrt())
             .sum();
         let (zlo, zhi) =

@@ -103,7 +103,7 @@ impl RunStats {
 }
 
 /// What the script describes: the input layer builds it, a run reads it.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Scene {
     pub units: Units,
     pub domain: Option<Domain>,
@@ -114,7 +114,7 @@ pub struct Scene {
     pub pair_coeff_set: bool,
     pub neighbor: NeighborSettings,
     pub regions: Vec<Region>,
-    pub fixes: Vec<Fix>,
+    pub fixes: Vec<Box<dyn Fix>>,
     pub lost: LostPolicy,
     pub sortfreq: i64,
     pub newton_pair: bool,
@@ -160,7 +160,7 @@ impl Scene {
     }
 
     /// `fix`: a new fix, or one replacing the fix of the same ID (and style).
-    pub fn add_fix(&mut self, fix: Fix) -> Result<(), String> {
+    pub fn add_fix(&mut self, fix: Box<dyn Fix>) -> Result<(), String> {
         match self.fixes.iter().position(|f| f.id() == fix.id()) {
             Some(pos) if self.fixes[pos].style() != fix.style() => {
                 Err("Replacing a fix, but new style != old style".into())
@@ -364,7 +364,8 @@ impl System {
 
     /// Sum of m v^2 over atoms, as `ComputeTemp` accumulates it.
     fn mvv(&self) -> f64 {
-        self.state.atoms
+        self.state
+            .atoms
             .v
             .iter()
             .zip(&self.state.atoms.rmass)
@@ -405,7 +406,9 @@ impl System {
     /// Scalar pressure as `compute pressure` with the pair virial (the
     /// contact forces of the last force evaluation).
     pub fn pressure(&self) -> f64 {
-        let Some(d) = &self.scene.domain else { return 0.0 };
+        let Some(d) = &self.scene.domain else {
+            return 0.0;
+        };
         let w = self.state.virial;
         let t = self.temperature();
         (self.state.run.dof * self.scene.units.boltz() * t + w) / 3.0 / d.volume()

@@ -1,5 +1,9 @@
 //! `fix ID group gravity magnitude vector x y z` (also chute/spherical).
 
+use super::{AtomsChunk, FieldForce, Fix, PostForce};
+use crate::args::{illegal, numeric};
+use crate::engine::atoms::Atoms;
+
 #[derive(Clone, Debug)]
 pub struct Gravity {
     pub id: String,
@@ -8,6 +12,46 @@ pub struct Gravity {
 }
 
 impl Gravity {
+    /// `FixGravity`'s arguments after `fix ID group gravity`.
+    pub fn from_args(id: &str, args: &[&str]) -> Result<Self, String> {
+        if args.len() < 2 {
+            return Err(illegal("fix gravity"));
+        }
+        if args[0].starts_with("v_") {
+            return Err("fix gravity with a variable magnitude is not supported by lmpgran".into());
+        }
+        let mag = numeric(args[0])?;
+        let id = id.to_string();
+        let want = |n: usize| {
+            if args.len() == n {
+                Ok(())
+            } else {
+                Err(illegal("fix gravity"))
+            }
+        };
+        match args[1] {
+            "vector" => {
+                want(5)?;
+                let dir = [numeric(args[2])?, numeric(args[3])?, numeric(args[4])?];
+                Gravity::vector(id, mag, dir)
+            }
+            "chute" => {
+                want(3)?;
+                Ok(Gravity::chute(id, mag, numeric(args[2])?))
+            }
+            "spherical" => {
+                want(4)?;
+                Ok(Gravity::spherical(
+                    id,
+                    mag,
+                    numeric(args[2])?,
+                    numeric(args[3])?,
+                ))
+            }
+            _ => Err(illegal("fix gravity")),
+        }
+    }
+
     /// `FixGravity::set_acceleration` for the vector style in 3d.
     pub fn vector(id: String, magnitude: f64, dir: [f64; 3]) -> Result<Self, String> {
         let length = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
@@ -84,6 +128,48 @@ impl Gravity {
     }
 }
 
+impl Fix for Gravity {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn style(&self) -> &'static str {
+        "gravity"
+    }
+    fn describe(&self) -> String {
+        let f17 = |v: f64| crate::cformat::fmt_f64("%.17g", v);
+        let a = self.acc;
+        format!("acceleration ({}, {}, {})", f17(a[0]), f17(a[1]), f17(a[2]))
+    }
+    fn post_force(&mut self) -> Option<PostForce<'_>> {
+        Some(PostForce::Field(self))
+    }
+    fn potential_energy(&self, atoms: &Atoms) -> f64 {
+        self.energy(&atoms.rmass, &atoms.x)
+    }
+    fn atom_potential_energy(&self, atoms: &Atoms, i: usize) -> f64 {
+        let (a, x, m) = (self.acc, atoms.x[i], atoms.rmass[i]);
+        -(m * (a[0] * x[0] + a[1] * x[1] + a[2] * x[2]))
+    }
+    fn acceleration(&self) -> Option<[f64; 3]> {
+        Some(self.acc)
+    }
+}
+
+impl FieldForce for Gravity {
+    fn add(
+        &self,
+        atoms: &AtomsChunk<'_>,
+        f: &mut [[f64; 3]],
+        _t: &mut [[f64; 3]],
+        uniform_mass: Option<f64>,
+    ) {
+        self.post_force(atoms.rmass, uniform_mass, f);
+    }
+    fn constant_force(&self, m0: f64) -> Option<[f64; 3]> {
+        Some(self.force_on(m0))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,5 +198,35 @@ mod tests {
             assert_eq!(a[k][2], f0[k][2] + m * -0.980665);
         }
         assert_eq!(a[3][0].to_bits(), 0.0f64.to_bits());
+    }
+
+    #[test]
+    fn arguments_as_lammps_reads_them() {
+        let g = Gravity::from_args("g", &["9.81", "vector", "0", "0", "-2"]).unwrap();
+        assert_eq!(g.acc, [0.0, 0.0, -9.81]);
+        let c = Gravity::from_args("g", &["1.0", "chute", "90"]).unwrap();
+        assert!((c.acc[0] - 1.0).abs() < 1e-15 && c.acc[2].abs() < 1e-15);
+        for (args, msg) in [
+            (&["1.0"][..], "Illegal fix gravity command"),
+            (
+                &["1.0", "vector", "0", "0"][..],
+                "Illegal fix gravity command",
+            ),
+            (&["1.0", "sideways"][..], "Illegal fix gravity command"),
+            (
+                &["1.0", "vector", "0", "0", "0"][..],
+                "Illegal fix gravity command: zero direction vector",
+            ),
+            (
+                &["v_g", "vector", "0", "0", "1"][..],
+                "fix gravity with a variable magnitude is not supported by lmpgran",
+            ),
+            (
+                &["x", "vector", "0", "0", "1"][..],
+                "Expected floating point parameter instead of 'x' in input script or data file",
+            ),
+        ] {
+            assert_eq!(Gravity::from_args("g", args).unwrap_err(), msg, "{args:?}");
+        }
     }
 }

@@ -7,6 +7,9 @@
 //! bound on how far atoms have moved, for the neighbor-list triggers) and
 //! whether anything has gone non-finite.
 
+use super::Fix;
+use crate::args::illegal;
+use crate::engine::atoms::Atoms;
 use crate::engine::MAX_CHUNK;
 use rayon::prelude::*;
 
@@ -16,6 +19,41 @@ pub struct NveSphere {
 }
 
 const INERTIA: f64 = 0.4;
+
+impl NveSphere {
+    /// `fix ID group nve/sphere [disc]` (3d only; no dipole updates).
+    pub fn from_args(id: &str, args: &[&str]) -> Result<Self, String> {
+        match args {
+            [] => Ok(NveSphere { id: id.to_string() }),
+            ["disc"] => Err("Fix nve/sphere disc requires 2d simulation".into()),
+            ["update", "dipole"] | ["update", "dipole/dlm"] => {
+                Err("fix nve/sphere update dipole is not supported by lmpgran".into())
+            }
+            _ => Err(illegal("fix nve/sphere")),
+        }
+    }
+}
+
+impl Fix for NveSphere {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn style(&self) -> &'static str {
+        "nve/sphere"
+    }
+    fn describe(&self) -> String {
+        "velocity Verlet, solid spheres".into()
+    }
+    fn init(&self, atoms: &Atoms) -> Result<(), String> {
+        if atoms.radius.contains(&0.0) {
+            return Err("Fix nve/sphere requires extended particles".into());
+        }
+        Ok(())
+    }
+    fn integrates_spheres(&self) -> bool {
+        true
+    }
+}
 
 /// The step factors of `FixNVESphere::init`.
 #[derive(Clone, Copy, Debug)]
@@ -315,41 +353,38 @@ fn uniform_blocks(
     out.nonfinite |= far.iter().any(|&f| f);
 }
 
-impl NveSphere {
-    /// First half-step (`FixNVESphere::initial_integrate`) of all atoms, as
-    /// its own sweep (the run loop otherwise does it chunk by chunk, with
-    /// [`final_chunk`], in the sweep after the pair pass).
-    #[allow(clippy::too_many_arguments)]
-    pub fn initial_integrate(
-        &self,
-        h: &HalfStep,
-        x: &mut [[f64; 3]],
-        v: &mut [[f64; 3]],
-        omega: &mut [[f64; 3]],
-        f: &[[f64; 3]],
-        torque: &[[f64; 3]],
-        radius: &[f64],
-        rmass: &[f64],
-    ) -> Moved {
-        x.par_chunks_mut(MAX_CHUNK)
-            .zip(v.par_chunks_mut(MAX_CHUNK))
-            .zip(omega.par_chunks_mut(MAX_CHUNK))
-            .enumerate()
-            .map(|(c, ((xc, vc), wc))| {
-                let r = c * MAX_CHUNK..c * MAX_CHUNK + xc.len();
-                initial_chunk(
-                    h,
-                    (xc, vc, wc),
-                    (
-                        &f[r.clone()],
-                        &torque[r.clone()],
-                        &radius[r.clone()],
-                        &rmass[r],
-                    ),
-                )
-            })
-            .reduce(Moved::default, Moved::merge)
-    }
+/// First half-step (`FixNVESphere::initial_integrate`) of all atoms, as
+/// its own sweep (the run loop otherwise does it chunk by chunk, with
+/// [`final_chunk`], in the sweep after the pair pass).
+#[allow(clippy::too_many_arguments)]
+pub fn initial_integrate(
+    h: &HalfStep,
+    x: &mut [[f64; 3]],
+    v: &mut [[f64; 3]],
+    omega: &mut [[f64; 3]],
+    f: &[[f64; 3]],
+    torque: &[[f64; 3]],
+    radius: &[f64],
+    rmass: &[f64],
+) -> Moved {
+    x.par_chunks_mut(MAX_CHUNK)
+        .zip(v.par_chunks_mut(MAX_CHUNK))
+        .zip(omega.par_chunks_mut(MAX_CHUNK))
+        .enumerate()
+        .map(|(c, ((xc, vc), wc))| {
+            let r = c * MAX_CHUNK..c * MAX_CHUNK + xc.len();
+            initial_chunk(
+                h,
+                (xc, vc, wc),
+                (
+                    &f[r.clone()],
+                    &torque[r.clone()],
+                    &radius[r.clone()],
+                    &rmass[r],
+                ),
+            )
+        })
+        .reduce(Moved::default, Moved::merge)
 }
 
 #[cfg(test)]

@@ -7,38 +7,13 @@ use crate::cformat;
 use crate::engine::create_atoms;
 use crate::engine::domain::{Boundary, Domain};
 use crate::engine::system::{LostPolicy, Units};
-use crate::fix::{Balance, Fix, Gravity, NveSphere, WallGranRegion};
+use crate::fix::{Balance, Fix, Gravity, NveSphere, Viscous, WallGranRegion};
 use crate::output::dump_custom::{DumpCustom, Sort};
 use crate::output::thermo::{keyword_info, Thermo};
 use crate::pair::gran_hertz_history::GranHertzHistory;
 use crate::region::{Block, Region, Shape, Union, BIG};
 
-/// `utils::numeric`: a floating-point word, whole.
-pub fn numeric(s: &str) -> Result<f64, String> {
-    let ok = !s.is_empty()
-        && s.chars().all(|c| c.is_ascii_digit() || "+-.eE".contains(c))
-        && s.chars().any(|c| c.is_ascii_digit());
-    match (ok, s.parse::<f64>()) {
-        (true, Ok(v)) => Ok(v),
-        _ => Err(format!(
-            "Expected floating point parameter instead of '{s}' in input script or data file"
-        )),
-    }
-}
-
-/// `utils::inumeric`: an integer word, whole.
-pub fn inumeric(s: &str) -> Result<i64, String> {
-    let ok = !s.is_empty()
-        && s.trim_start_matches(['+', '-'])
-            .chars()
-            .all(|c| c.is_ascii_digit());
-    match (ok, s.parse::<i64>()) {
-        (true, Ok(v)) => Ok(v),
-        _ => Err(format!(
-            "Expected integer parameter instead of '{s}' in input script or data file"
-        )),
-    }
-}
+pub use crate::args::{inumeric, numeric};
 
 fn yes_no(s: &str, cmd: &str) -> Result<bool, String> {
     match s {
@@ -519,7 +494,8 @@ impl Interpreter {
             "INF" | "EDGE" => {
                 let dom = self
                     .sys
-                    .scene.domain
+                    .scene
+                    .domain
                     .as_ref()
                     .ok_or("Cannot use region INF or EDGE when box does not exist")?;
                 Ok(match (s, hi) {
@@ -693,7 +669,8 @@ impl Interpreter {
         }
         let domain = self
             .sys
-            .scene.domain
+            .scene
+            .domain
             .clone()
             .ok_or("Create_atoms command before simulation box is defined")?;
         let typ = inumeric(a[0])?;
@@ -1062,121 +1039,27 @@ impl Interpreter {
             return Err("Could not find fix group ID".into());
         }
         let args = &a[3..];
-        let fix = match style {
-            "gravity" => {
-                if args.len() < 2 {
-                    return Err(illegal("fix gravity"));
-                }
-                if args[0].starts_with("v_") {
-                    return Err("fix gravity with a variable magnitude is not supported by lmpgran".into());
-                }
-                let mag = numeric(args[0])?;
-                let g = match args[1] {
-                    "vector" => {
-                        if args.len() != 5 {
-                            return Err(illegal("fix gravity"));
-                        }
-                        Gravity::vector(id.clone(), mag, [numeric(args[2])?, numeric(args[3])?, numeric(args[4])?])?
-                    }
-                    "chute" => {
-                        if args.len() != 3 {
-                            return Err(illegal("fix gravity"));
-                        }
-                        Gravity::chute(id.clone(), mag, numeric(args[2])?)
-                    }
-                    "spherical" => {
-                        if args.len() != 4 {
-                            return Err(illegal("fix gravity"));
-                        }
-                        Gravity::spherical(id.clone(), mag, numeric(args[2])?, numeric(args[3])?)
-                    }
-                    _ => return Err(illegal("fix gravity")),
-                };
-                Fix::Gravity(g)
-            }
-            "nve/sphere" => {
-                match args {
-                    [] | ["disc"] => {}
-                    ["update", "dipole"] | ["update", "dipole/dlm"] => {
-                        return Err("fix nve/sphere update dipole is not supported by lmpgran".into())
-                    }
-                    _ => return Err(illegal("fix nve/sphere")),
-                }
-                if args == ["disc"] {
-                    return Err("Fix nve/sphere disc requires 2d simulation".into());
-                }
-                Fix::NveSphere(NveSphere { id: id.clone() })
-            }
+        let fix: Box<dyn Fix> = match style {
+            "gravity" => Box::new(Gravity::from_args(&id, args)?),
+            "nve/sphere" => Box::new(NveSphere::from_args(&id, args)?),
+            "viscous" => Box::new(Viscous::from_args(&id, args)?),
             "wall/gran/region" => {
-                if args.is_empty() {
-                    return Err(illegal("fix wall/gran"));
-                }
-                if args[0] != "hertz/history" {
-                    return match args[0] {
-                        "hooke" | "hooke/history" | "granular" => Err(format!(
-                            "fix wall/gran/region {} is valid in LAMMPS but not supported by lmpgran",
-                            args[0]
-                        )),
-                        _ => Err("Invalid fix wall/gran interaction style".into()),
-                    };
-                }
-                if args.len() < 9 {
-                    return Err(illegal("fix wall/gran"));
-                }
-                let opt = |t: &str| -> Result<Option<f64>, String> {
-                    if t == "NULL" {
-                        Ok(None)
-                    } else {
-                        numeric(t).map(Some)
-                    }
-                };
-                let mut k = 7;
-                let limit = args[k] == "limit_damping";
-                if limit {
-                    k += 1;
-                }
-                let model = GranHertzHistory::new(
-                    numeric(args[1])?,
-                    opt(args[2])?,
-                    numeric(args[3])?,
-                    opt(args[4])?,
-                    numeric(args[5])?,
-                    inumeric(args[6])?,
-                    limit,
-                )
-                .map_err(|_| illegal("fix wall/gran"))?;
-                if args.get(k) != Some(&"region") || args.len() < k + 2 {
-                    return Err("fix wall/gran/region needs 'region ID' (wall styles xplane ... are not supported by lmpgran)".into());
-                }
-                if args.len() > k + 2 {
-                    return Err(format!("fix wall/gran/region keyword {} is not supported by lmpgran", args[k + 2]));
-                }
-                let region = self
-                    .sys
-                    .region(args[k + 1])
-                    .cloned()
-                    .ok_or("Region ID for fix wall/gran/region does not exist")?;
-                Fix::WallGranRegion(Box::new(WallGranRegion::new(id.clone(), model, region, self.sys.state.atoms.len())?))
+                let scene = &self.sys.scene;
+                let natoms = self.sys.state.atoms.len();
+                Box::new(WallGranRegion::from_args(&id, args, |rid| scene.region(rid).cloned(), natoms)?)
             }
             "balance" => {
-                if args.len() < 3 {
-                    return Err(illegal("fix balance"));
-                }
-                let nevery = inumeric(args[0])?;
-                if nevery < 0 {
-                    return Err(illegal("fix balance"));
-                }
-                numeric(args[1])?;
+                let fix = Balance::from_args(&id, args)?;
                 self.note_no_effect(
                     "fix balance",
                     "no ranks to balance; its forced neighbor-list rebuilds every Nfreq steps are kept",
                 );
-                Fix::Balance(Balance { id: id.clone(), nevery, next_reneighbor: -1 })
+                Box::new(fix)
             }
             "wall/gran" => {
                 return Err("Fix style wall/gran is valid in LAMMPS but not supported by lmpgran (use wall/gran/region)".into())
             }
-            "pour" | "deposit" | "freeze" | "viscous" | "nve" | "nvt" | "langevin" | "move" | "setforce"
+            "pour" | "deposit" | "freeze" | "nve" | "nvt" | "langevin" | "move" | "setforce"
             | "addforce" | "aveforce" | "ave/time" | "ave/atom" | "ave/chunk" | "print" | "rigid" | "enforce2d"
             | "spring" | "wall/reflect" | "wall/region" | "heat" | "momentum" | "recenter" | "deform" => {
                 return Err(format!("Fix style {style} is valid in LAMMPS but not supported by lmpgran"))
@@ -1496,7 +1379,9 @@ impl Interpreter {
             self.log.msg(&s);
         }
         let sys = &self.sys;
-        let mem = (sys.state.atoms.len() * 300 + sys.state.neigh.pairlist.len() * 100) as f64 / 1048576.0 + 1.0;
+        let mem = (sys.state.atoms.len() * 300 + sys.state.neigh.pairlist.len() * 100) as f64
+            / 1048576.0
+            + 1.0;
         self.log.msg(&format!(
             "Setting up Verlet run ...\n  Unit style    : {}\n  Current step  : {}\n  Time step     : {}\nPer MPI rank memory allocation (min/avg/max) = {m:.4} | {m:.4} | {m:.4} Mbytes\n",
             sys.scene.units.name(),
@@ -1520,7 +1405,10 @@ impl Interpreter {
         };
         let result = sys.run(nsteps, &mut outs);
         // From the loop's start (after setup), as LAMMPS's "Loop time".
-        let elapsed = sys.work.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        let elapsed = sys
+            .work
+            .run_start
+            .map_or(0.0, |t| t.elapsed().as_secs_f64());
         self.log.flush_all();
         result?;
         self.log

@@ -5,31 +5,34 @@ use super::variable::Style;
 use super::Interpreter;
 use crate::cformat;
 use crate::engine::System;
-use crate::fix::Fix;
 use crate::region::{Region, Shape};
 
-fn region_text(r: &Region) -> String {
-    let side = if r.interior { "in" } else { "out" };
-    match &r.shape {
-        Shape::Block(b) => format!(
-            "{} block x [{}, {}] y [{}, {}] z [{}, {}] side {side}",
-            r.id,
-            cformat::g(b.lo[0]),
-            cformat::g(b.hi[0]),
-            cformat::g(b.lo[1]),
-            cformat::g(b.hi[1]),
-            cformat::g(b.lo[2]),
-            cformat::g(b.hi[2])
-        ),
-        Shape::Union(u) => format!(
-            "{} union of {} side {side}",
-            r.id,
-            u.members
-                .iter()
-                .map(|m| m.id.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+impl Region {
+    /// How `--plan` names the region.
+    pub fn describe(&self) -> String {
+        let r = self;
+        let side = if r.interior { "in" } else { "out" };
+        match &r.shape {
+            Shape::Block(b) => format!(
+                "{} block x [{}, {}] y [{}, {}] z [{}, {}] side {side}",
+                r.id,
+                cformat::g(b.lo[0]),
+                cformat::g(b.hi[0]),
+                cformat::g(b.lo[1]),
+                cformat::g(b.hi[1]),
+                cformat::g(b.lo[2]),
+                cformat::g(b.hi[2])
+            ),
+            Shape::Union(u) => format!(
+                "{} union of {} side {side}",
+                r.id,
+                u.members
+                    .iter()
+                    .map(|m| m.id.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }
     }
 }
 
@@ -65,7 +68,7 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
     ));
     o.push_str("regions:\n");
     for r in &s.scene.regions {
-        o.push_str(&format!("  {}\n", region_text(r)));
+        o.push_str(&format!("  {}\n", r.describe()));
     }
     let f17 = |v: f64| cformat::fmt_f64("%.17g", v);
     match &s.scene.pair {
@@ -91,25 +94,7 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
     ));
     o.push_str("fixes, in order:\n");
     for f in &s.scene.fixes {
-        let detail = match f {
-            Fix::Gravity(g) => format!(
-                "acceleration ({}, {}, {})",
-                f17(g.acc[0]),
-                f17(g.acc[1]),
-                f17(g.acc[2])
-            ),
-            Fix::NveSphere(_) => "velocity Verlet, solid spheres".into(),
-            Fix::WallGranRegion(w) => format!(
-                "hertz/history kn {} kt {} gamma_n {} gamma_t {} xmu {} on region {}",
-                f17(w.model.kn),
-                f17(w.model.kt),
-                f17(w.model.gamman),
-                f17(w.model.gammat),
-                f17(w.model.xmu),
-                region_text(&w.region)
-            ),
-            Fix::Balance(b) => format!("forced neighbor rebuild every {} steps", b.nevery),
-        };
+        let detail = f.describe();
         o.push_str(&format!("  {} {}: {}\n", f.id(), f.style(), detail));
     }
     o.push_str("outputs:\n");

@@ -286,7 +286,8 @@ impl Context for EvalCtx<'_> {
             Some(Expr::Word(r)) => match self.sys.region(r) {
                 Some(reg) => Ok(self
                     .sys
-                    .state.atoms
+                    .state
+                    .atoms
                     .x
                     .iter()
                     .filter(|x| reg.matches(x, false))

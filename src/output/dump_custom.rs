@@ -206,7 +206,8 @@ impl DumpCustom {
         let a = &sys.state.atoms;
         let n = a.len();
         let d = sys
-            .scene.domain
+            .scene
+            .domain
             .as_ref()
             .ok_or("Dump before simulation box is defined")?;
         let fmts = self.formats()?;

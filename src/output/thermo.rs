@@ -68,7 +68,10 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
         "dt" => sys.scene.dt,
         "time" => sys.time(),
         // 0 until the run's loop starts (its setup row), as LAMMPS's.
-        "cpu" => sys.work.run_start.map_or(0.0, |t| t.elapsed().as_secs_f64()),
+        "cpu" => sys
+            .work
+            .run_start
+            .map_or(0.0, |t| t.elapsed().as_secs_f64()),
         "atoms" => sys.state.atoms.len() as f64,
         "temp" => sys.temperature(),
         "ke" => sys.kinetic_energy(),
@@ -80,7 +83,9 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
         "egrav" => sys.gravitational_energy(),
         "eelastic" => sys.elastic_energy(),
         "emech" => sys.mechanical_energy(),
-        "edissip" => sys.state.run.emech_start - sys.mechanical_energy() - sys.state.run.energy_lost,
+        "edissip" => {
+            sys.state.run.emech_start - sys.mechanical_energy() - sys.state.run.energy_lost
+        }
         "elost" => sys.state.run.energy_lost,
         "vol" => box_val(&|d| d.volume()),
         "lx" => box_val(&|d| d.prd(0)),
