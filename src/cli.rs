@@ -113,7 +113,10 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         Some(Some(f)) => match std::fs::File::create(&f) {
             Ok(file) => log.screen = Some(Box::new(std::io::BufWriter::new(file))),
             Err(e) => {
-                eprintln!("ERROR: Cannot open screen file {f}: {e}");
+                eprintln!(
+                    "ERROR: Cannot open screen file {f}: {}",
+                    crate::error::sys_error(&e)
+                );
                 return Err(1);
             }
         },

@@ -16,3 +16,13 @@ pub enum LmpError {
     #[error("ERROR: {0}")]
     Plain(String),
 }
+
+/// An I/O error as LAMMPS's `utils::getsyserror()` words it: the C
+/// library's `strerror` text, without Rust's " (os error N)".
+pub fn sys_error(e: &std::io::Error) -> String {
+    let s = e.to_string();
+    match (e.raw_os_error(), s.rfind(" (os error ")) {
+        (Some(_), Some(k)) => s[..k].to_string(),
+        _ => s,
+    }
+}

@@ -7,7 +7,6 @@ pub mod lines;
 pub mod plan;
 pub mod variable;
 
-use crate::engine::run::Observer;
 use crate::engine::System;
 use crate::error::LmpError;
 use crate::output::dump_custom::{AtomVariables, DumpCustom};
@@ -82,8 +81,12 @@ impl Interpreter {
 
     /// Run a whole script file.
     pub fn file(&mut self, path: &str) -> Result<(), LmpError> {
-        let src = std::fs::read_to_string(path)
-            .map_err(|e| LmpError::Plain(format!("Cannot open input script {path}: {e}")))?;
+        let src = std::fs::read_to_string(path).map_err(|e| {
+            LmpError::Plain(format!(
+                "Cannot open input script {path}: {}",
+                crate::error::sys_error(&e)
+            ))
+        })?;
         self.source(path, &src)
     }
 
@@ -245,15 +248,8 @@ fn valid_immediate_format(f: &str) -> bool {
     digits > 0 && r[digits..].len() == 1 && "efgEFG".contains(&r[digits..])
 }
 
-/// The outputs a run writes, borrowed from the interpreter for its length.
-pub struct RunOutputs<'a> {
-    pub vars: &'a Variables,
-    pub log: &'a mut Log,
-    pub thermo: &'a mut Thermo,
-    pub dumps: &'a mut Vec<DumpCustom>,
-}
-
-struct VarView<'a>(&'a Variables);
+/// The interpreter's variables, as the outputs evaluate them.
+pub(crate) struct VarView<'a>(pub &'a Variables);
 
 impl AtomVariables for VarView<'_> {
     fn atom_values(&self, name: &str, sys: &System) -> Result<Vec<f64>, String> {
@@ -267,68 +263,4 @@ impl EqualVariables for VarView<'_> {
     }
 }
 
-impl RunOutputs<'_> {
-    fn thermo_row(&mut self, sys: &mut System) -> Result<(), String> {
-        if let Some(w) = sys.lost_check()? {
-            self.log.warning(&w);
-        }
-        let t = std::time::Instant::now();
-        sys.check_energy_growth()?;
-        sys.work.stats.add("energy audit", t);
-        let row = self.thermo.row(sys, &VarView(self.vars))?;
-        self.log.msg(&row);
-        if self.thermo.flush {
-            self.log.flush_all();
-        }
-        Ok(())
-    }
-
-    fn schedule_thermo(&mut self, sys: &System) {
-        let every = self.thermo.every;
-        self.thermo.next = if every > 0 {
-            ((sys.state.step / every) * every + every).min(sys.state.run.laststep)
-        } else {
-            sys.state.run.laststep
-        };
-    }
-}
-
-impl Observer for RunOutputs<'_> {
-    fn setup(&mut self, sys: &mut System) -> Result<(), String> {
-        for d in self.dumps.iter_mut() {
-            d.setup(sys, &VarView(self.vars))?;
-        }
-        self.log.msg(&self.thermo.header());
-        self.thermo_row(sys)?;
-        self.schedule_thermo(sys);
-        Ok(())
-    }
-
-    fn next_step(&self) -> i64 {
-        self.dumps
-            .iter()
-            .map(|d| d.next)
-            .chain(std::iter::once(self.thermo.next))
-            .min()
-            .unwrap_or(i64::MAX)
-    }
-
-    fn warning(&mut self, msg: &str) {
-        self.log.warning(msg);
-    }
-
-    fn write(&mut self, sys: &mut System) -> Result<(), String> {
-        let step = sys.state.step;
-        for d in self.dumps.iter_mut() {
-            if d.next == step {
-                d.write(sys, &VarView(self.vars))?;
-                d.next = (step / d.every) * d.every + d.every;
-            }
-        }
-        if self.thermo.next == step {
-            self.thermo_row(sys)?;
-            self.schedule_thermo(sys);
-        }
-        Ok(())
-    }
-}
+impl crate::output::outputs::VariableValues for VarView<'_> {}

@@ -175,7 +175,12 @@ impl DumpCustom {
             .append(self.append)
             .truncate(!self.append)
             .open(&name)
-            .map_err(|e| format!("Cannot open dump file {name}: {e}"))?;
+            .map_err(|e| {
+                format!(
+                    "Cannot open dump file {name}: {}",
+                    crate::error::sys_error(&e)
+                )
+            })?;
         let w: Box<dyn Write + Send> = if name.ends_with(".gz") {
             Box::new(flate2::write::GzEncoder::new(
                 BufWriter::new(f),

@@ -30,7 +30,12 @@ impl Log {
             .append(append)
             .truncate(!append)
             .open(path)
-            .map_err(|e| format!("Cannot open logfile {path}: {e}"))?;
+            .map_err(|e| {
+                format!(
+                    "Cannot open logfile {path}: {}",
+                    crate::error::sys_error(&e)
+                )
+            })?;
         if let Some(old) = &mut self.logfile {
             let _ = old.flush();
         }

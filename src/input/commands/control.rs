@@ -1,0 +1,227 @@
+//! Control: `variable`, `run`, `include`, `clear`.
+
+use super::super::variable::Style;
+use super::super::{CmdResult, Interpreter, VarView};
+use crate::cformat;
+use crate::output::outputs::RunOutputs;
+use crate::output::thermo::Thermo;
+
+use super::{illegal, yes_no};
+pub use crate::args::inumeric;
+
+impl Interpreter {
+    pub(super) fn variable(&mut self, a: &[&str]) -> CmdResult {
+        if a.len() < 2 {
+            return Err(illegal("variable"));
+        }
+        let name = a[0];
+        if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(format!(
+                "Variable name '{name}' must have only letters, numbers, or underscores"
+            ));
+        }
+        let style = match a[1] {
+            "delete" => {
+                if a.len() != 2 {
+                    return Err(illegal("variable"));
+                }
+                self.vars.remove(name);
+                return Ok(());
+            }
+            "index" => {
+                if a.len() < 3 {
+                    return Err(illegal("variable"));
+                }
+                Style::Index {
+                    values: a[2..].iter().map(|s| s.to_string()).collect(),
+                    which: 0,
+                }
+            }
+            "loop" => {
+                let mut args = &a[2..];
+                let mut pad = 0;
+                if args.last() == Some(&"pad") {
+                    args = &args[..args.len() - 1];
+                    pad = 1;
+                }
+                let (first, last) = match args {
+                    [n] => (1, inumeric(n)?),
+                    [n1, n2] => (inumeric(n1)?, inumeric(n2)?),
+                    _ => return Err(illegal("variable")),
+                };
+                if first < 0 || last < first {
+                    return Err(illegal("variable"));
+                }
+                if pad == 1 {
+                    pad = last.to_string().len();
+                }
+                Style::Loop {
+                    first,
+                    last,
+                    pad,
+                    which: first,
+                }
+            }
+            "string" | "equal" | "atom" | "getenv" => {
+                if a.len() != 3 {
+                    return Err(illegal("variable"));
+                }
+                let t = a[2].to_string();
+                match a[1] {
+                    "string" => Style::String(t),
+                    "equal" => Style::Equal(t),
+                    "atom" => Style::Atom(t),
+                    _ => Style::Getenv(t),
+                }
+            }
+            "format" => {
+                if a.len() != 4 {
+                    return Err(illegal("variable"));
+                }
+                Style::Format {
+                    var: a[2].into(),
+                    fmt: a[3].into(),
+                }
+            }
+            "world" | "universe" | "uloop" | "file" | "atomfile" | "python" | "internal"
+            | "vector" | "timer" => {
+                return Err(format!(
+                    "Variable style {} is valid in LAMMPS but not supported by lmpgran",
+                    a[1]
+                ))
+            }
+            _ => return Err(illegal("variable")),
+        };
+        self.vars.set(name, style)
+    }
+
+    pub(super) fn run(&mut self, a: &[&str]) -> CmdResult {
+        if a.is_empty() {
+            return Err(illegal("run"));
+        }
+        let n = inumeric(a[0])?;
+        let mut nsteps = n;
+        let mut i = 1;
+        while i < a.len() {
+            match a[i] {
+                "upto" => {
+                    nsteps = n - self.sys.state.step;
+                    i += 1;
+                }
+                "pre" | "post" => {
+                    yes_no(a.get(i + 1).ok_or_else(|| illegal("run"))?, "run")?;
+                    i += 2;
+                }
+                k => return Err(format!("run keyword {k} is not supported by lmpgran")),
+            }
+        }
+        if nsteps < 0 {
+            return Err("Invalid run command N value".into());
+        }
+        if self.sys.scene.domain.is_none() {
+            return Err("Run command before simulation box is defined".into());
+        }
+        self.runs += 1;
+        if self.plan_only {
+            let text = crate::input::plan::describe(self, nsteps);
+            self.log.msg(&text);
+            self.sys.state.step += nsteps;
+            return Ok(());
+        }
+        if !self.no_effect.is_empty() && self.runs == 1 {
+            let mut s = String::from("lmpgran: accepted with no effect here:\n");
+            for n in &self.no_effect {
+                s.push_str(&format!("  {n}\n"));
+            }
+            self.log.msg(&s);
+        }
+        let sys = &self.sys;
+        let mem = (sys.state.atoms.len() * 300 + sys.state.neigh.pairlist.len() * 100) as f64
+            / 1048576.0
+            + 1.0;
+        self.log.msg(&format!(
+            "Setting up Verlet run ...\n  Unit style    : {}\n  Current step  : {}\n  Time step     : {}\nPer MPI rank memory allocation (min/avg/max) = {m:.4} | {m:.4} | {m:.4} Mbytes\n",
+            sys.scene.units.name(),
+            sys.state.step,
+            cformat::g(sys.scene.dt),
+            m = mem
+        ));
+        let Interpreter {
+            sys,
+            vars,
+            log,
+            thermo,
+            dumps,
+            ..
+        } = self;
+        let values = VarView(vars);
+        let mut outs = RunOutputs {
+            vars: &values,
+            log,
+            thermo,
+            dumps,
+        };
+        let result = sys.run(nsteps, &mut outs);
+        // From the loop's start (after setup), as LAMMPS's "Loop time".
+        let elapsed = sys
+            .work
+            .run_start
+            .map_or(0.0, |t| t.elapsed().as_secs_f64());
+        self.log.flush_all();
+        result?;
+        self.log.msg(&crate::output::finish::loop_summary(
+            &self.sys, nsteps, elapsed,
+        ));
+        // After LAMMPS's own summary, so log parsers see the usual layout.
+        if let Some(r) = self.sys.lost_report() {
+            self.log.msg(&r);
+        }
+        Ok(())
+    }
+
+    pub(super) fn include(&mut self, a: &[&str]) -> CmdResult {
+        if a.len() != 1 {
+            return Err(illegal("include"));
+        }
+        if self.include_depth > 32 {
+            return Err("Too many nested levels of input scripts".into());
+        }
+        let src = std::fs::read_to_string(a[0]).map_err(|e| {
+            format!(
+                "Cannot open input script {}: {}",
+                a[0],
+                crate::error::sys_error(&e)
+            )
+        })?;
+        self.include_depth += 1;
+        let r = self.source(a[0], &src);
+        self.include_depth -= 1;
+        r.map_err(|e| match e {
+            crate::error::LmpError::Command {
+                message,
+                file,
+                line,
+                command,
+            } => {
+                format!("{message} (in {file}:{line}: {command})")
+            }
+            crate::error::LmpError::Plain(m) => m,
+        })
+    }
+
+    pub(super) fn clear(&mut self, a: &[&str]) -> CmdResult {
+        if !a.is_empty() {
+            return Err(illegal("clear"));
+        }
+        for d in &mut self.dumps {
+            d.close();
+        }
+        self.dumps.clear();
+        self.sys = crate::engine::System::new();
+        self.thermo = Thermo::default();
+        self.atom_style_set = false;
+        self.pending_boundary = None;
+        self.id_map = Default::default();
+        Ok(())
+    }
+}

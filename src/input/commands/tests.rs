@@ -1,0 +1,176 @@
+//! Each command family's errors, with LAMMPS's words, and what the
+//! accepted commands leave in the scene.
+
+use crate::input::Interpreter;
+use crate::output::log::Log;
+
+const PRELUDE: &str = "units si\natom_style sphere\nboundary p p f\nregion box block 0 10 0 10 0 10\ncreate_box 1 box\n";
+
+fn quiet() -> Interpreter {
+    let mut log = Log::new();
+    log.screen = None;
+    log.echo_log = false;
+    Interpreter::new(log)
+}
+
+/// The message `script` stops with (without its location).
+fn error_of(script: &str) -> String {
+    let mut it = quiet();
+    match it.source("t.in", script) {
+        Ok(()) => panic!("script ran without error:\n{script}"),
+        Err(crate::error::LmpError::Command { message, .. }) => message,
+        Err(e) => panic!("not a command error: {e}"),
+    }
+}
+
+fn check(cases: &[(&str, &str)]) {
+    for (script, want) in cases {
+        assert_eq!(&error_of(script), want, "script:\n{script}");
+    }
+}
+
+fn with_prelude(s: &str) -> String {
+    format!("{PRELUDE}{s}")
+}
+
+#[test]
+fn setup_commands() {
+    check(&[
+        ("units si extra\n", "Illegal units command"),
+        ("dimension 3 3\n", "Illegal dimension command"),
+        (
+            "timestep abc\n",
+            "Expected floating point parameter instead of 'abc' in input script or data file",
+        ),
+        (
+            &with_prelude("units lj\n"),
+            "Units command after simulation box is defined",
+        ),
+    ]);
+}
+
+#[test]
+fn region_and_atom_commands() {
+    check(&[
+        ("region r block 0 1 0 1\n", "Illegal region command"),
+        (
+            "create_atoms 1 single 0 0 0\n",
+            "Create_atoms command before simulation box is defined",
+        ),
+        (
+            &with_prelude("region box block 0 1 0 1 0 1\n"),
+            "Reuse of region ID box",
+        ),
+        (
+            &with_prelude("set type 1 diameter\n"),
+            "Illegal set command",
+        ),
+    ]);
+}
+
+#[test]
+fn interaction_commands() {
+    check(&[
+        (
+            &with_prelude("pair_style gran/hertz/history 1 2\n"),
+            "Illegal pair_style command",
+        ),
+        (
+            &with_prelude("pair_coeff * *\n"),
+            "Pair_coeff command without a pair style",
+        ),
+        (
+            &with_prelude("pair_style gran/hooke 1 NULL 1 NULL 0.5 1\n"),
+            "Pair style gran/hooke is valid in LAMMPS but not supported by lmpgran",
+        ),
+        (
+            &with_prelude("pair_style lj/cut 2.5\n"),
+            "Unrecognized pair style 'lj/cut'",
+        ),
+        (&with_prelude("neighbor 0.1\n"), "Illegal neighbor command"),
+    ]);
+}
+
+#[test]
+fn fix_commands() {
+    check(&[
+        (&with_prelude("fix 1 all\n"), "Illegal fix command"),
+        (
+            &with_prelude("fix 1 mobile nve/sphere\n"),
+            "Could not find fix group ID",
+        ),
+        (
+            &with_prelude("fix 1 all frobnicate\n"),
+            "Unrecognized fix style 'frobnicate'",
+        ),
+        (
+            &with_prelude("fix 1 all nve\n"),
+            "Fix style nve is valid in LAMMPS but not supported by lmpgran",
+        ),
+        (
+            &with_prelude("fix 1 all viscous\n"),
+            "Illegal fix viscous command",
+        ),
+        (
+            &with_prelude("fix 1 all gravity 1 vector 0 0\n"),
+            "Illegal fix gravity command",
+        ),
+        (
+            &with_prelude(
+                "fix 1 all wall/gran/region hertz/history 1 NULL 1 NULL 0.5 1 region nowhere\n",
+            ),
+            "Region ID for fix wall/gran/region does not exist",
+        ),
+        (
+            &with_prelude("fix 1 all nve/sphere\nfix 1 all viscous 1\n"),
+            "Replacing a fix, but new style != old style",
+        ),
+        (
+            &with_prelude("unfix 1\n"),
+            "Could not find fix ID to delete",
+        ),
+    ]);
+    // Replacing a fix keeps its place; unfix removes it.
+    let mut it = quiet();
+    it.source(
+        "t.in",
+        &with_prelude("fix a all viscous 1\nfix b all nve/sphere\nfix a all viscous 2\nunfix b\n"),
+    )
+    .unwrap();
+    let ids: Vec<&str> = it.sys.scene.fixes.iter().map(|f| f.id()).collect();
+    assert_eq!(ids, ["a"]);
+    assert!(it.sys.scene.fixes[0].describe().contains("drag -2"));
+}
+
+#[test]
+fn output_commands() {
+    check(&[
+        (
+            "thermo 1.5\n",
+            "Expected integer parameter instead of '1.5' in input script or data file",
+        ),
+        (
+            "thermo_style custom step bogus\n",
+            "Unknown keyword 'bogus' in thermo_style custom command",
+        ),
+        (
+            &with_prelude("dump d all custom 10\n"),
+            "Illegal dump command",
+        ),
+        (&with_prelude("undump d\n"), "Could not find undump ID"),
+    ]);
+}
+
+#[test]
+fn control_commands() {
+    check(&[
+        ("variable a equal 1 2\n", "Illegal variable command"),
+        ("run\n", "Illegal run command"),
+        ("run 10\n", "Run command before simulation box is defined"),
+        (&with_prelude("run -1\n"), "Invalid run command N value"),
+        (
+            "include nowhere.in\n",
+            "Cannot open input script nowhere.in: No such file or directory",
+        ),
+    ]);
+}
