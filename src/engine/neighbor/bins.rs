@@ -1,0 +1,109 @@
+//! LAMMPS's binning (`NBinStandard`, `NStencilFullBin3d`), which fixes the
+//! order of each atom's neighbors.
+
+use crate::engine::domain::Domain;
+
+/// LAMMPS's neighbor bins (`NBinStandard`) and full stencil
+/// (`NStencilFullBin3d`), used only to put each atom's neighbors in the
+/// order LAMMPS visits them, so that forces are summed in LAMMPS's order.
+pub(super) struct LammpsBins {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    nbin: [i64; 3],
+    bininv: [f64; 3],
+    /// Position of each stencil offset (dx, dy, dz) in LAMMPS's order,
+    /// indexed by `slot`; u32::MAX where the stencil has no such bin.
+    rank: Vec<u32>,
+    reach: [i64; 3],
+}
+
+impl LammpsBins {
+    pub(super) fn new(domain: &Domain, cutneighmax: f64) -> Self {
+        let (lo, hi) = (domain.lo, domain.hi);
+        let binsize_optimal = 0.5 * cutneighmax;
+        let mut nbin = [1i64; 3];
+        let mut binsize = [0.0; 3];
+        let mut bininv = [0.0; 3];
+        for d in 0..3 {
+            let bbox = hi[d] - lo[d];
+            nbin[d] = if binsize_optimal > 0.0 {
+                ((bbox * (1.0 / binsize_optimal)) as i64).max(1)
+            } else {
+                1
+            };
+            binsize[d] = bbox / nbin[d] as f64;
+            bininv[d] = 1.0 / binsize[d];
+        }
+        let mut s = [0i64; 3];
+        for d in 0..3 {
+            s[d] = (cutneighmax * bininv[d]) as i64;
+            if (s[d] as f64) * binsize[d] < cutneighmax {
+                s[d] += 1;
+            }
+        }
+        let dist = |i: i64, b: f64| -> f64 {
+            if i > 0 {
+                (i - 1) as f64 * b
+            } else if i == 0 {
+                0.0
+            } else {
+                (i + 1) as f64 * b
+            }
+        };
+        let mut rank = vec![u32::MAX; ((2 * s[0] + 1) * (2 * s[1] + 1) * (2 * s[2] + 1)) as usize];
+        let slot = |i: i64, j: i64, k: i64| {
+            ((i + s[0]) + (2 * s[0] + 1) * ((j + s[1]) + (2 * s[1] + 1) * (k + s[2]))) as usize
+        };
+        let mut n = 0u32;
+        for k in -s[2]..=s[2] {
+            for j in -s[1]..=s[1] {
+                for i in -s[0]..=s[0] {
+                    let (dx, dy, dz) = (
+                        dist(i, binsize[0]),
+                        dist(j, binsize[1]),
+                        dist(k, binsize[2]),
+                    );
+                    if dx * dx + dy * dy + dz * dz < cutneighmax * cutneighmax {
+                        rank[slot(i, j, k)] = n;
+                        n += 1;
+                    }
+                }
+            }
+        }
+        Self {
+            lo,
+            hi,
+            nbin,
+            bininv,
+            rank,
+            reach: s,
+        }
+    }
+
+    /// Stencil position of the bin offset between two atoms' bins.
+    pub(super) fn rank_of(&self, bi: [i64; 3], bj: [i64; 3]) -> u32 {
+        let s = self.reach;
+        let d = [bj[0] - bi[0], bj[1] - bi[1], bj[2] - bi[2]];
+        if (0..3).any(|k| d[k].abs() > s[k]) {
+            return u32::MAX;
+        }
+        self.rank[((d[0] + s[0])
+            + (2 * s[0] + 1) * ((d[1] + s[1]) + (2 * s[1] + 1) * (d[2] + s[2])))
+            as usize]
+    }
+
+    /// `NBin::coord2bin`, as (ix, iy, iz).
+    pub(super) fn bin(&self, x: &[f64; 3]) -> [i64; 3] {
+        let mut c = [0i64; 3];
+        for d in 0..3 {
+            c[d] = if x[d] >= self.hi[d] {
+                ((x[d] - self.hi[d]) * self.bininv[d]) as i64 + self.nbin[d]
+            } else if x[d] >= self.lo[d] {
+                (((x[d] - self.lo[d]) * self.bininv[d]) as i64).min(self.nbin[d] - 1)
+            } else {
+                ((x[d] - self.lo[d]) * self.bininv[d]) as i64 - 1
+            };
+        }
+        c
+    }
+}
