@@ -245,7 +245,7 @@ pub fn build(
 
     // Points to bin: owned atoms, then periodic images near the faces.
     // (The steps up to the search run in parallel where they are a pass
-    // over all points: on two threads they were a third of a build.)
+    // over all points: serial, they were a large share of a build.)
     let mut pts: Vec<([f64; 3], u32, u8)> = (0..n)
         .into_par_iter()
         .map(|k| (x[k], k as u32, 13u8))

@@ -98,8 +98,8 @@ pub struct PairList {
     /// kept pairs in pair order).
     kept: Vec<bool>,
     /// The candidate arrays the last filter replaced, reused by the next
-    /// (candidates are refiltered every few steps: fresh zeroed arrays
-    /// each time were a sixth of a filter).
+    /// (candidates are refiltered every few steps, and zeroing fresh
+    /// arrays each time is a sizeable part of a filter).
     spare: Spare,
     /// `newton off`: pairs across a periodic boundary are listed from both
     /// sides, each acting on its i only.
@@ -119,9 +119,9 @@ struct Spare {
 /// `v` with `len` elements whatever they hold: for arrays that are then
 /// written whole. Within its capacity only the new part is zeroed; a `v`
 /// too small is replaced, not grown, since growing copies what the caller
-/// overwrites into fresh pages (the 1M silo's lists grow about 1 % a
-/// build as it settles: 80 MB of history copied and faulted in at every
-/// build), and the replacement has a quarter more room, so the next few fit.
+/// overwrites into fresh pages (a settling packing's lists grow a little
+/// at most builds: all their history copied and faulted in each time),
+/// and the replacement has a quarter more room, so the next few fit.
 fn sized<T: Copy + Default>(mut v: Vec<T>, len: usize) -> Vec<T> {
     if len > v.capacity() {
         drop(v);
