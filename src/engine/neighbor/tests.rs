@@ -1,5 +1,5 @@
 //! Unit tests of the list: pairs and images found, history carried, the
-//! buffers' reuse, and the vector scan.
+//! buffers' reuse, and the search's scans.
 
 use super::build::{CellPoints, Probe};
 use super::*;
@@ -157,90 +157,160 @@ fn sized_reuses_its_room_and_replaces_with_headroom() {
     assert_eq!((v.len(), v.as_ptr()), (480, p), "the next growth fits");
 }
 
+/// Points for the scan tests, from `rnd`: in a 3x3x3 box, radii 0.4..0.6,
+/// owned (code 13) and images (other codes), atom indices around the
+/// probes'.
+fn scan_points(rnd: &mut impl FnMut() -> f64) -> CellPoints {
+    let n = 300;
+    let mut pts = CellPoints {
+        x: vec![],
+        y: vec![],
+        z: vec![],
+        r: vec![],
+        q: vec![],
+        k: vec![],
+        code: vec![],
+        bin: vec![],
+    };
+    for q in 0..n {
+        pts.x.push(3.0 * rnd());
+        pts.y.push(3.0 * rnd());
+        pts.z.push(3.0 * rnd());
+        pts.r.push(0.5 + 0.2 * rnd());
+        pts.q.push(q as u32);
+        pts.k.push((20.0 + 40.0 * rnd()) as u32);
+        pts.code.push(if rnd() < 0.2 {
+            13
+        } else {
+            (13.5 + 26.0 * rnd()) as u8 % 27
+        });
+        pts.bin.push([0; 3]);
+    }
+    // One point exactly at the cutoff from the first probe (kept: <=).
+    pts.x[5] = 0.0;
+    pts.y[5] = 0.0;
+    pts.z[5] = 2.0;
+    pts.r[5] = 0.5;
+    pts.k[5] = 60;
+    pts.code[5] = 13;
+    // Near the probes: each probe atom itself (code 13, never its own
+    // neighbor) and images of it with lower and higher codes (newton on
+    // lists only the higher).
+    for (q, k) in (6..27).zip((40..47).cycle()) {
+        (pts.x[q], pts.y[q], pts.z[q]) = (0.1 * rnd(), 0.1 * rnd(), 0.1 * rnd());
+        pts.k[q] = k;
+        pts.code[q] = [13, 4, 22][(q - 6) / 7];
+    }
+    pts
+}
+
+/// [`CellPoints::scan`] by its definition, one point and one condition at
+/// a time, to test the scans against.
+fn scan_reference(pts: &CellPoints, runs: &[(usize, usize)], p: &Probe, out: &mut Vec<u64>) {
+    for &(a, b) in runs {
+        for s in a..b {
+            let (k, code) = (pts.k[s] as usize, pts.code[s]);
+            let listed = if code == 13 {
+                // An owned atom: from the lower index (never i itself).
+                k > p.i
+            } else if p.newton {
+                // An image, once: from the lower index, or from i itself
+                // for the image of i with the higher code.
+                k > p.i || (k == p.i && code > 13)
+            } else {
+                // Every image: the pair is listed from both sides.
+                true
+            };
+            let d = [p.x[0] - pts.x[s], p.x[1] - pts.y[s], p.x[2] - pts.z[s]];
+            let cut = p.r + pts.r[s] + p.skin;
+            if listed && d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= cut * cut {
+                out.push(s as u64);
+            }
+        }
+    }
+}
+
+/// Check `scan` against [`scan_reference`] on 200 random probes (newton
+/// off and on in turn, the first with its cutoff through a point), each
+/// with runs of every length from empty to longer than a vector, one run a
+/// call after a place already in `out`, and several runs in one call.
+fn check_scan(scan: impl Fn(&CellPoints, &[(usize, usize)], &Probe, &mut Vec<u64>)) {
+    let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(99);
+    let pts = scan_points(&mut rnd);
+    let n = pts.x.len();
+    let mut kept = 0;
+    for trial in 0..200 {
+        let probe = Probe {
+            x: if trial == 0 {
+                [0.0; 3]
+            } else {
+                [rnd(), rnd(), rnd()]
+            },
+            r: 0.5 + if trial == 0 { 0.0 } else { 0.2 * rnd() },
+            i: 40 + (trial % 7),
+            skin: if trial == 0 { 1.0 } else { 0.3 + rnd() },
+            newton: trial % 2 == 1,
+        };
+        for (a, b) in [(0, 0), (3, 4), (0, 7), (5, 13), (6, 27), (10, 26), (0, n)] {
+            let (mut got, mut want) = (vec![7u64], vec![7u64]);
+            scan(&pts, &[(a, b)], &probe, &mut got);
+            scan_reference(&pts, &[(a, b)], &probe, &mut want);
+            assert_eq!(got, want, "trial {trial}, run {a}..{b}");
+            kept += got.len() - 1;
+            if trial == 0 && a == 0 && b == 7 {
+                assert!(got.contains(&5), "a point at the cutoff is a neighbor");
+            }
+        }
+        // The runs' hits in run order.
+        let runs = [(3, 4), (5, 13), (13, 13), (20, 45), (250, 300)];
+        let (mut got, mut want) = (vec![], vec![]);
+        scan(&pts, &runs, &probe, &mut got);
+        scan_reference(&pts, &runs, &probe, &mut want);
+        assert_eq!(got, want, "trial {trial}, several runs");
+    }
+    assert!(kept > 1000, "the scans found neighbors ({kept})");
+}
+
+#[test]
+fn scalar_scan_is_the_reference() {
+    check_scan(|pts, runs, p, out| {
+        for &run in runs {
+            pts.scan_scalar(run, p, out);
+        }
+    });
+}
+
+/// Whichever path this CPU takes.
+#[test]
+fn scan_is_the_reference() {
+    check_scan(|pts, runs, p, out| pts.scan(runs, p, out));
+}
+
+/// Bit for bit the scalar scan. Without AVX-512 the test cannot run; it
+/// says so, and fails if `LMPGRAN_REQUIRE_AVX512=1` (for machines that
+/// must exercise it).
 #[test]
 fn vector_scan_is_the_scalar_scan() {
     #[cfg(target_arch = "x86_64")]
-    {
-        if !crate::engine::avx512() {
-            eprintln!("no AVX-512 here: the vector scan is not exercised");
-            return;
-        }
-        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(99);
-        // Points in a 3x3x3 box, radii 0.4..0.6, owned (code 13) and
-        // images (other codes), atom indices around the probe's.
-        let n = 300;
-        let mut pts = CellPoints {
-            x: vec![],
-            y: vec![],
-            z: vec![],
-            r: vec![],
-            q: vec![],
-            k: vec![],
-            code: vec![],
-            bin: vec![],
-        };
-        for q in 0..n {
-            pts.x.push(3.0 * rnd());
-            pts.y.push(3.0 * rnd());
-            pts.z.push(3.0 * rnd());
-            pts.r.push(0.5 + 0.2 * rnd());
-            pts.q.push(q as u32);
-            pts.k.push((20.0 + 40.0 * rnd()) as u32);
-            pts.code.push(if rnd() < 0.2 {
-                13
-            } else {
-                (13.5 + 26.0 * rnd()) as u8 % 27
-            });
-            pts.bin.push([0; 3]);
-        }
-        // One point exactly at the cutoff from the probe (kept: <=).
-        pts.x[5] = 0.0;
-        pts.y[5] = 0.0;
-        pts.z[5] = 2.0;
-        pts.r[5] = 0.5;
-        pts.k[5] = 60;
-        pts.code[5] = 13;
-        // Near the probes: each probe atom itself (code 13, never its
-        // own neighbor) and images of it with lower and higher codes
-        // (newton on lists only the higher).
-        for (q, k) in (6..27).zip((40..47).cycle()) {
-            (pts.x[q], pts.y[q], pts.z[q]) = (0.1 * rnd(), 0.1 * rnd(), 0.1 * rnd());
-            pts.k[q] = k;
-            pts.code[q] = [13, 4, 22][(q - 6) / 7];
-        }
-        let mut kept = 0;
-        for trial in 0..200 {
-            let probe = Probe {
-                x: if trial == 0 {
-                    [0.0; 3]
-                } else {
-                    [rnd(), rnd(), rnd()]
-                },
-                r: 0.5 + if trial == 0 { 0.0 } else { 0.2 * rnd() },
-                i: 40 + (trial % 7),
-                skin: if trial == 0 { 1.0 } else { 0.3 + rnd() },
-                newton: trial % 2 == 1,
-            };
-            // Runs of every length from empty to longer than a vector.
-            for (a, b) in [(0, 0), (3, 4), (0, 7), (5, 13), (6, 27), (10, 26), (0, n)] {
-                let (mut v, mut w) = (vec![7u64], vec![7u64]);
-                unsafe { pts.scan_avx512(&[(a, b)], &probe, &mut v) };
-                pts.scan_scalar((a, b), &probe, &mut w);
-                assert_eq!(v, w, "trial {trial}, run {a}..{b}");
-                kept += v.len() - 1;
-                if trial == 0 && a == 0 && b == 7 {
-                    assert!(v.contains(&5), "a point at the cutoff is a neighbor");
-                }
-            }
-            // Several runs in one call: the runs' hits in run order.
-            let runs = [(3, 4), (5, 13), (13, 13), (20, 45), (250, 300)];
-            let (mut v, mut w) = (vec![], vec![]);
-            unsafe { pts.scan_avx512(&runs, &probe, &mut v) };
-            for run in runs {
-                pts.scan_scalar(run, &probe, &mut w);
-            }
-            assert_eq!(v, w, "trial {trial}, several runs");
-        }
-        assert!(kept > 1000, "the scans found neighbors ({kept})");
+    let present = crate::engine::avx512();
+    #[cfg(not(target_arch = "x86_64"))]
+    let present = false;
+    if !present {
+        eprintln!("skipped: no AVX-512");
+        assert!(
+            std::env::var("LMPGRAN_REQUIRE_AVX512").as_deref() != Ok("1"),
+            "LMPGRAN_REQUIRE_AVX512=1, but this CPU has no AVX-512"
+        );
+        return;
     }
+    #[cfg(target_arch = "x86_64")]
+    check_scan(|pts, runs, p, out| {
+        let mut scalar = out.clone();
+        for &run in runs {
+            pts.scan_scalar(run, p, &mut scalar);
+        }
+        // SAFETY: this CPU has AVX-512 F, BW and VL (checked above).
+        unsafe { pts.scan_avx512(runs, p, out) };
+        assert_eq!(*out, scalar);
+    });
 }
