@@ -160,6 +160,17 @@ fn two_sizes_and_densities_bit_for_bit() {
     assert_logs_match(&case, &dir);
 }
 
+/// fix viscous (f -= gamma v) on 37 spheres falling into a silo under
+/// gravity, in three fix orders (drag after the wall with gravity folded
+/// into the wall's pass; gravity re-created last; wall re-created last
+/// with fresh history, the drag before it): bit for bit as LAMMPS serial.
+#[test]
+fn viscous_drag_bit_for_bit() {
+    let (case, dir, _) = run_case("viscous");
+    assert_dumps_match(&case, &dir, "fine.dump", 0.0);
+    assert_logs_match(&case, &dir);
+}
+
 /// Many-particle rule: at every frame the largest position error is at
 /// most 10x LAMMPS's own 1-rank vs 2-rank divergence (floor 1e-12).
 fn assert_within_noise_floor(case: &Path, dir: &Path) {
