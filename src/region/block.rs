@@ -9,8 +9,67 @@ pub struct Block {
 }
 
 impl Block {
+    /// Surface points count as inside.
+    #[inline]
     pub fn inside(&self, x: &[f64; 3]) -> bool {
-        (0..3).all(|d| x[d] >= self.lo[d] && x[d] <= self.hi[d])
+        let (lo, hi) = (&self.lo, &self.hi);
+        x[0] >= lo[0]
+            && x[0] <= hi[0]
+            && x[1] >= lo[1]
+            && x[1] <= hi[1]
+            && x[2] >= lo[2]
+            && x[2] <= hi[2]
+    }
+
+    /// Signed distance to each face (positive inside), in LAMMPS's face
+    /// order: xlo xhi ylo yhi zlo zhi.
+    #[inline(always)]
+    pub fn face_distances(&self, x: &[f64; 3]) -> [f64; 6] {
+        let (lo, hi) = (&self.lo, &self.hi);
+        [
+            x[0] - lo[0],
+            hi[0] - x[0],
+            x[1] - lo[1],
+            hi[1] - x[1],
+            x[2] - lo[2],
+            hi[2] - x[2],
+        ]
+    }
+
+    /// [`Block::face_distances`], whether the point is inside, and a bit
+    /// mask of the faces within `cutoff` (bit k for face k), all
+    /// branch-free: the usual one contact then costs one predictable branch.
+    #[inline]
+    pub fn faces(&self, x: &[f64; 3], cutoff: f64) -> ([f64; 6], bool, u32) {
+        let d = self.face_distances(x);
+        let mut inside = true;
+        let mut near = 0u32;
+        for (k, &dk) in d.iter().enumerate() {
+            inside &= dk >= 0.0;
+            near |= ((dk < cutoff) as u32) << k;
+        }
+        (d, inside, near)
+    }
+
+    /// The interior contact with face k (LAMMPS's order) at distance
+    /// `delta`, walls numbered from `off`: what
+    /// [`Block::surface_interior`] records for that face.
+    #[inline]
+    pub fn face_contact(k: usize, delta: f64, off: usize) -> Contact {
+        let (dim, side) = (k / 2, k % 2);
+        let signed = if side == 0 { delta } else { -delta };
+        Contact {
+            r: delta,
+            // Built by selects, not an indexed store: a partial store
+            // read back whole stalls store forwarding.
+            del: [
+                if dim == 0 { signed } else { 0.0 },
+                if dim == 1 { signed } else { 0.0 },
+                if dim == 2 { signed } else { 0.0 },
+            ],
+            radius: 0.0,
+            iwall: off + k,
+        }
     }
 
     /// One contact per inner face closer than `cutoff`, faces in LAMMPS's

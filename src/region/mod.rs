@@ -2,9 +2,11 @@
 //! and `count()`, and the surface contacts `fix wall/gran/region` uses.
 
 pub mod block;
+pub mod blocks;
 pub mod union;
 
 pub use block::Block;
+pub use blocks::Blocks;
 pub use union::Union;
 
 /// LAMMPS's stand-in for infinity in region bounds (`INF`).
