@@ -3,36 +3,6 @@
 use super::variable::Style;
 use super::Interpreter;
 use crate::cformat;
-use crate::region::{Region, Shape};
-
-impl Region {
-    /// How `--plan` names the region.
-    pub fn describe(&self) -> String {
-        let r = self;
-        let side = if r.interior { "in" } else { "out" };
-        match &r.shape {
-            Shape::Block(b) => format!(
-                "{} block x [{}, {}] y [{}, {}] z [{}, {}] side {side}",
-                r.id,
-                cformat::g(b.lo[0]),
-                cformat::g(b.hi[0]),
-                cformat::g(b.lo[1]),
-                cformat::g(b.hi[1]),
-                cformat::g(b.lo[2]),
-                cformat::g(b.hi[2])
-            ),
-            Shape::Union(u) => format!(
-                "{} union of {} side {side}",
-                r.id,
-                u.members
-                    .iter()
-                    .map(|m| m.id.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        }
-    }
-}
 
 /// The scene as the next `run` would execute it.
 pub fn describe(it: &Interpreter, nsteps: i64) -> String {

@@ -126,3 +126,32 @@ impl Region {
         }
     }
 }
+
+impl Region {
+    /// How `--plan` names the region.
+    pub fn describe(&self) -> String {
+        let r = self;
+        let side = if r.interior { "in" } else { "out" };
+        match &r.shape {
+            Shape::Block(b) => format!(
+                "{} block x [{}, {}] y [{}, {}] z [{}, {}] side {side}",
+                r.id,
+                crate::cformat::g(b.lo[0]),
+                crate::cformat::g(b.hi[0]),
+                crate::cformat::g(b.lo[1]),
+                crate::cformat::g(b.hi[1]),
+                crate::cformat::g(b.lo[2]),
+                crate::cformat::g(b.hi[2])
+            ),
+            Shape::Union(u) => format!(
+                "{} union of {} side {side}",
+                r.id,
+                u.members
+                    .iter()
+                    .map(|m| m.id.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }
+    }
+}

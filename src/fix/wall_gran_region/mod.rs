@@ -106,3 +106,127 @@ impl WallGranRegion {
         h.shear.resize(padded, [0.0; 3]);
     }
 }
+
+/// The wall's hooks.
+impl crate::fix::Fix for WallGranRegion {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn style(&self) -> &'static str {
+        "wall/gran/region"
+    }
+    fn describe(&self) -> String {
+        let f17 = |v: f64| crate::cformat::fmt_f64("%.17g", v);
+        let m = &self.model;
+        format!(
+            "hertz/history kn {} kt {} gamma_n {} gamma_t {} xmu {} on region {}",
+            f17(m.kn),
+            f17(m.kt),
+            f17(m.gamman),
+            f17(m.gammat),
+            f17(m.xmu),
+            self.region.describe()
+        )
+    }
+    fn setup(&mut self, _step: i64, natoms: usize) {
+        self.grow(natoms);
+    }
+    fn post_force(&mut self) -> Option<crate::fix::PostForce<'_>> {
+        let (params, history) = self.parts();
+        Some(crate::fix::PostForce::Wall(params, history))
+    }
+    /// Hertz normal spring energy of each wall contact, 2/5 kn sqrt(r) delta^(5/2).
+    fn elastic_terms(&self, a: &crate::engine::atoms::Atoms) -> Vec<Vec<f64>> {
+        use crate::region::Contacts;
+        crate::engine::energy::in_blocks(a.len(), |i, cs: &mut Contacts, terms| {
+            if !self.region.matches(&a.x[i], false) {
+                return;
+            }
+            cs.clear();
+            self.region.surface(&a.x[i], a.radius[i], false, cs);
+            for c in cs.iter() {
+                let delta = a.radius[i] - c.r;
+                terms.push(0.4 * self.model.kn * a.radius[i].sqrt() * delta.powf(2.5));
+            }
+        })
+    }
+    fn contact_stiffness(&self) -> Option<f64> {
+        Some(self.model.kn)
+    }
+    fn exit_kind(&self, i: usize) -> Option<u8> {
+        self.history.exit.get(i).copied()
+    }
+    fn swap_remove(&mut self, i: usize) {
+        WallGranRegion::swap_remove(self, i);
+    }
+    fn gather(&mut self, order: &[usize]) {
+        WallGranRegion::gather(self, order);
+    }
+    fn set_chunk(&mut self, chunk: usize) {
+        WallGranRegion::set_chunk(self, chunk);
+    }
+}
+
+impl WallGranRegion {
+    /// `hertz/history Kn Kt gamma_n gamma_t xmu dampflag [limit_damping]
+    /// region RID` after `fix ID group wall/gran/region`; `region` looks a
+    /// region up by ID.
+    pub fn from_args(
+        id: &str,
+        args: &[&str],
+        region: impl Fn(&str) -> Option<crate::region::Region>,
+        natoms: usize,
+    ) -> Result<Self, String> {
+        use crate::args::{illegal, inumeric, numeric};
+        use crate::pair::gran_hertz_history::GranHertzHistory;
+        if args.is_empty() {
+            return Err(illegal("fix wall/gran"));
+        }
+        if args[0] != "hertz/history" {
+            return match args[0] {
+                "hooke" | "hooke/history" | "granular" => Err(format!(
+                    "fix wall/gran/region {} is valid in LAMMPS but not supported by lmpgran",
+                    args[0]
+                )),
+                _ => Err("Invalid fix wall/gran interaction style".into()),
+            };
+        }
+        if args.len() < 9 {
+            return Err(illegal("fix wall/gran"));
+        }
+        let opt = |t: &str| -> Result<Option<f64>, String> {
+            if t == "NULL" {
+                Ok(None)
+            } else {
+                numeric(t).map(Some)
+            }
+        };
+        let mut k = 7;
+        let limit = args[k] == "limit_damping";
+        if limit {
+            k += 1;
+        }
+        let model = GranHertzHistory::new(
+            numeric(args[1])?,
+            opt(args[2])?,
+            numeric(args[3])?,
+            opt(args[4])?,
+            numeric(args[5])?,
+            inumeric(args[6])?,
+            limit,
+        )
+        .map_err(|_| illegal("fix wall/gran"))?;
+        if args.get(k) != Some(&"region") || args.len() < k + 2 {
+            return Err("fix wall/gran/region needs 'region ID' (wall styles xplane ... are not supported by lmpgran)".into());
+        }
+        if args.len() > k + 2 {
+            return Err(format!(
+                "fix wall/gran/region keyword {} is not supported by lmpgran",
+                args[k + 2]
+            ));
+        }
+        let region =
+            region(args[k + 1]).ok_or("Region ID for fix wall/gran/region does not exist")?;
+        WallGranRegion::new(id.to_string(), model, region, natoms)
+    }
+}
