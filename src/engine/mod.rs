@@ -9,11 +9,13 @@ pub mod energy;
 pub mod neighbor;
 pub mod pool;
 pub mod random_park;
+pub mod rebuild;
 pub mod reuse;
 pub mod run;
 pub mod schedule;
 pub mod scratch;
 pub mod stability;
+pub mod sweep;
 pub mod system;
 
 pub use system::System;

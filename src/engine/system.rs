@@ -301,7 +301,7 @@ pub struct Workspace {
     /// loop time count from here.
     pub run_start: Option<std::time::Instant>,
     /// The passes' job lists' memory, kept from step to step.
-    pub sweep_memory: super::run::SweepMemory,
+    pub sweep_memory: super::sweep::SweepMemory,
     pub pair_memory: crate::pair::gran_hertz_history::PairPassMemory,
     pub pools: super::run::RunPools,
     /// Threads of the last run's pool, for its summary.
