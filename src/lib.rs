@@ -15,6 +15,7 @@
 
 pub mod cformat;
 pub mod cli;
+pub mod contact;
 pub mod diff;
 pub mod engine;
 pub mod error;
@@ -23,3 +24,5 @@ pub mod input;
 pub mod output;
 pub mod pair;
 pub mod region;
+#[doc(hidden)]
+pub mod test_support;

@@ -1,13 +1,17 @@
 //! The pair pass's three inner loops timed alone, their data in L1: the
 //! separation sieve, the Hertz kernel and the flush, each the fastest of
-//! many repeats. On this shared machine whole runs drift by tens of
-//! percent; these repeat within a few, so they tell a change to one loop
-//! from the noise, and how far the loops run in a real pass from their
-//! speed in the cache (`cargo bench --bench kernels`). Not part of the
-//! engine's interface.
+//! many repeats. Whole runs on a shared machine drift far more than these
+//! do, so they tell a change to one loop from the noise, and how far the
+//! loops run in a real pass from their speed in the cache
+//! (`cargo bench --bench kernels`). Not part of the engine's interface.
 
-use super::*;
+use super::flush::flush;
+use super::kernel::{sieve_kernel_for, Batch, Uniform, BATCH, UNIFORM_POW2};
+use super::pass::ChunkOut;
+use super::sieve::{Sieve, SIEVE};
+use super::GranHertzHistory;
 use crate::engine::atoms::Atoms;
+use crate::test_support::centred_uniform;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -55,7 +59,7 @@ fn touching_row() -> (GranHertzHistory, Atoms, Vec<u32>, Vec<u32>, Vec<[f64; 3]>
     let p = GranHertzHistory::new(7259.26, Some(9074.07), 15.3, None, 0.5, 1, false)
         .expect("valid model");
     let mut a = Atoms::default();
-    let mut rnd = uniform_noise(4242);
+    let mut rnd = centred_uniform(4242);
     for k in 0..600 {
         a.push_default(k + 1, 1, [0.05 * rnd(), 0.93 * k as f64, 0.05 * rnd()]);
         let k = k as usize;
@@ -70,18 +74,6 @@ fn touching_row() -> (GranHertzHistory, Atoms, Vec<u32>, Vec<u32>, Vec<[f64; 3]>
         .map(|_| [0.02 * rnd(), 0.02 * rnd(), 0.02 * rnd()])
         .collect();
     (p, a, bi, bj, shear)
-}
-
-/// Uniform noise in [-0.5, 0.5) from a 64-bit linear congruential
-/// generator (its top 53 bits), the same sequence for a seed; the unit
-/// tests draw their inputs from it too.
-pub(crate) fn uniform_noise(mut seed: u64) -> impl FnMut() -> f64 {
-    move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    }
 }
 
 /// The Hertz kernel fed by the sieve (history update, uniform radii whose
@@ -124,7 +116,7 @@ pub fn kernel_ns_per_pair() -> f64 {
 /// i, j up to 300 atoms on), with one radius or per-atom radii: ns per
 /// candidate.
 pub fn separations_ns_per_candidate(uniform: bool) -> f64 {
-    let mut rnd = uniform_noise(77);
+    let mut rnd = centred_uniform(77);
     let n = 4000;
     let x: Vec<[f64; 3]> = (0..n)
         .map(|_| [10.0 * rnd(), 10.0 * rnd(), 10.0 * rnd()])
@@ -161,7 +153,7 @@ pub enum FlushCase {
 /// The flush of one batch of 64 pairs into a chunk of 2048 atoms (uniform
 /// radii, no virial): ns per pair.
 pub fn flush_ns_per_pair(case: FlushCase) -> f64 {
-    let mut rnd = uniform_noise(99);
+    let mut rnd = centred_uniform(99);
     let mut b = Batch::new();
     let (mut owner, mut jof) = ([0u32; BATCH], [0u32; BATCH]);
     let a0 = 1000u32;

@@ -1,0 +1,3 @@
+//! Contact laws shared by the pair styles and the granular walls.
+
+pub mod hertz;

@@ -1,0 +1,84 @@
+//! `pair_style gran/hertz/history Kn Kt gamma_n gamma_t xmu dampflag [limit_damping]`.
+//!
+//! Hertzian normal force with velocity damping, tangential spring with
+//! shear history and damping, capped by Coulomb friction — the formulas of
+//! LAMMPS 29Sep2021 `PairGranHertzHistory::compute`, in its operation order
+//! so that results agree to round-off.
+//!
+//! Here: the model's parameters. The formula itself is
+//! [`contact::hertz`](crate::contact::hertz), shared with the wall. The
+//! pair pass, by stage:
+//! - `pass`: [`compute`], the neighbor list in chunks of atoms, in
+//!   parallel, each summed in LAMMPS's order;
+//! - `sieve`: a block of candidates' separations, the touching ones picked
+//!   out;
+//! - `kernel`: the vectorised contact formula over a batch of them;
+//! - `flush`: the batch's forces added to its atoms, its histories stored;
+//! - `deep`: contacts too deep for the model ([`DeepContact`]).
+
+mod deep;
+mod flush;
+mod kernel;
+mod pass;
+mod sieve;
+
+#[doc(hidden)]
+pub mod microbench;
+
+#[cfg(test)]
+pub(crate) mod tests;
+
+pub(crate) use crate::contact::hertz::tangential;
+pub use crate::contact::hertz::{contact, PairForce};
+pub use deep::{DeepContact, MAX_APPROACH_OVERLAP};
+pub use pass::{compute, warm_scratch, PairPass, PairPassMemory};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct GranHertzHistory {
+    pub kn: f64,
+    pub kt: f64,
+    pub gamman: f64,
+    pub gammat: f64,
+    pub xmu: f64,
+    pub dampflag: bool,
+    pub limit_damping: bool,
+}
+
+impl GranHertzHistory {
+    /// Parameters as `PairGranHertzHistory::settings` resolves them: `NULL`
+    /// kt is 2/7 kn, `NULL` gamma_t is gamma_n/2, dampflag 0 zeroes gamma_t.
+    /// (In every unit system this engine supports, nktv2p is 1.)
+    pub fn new(
+        kn: f64,
+        kt: Option<f64>,
+        gamman: f64,
+        gammat: Option<f64>,
+        xmu: f64,
+        dampflag: i64,
+        limit_damping: bool,
+    ) -> Result<Self, String> {
+        let kt = kt.unwrap_or(kn * 2.0 / 7.0);
+        let mut gammat = gammat.unwrap_or(0.5 * gamman);
+        if dampflag == 0 {
+            gammat = 0.0;
+        }
+        if kn < 0.0
+            || kt < 0.0
+            || gamman < 0.0
+            || gammat < 0.0
+            || !(0.0..=10000.0).contains(&xmu)
+            || !(0..=1).contains(&dampflag)
+        {
+            return Err("Illegal pair_style command".into());
+        }
+        Ok(Self {
+            kn,
+            kt,
+            gamman,
+            gammat,
+            xmu,
+            dampflag: dampflag == 1,
+            limit_damping,
+        })
+    }
+}

@@ -1,0 +1,318 @@
+use super::deep::DeepContact;
+use super::flush::flush;
+use super::kernel::{
+    batch_kernel, kernel_for, sieve_kernel_for, whole_vectors, Batch, Uniform, BATCH, PER_PAIR,
+    UNIFORM, UNIFORM_POW2,
+};
+use super::pass::ChunkOut;
+use super::sieve::Sieve;
+use super::GranHertzHistory;
+use crate::contact::hertz::{contact, PairForce};
+
+/// The tests' generator, at the path other modules' tests know it by.
+pub(crate) use crate::test_support::centred_uniform;
+
+/// Lane `k` of a computed batch is bitwise the scalar contact: force,
+/// torque term and new shear history.
+fn assert_lane_is(b: &Batch, k: usize, pf: &PairForce, sh: &[f64; 3], what: &str) {
+    for d in 0..3 {
+        assert_eq!(pf.f[d].to_bits(), b.f[d][k].to_bits(), "{what} force {d}");
+        assert_eq!(
+            pf.tor[d].to_bits(),
+            b.tor[d][k].to_bits(),
+            "{what} torque {d}"
+        );
+        assert_eq!(sh[d].to_bits(), b.shear[d][k].to_bits(), "{what} shear {d}");
+    }
+}
+
+#[test]
+fn deep_contact_passes_through_when_faster_than_its_spring_can_stop() {
+    // Unit spheres of mass 0.5236 (meff 0.2618) overlapping by 0.6 = 1.2
+    // radii: the spring can still absorb 0.4 kn sqrt(0.25) (1 - 0.6^2.5)
+    // = 1047.2 J (kn = 7259.26), i.e. stop a closing speed of
+    // sqrt(2 * 1047.2 / 0.2618) = 89.44 m/s.
+    let (kn, r, meff) = (7259.26, 0.4f64, 0.2618);
+    let at = |speed: f64| DeepContact::check(kn, (3, 7), (0.5, 0.5, meff), r * r, -speed * r);
+    let slow = at(89.0).unwrap();
+    assert!(!slow.passing);
+    assert!((slow.overlap - 1.2).abs() < 1e-12 && (slow.speed - 89.0).abs() < 1e-12);
+    assert!(at(90.0).unwrap().passing);
+    // Separating, or not deeper than the limit: nothing to report.
+    assert_eq!(
+        DeepContact::check(kn, (3, 7), (0.5, 0.5, meff), r * r, 1.0),
+        None
+    );
+    let shallow = 0.55f64; // overlap 0.9 radii
+    assert_eq!(
+        DeepContact::check(kn, (3, 7), (0.5, 0.5, meff), shallow * shallow, -1e3),
+        None
+    );
+    // The first pair passing through wins over an earlier deep one.
+    let mut slot = None;
+    DeepContact::keep_first(&mut slot, slow);
+    DeepContact::keep_first(&mut slot, at(100.0).unwrap());
+    DeepContact::keep_first(&mut slot, at(200.0).unwrap());
+    assert_eq!(slot.map(|d| d.speed), Some(100.0));
+}
+
+#[test]
+fn batched_kernel_is_bitwise_the_scalar_formulas() {
+    // Pseudo-random overlapping pairs, some sliding, some not.
+    let p = GranHertzHistory::new(
+        7259.25925925926,
+        None,
+        19.0984514538869,
+        None,
+        0.5,
+        1,
+        false,
+    )
+    .unwrap();
+    let mut b = Batch::new();
+    let mut rnd = centred_uniform(12345);
+    let mut cases = Vec::new();
+    for k in 0..BATCH {
+        let del = [0.8 + 0.3 * rnd(), 0.3 * rnd(), 0.3 * rnd()];
+        let vi = [rnd(), 3.0 * rnd(), rnd()];
+        let vj = [rnd(), rnd(), 2.0 * rnd()];
+        let wi = [rnd(), 5.0 * rnd(), rnd()];
+        let wj = [rnd(), rnd(), rnd()];
+        let sh = if k % 3 == 0 {
+            [0.0; 3]
+        } else {
+            [0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()]
+        };
+        let (ri, rj, mi, mj) = (0.5, 0.5 + 0.01 * rnd(), 0.52 + 0.1 * rnd(), 0.52);
+        cases.push((del, vi, vj, wi, wj, sh, ri, rj, mi, mj));
+        b.idx[k] = k as u32;
+        let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+        b.set_lane(
+            k,
+            (del, rsq),
+            (vi, vj),
+            (wi, wj, ri, rj),
+            sh,
+            Some((mi, mj)),
+        );
+    }
+    b.n = BATCH;
+    batch_kernel::<true, false, PER_PAIR>(&p, &Uniform::new(0.5, 1.0), &mut b, 1e-4);
+    let mut slid = 0;
+    for (k, c) in cases.iter().enumerate() {
+        let (del, vi, vj, wi, wj, mut sh, ri, rj, mi, mj) = *c;
+        let before = sh;
+        let pf = contact(&p, del, vi, vj, wi, wj, ri, rj, mi, mj, &mut sh, 1e-4, true).unwrap();
+        assert_lane_is(&b, k, &pf, &sh, &format!("pair {k}"));
+        let fs = (pf.f[1].powi(2) + pf.f[2].powi(2)).sqrt();
+        if before != [0.0; 3] && fs > 0.0 && (sh[0] - before[0]).abs() > 1e-3 {
+            slid += 1;
+        }
+    }
+    assert!(
+        slid > 0,
+        "some cases slide (the Coulomb rescale is exercised)"
+    );
+}
+
+#[test]
+fn uniform_kernels_are_bitwise_the_scalar_formulas() {
+    // Same radius and mass everywhere: radsum 1.0 (a power of two, the
+    // division becomes a product) and 1.2 (it stays a division).
+    let p = GranHertzHistory::new(
+        7259.25925925926,
+        None,
+        19.0984514538869,
+        None,
+        0.5,
+        1,
+        false,
+    )
+    .unwrap();
+    for (r0, m0, radii) in [(0.5, 0.52, UNIFORM_POW2), (0.6, 0.9, UNIFORM)] {
+        let u = Uniform::new(r0, m0);
+        assert_eq!(u.radsum_is_power_of_two(), radii == UNIFORM_POW2);
+        let mut b = Batch::new();
+        let mut rnd = centred_uniform(777);
+        let mut cases = Vec::new();
+        for k in 0..BATCH {
+            let del = [2.0 * r0 * (0.85 + 0.2 * rnd()), 0.3 * rnd(), 0.3 * rnd()];
+            let (vi, vj) = ([rnd(), 3.0 * rnd(), rnd()], [rnd(), rnd(), 2.0 * rnd()]);
+            let (wi, wj) = ([rnd(), 5.0 * rnd(), rnd()], [rnd(), rnd(), rnd()]);
+            let sh = [0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()];
+            cases.push((del, vi, vj, wi, wj, sh));
+            let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+            b.set_lane(k, (del, rsq), (vi, vj), (wi, wj, r0, r0), sh, None);
+        }
+        b.n = BATCH;
+        kernel_for(true, false, radii)(&p, &u, &mut b, 1e-4);
+        for (k, &(del, vi, vj, wi, wj, mut sh)) in cases.iter().enumerate() {
+            let pf = contact(&p, del, vi, vj, wi, wj, r0, r0, m0, m0, &mut sh, 1e-4, true)
+                .expect("overlapping");
+            assert_lane_is(&b, k, &pf, &sh, &format!("r0 {r0} pair {k}"));
+        }
+    }
+}
+
+#[test]
+fn sieve_fed_kernel_is_bitwise_the_scalar_formulas() {
+    // A row of touching spheres (and one far pair): separations by the
+    // sieve, the touching ones picked, the kernel gathering their
+    // inputs itself; per pair radii and masses, and uniform ones.
+    let p = GranHertzHistory::new(7259.26, None, 15.3, None, 0.5, 1, false).unwrap();
+    for per_pair in [true, false] {
+        let mut a = crate::engine::atoms::Atoms::default();
+        let mut rnd = centred_uniform(4242);
+        for k in 0..12 {
+            let x = [0.3 * rnd(), 0.9 * k as f64, 0.2 * rnd()];
+            a.push_default(k + 1, 1, x);
+            let k = k as usize;
+            a.v[k] = [rnd(), 2.0 * rnd(), rnd()];
+            a.omega[k] = [3.0 * rnd(), rnd(), rnd()];
+            a.radius[k] = if per_pair { 0.5 + 0.02 * rnd() } else { 0.5 };
+            a.rmass[k] = if per_pair { 0.52 + 0.1 * rnd() } else { 0.52 };
+        }
+        let pairs: Vec<(u32, u32)> = (0..11).map(|i| (i, i + 1)).chain([(0, 11)]).collect();
+        let bi: Vec<u32> = pairs.iter().map(|q| q.0).collect();
+        let bj: Vec<u32> = pairs.iter().map(|q| q.1).collect();
+        let bs = vec![13u8; pairs.len()];
+        let shear: Vec<[f64; 3]> = (0..pairs.len())
+            .map(|_| [0.02 * rnd(), 0.02 * rnd(), 0.02 * rnd()])
+            .collect();
+        let uniform = (!per_pair).then(|| Uniform::new(0.5, 0.52));
+        let mut sv = Sieve::new();
+        let shifts = [[0.0; 3]; 27];
+        sv.separations(
+            &a.x,
+            &a.radius,
+            (&bi, &bj, &bs),
+            &shifts,
+            uniform.map(|u| u.rad),
+        );
+        let mut touch = vec![false; pairs.len()];
+        let mut hist = shear.clone();
+        let nt = sv.pick(&mut touch, &mut hist, (&bi, &bj));
+        assert_eq!(nt, 11, "the far pair is not touching");
+        let radii = match uniform {
+            Some(u) if u.radsum_is_power_of_two() => UNIFORM_POW2,
+            Some(_) => UNIFORM,
+            None => PER_PAIR,
+        };
+        let u = uniform.unwrap_or(Uniform::new(0.0, 0.0));
+        // As chunk_forces calls it: the picks rounded up to whole
+        // vectors (the spare lanes on copies of the first pick, which
+        // the pick leaves after the last), from a lane offset into the
+        // batch.
+        let at = 5;
+        let mut b = Batch::new();
+        let len = whole_vectors(nt);
+        assert_eq!(len, 16);
+        assert!(sv.picked[nt..len].iter().all(|&t| t == sv.picked[0]));
+        assert!(sv.pi[nt..len].iter().all(|&i| i == sv.pi[0]));
+        assert!(sv.pj[nt..len].iter().all(|&j| j == sv.pj[0]));
+        sieve_kernel_for(true, false, radii)(&p, &u, &mut b, (at, &sv, 0, len), &a, &hist, 1e-4);
+        let picked = &sv.picked[..nt];
+        for (k, &t) in picked.iter().enumerate() {
+            assert_eq!((sv.pi[k], sv.pj[k]), (bi[t as usize], bj[t as usize]));
+        }
+        for (k, &t) in picked.iter().enumerate() {
+            let (i, j) = (bi[t as usize] as usize, bj[t as usize] as usize);
+            let del = [
+                a.x[i][0] - a.x[j][0],
+                a.x[i][1] - a.x[j][1],
+                a.x[i][2] - a.x[j][2],
+            ];
+            let mut sh = shear[t as usize];
+            let (ri, rj, mi, mj) = (a.radius[i], a.radius[j], a.rmass[i], a.rmass[j]);
+            let pf = contact(
+                &p, del, a.v[i], a.v[j], a.omega[i], a.omega[j], ri, rj, mi, mj, &mut sh, 1e-4,
+                true,
+            )
+            .expect("overlapping");
+            assert_lane_is(&b, at + k, &pf, &sh, &format!("pair {k}"));
+        }
+    }
+}
+
+#[test]
+fn flush_adds_in_lammps_order_and_stores_the_history() {
+    // Three pairs of atom 10 (with j = 11, 12, 11): i's sum is order
+    // sensitive ((1e16 + 1) - 1e16 is 0, not 1), j takes the negated
+    // forces, torque terms are scaled by the radius, and each pair's
+    // new history lands in its place.
+    let mut b = Batch::new();
+    b.n = 3;
+    for d in 0..3 {
+        b.f[d][..3].copy_from_slice(&[1e16, 1.0, -1e16]);
+        b.tor[d][..3].copy_from_slice(&[4.0, 8.0, 16.0]);
+        b.shear[d][..3].copy_from_slice(&[0.1, 0.2, 0.3]);
+    }
+    b.rsq[..3].copy_from_slice(&[0.99; 3]);
+    b.idx[..3].copy_from_slice(&[2, 0, 1]);
+    let (mut owner, mut jof) = ([0u32; BATCH], [0u32; BATCH]);
+    owner[..3].copy_from_slice(&[10; 3]);
+    jof[..3].copy_from_slice(&[11, 12, 11]);
+    let mut shear = vec![[0.0; 3]; 4];
+    let (mut f, mut t) = (vec![[0.0; 3]; 16], vec![[0.0; 3]; 16]);
+    let u = Uniform::new(0.5, 0.52);
+    let mut res = ChunkOut::default();
+    let lanes = (&owner, &jof, &[false; BATCH]);
+    let deep = flush::<false, true>(
+        &b,
+        lanes,
+        (&mut shear, &mut f, &mut t),
+        (0, 16),
+        u,
+        &mut res,
+    );
+    assert_eq!(deep.n, 0);
+    assert_eq!((f[10], f[11], f[12]), ([0.0; 3], [0.0; 3], [-1.0; 3]));
+    assert_eq!((t[10], t[11], t[12]), ([-14.0; 3], [-10.0; 3], [-4.0; 3]));
+    assert_eq!(shear[..3], [[0.2; 3], [0.3; 3], [0.1; 3]]);
+    assert_eq!(shear[3], [0.0; 3]);
+}
+
+#[test]
+fn vector_pick_is_the_scalar_pick() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if !crate::engine::avx512() {
+            eprintln!("no AVX-512 here: the vector pick is not exercised");
+            return;
+        }
+        let mut rnd = centred_uniform(7);
+        // Block lengths around the vector width, and touching fractions
+        // from none to all (and pairs that stop touching).
+        for m in [0, 1, 15, 16, 17, 31, 100, 255, 256] {
+            for frac in [-0.6, -0.2, 0.0, 0.3, 0.6] {
+                let mut sv = Sieve::new();
+                let mut touch = vec![false; m];
+                let mut shear = vec![[0.0; 3]; m];
+                let bi: Vec<u32> = (0..m as u32).map(|t| 7 * t + 3).collect();
+                let bj: Vec<u32> = (0..m as u32).map(|t| 5 * t + 1000).collect();
+                for t in 0..m {
+                    sv.touching[t] = rnd() < frac;
+                    touch[t] = rnd() < 0.0;
+                    shear[t] = [rnd(), rnd(), rnd()];
+                }
+                let mut sv2 = Sieve::new();
+                sv2.touching = sv.touching;
+                let (mut touch2, mut shear2) = (touch.clone(), shear.clone());
+                // SAFETY: the CPU has AVX-512 F, BW and VL (tested above).
+                let n = unsafe { sv.pick_avx512(&mut touch, &mut shear, (&bi, &bj)) };
+                let n2 = sv2.pick_scalar(&mut touch2, &mut shear2, (&bi, &bj), 0, 0);
+                assert_eq!(n, n2, "count, m = {m}");
+                assert_eq!(sv.picked[..n], sv2.picked[..n2], "places, m = {m}");
+                assert_eq!(sv.pi[..n], sv2.pi[..n2], "i, m = {m}");
+                assert_eq!(sv.pj[..n], sv2.pj[..n2], "j, m = {m}");
+                for (k, &t) in sv.picked[..n].iter().enumerate() {
+                    assert_eq!((sv.pi[k], sv.pj[k]), (bi[t as usize], bj[t as usize]));
+                }
+                assert_eq!(touch, touch2, "flags, m = {m}");
+                assert_eq!(shear, shear2, "history, m = {m}");
+                let expect = sv.touching[..m].iter().filter(|&&t| t).count();
+                assert_eq!(n, expect, "every touching candidate picked");
+            }
+        }
+    }
+}
