@@ -1,11 +1,11 @@
 use super::deep::DeepContact;
 use super::flush::flush;
 use super::kernel::{
-    batch_kernel, kernel_for, sieve_kernel_for, whole_vectors, Batch, Uniform, BATCH, PER_PAIR,
-    UNIFORM, UNIFORM_POW2,
+    batch_kernel, kernel_for, sieve_kernel_for, whole_vectors, Batch, Uniform, BATCH, LANES,
+    PER_PAIR, UNIFORM, UNIFORM_POW2,
 };
 use super::pass::ChunkOut;
-use super::sieve::Sieve;
+use super::sieve::{Sieve, SIEVE};
 use super::GranHertzHistory;
 use crate::contact::hertz::{contact, PairForce};
 
@@ -272,47 +272,128 @@ fn flush_adds_in_lammps_order_and_stores_the_history() {
     assert_eq!(shear[3], [0.0; 3]);
 }
 
-#[test]
-fn vector_pick_is_the_scalar_pick() {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if !crate::engine::avx512() {
-            eprintln!("no AVX-512 here: the vector pick is not exercised");
-            return;
-        }
-        let mut rnd = centred_uniform(7);
-        // Block lengths around the vector width, and touching fractions
-        // from none to all (and pairs that stop touching).
-        for m in [0, 1, 15, 16, 17, 31, 100, 255, 256] {
-            for frac in [-0.6, -0.2, 0.0, 0.3, 0.6] {
-                let mut sv = Sieve::new();
-                let mut touch = vec![false; m];
-                let mut shear = vec![[0.0; 3]; m];
-                let bi: Vec<u32> = (0..m as u32).map(|t| 7 * t + 3).collect();
-                let bj: Vec<u32> = (0..m as u32).map(|t| 5 * t + 1000).collect();
-                for t in 0..m {
-                    sv.touching[t] = rnd() < frac;
-                    touch[t] = rnd() < 0.0;
-                    shear[t] = [rnd(), rnd(), rnd()];
-                }
-                let mut sv2 = Sieve::new();
-                sv2.touching = sv.touching;
-                let (mut touch2, mut shear2) = (touch.clone(), shear.clone());
-                // SAFETY: the CPU has AVX-512 F, BW and VL (tested above).
-                let n = unsafe { sv.pick_avx512(&mut touch, &mut shear, (&bi, &bj)) };
-                let n2 = sv2.pick_scalar(&mut touch2, &mut shear2, (&bi, &bj), 0, 0);
-                assert_eq!(n, n2, "count, m = {m}");
-                assert_eq!(sv.picked[..n], sv2.picked[..n2], "places, m = {m}");
-                assert_eq!(sv.pi[..n], sv2.pi[..n2], "i, m = {m}");
-                assert_eq!(sv.pj[..n], sv2.pj[..n2], "j, m = {m}");
-                for (k, &t) in sv.picked[..n].iter().enumerate() {
-                    assert_eq!((sv.pi[k], sv.pj[k]), (bi[t as usize], bj[t as usize]));
-                }
-                assert_eq!(touch, touch2, "flags, m = {m}");
-                assert_eq!(shear, shear2, "history, m = {m}");
-                let expect = sv.touching[..m].iter().filter(|&&t| t).count();
-                assert_eq!(n, expect, "every touching candidate picked");
+/// A sieve block ready to pick: which candidates touch now, their i and
+/// j, and their touch flags and histories as the last pass left them.
+struct PickCase {
+    m: usize,
+    touching: [bool; SIEVE],
+    bi: Vec<u32>,
+    bj: Vec<u32>,
+    touch: Vec<bool>,
+    shear: Vec<[f64; 3]>,
+}
+
+impl PickCase {
+    /// A sieve with the case's flags, and the flags and histories to pick
+    /// into.
+    fn inputs(&self) -> (Box<Sieve>, Vec<bool>, Vec<[f64; 3]>) {
+        let mut sv = Sieve::new();
+        sv.touching = self.touching;
+        (sv, self.touch.clone(), self.shear.clone())
+    }
+}
+
+/// Block lengths around the vector width, touching fractions from none to
+/// all, and pairs that stop touching.
+fn pick_cases(mut each: impl FnMut(&PickCase)) {
+    let mut rnd = centred_uniform(7);
+    for m in [0, 1, 15, 16, 17, 31, 100, 255, 256] {
+        for frac in [-0.6, -0.2, 0.0, 0.3, 0.6] {
+            let mut c = PickCase {
+                m,
+                touching: [false; SIEVE],
+                bi: (0..m as u32).map(|t| 7 * t + 3).collect(),
+                bj: (0..m as u32).map(|t| 5 * t + 1000).collect(),
+                touch: vec![false; m],
+                shear: vec![[0.0; 3]; m],
+            };
+            for t in 0..m {
+                c.touching[t] = rnd() < frac;
+                c.touch[t] = rnd() < 0.0;
+                c.shear[t] = [rnd(), rnd(), rnd()];
             }
+            each(&c);
         }
     }
+}
+
+/// A pick's results are its definition, written out plainly: the touching
+/// candidates' places, i and j in order, the new flags, and the history
+/// cleared exactly where a pair stopped touching.
+fn assert_plain_pick(c: &PickCase, sv: &Sieve, n: usize, (touch, shear): (&[bool], &[[f64; 3]])) {
+    let m = c.m;
+    let places: Vec<u32> = (0..m as u32).filter(|&t| c.touching[t as usize]).collect();
+    assert_eq!(n, places.len(), "count, m = {m}");
+    assert_eq!(sv.picked[..n], places[..], "places, m = {m}");
+    let (i, j): (Vec<u32>, Vec<u32>) = places
+        .iter()
+        .map(|&t| (c.bi[t as usize], c.bj[t as usize]))
+        .unzip();
+    assert_eq!(sv.pi[..n], i[..], "i, m = {m}");
+    assert_eq!(sv.pj[..n], j[..], "j, m = {m}");
+    assert_eq!(touch, &c.touching[..m], "flags, m = {m}");
+    for t in 0..m {
+        let stopped = c.touch[t] && !c.touching[t];
+        let expect = if stopped { [0.0; 3] } else { c.shear[t] };
+        assert_eq!(shear[t], expect, "history {t}, m = {m}");
+    }
+}
+
+#[test]
+fn pick_is_the_plain_pick() {
+    // The portable pick, and the pick by the path this CPU takes (with its
+    // stand-ins past the last, for the kernel's spare lanes).
+    pick_cases(|c| {
+        let (mut sv, mut touch, mut shear) = c.inputs();
+        let n = sv.pick_scalar(&mut touch, &mut shear, (&c.bi, &c.bj), 0, 0);
+        assert_plain_pick(c, &sv, n, (&touch, &shear));
+        let (mut sv, mut touch, mut shear) = c.inputs();
+        let n = sv.pick(&mut touch, &mut shear, (&c.bi, &c.bj));
+        assert_plain_pick(c, &sv, n, (&touch, &shear));
+        if n > 0 {
+            for s in n..n + LANES {
+                let stand_in = (sv.picked[s], sv.pi[s], sv.pj[s]);
+                assert_eq!(stand_in, (sv.picked[0], sv.pi[0], sv.pj[0]), "m = {}", c.m);
+            }
+        }
+    });
+}
+
+/// Whether this CPU can run the AVX-512 pick.
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return crate::engine::avx512();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+#[test]
+fn vector_pick_is_the_scalar_pick() {
+    // Skipped without AVX-512, unless LMPGRAN_REQUIRE_AVX512=1 says this
+    // machine must test it: then its absence fails.
+    if !has_avx512() {
+        eprintln!("skipped: no AVX-512");
+        let required = std::env::var("LMPGRAN_REQUIRE_AVX512").is_ok_and(|v| v == "1");
+        assert!(
+            !required,
+            "LMPGRAN_REQUIRE_AVX512=1, but this CPU has no AVX-512"
+        );
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    pick_cases(|c| {
+        let m = c.m;
+        let (mut sv, mut touch, mut shear) = c.inputs();
+        let (mut sv2, mut touch2, mut shear2) = c.inputs();
+        // SAFETY: the CPU has AVX-512 F, BW and VL (tested above).
+        let n = unsafe { sv.pick_avx512(&mut touch, &mut shear, (&c.bi, &c.bj)) };
+        let n2 = sv2.pick_scalar(&mut touch2, &mut shear2, (&c.bi, &c.bj), 0, 0);
+        assert_eq!(n, n2, "count, m = {m}");
+        assert_eq!(sv.picked[..n], sv2.picked[..n2], "places, m = {m}");
+        assert_eq!(sv.pi[..n], sv2.pi[..n2], "i, m = {m}");
+        assert_eq!(sv.pj[..n], sv2.pj[..n2], "j, m = {m}");
+        assert_eq!(touch, touch2, "flags, m = {m}");
+        assert_eq!(shear, shear2, "history, m = {m}");
+        assert_plain_pick(c, &sv, n, (&touch, &shear));
+    });
 }
