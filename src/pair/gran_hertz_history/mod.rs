@@ -81,4 +81,65 @@ impl GranHertzHistory {
             limit_damping,
         })
     }
+
+    /// The style's own words, parsed as LAMMPS 29Sep2021 does, for `style`:
+    /// - `"pair_style"`: the words after `pair_style gran/hertz/history`,
+    ///   `kn kt gamman gammat xmu dampflag [limit_damping]`, exactly these
+    ///   (`PairGranHertzHistory::settings`);
+    /// - `"fix wall/gran"`: the words after `fix ID group wall/gran/region
+    ///   hertz/history`: the same six, `limit_damping` or not, then the
+    ///   wall's own words (`region ID`), left to the caller: they start at
+    ///   7 when the model has `limit_damping`, else at 6. As in
+    ///   `FixWallGran`'s constructor, at least one must follow dampflag.
+    ///
+    /// `numeric` and `inumeric` read a floating-point and an integer word
+    /// with their own errors (LAMMPS's `utils::numeric` and
+    /// `utils::inumeric`). Errors come in LAMMPS's order: a wrong word
+    /// count, then each number as it is read, then the parameter ranges and
+    /// (pair style) a seventh word other than `limit_damping`, both as
+    /// `Illegal {style} command`.
+    ///
+    /// # Panics
+    /// For any other `style`: the caller's mistake, not the script's.
+    pub fn from_args(
+        args: &[&str],
+        style: &str,
+        numeric: impl Fn(&str) -> Result<f64, String>,
+        inumeric: impl Fn(&str) -> Result<i64, String>,
+    ) -> Result<GranHertzHistory, String> {
+        let pair = match style {
+            "pair_style" => true,
+            "fix wall/gran" => false,
+            _ => panic!("GranHertzHistory::from_args: unknown style {style:?}"),
+        };
+        let illegal = || format!("Illegal {style} command");
+        let counted = if pair {
+            args.len() == 6 || args.len() == 7
+        } else {
+            args.len() >= 7
+        };
+        if !counted {
+            return Err(illegal());
+        }
+        let or_null = |w: &str| {
+            if w == "NULL" {
+                Ok(None)
+            } else {
+                numeric(w).map(Some)
+            }
+        };
+        let kn = numeric(args[0])?;
+        let kt = or_null(args[1])?;
+        let gamman = numeric(args[2])?;
+        let gammat = or_null(args[3])?;
+        let xmu = numeric(args[4])?;
+        let dampflag = inumeric(args[5])?;
+        let limit_damping = args.get(6) == Some(&"limit_damping");
+        let model = Self::new(kn, kt, gamman, gammat, xmu, dampflag, limit_damping)
+            .map_err(|_| illegal())?;
+        if pair && args.len() == 7 && !limit_damping {
+            return Err(illegal());
+        }
+        Ok(model)
+    }
 }

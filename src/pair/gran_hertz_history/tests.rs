@@ -397,3 +397,111 @@ fn vector_pick_is_the_scalar_pick() {
         assert_plain_pick(c, &sv, n, (&touch, &shear));
     });
 }
+
+/// `from_args` with the script's own word readers.
+fn parse(words: &str, style: &str) -> Result<GranHertzHistory, String> {
+    use crate::input::commands::{inumeric, numeric};
+    let args: Vec<&str> = words.split_whitespace().collect();
+    GranHertzHistory::from_args(&args, style, numeric, inumeric)
+}
+
+#[test]
+fn from_args_resolves_the_parameters_as_lammps() {
+    let model = |kn, kt, gamman, gammat, limit_damping| GranHertzHistory {
+        kn,
+        kt,
+        gamman,
+        gammat,
+        xmu: 0.5,
+        dampflag: true,
+        limit_damping,
+    };
+    // NULL kt is 2/7 kn (that product, then quotient), NULL gamma_t half gamma_n.
+    let nulls = model(7000.0, 7000.0 * 2.0 / 7.0, 30.0, 15.0, false);
+    for style in ["pair_style", "fix wall/gran"] {
+        let tail = if style == "pair_style" {
+            ""
+        } else {
+            " region floor"
+        };
+        let at = |words: &str| parse(&format!("{words}{tail}"), style);
+        assert_eq!(at("7000 NULL 30 NULL 0.5 1"), Ok(nulls.clone()), "{style}");
+        assert_eq!(
+            at("7000 1e3 30 4.5 0.5 1"),
+            Ok(model(7000.0, 1e3, 30.0, 4.5, false)),
+            "{style}"
+        );
+        assert_eq!(
+            at("7000 NULL 30 NULL 0.5 1 limit_damping"),
+            Ok(model(7000.0, 2000.0, 30.0, 15.0, true)),
+            "{style}"
+        );
+        // dampflag 0: no tangential damping, whatever gamma_t says.
+        let undamped = at("7000 NULL 30 4.5 0.5 0").unwrap();
+        assert_eq!(
+            (undamped.gammat, undamped.dampflag),
+            (0.0, false),
+            "{style}"
+        );
+    }
+    // The wall's words after the model are the caller's, whatever they are.
+    let wall = parse("7000 NULL 30 NULL 0.5 1 xplane 0 1", "fix wall/gran");
+    assert_eq!(wall, Ok(nulls));
+}
+
+#[test]
+fn from_args_errors_are_lammps_errors() {
+    let err = |words: &str, style: &str| parse(words, style).unwrap_err();
+    let float = "Expected floating point parameter instead of 'x' in input script or data file";
+    let int = "Expected integer parameter instead of '1.0' in input script or data file";
+    for (style, tail) in [("pair_style", ""), ("fix wall/gran", " region floor")] {
+        let illegal = format!("Illegal {style} command");
+        let e = |words: &str| err(&format!("{words}{tail}"), style);
+        // Each number as it is read, NULL only where LAMMPS allows it.
+        assert_eq!(e("x NULL 30 NULL 0.5 1"), float, "{style}");
+        assert_eq!(e("7000 x 30 NULL 0.5 1"), float, "{style}");
+        assert_eq!(e("7000 NULL x NULL 0.5 1"), float, "{style}");
+        assert_eq!(e("7000 NULL 30 x 0.5 1"), float, "{style}");
+        assert_eq!(e("7000 NULL 30 NULL x 1"), float, "{style}");
+        assert_eq!(
+            e("NULL NULL 30 NULL 0.5 1"),
+            float.replace("'x'", "'NULL'"),
+            "{style}"
+        );
+        assert_eq!(e("7000 NULL 30 NULL 0.5 1.0"), int, "{style}");
+        // Then the ranges.
+        for words in [
+            "-1 NULL 30 NULL 0.5 1",
+            "7000 -1 30 NULL 0.5 1",
+            "7000 NULL -30 NULL 0.5 1",
+            "7000 NULL 30 -1 0.5 1",
+            "7000 NULL 30 NULL -0.5 1",
+            "7000 NULL 30 NULL 10001 1",
+            "7000 NULL 30 NULL 0.5 2",
+            "7000 NULL 30 NULL 0.5 -1",
+        ] {
+            assert_eq!(e(words), illegal, "{style}: {words}");
+        }
+    }
+    // The pair style takes exactly six words, or seven with limit_damping;
+    // a bad number is reported before a bad seventh word, as in LAMMPS.
+    let illegal = "Illegal pair_style command";
+    assert_eq!(err("7000 NULL 30 NULL 0.5", "pair_style"), illegal);
+    assert_eq!(
+        err("7000 NULL 30 NULL 0.5 1 limit_damping 1", "pair_style"),
+        illegal
+    );
+    assert_eq!(err("7000 NULL 30 NULL 0.5 1 limit", "pair_style"), illegal);
+    assert_eq!(err("x NULL 30 NULL 0.5 1 limit", "pair_style"), float);
+    // The wall wants a word after dampflag (its wall style).
+    let illegal = "Illegal fix wall/gran command";
+    assert_eq!(err("7000 NULL 30 NULL 0.5 1", "fix wall/gran"), illegal);
+    assert_eq!(err("x NULL 30 NULL 0.5 1", "fix wall/gran"), illegal);
+    assert_eq!(err("x NULL 30 NULL 0.5 1 region", "fix wall/gran"), float);
+}
+
+#[test]
+#[should_panic(expected = "unknown style")]
+fn from_args_knows_its_two_styles() {
+    let _ = parse("7000 NULL 30 NULL 0.5 1", "pair_coeff");
+}
