@@ -16,6 +16,7 @@
 pub mod args;
 pub mod cformat;
 pub mod cli;
+pub mod contact;
 pub mod diff;
 pub mod engine;
 pub mod error;
@@ -24,3 +25,5 @@ pub mod input;
 pub mod output;
 pub mod pair;
 pub mod region;
+#[doc(hidden)]
+pub mod test_support;
