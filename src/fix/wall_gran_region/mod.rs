@@ -177,8 +177,8 @@ impl WallGranRegion {
         region: impl Fn(&str) -> Option<crate::region::Region>,
         natoms: usize,
     ) -> Result<Self, String> {
-        use crate::args::{illegal, inumeric, numeric};
-        use crate::pair::gran_hertz_history::GranHertzHistory;
+        use crate::args::illegal;
+        use crate::pair::gran_hertz_history::{ArgsOf, GranHertzHistory};
         if args.is_empty() {
             return Err(illegal("fix wall/gran"));
         }
@@ -191,32 +191,12 @@ impl WallGranRegion {
                 _ => Err("Invalid fix wall/gran interaction style".into()),
             };
         }
-        if args.len() < 9 {
+        let model = GranHertzHistory::from_args(&args[1..], ArgsOf::FixWallGran)?;
+        let k = if model.limit_damping { 8 } else { 7 };
+        if args.get(k) == Some(&"region") && args.len() < k + 2 {
             return Err(illegal("fix wall/gran"));
         }
-        let opt = |t: &str| -> Result<Option<f64>, String> {
-            if t == "NULL" {
-                Ok(None)
-            } else {
-                numeric(t).map(Some)
-            }
-        };
-        let mut k = 7;
-        let limit = args[k] == "limit_damping";
-        if limit {
-            k += 1;
-        }
-        let model = GranHertzHistory::new(
-            numeric(args[1])?,
-            opt(args[2])?,
-            numeric(args[3])?,
-            opt(args[4])?,
-            numeric(args[5])?,
-            inumeric(args[6])?,
-            limit,
-        )
-        .map_err(|_| illegal("fix wall/gran"))?;
-        if args.get(k) != Some(&"region") || args.len() < k + 2 {
+        if args.get(k) != Some(&"region") {
             return Err("fix wall/gran/region needs 'region ID' (wall styles xplane ... are not supported by lmpgran)".into());
         }
         if args.len() > k + 2 {

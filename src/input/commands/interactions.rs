@@ -3,7 +3,7 @@
 //! (accepted, reported as having no effect).
 
 use super::super::{CmdResult, Interpreter};
-use crate::pair::gran_hertz_history::GranHertzHistory;
+use crate::pair::gran_hertz_history::{ArgsOf, GranHertzHistory};
 
 use super::{illegal, type_range, yes_no};
 pub use crate::args::{inumeric, numeric};
@@ -15,31 +15,7 @@ impl Interpreter {
         }
         match a[0] {
             "gran/hertz/history" => {
-                let s = &a[1..];
-                if s.len() != 6 && s.len() != 7 {
-                    return Err(illegal("pair_style"));
-                }
-                let opt = |t: &str| -> Result<Option<f64>, String> {
-                    if t == "NULL" {
-                        Ok(None)
-                    } else {
-                        numeric(t).map(Some)
-                    }
-                };
-                let limit = match s.get(6) {
-                    None => false,
-                    Some(&"limit_damping") => true,
-                    _ => return Err(illegal("pair_style")),
-                };
-                let p = GranHertzHistory::new(
-                    numeric(s[0])?,
-                    opt(s[1])?,
-                    numeric(s[2])?,
-                    opt(s[3])?,
-                    numeric(s[4])?,
-                    inumeric(s[5])?,
-                    limit,
-                )?;
+                let p = GranHertzHistory::from_args(&a[1..], ArgsOf::PairStyle)?;
                 self.sys.scene.set_pair(Some(p));
                 Ok(())
             }

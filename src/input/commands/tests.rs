@@ -174,3 +174,31 @@ fn control_commands() {
         ),
     ]);
 }
+
+#[test]
+fn styles_parse_their_own_words() {
+    let wall = "fix w all wall/gran/region hertz/history 7000 NULL 30 NULL 0.5 1";
+    check(&[
+        (&with_prelude(&format!("{wall} region\n")), "Illegal fix wall/gran command"),
+        (&with_prelude(&format!("{wall}\n")), "Illegal fix wall/gran command"),
+        (
+            &with_prelude(&format!("{wall} xplane 0 1\n")),
+            "fix wall/gran/region needs 'region ID' (wall styles xplane ... are not supported by lmpgran)",
+        ),
+        (&with_prelude("pair_style gran/hertz/history 7000 NULL 30 NULL 0.5 1 damp\n"), "Illegal pair_style command"),
+    ]);
+    // One parser for both: the wall's model is the pair style's.
+    let mut it = quiet();
+    it.source(
+        "t.in",
+        &with_prelude(&format!(
+            "pair_style gran/hertz/history 7000 NULL 30 NULL 0.5 1 limit_damping\n{wall} limit_damping region box\n"
+        )),
+    )
+    .unwrap();
+    let pair = it.sys.scene.pair.clone().unwrap();
+    assert!(pair.limit_damping && pair.kt == 7000.0 * 2.0 / 7.0);
+    assert!(it.sys.scene.fixes[0]
+        .describe()
+        .starts_with("hertz/history kn 7000 kt 2000"));
+}

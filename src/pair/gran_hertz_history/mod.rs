@@ -44,6 +44,25 @@ pub struct GranHertzHistory {
     pub limit_damping: bool,
 }
 
+/// Whose words [`GranHertzHistory::from_args`] reads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ArgsOf {
+    /// `pair_style gran/hertz/history ...`
+    PairStyle,
+    /// `fix ID group wall/gran/region hertz/history ...`
+    FixWallGran,
+}
+
+impl ArgsOf {
+    /// The command its errors name (`Illegal ... command`).
+    fn command(self) -> &'static str {
+        match self {
+            ArgsOf::PairStyle => "pair_style",
+            ArgsOf::FixWallGran => "fix wall/gran",
+        }
+    }
+}
+
 impl GranHertzHistory {
     /// Parameters as `PairGranHertzHistory::settings` resolves them: `NULL`
     /// kt is 2/7 kn, `NULL` gamma_t is gamma_n/2, dampflag 0 zeroes gamma_t.
@@ -83,36 +102,24 @@ impl GranHertzHistory {
     }
 
     /// The style's own words, parsed as LAMMPS 29Sep2021 does, for `style`:
-    /// - `"pair_style"`: the words after `pair_style gran/hertz/history`,
+    /// - [`ArgsOf::PairStyle`]: the words after `pair_style gran/hertz/history`,
     ///   `kn kt gamman gammat xmu dampflag [limit_damping]`, exactly these
     ///   (`PairGranHertzHistory::settings`);
-    /// - `"fix wall/gran"`: the words after `fix ID group wall/gran/region
+    /// - [`ArgsOf::FixWallGran`]: the words after `fix ID group wall/gran/region
     ///   hertz/history`: the same six, `limit_damping` or not, then the
     ///   wall's own words (`region ID`), left to the caller: they start at
     ///   7 when the model has `limit_damping`, else at 6. As in
     ///   `FixWallGran`'s constructor, at least one must follow dampflag.
     ///
-    /// `numeric` and `inumeric` read a floating-point and an integer word
-    /// with their own errors (LAMMPS's `utils::numeric` and
-    /// `utils::inumeric`). Errors come in LAMMPS's order: a wrong word
+    /// Numbers are read as LAMMPS's `utils::numeric` and `utils::inumeric`
+    /// read them ([`crate::args`]). Errors come in LAMMPS's order: a wrong word
     /// count, then each number as it is read, then the parameter ranges and
     /// (pair style) a seventh word other than `limit_damping`, both as
     /// `Illegal {style} command`.
-    ///
-    /// # Panics
-    /// For any other `style`: the caller's mistake, not the script's.
-    pub fn from_args(
-        args: &[&str],
-        style: &str,
-        numeric: impl Fn(&str) -> Result<f64, String>,
-        inumeric: impl Fn(&str) -> Result<i64, String>,
-    ) -> Result<GranHertzHistory, String> {
-        let pair = match style {
-            "pair_style" => true,
-            "fix wall/gran" => false,
-            _ => panic!("GranHertzHistory::from_args: unknown style {style:?}"),
-        };
-        let illegal = || format!("Illegal {style} command");
+    pub fn from_args(args: &[&str], style: ArgsOf) -> Result<GranHertzHistory, String> {
+        use crate::args::{inumeric, numeric};
+        let pair = style == ArgsOf::PairStyle;
+        let illegal = || format!("Illegal {} command", style.command());
         let counted = if pair {
             args.len() == 6 || args.len() == 7
         } else {

@@ -398,11 +398,14 @@ fn vector_pick_is_the_scalar_pick() {
     });
 }
 
-/// `from_args` with the script's own word readers.
+/// `from_args` on a line of words, for `style` as its errors name it.
 fn parse(words: &str, style: &str) -> Result<GranHertzHistory, String> {
-    use crate::input::commands::{inumeric, numeric};
     let args: Vec<&str> = words.split_whitespace().collect();
-    GranHertzHistory::from_args(&args, style, numeric, inumeric)
+    let of = match style {
+        "pair_style" => super::ArgsOf::PairStyle,
+        _ => super::ArgsOf::FixWallGran,
+    };
+    GranHertzHistory::from_args(&args, of)
 }
 
 #[test]
@@ -498,10 +501,4 @@ fn from_args_errors_are_lammps_errors() {
     assert_eq!(err("7000 NULL 30 NULL 0.5 1", "fix wall/gran"), illegal);
     assert_eq!(err("x NULL 30 NULL 0.5 1", "fix wall/gran"), illegal);
     assert_eq!(err("x NULL 30 NULL 0.5 1 region", "fix wall/gran"), float);
-}
-
-#[test]
-#[should_panic(expected = "unknown style")]
-fn from_args_knows_its_two_styles() {
-    let _ = parse("7000 NULL 30 NULL 0.5 1", "pair_coeff");
 }
