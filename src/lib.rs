@@ -12,6 +12,8 @@
 // Loops over the three coordinates index several arrays at once; iterator
 // chains would hide the arithmetic that must match LAMMPS's.
 #![allow(clippy::needless_range_loop)]
+// Every unsafe block says why it is sound; every unsafe fn, its contract.
+#![warn(clippy::undocumented_unsafe_blocks, clippy::missing_safety_doc)]
 
 pub mod args;
 pub mod cformat;

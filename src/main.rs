@@ -8,10 +8,9 @@ fn main() {
 /// such blocks (over its mmap threshold) back to the kernel and take fresh
 /// zeroed pages for the next list: thousands of page faults per rebuild,
 /// taken by both threads at once. Keeping freed memory in the heap for
-/// reuse removes them (measured: 21856 -> 10186 page faults over the
-/// A.1 2000-step bench, the remaining ones all at setup). One arena for all
-/// threads, so that what one thread frees is what the other reuses, not a
-/// second heap kept at its own peak (peak RSS 43-63 MB -> 37 MB).
+/// reuse removes them (the faults left are the setup's; docs/PERFORMANCE.md
+/// has the counts). One arena for all threads, so that what one thread
+/// frees is what the other reuses, not a second heap kept at its own peak.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn keep_freed_memory() {
     use std::os::raw::c_int;

@@ -100,11 +100,15 @@ fn quiet_window_allocations(
             grid.push_str(&format!("create_atoms 1 single 10.55 {y} {z} units box\n"));
         }
     }
-    let scene = src
-        .replace("create_atoms 1 random 2000 ${seed} ins\n", &grid)
-        .replace("run 25000", "run 1500")
-        .replace("-20 -20 side in", "200 200 side in")
-        .replace("run 40000", "");
+    let scene = common::edited(
+        &src,
+        &[
+            ("create_atoms 1 random 2000 ${seed} ins\n", &grid),
+            ("run 25000", "run 1500"),
+            ("-20 -20 side in", "200 200 side in"),
+            ("run 40000", ""),
+        ],
+    );
     assert!(scene.contains("units box\nset type 1") && scene.contains("union"));
     let mut log = Log::new();
     log.screen = None;

@@ -8,10 +8,10 @@ use common::*;
 #[test]
 fn thesis_script_runs_with_short_runs() {
     let src = std::fs::read_to_string(shared_inputs().join("thesis_a1.in")).unwrap();
-    let short = src
-        .replace("run 600000", "run 1000")
-        .replace("run 5000000", "run 500");
-    assert_ne!(short, src);
+    let short = edited(
+        &src,
+        &[("run 600000", "run 1000"), ("run 5000000", "run 500")],
+    );
     let (code, text, dir) = run_script("thesis_unchanged", &short);
     assert_eq!(code, 0, "{text}");
     assert!(

@@ -11,19 +11,23 @@ use std::process::Command;
 #[test]
 fn one_and_two_threads_write_identical_dumps() {
     let src = std::fs::read_to_string(shared_inputs().join("thesis_a1.in")).unwrap();
-    let short = src
-        .replace("run 600000", "run 300")
-        .replace("run 5000000", "run 0")
-        .replace(
-            "thermo_style custom step cpu atoms ke",
-            "thermo 100\nthermo_style custom step atoms ke eelastic emech\n\
-         thermo_modify format float %.17g",
-        )
-        .replace(
-            "dump 1 all custom ${dumpfreq} ${name}.dump &",
-            "dump t all custom 100 t.dump id x y z vx vy vz fx fy fz omegax omegay omegaz\n\
-         dump_modify t format float %.17g\ndump 1 all custom ${dumpfreq} ${name}.dump &",
-        );
+    let short = edited(
+        &src,
+        &[
+            ("run 600000", "run 300"),
+            ("run 5000000", "run 0"),
+            (
+                "thermo_style custom step cpu atoms ke",
+                "thermo 100\nthermo_style custom step atoms ke eelastic emech\n\
+                 thermo_modify format float %.17g",
+            ),
+            (
+                "dump 1 all custom ${dumpfreq} ${name}.dump &",
+                "dump t all custom 100 t.dump id x y z vx vy vz fx fy fz omegax omegay omegaz\n\
+                 dump_modify t format float %.17g\ndump 1 all custom ${dumpfreq} ${name}.dump &",
+            ),
+        ],
+    );
     let (mut dumps, mut energies) = (Vec::new(), Vec::new());
     for threads in ["1", "2"] {
         let dir = scratch(&format!("threads{threads}"));

@@ -68,11 +68,9 @@ mod tests {
         use super::chunk_size;
         // 30000 atoms: 16 chunks (of 1888, the last 1680) on two threads, 15 on one.
         assert_eq!(chunk_size(30000, 2), 1888);
-        assert_eq!(30000usize.div_ceil(1888), 16);
         assert_eq!(chunk_size(30000, 1), 2000);
         // The case fixed chunks balanced worst: 6399 atoms, two threads.
         assert_eq!(chunk_size(6399, 2), 1600);
-        assert_eq!(6399usize.div_ceil(1600), 4);
         assert_eq!(chunk_size(2000, 2), 1008);
         // Bounds: never above the scratch size, never tiny.
         assert_eq!(chunk_size(10_000_000, 2), super::MAX_CHUNK);

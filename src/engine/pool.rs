@@ -31,9 +31,9 @@ const CONTENDED: Duration = Duration::from_micros(500);
 /// Contended yields within [`STRIKE_WINDOW`] that make a poller step
 /// aside. One is not enough: this VM's own threads (page writeback,
 /// memory monitoring) take a core for a millisecond or so a few times a
-/// second, and stepping aside at the first one left the run without
-/// pollers about half the time (2 step-asides in a 2.5 s run; 0-1 with
-/// three strikes, and the same times beside a busy loop or a second run).
+/// second, and stepping aside at the first one often left the run
+/// without pollers; three strikes keep them, and still step aside beside
+/// a busy loop or a second run.
 const STRIKES: usize = 3;
 const STRIKE_WINDOW: Duration = Duration::from_millis(50);
 

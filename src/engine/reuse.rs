@@ -13,9 +13,10 @@ pub struct Reused {
     layout: Layout,
 }
 
-// SAFETY: a `Reused` owns an allocation holding no values; moving it or
-// sharing references to it across threads touches no data.
+// SAFETY: a `Reused` owns an allocation holding no values; moving it
+// across threads touches no data.
 unsafe impl Send for Reused {}
+// SAFETY: as for `Send`: a shared `Reused` gives no access to its memory.
 unsafe impl Sync for Reused {}
 
 impl Reused {

@@ -4,9 +4,8 @@
 //! A chunk's pair forces read the positions and velocities of the atoms
 //! next to it, in the chunks on either side; the sweep writes them. When
 //! neighbouring chunks run on different cores, those cache lines travel
-//! between the cores every step: a two-thread pass placed chunks by their
-//! cost and made its chunks 8 % (30000 atoms) to 23 % (4300 atoms) slower
-//! than one thread ran them. So the chunks are claimed from the two ends of
+//! between the cores every step: a two-thread pass that placed chunks by
+//! their cost ran each chunk slower than one thread ran it. So the chunks are claimed from the two ends of
 //! the list, one thread at each end, until the two meet: each thread runs
 //! one contiguous run of chunks (one border between cores, wherever the
 //! work balances), the same run in both passes of a step but for the

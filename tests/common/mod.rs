@@ -85,3 +85,18 @@ pub fn thermo_rows(log: &str) -> Vec<Vec<String>> {
     }
     rows
 }
+
+/// `script` with each `(from, to)` edit made, each `from` found exactly
+/// once (an edit that matches nothing, or several places, is a test bug).
+pub fn edited(script: &str, edits: &[(&str, &str)]) -> String {
+    let mut s = script.to_string();
+    for (from, to) in edits {
+        assert_eq!(
+            s.matches(from).count(),
+            1,
+            "the edit of {from:?} must match exactly one place"
+        );
+        s = s.replacen(from, to, 1);
+    }
+    s
+}
