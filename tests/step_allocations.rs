@@ -4,6 +4,7 @@
 //! wall on a union region. Counted by a global allocator over windows of
 //! steps between outputs.
 
+use lmpgran::engine::error::RunError;
 use lmpgran::engine::run::Observer;
 use lmpgran::engine::system::System;
 use lmpgran::input::Interpreter;
@@ -67,14 +68,14 @@ impl Windows {
 }
 
 impl Observer for Windows {
-    fn setup(&mut self, sys: &mut System) -> Result<(), String> {
+    fn setup(&mut self, sys: &mut System) -> Result<(), RunError> {
         self.mark(sys);
         Ok(())
     }
     fn next_step(&self) -> i64 {
         self.next
     }
-    fn write(&mut self, sys: &mut System) -> Result<(), String> {
+    fn write(&mut self, sys: &mut System) -> Result<(), RunError> {
         self.mark(sys);
         Ok(())
     }

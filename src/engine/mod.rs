@@ -6,6 +6,7 @@ pub mod atoms;
 pub mod create_atoms;
 pub mod domain;
 pub mod energy;
+pub mod error;
 pub mod neighbor;
 pub mod pool;
 pub mod random_park;

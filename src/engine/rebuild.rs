@@ -3,6 +3,7 @@
 //! leaving through fixed boundaries), `Atom::sort`, the pair list build and
 //! its contact candidates; between rebuilds, the candidates' refilter.
 
+use super::error::RunError;
 use super::neighbor;
 use super::system::System;
 use rayon::prelude::*;
@@ -123,7 +124,7 @@ impl System {
     }
 
     /// Wrap, drop lost atoms, sort when due, rebuild the pair list.
-    pub(super) fn reneighbor(&mut self, sort_due: bool) -> Result<(), String> {
+    pub(super) fn reneighbor(&mut self, sort_due: bool) -> Result<(), RunError> {
         let t0 = Instant::now();
         for f in &mut self.scene.fixes {
             f.pre_exchange(self.state.step);
@@ -144,7 +145,7 @@ impl System {
             .with_min_len(4096)
             .any(|x| !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()))
         {
-            return Err("Non-numeric atom coords - simulation unstable".into());
+            return Err(RunError::NonNumericCoords);
         }
         {
             let a = &mut self.state.atoms;

@@ -2,6 +2,7 @@
 //! initial integrate, neighbor decision (pbc, lost atoms, sorting, list
 //! rebuild), force clear, pair, post-force fixes, final integrate, output.
 
+use super::error::RunError;
 use super::system::{LostPolicy, System};
 use std::time::Instant;
 
@@ -9,10 +10,10 @@ use std::time::Instant;
 /// setup and on the steps it asks for.
 pub trait Observer: Send {
     /// Called once after setup forces, before the first step.
-    fn setup(&mut self, sys: &mut System) -> Result<(), String>;
+    fn setup(&mut self, sys: &mut System) -> Result<(), RunError>;
     /// Next step on which `write` must be called (or i64::MAX).
     fn next_step(&self) -> i64;
-    fn write(&mut self, sys: &mut System) -> Result<(), String>;
+    fn write(&mut self, sys: &mut System) -> Result<(), RunError>;
     /// A warning the engine wants the user to see.
     fn warning(&mut self, msg: &str);
 }
@@ -51,49 +52,44 @@ pub struct RunPools {
 }
 
 impl RunPools {
-    fn get(&mut self, single: bool) -> Result<std::sync::Arc<rayon::ThreadPool>, String> {
+    fn get(&mut self, single: bool) -> Result<std::sync::Arc<rayon::ThreadPool>, RunError> {
         let slot = if single { &mut self.one } else { &mut self.all };
         if slot.is_none() {
             let threads = if single { 1 } else { default_threads() };
             let builder = rayon::ThreadPoolBuilder::new().num_threads(threads);
             *slot = Some(std::sync::Arc::new(
-                builder.build().map_err(|e| e.to_string())?,
+                builder
+                    .build()
+                    .map_err(|e| RunError::Threads(e.to_string()))?,
             ));
         }
         Ok(std::sync::Arc::clone(slot.as_ref().expect("built above")))
     }
 }
 
-/// Errors that a run reports with the step they happened on (unless the
-/// message already names it).
-pub fn run_error(sys: &System, msg: impl Into<String>) -> String {
-    let msg = msg.into();
-    if msg.contains(&format!("at step {}", sys.state.step)) {
-        msg
-    } else {
-        format!("{msg} (step {})", sys.state.step)
-    }
-}
-
 impl System {
-    fn check_ready(&self) -> Result<(), String> {
+    fn check_ready(&self) -> Result<(), RunError> {
         if self.scene.domain.is_none() {
-            return Err("Run command before simulation box is defined".into());
+            return Err(RunError::NotReady(
+                "Run command before simulation box is defined".into(),
+            ));
         }
         if self.scene.pair.is_some() && !self.scene.pair_coeff_set {
-            return Err("All pair coeffs are not set".into());
+            return Err(RunError::NotReady("All pair coeffs are not set".into()));
         }
         if self.scene.pair.is_some() && !self.scene.ghost_velocity {
-            return Err("Pair granular requires ghost atoms store velocity".into());
+            return Err(RunError::NotReady(
+                "Pair granular requires ghost atoms store velocity".into(),
+            ));
         }
         for f in &self.scene.fixes {
-            f.init(&self.state.atoms)?;
+            f.init(&self.state.atoms).map_err(RunError::NotReady)?;
         }
         Ok(())
     }
 
     /// Thermo's lost-atom check; returns a warning to print, if any.
-    pub fn lost_check(&mut self) -> Result<Option<String>, String> {
+    pub fn lost_check(&mut self) -> Result<Option<String>, RunError> {
         let n = self.state.atoms.len() as i64;
         if n == self.state.natoms {
             return Ok(None);
@@ -101,10 +97,10 @@ impl System {
         match self.scene.lost {
             LostPolicy::Ignore => Ok(None),
             LostPolicy::Warn if self.state.lost_warned => Ok(None),
-            LostPolicy::Error => Err(format!(
-                "Lost atoms: original {} current {}",
-                self.state.natoms, n
-            )),
+            LostPolicy::Error => Err(RunError::LostAtoms {
+                original: self.state.natoms,
+                current: n,
+            }),
             LostPolicy::Warn => {
                 let w = format!("Lost atoms: original {} current {}", self.state.natoms, n);
                 self.state.natoms = n;
@@ -115,7 +111,7 @@ impl System {
     }
 
     /// `Verlet::setup`: prepare lists and forces without advancing history.
-    pub fn setup(&mut self) -> Result<(), String> {
+    pub fn setup(&mut self) -> Result<(), RunError> {
         self.check_ready()?;
         self.work.stats = Default::default();
         self.state.run.lost_atoms.clear();
@@ -187,7 +183,7 @@ impl System {
     /// One velocity-Verlet step. With `fuse_next`, the next step's first
     /// half-step is done in this step's final sweep (allowed when nothing
     /// looks at the atoms in between: no output on this step, not the last).
-    pub fn step_once(&mut self, fuse_next: bool) -> Result<(), String> {
+    pub fn step_once(&mut self, fuse_next: bool) -> Result<(), RunError> {
         self.state.step += 1;
         let t0 = Instant::now();
         let moved = match self.state.pending_initial.take() {
@@ -217,7 +213,7 @@ impl System {
     }
 
     /// `run N`: setup, then N steps, calling the observer where it asks.
-    pub fn run(&mut self, nsteps: i64, obs: &mut dyn Observer) -> Result<(), String> {
+    pub fn run(&mut self, nsteps: i64, obs: &mut dyn Observer) -> Result<(), RunError> {
         self.work.run_start = None;
         self.state.run.firststep = self.state.step;
         self.state.run.laststep = self.state.step + nsteps;
@@ -263,7 +259,7 @@ impl System {
                         obs.warning(&w);
                     }
                 }
-                stepped.map_err(|e| run_error(self, e))?;
+                stepped.map_err(|e| e.at_step(self.state.step))?;
                 if self.state.step == obs.next_step() {
                     let t = Instant::now();
                     obs.write(self)?;

@@ -2,6 +2,7 @@
 //! the stiffest Hertzian contact, stop a run that has gone non-finite
 //! (naming the atom), and account for every atom lost.
 
+use super::error::RunError;
 use super::system::System;
 
 /// Fraction of the collision time a timestep may be and still resolve a
@@ -187,7 +188,7 @@ impl System {
     }
 
     /// Stop on the first atom with a non-finite position, velocity or force.
-    pub fn check_finite(&self) -> Result<(), String> {
+    pub fn check_finite(&self) -> Result<(), RunError> {
         use rayon::prelude::*;
         let a = &self.state.atoms;
         let bad = (0..a.len())
@@ -217,10 +218,12 @@ impl System {
                 ),
                 _ => "likely cause: coincident atoms or a timestep too large for the contact stiffness".to_string(),
             };
-            return Err(format!(
-                "Non-numeric {what} on atom {} at step {} - simulation unstable ({hint})",
-                a.id[i], self.state.step
-            ));
+            return Err(RunError::NonNumeric {
+                what,
+                id: a.id[i],
+                step: self.state.step,
+                hint,
+            });
         }
         Ok(())
     }
@@ -229,7 +232,7 @@ impl System {
     /// what lost atoms carried off) has grown by more than half its
     /// magnitude since its lowest value in this run, with nothing to supply
     /// it (walls are static, gravity is part of the energy).
-    pub fn check_energy_growth(&mut self) -> Result<(), String> {
+    pub fn check_energy_growth(&mut self) -> Result<(), RunError> {
         // Each part once (the elastic one is the costly one).
         let p = self.energy_parts();
         let e = p.mechanical() + self.state.run.energy_lost;
@@ -260,11 +263,15 @@ impl System {
                         ),
                         None => "timestep too large".into(),
                     };
-                    return Err(format!(
-                        "Mechanical energy grew from {emin:.6e} at step {s0} to {e:.6e} at step {step} with no energy source - simulation unstable (fastest atom {} at speed {:.4e}; likely cause: {hint})",
-                        a.id[fast],
-                        vmax.sqrt()
-                    ));
+                    return Err(RunError::EnergyGrowth {
+                        from: emin,
+                        from_step: s0,
+                        to: e,
+                        step,
+                        fastest: a.id[fast],
+                        speed: vmax.sqrt(),
+                        hint,
+                    });
                 }
             }
             None => self.state.run.energy_ref = Some((e, scale, step, n)),

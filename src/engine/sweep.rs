@@ -2,6 +2,7 @@
 //! chunk by chunk, doing the post-force fixes in definition order and the
 //! integrator's half-steps (see [`System::compute_forces`]).
 
+use super::error::RunError;
 use super::system::System;
 use crate::fix::PostForce;
 use crate::pair::gran_hertz_history;
@@ -30,7 +31,7 @@ impl System {
         update: bool,
         integrate: bool,
         next_initial: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), RunError> {
         let chunk = self.state.neigh.chunk;
         use crate::fix::nve_sphere::{final_chunk, final_then_initial_chunk, initial_chunk, Moved};
         use crate::fix::wall_gran_region::{AtomsChunk, WallChunk, WallParams};
@@ -65,9 +66,13 @@ impl System {
                         a.id[d.i], a.id[d.j], d.overlap, d.speed, self.state.step
                     );
                     if d.passing {
-                        return Err(format!(
-                            "{what}, faster than their contact can stop them: spheres are passing through each other - simulation unstable (likely cause: an impact too fast for this stiffness, or a timestep too large)"
-                        ));
+                        return Err(RunError::PassingThrough {
+                            i: a.id[d.i],
+                            j: a.id[d.j],
+                            overlap: d.overlap,
+                            speed: d.speed,
+                            step: self.state.step,
+                        });
                     }
                     // Squeezed slowly, as a dense random start relaxes
                     // (LAMMPS carries on, and so does this): warn once.
@@ -287,7 +292,7 @@ impl System {
         let nonfinite = results.iter().any(|r| r.nonfinite);
         memory.results.put(results);
         if !walls_ok {
-            return Err("Too many wall/gran/region contacts for one particle".into());
+            return Err(RunError::TooManyWallContacts);
         }
         self.state.forces_zeroed = cleared;
         if integrate && next_initial && !bad {

@@ -9,7 +9,7 @@
 //! line. A fix parses its own arguments (`from_args`).
 //!
 //! Forces are added chunk by chunk in the sweep that follows the pair pass
-//! (see `engine::run`): a fix hands that sweep its work as a [`PostForce`].
+//! (see `engine::sweep`): a fix hands that sweep its work as a [`PostForce`].
 
 pub mod balance;
 pub mod gravity;

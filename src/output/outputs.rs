@@ -4,6 +4,7 @@
 use super::dump_custom::{AtomVariables, DumpCustom};
 use super::log::Log;
 use super::thermo::{EqualVariables, Thermo};
+use crate::engine::error::RunError;
 use crate::engine::run::Observer;
 use crate::engine::System;
 
@@ -20,7 +21,7 @@ pub struct RunOutputs<'a> {
 }
 
 impl RunOutputs<'_> {
-    fn thermo_row(&mut self, sys: &mut System) -> Result<(), String> {
+    fn thermo_row(&mut self, sys: &mut System) -> Result<(), RunError> {
         if let Some(w) = sys.lost_check()? {
             self.log.warning(&w);
         }
@@ -46,7 +47,7 @@ impl RunOutputs<'_> {
 }
 
 impl Observer for RunOutputs<'_> {
-    fn setup(&mut self, sys: &mut System) -> Result<(), String> {
+    fn setup(&mut self, sys: &mut System) -> Result<(), RunError> {
         for d in self.dumps.iter_mut() {
             d.setup(sys, self.vars)?;
         }
@@ -69,7 +70,7 @@ impl Observer for RunOutputs<'_> {
         self.log.warning(msg);
     }
 
-    fn write(&mut self, sys: &mut System) -> Result<(), String> {
+    fn write(&mut self, sys: &mut System) -> Result<(), RunError> {
         let step = sys.state.step;
         for d in self.dumps.iter_mut() {
             if d.next == step {

@@ -168,7 +168,7 @@ impl Interpreter {
             .run_start
             .map_or(0.0, |t| t.elapsed().as_secs_f64());
         self.log.flush_all();
-        result?;
+        result.map_err(|e| e.to_string())?;
         self.log.msg(&crate::output::finish::loop_summary(
             &self.sys, nsteps, elapsed,
         ));
