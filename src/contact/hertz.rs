@@ -1,11 +1,12 @@
 //! The contact law of LAMMPS 29Sep2021 `gran/hertz/history`, the pair
 //! style's and `fix wall/gran ... hertz/history`'s, in one place.
 //!
-//! [`contact`] is the reference formula: one contact, scalar, in LAMMPS's
-//! operation order, so that results agree with LAMMPS to the last bit. It
-//! is also the test oracle of the vectorised kernels, which must give its
-//! results bit for bit. `normal_ccel` and `tangential` are the parts
-//! those kernels inline: the same IEEE operations in the same order.
+//! [`contact`] (pair) and [`wall_contact`] (wall) are the reference
+//! formulas: one contact, scalar, in LAMMPS's operation order, so that
+//! results agree with LAMMPS to the last bit. They are also the test
+//! oracles of the vectorised kernels, which must give their results bit
+//! for bit. `normal_ccel` and `tangential` are the parts those kernels
+//! inline: the same IEEE operations in the same order.
 
 use crate::pair::gran_hertz_history::GranHertzHistory;
 
@@ -72,6 +73,100 @@ pub fn contact(
     let mut ccel = normal_ccel((p.kn, p.gamman), radsum, (r, rinv, rsqinv), meff, vnnr);
     let polyhertz = ((radsum - r) * radi * radj / radsum).sqrt();
     ccel *= polyhertz;
+    Some(history_force(
+        p,
+        del,
+        (r, rinv, rsqinv),
+        [vt1, vt2, vt3],
+        [wr1, wr2, wr3],
+        meff,
+        polyhertz,
+        ccel,
+        shear,
+        dt,
+        update,
+    ))
+}
+
+/// One sphere-on-wall contact, the reference formula (LAMMPS's
+/// `FixWallGran::hertz_history`, its branches as written, for a region
+/// at rest): the wall kernels are tested bitwise against it. `del` is
+/// from the wall's contact point to the sphere's centre, `rsq` its squared
+/// length as LAMMPS's caller forms it (`r * r` of the region's contact),
+/// `rwall` the surface's curvature radius (0: flat), `meff` the sphere's
+/// mass. `shear` is the contact's history, advanced when `update` is set.
+#[allow(clippy::too_many_arguments)]
+pub fn wall_contact(
+    p: &GranHertzHistory,
+    rsq: f64,
+    del: [f64; 3],
+    rwall: f64,
+    v: [f64; 3],
+    w: [f64; 3],
+    radius: f64,
+    meff: f64,
+    shear: &mut [f64; 3],
+    dt: f64,
+    update: bool,
+) -> PairForce {
+    let [dx, dy, dz] = del;
+    let r = rsq.sqrt();
+    let rinv = 1.0 / r;
+    let rsqinv = 1.0 / rsq;
+
+    let [vr1, vr2, vr3] = v;
+    let vnnr = vr1 * dx + vr2 * dy + vr3 * dz;
+    let vn1 = dx * vnnr / rsq;
+    let vn2 = dy * vnnr / rsq;
+    let vn3 = dz * vnnr / rsq;
+    let vt = [vr1 - vn1, vr2 - vn2, vr3 - vn3];
+
+    let wr = [
+        radius * w[0] * rinv,
+        radius * w[1] * rinv,
+        radius * w[2] * rinv,
+    ];
+
+    // The pair's spring and damping with radsum the sphere's radius.
+    let mut ccel = normal_ccel((p.kn, p.gamman), radius, (r, rinv, rsqinv), meff, vnnr);
+    let polyhertz = if rwall == 0.0 {
+        ((radius - r) * radius).sqrt()
+    } else {
+        ((radius - r) * radius * rwall / (rwall + radius)).sqrt()
+    };
+    ccel *= polyhertz;
+    history_force(
+        p,
+        del,
+        (r, rinv, rsqinv),
+        vt,
+        wr,
+        meff,
+        polyhertz,
+        ccel,
+        shear,
+        dt,
+        update,
+    )
+}
+
+/// The part of LAMMPS's pair and wall `hertz_history` that is the same
+/// code once the normal force `ccel` (times `polyhertz`) is known, with
+/// its branches: what [`tangential`] is branch-free.
+#[allow(clippy::too_many_arguments)]
+fn history_force(
+    p: &GranHertzHistory,
+    [delx, dely, delz]: [f64; 3],
+    (r, rinv, rsqinv): (f64, f64, f64),
+    [vt1, vt2, vt3]: [f64; 3],
+    [wr1, wr2, wr3]: [f64; 3],
+    meff: f64,
+    polyhertz: f64,
+    mut ccel: f64,
+    shear: &mut [f64; 3],
+    dt: f64,
+    update: bool,
+) -> PairForce {
     if p.limit_damping && ccel < 0.0 {
         ccel = 0.0;
     }
@@ -116,14 +211,14 @@ pub fn contact(
         }
     }
 
-    Some(PairForce {
+    PairForce {
         f: [delx * ccel + fs1, dely * ccel + fs2, delz * ccel + fs3],
         tor: [
             rinv * (dely * fs3 - delz * fs2),
             rinv * (delz * fs1 - delx * fs3),
             rinv * (delx * fs2 - dely * fs1),
         ],
-    })
+    }
 }
 
 /// LAMMPS's `ccel` before its Hertz factor `polyhertz`: the spring
@@ -148,7 +243,7 @@ pub(crate) fn normal_ccel(
 /// plane, spring plus damping force, Coulomb cap rescaling the history; then
 /// the total force and the torque term `rinv * (del x fs)`. Branch-free
 /// (selects), so batch loops that inline it vectorise; the same IEEE
-/// operations as [`contact`].
+/// operations as the references' `history_force`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn tangential<const UPDATE: bool, const LIMIT: bool>(

@@ -3,6 +3,7 @@
 
 use super::pass::AtomsChunk;
 use super::sieve::WallSieve;
+use crate::contact::hertz::normal_ccel;
 use crate::engine::MAX_CHUNK;
 use crate::pair::gran_hertz_history::{tangential, GranHertzHistory};
 use crate::region::Contact;
@@ -113,6 +114,11 @@ pub(super) fn batch_kernel<const UPDATE: bool, const LIMIT: bool, const AXIS: bo
 /// One wall contact (`del`, its length `r`, surface curvature radius
 /// `crad`) of a sphere with velocity `v`, spin `w`, radius and mass, and
 /// its history `h`: the new history, the force and the torque term.
+/// The lane form of [`contact::hertz::wall_contact`](crate::contact::hertz::wall_contact):
+/// the normal force and the tangential part are the pair's inlined
+/// functions; the rest is the wall's own in LAMMPS (`vn` divided by `rsq`,
+/// not times `rsqinv`; one sphere's spin; flat or curved `polyhertz`).
+/// `kernels_are_bitwise_the_reference_wall_contact` checks it bit for bit.
 #[inline(always)]
 fn lane<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
     p: &GranHertzHistory,
@@ -122,7 +128,6 @@ fn lane<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
     h: [f64; 3],
     dt: f64,
 ) -> ([f64; 3], [f64; 3], [f64; 3]) {
-    let (kn, gamman) = (p.kn, p.gamman);
     let [dx, dy, dz] = del;
     let rsq = r0 * r0;
     // AXIS relies on IEEE-754 here: the correctly rounded sqrt of the
@@ -147,8 +152,8 @@ fn lane<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
     let wr1 = radius * w[0] * rinv;
     let wr2 = radius * w[1] * rinv;
     let wr3 = radius * w[2] * rinv;
-    let damp = meff * gamman * vnnr * rsqinv;
-    let mut ccel = kn * (radius - r) * rinv - damp;
+    // LAMMPS's wall spring is kn (radius - r) / r: the pair's, radsum the sphere's radius.
+    let mut ccel = normal_ccel((p.kn, p.gamman), radius, (r, rinv, rsqinv), meff, vnnr);
     let flat = ((radius - r) * radius).sqrt();
     let polyhertz = if AXIS {
         flat

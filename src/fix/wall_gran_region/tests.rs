@@ -4,6 +4,7 @@ use super::history::*;
 use super::kernel::*;
 use super::pass::*;
 use super::sieve::*;
+use crate::contact::hertz::wall_contact;
 use crate::pair::gran_hertz_history::GranHertzHistory;
 use crate::region::Contact;
 
@@ -266,4 +267,102 @@ fn axis_kernel_is_bitwise_the_general_one() {
             assert_eq!(a.h[d][k].to_bits(), g.h[d][k].to_bits(), "history {k} {d}");
         }
     }
+}
+
+/// `batch_kernel` for one combination of flags against
+/// `contact::hertz::wall_contact`, lane by lane, over a few steps of each
+/// lane's history: flat and curved (convex and concave) walls, or with
+/// `AXIS` block faces; velocities from creeping to fast enough that
+/// damping outweighs the spring and friction slides; some histories zero
+/// (LAMMPS's `shrmag == 0` branch). Returns how many results of the last
+/// step `limit_damping` changed.
+fn wall_kernel_against_reference<const UPDATE: bool, const LIMIT: bool, const AXIS: bool>(
+    seed: u64,
+) -> usize {
+    let p = GranHertzHistory::new(1.0e4, None, 20.0, None, 0.5, 1, LIMIT).unwrap();
+    let free = GranHertzHistory::new(1.0e4, None, 20.0, None, 0.5, 1, false).unwrap();
+    let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(seed);
+    let mut b = Batch::new();
+    let mut sh = [[0.0; 3]; BATCH];
+    for k in 0..BATCH {
+        let radius = if k % 2 == 0 { 0.5 } else { 0.3 };
+        let r = radius * (0.8 + 0.35 * rnd());
+        let del = if AXIS {
+            let mut d = [0.0; 3];
+            d[k % 3] = if k % 4 < 2 { r } else { -r };
+            d
+        } else {
+            let u = [rnd(), rnd(), rnd()];
+            let n = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+            [r * u[0] / n, r * u[1] / n, r * u[2] / n]
+        };
+        let crad = match (AXIS, k % 3) {
+            (true, _) | (false, 0) => 0.0,
+            (false, 1) => 2.0 + rnd(),
+            _ => -(3.0 + rnd()),
+        };
+        let speed = [0.01, 1.0, 20.0, 400.0][k % 4];
+        let h = if k % 5 == 0 {
+            [0.0; 3]
+        } else {
+            [1e-3 * rnd(), 1e-3 * rnd(), 1e-3 * rnd()]
+        };
+        let ct = Contact {
+            r,
+            del,
+            radius: crad,
+            iwall: 0,
+        };
+        let v = [speed * rnd(), speed * rnd(), speed * rnd()];
+        let w = [speed * rnd(), speed * rnd(), speed * rnd()];
+        b.push((k, k), &ct, (v, w, h), radius, 0.4 + rnd());
+        sh[k] = h;
+    }
+    let bits = |x: f64| x.to_bits();
+    let mut limited = 0;
+    for step in 0..4 {
+        batch_kernel::<UPDATE, LIMIT, AXIS>(&p, &mut b, 1e-4);
+        limited = 0;
+        for k in 0..BATCH {
+            let at = |a: &[[f64; BATCH]; 3]| [a[0][k], a[1][k], a[2][k]];
+            let reference = |p: &GranHertzHistory, h: &mut [f64; 3]| {
+                let (rsq, crad) = (b.r[k] * b.r[k], b.crad[k]);
+                let (v, w, radius, meff) = (at(&b.v), at(&b.w), b.radius[k], b.meff[k]);
+                wall_contact(
+                    p,
+                    rsq,
+                    at(&b.del),
+                    crad,
+                    v,
+                    w,
+                    radius,
+                    meff,
+                    h,
+                    1e-4,
+                    UPDATE,
+                )
+            };
+            let mut unclamped = sh[k];
+            let pf = reference(&p, &mut sh[k]);
+            limited += usize::from(reference(&free, &mut unclamped) != pf);
+            let lane = format!("step {step} lane {k}");
+            assert_eq!(at(&b.f).map(bits), pf.f.map(bits), "force, {lane}");
+            assert_eq!(at(&b.tor).map(bits), pf.tor.map(bits), "torque, {lane}");
+            assert_eq!(at(&b.h).map(bits), sh[k].map(bits), "history, {lane}");
+        }
+    }
+    limited
+}
+
+#[test]
+fn kernels_are_bitwise_the_reference_wall_contact() {
+    // The lanes clamped by limit_damping differ from the free ones.
+    assert!(wall_kernel_against_reference::<true, true, false>(3) > 0);
+    assert!(wall_kernel_against_reference::<true, true, true>(4) > 0);
+    assert!(wall_kernel_against_reference::<false, true, false>(5) > 0);
+    assert!(wall_kernel_against_reference::<false, true, true>(6) > 0);
+    wall_kernel_against_reference::<true, false, false>(7);
+    wall_kernel_against_reference::<true, false, true>(8);
+    wall_kernel_against_reference::<false, false, false>(9);
+    wall_kernel_against_reference::<false, false, true>(10);
 }
