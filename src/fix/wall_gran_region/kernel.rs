@@ -4,8 +4,9 @@
 use super::pass::AtomsChunk;
 use super::sieve::WallSieve;
 use crate::contact::hertz::normal_ccel;
+use crate::contact::hertz::tangential;
 use crate::engine::MAX_CHUNK;
-use crate::pair::gran_hertz_history::{tangential, GranHertzHistory};
+use crate::pair::gran_hertz_history::GranHertzHistory;
 use crate::region::Contact;
 
 /// Contacts per batch of the vectorised kernel.

@@ -28,7 +28,6 @@ pub mod microbench;
 #[cfg(test)]
 pub(crate) mod tests;
 
-pub(crate) use crate::contact::hertz::tangential;
 pub use crate::contact::hertz::{contact, PairForce};
 pub use deep::{DeepContact, MAX_APPROACH_OVERLAP};
 pub use pass::{compute, warm_scratch, PairPass, PairPassMemory};
