@@ -40,10 +40,10 @@ impl System {
                 if beyond(&x, d) {
                     self.state.run.energy_lost += self.atom_energy(i);
                     let exit = self
-                        .scene
+                        .state
                         .fixes
                         .iter()
-                        .filter_map(|f| f.exit_kind(i))
+                        .filter_map(|s| s.exit_kind(i))
                         .max()
                         .unwrap_or(0);
                     self.state.run.lost_atoms.push(super::stability::LostAtom {
@@ -66,8 +66,8 @@ impl System {
     /// (`xhold` is not among them: the rebuild sets it afresh after.)
     pub(super) fn swap_remove_atom(&mut self, i: usize) {
         self.state.atoms.swap_remove(i);
-        for f in &mut self.scene.fixes {
-            f.swap_remove(i);
+        for s in &mut self.state.fixes {
+            s.swap_remove(i);
         }
     }
 
@@ -75,8 +75,8 @@ impl System {
     /// (but `xhold`, which the rebuild sets afresh after).
     pub(super) fn gather_atoms(&mut self, order: &[usize]) {
         self.state.atoms.gather(order);
-        for f in &mut self.scene.fixes {
-            f.gather(order);
+        for s in &mut self.state.fixes {
+            s.gather(order);
         }
     }
 
@@ -126,8 +126,8 @@ impl System {
     /// Wrap, drop lost atoms, sort when due, rebuild the pair list.
     pub(super) fn reneighbor(&mut self, sort_due: bool) -> Result<(), RunError> {
         let t0 = Instant::now();
-        for f in &mut self.scene.fixes {
-            f.pre_exchange(self.state.step);
+        for (f, s) in self.scene.fixes.iter().zip(&mut self.state.fixes) {
+            f.pre_exchange(self.state.step, s);
         }
         let th = Instant::now();
         let history = self
@@ -195,8 +195,8 @@ impl System {
     /// are laid out by chunk (the pair list takes it at its next filter).
     pub(super) fn set_chunk(&mut self, chunk: usize) {
         self.state.neigh.chunk = chunk;
-        for f in &mut self.scene.fixes {
-            f.set_chunk(chunk);
+        for s in &mut self.state.fixes {
+            s.set_chunk(chunk);
         }
     }
 
@@ -205,7 +205,8 @@ impl System {
     /// reaches the trigger; below it the check cannot fire.
     pub(super) fn decide(&mut self) -> bool {
         let step = self.state.step;
-        if self.scene.fixes.iter().any(|f| f.forces_reneighbor(step)) {
+        let fixes = self.scene.fixes.iter().zip(&self.state.fixes);
+        if fixes.clone().any(|(f, s)| f.forces_reneighbor(step, s)) {
             return true;
         }
         self.state.neigh.ago += 1;

@@ -126,8 +126,10 @@ impl System {
         };
         self.state.neigh.sort_binsize = 0.5 * self.state.neigh.cutneighmax;
         self.state.run.dof = 3.0 * self.state.atoms.len() as f64 - 3.0;
-        for f in &mut self.scene.fixes {
-            f.setup(self.state.step, self.state.atoms.len());
+        let natoms = self.state.atoms.len();
+        for (f, s) in self.scene.fixes.iter().zip(&mut self.state.fixes) {
+            s.grow(natoms);
+            f.setup(self.state.step, s);
         }
         self.state.pending_initial = None;
         self.state.forces_zeroed = false;

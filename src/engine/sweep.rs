@@ -121,8 +121,8 @@ impl System {
         let nchunks = a.x.len().div_ceil(chunk.max(1));
         let mut post: Vec<Post> = memory.posts.take();
         let mut by_wall: Vec<Option<WallChunk>> = memory.views_by_wall.take();
-        for fix in &mut self.scene.fixes {
-            match fix.post_force() {
+        for (fix, state) in self.scene.fixes.iter().zip(&mut self.state.fixes) {
+            match fix.post_force(state) {
                 Some(PostForce::Field(field)) => post.push(Post::Field(field)),
                 Some(PostForce::Wall(params, history)) => {
                     by_wall.extend(history.chunks_mut().take(nchunks).map(Some));

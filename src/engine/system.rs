@@ -13,7 +13,7 @@
 use super::atoms::Atoms;
 use super::domain::Domain;
 use super::neighbor::{NeighborSettings, PairList};
-use crate::fix::Fix;
+use crate::fix::{Fix, FixState};
 use crate::pair::gran_hertz_history::GranHertzHistory;
 use crate::region::Region;
 
@@ -158,34 +158,6 @@ impl Scene {
         }
         self.pair = pair;
     }
-
-    /// `fix`: a new fix, or one replacing the fix of the same ID (and style).
-    pub fn add_fix(&mut self, fix: Box<dyn Fix>) -> Result<(), String> {
-        match self.fixes.iter().position(|f| f.id() == fix.id()) {
-            Some(pos) if self.fixes[pos].style() != fix.style() => {
-                Err("Replacing a fix, but new style != old style".into())
-            }
-            Some(pos) => {
-                self.fixes[pos] = fix;
-                Ok(())
-            }
-            None => {
-                self.fixes.push(fix);
-                Ok(())
-            }
-        }
-    }
-
-    /// `unfix`.
-    pub fn remove_fix(&mut self, id: &str) -> Result<(), String> {
-        let pos = self
-            .fixes
-            .iter()
-            .position(|f| f.id() == id)
-            .ok_or("Could not find fix ID to delete")?;
-        self.fixes.remove(pos);
-        Ok(())
-    }
 }
 
 /// The neighbor lists and what decides their rebuilds.
@@ -251,6 +223,8 @@ pub struct State {
     pub lost_warned: bool,
     pub neigh: NeighState,
     pub run: RunState,
+    /// Each fix's state, in the scene's fix order.
+    pub fixes: Vec<FixState>,
     /// Pair virial of the last force evaluation (trace, sum of del . f).
     pub virial: f64,
     /// The current step's first half-step, when the previous step's
@@ -285,6 +259,7 @@ impl State {
                 chunk: super::MAX_CHUNK,
             },
             run: RunState::default(),
+            fixes: Vec::new(),
             virial: 0.0,
             pending_initial: None,
             forces_zeroed: false,
@@ -334,6 +309,41 @@ impl System {
                 ..Default::default()
             },
         }
+    }
+
+    /// `fix`: a new fix, or one replacing the fix of the same ID (and
+    /// style, keeping its place); either starts with a fresh state.
+    pub fn add_fix(&mut self, fix: Box<dyn Fix>) -> Result<(), String> {
+        let fixes = &mut self.scene.fixes;
+        let state = fix.new_state(self.state.atoms.len());
+        match fixes.iter().position(|f| f.id() == fix.id()) {
+            Some(pos) if fixes[pos].style() != fix.style() => {
+                Err("Replacing a fix, but new style != old style".into())
+            }
+            Some(pos) => {
+                fixes[pos] = fix;
+                self.state.fixes[pos] = state;
+                Ok(())
+            }
+            None => {
+                fixes.push(fix);
+                self.state.fixes.push(state);
+                Ok(())
+            }
+        }
+    }
+
+    /// `unfix`.
+    pub fn remove_fix(&mut self, id: &str) -> Result<(), String> {
+        let pos = self
+            .scene
+            .fixes
+            .iter()
+            .position(|f| f.id() == id)
+            .ok_or("Could not find fix ID to delete")?;
+        self.scene.fixes.remove(pos);
+        self.state.fixes.remove(pos);
+        Ok(())
     }
 
     pub fn set_units(&mut self, units: Units) {

@@ -4,14 +4,13 @@
 //! a neighbor-list rebuild every Nfreq steps, and that changes trajectories;
 //! so the forced rebuilds are kept.
 
-use super::Fix;
+use super::{Fix, FixState};
 use crate::args::{illegal, inumeric, numeric};
 
 #[derive(Clone, Debug)]
 pub struct Balance {
     pub id: String,
     pub nevery: i64,
-    pub next_reneighbor: i64,
 }
 
 impl Balance {
@@ -29,24 +28,13 @@ impl Balance {
         Ok(Balance {
             id: id.to_string(),
             nevery,
-            next_reneighbor: -1,
         })
     }
 
-    /// `FixBalance::setup_pre_exchange`.
-    pub fn setup(&mut self, step: i64) {
-        if self.nevery > 0 {
-            self.next_reneighbor = (step / self.nevery) * self.nevery + self.nevery;
-        } else {
-            self.next_reneighbor = -1;
-        }
-    }
-
-    /// `FixBalance::pre_exchange` on a rebuild step.
-    pub fn pre_exchange(&mut self, step: i64) {
-        if self.nevery > 0 && step >= self.next_reneighbor {
-            self.next_reneighbor = (step / self.nevery) * self.nevery + self.nevery;
-        }
+    /// `FixBalance::setup_pre_exchange` and `pre_exchange` on a rebuild
+    /// step: the next multiple of Nfreq after `step`.
+    fn next_after(&self, step: i64) -> i64 {
+        (step / self.nevery) * self.nevery + self.nevery
     }
 }
 
@@ -60,13 +48,26 @@ impl Fix for Balance {
     fn describe(&self) -> String {
         format!("forced neighbor rebuild every {} steps", self.nevery)
     }
-    fn setup(&mut self, step: i64, _natoms: usize) {
-        Balance::setup(self, step);
+    fn new_state(&self, _natoms: usize) -> FixState {
+        FixState::NextReneighbor(-1)
     }
-    fn pre_exchange(&mut self, step: i64) {
-        Balance::pre_exchange(self, step);
+    fn setup(&self, step: i64, state: &mut FixState) {
+        if let FixState::NextReneighbor(next) = state {
+            *next = if self.nevery > 0 {
+                self.next_after(step)
+            } else {
+                -1
+            };
+        }
     }
-    fn forces_reneighbor(&self, step: i64) -> bool {
-        self.nevery > 0 && step == self.next_reneighbor
+    fn pre_exchange(&self, step: i64, state: &mut FixState) {
+        if let FixState::NextReneighbor(next) = state {
+            if self.nevery > 0 && step >= *next {
+                *next = self.next_after(step);
+            }
+        }
+    }
+    fn forces_reneighbor(&self, step: i64, state: &FixState) -> bool {
+        matches!(state, FixState::NextReneighbor(next) if self.nevery > 0 && step == *next)
     }
 }

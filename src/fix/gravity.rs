@@ -140,7 +140,7 @@ impl Fix for Gravity {
         let a = self.acc;
         format!("acceleration ({}, {}, {})", f17(a[0]), f17(a[1]), f17(a[2]))
     }
-    fn post_force(&mut self) -> Option<PostForce<'_>> {
+    fn post_force<'a>(&'a self, _state: &'a mut super::FixState) -> Option<PostForce<'a>> {
         Some(PostForce::Field(self))
     }
     fn potential_energy(&self, atoms: &Atoms) -> f64 {

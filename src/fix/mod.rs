@@ -5,8 +5,9 @@
 //! initial/final integrate (nve/sphere), post force, pre exchange (on a
 //! list rebuild), plus what the engine asks of a fix besides forces: its
 //! energy, its stiffness and acceleration for the stability estimates, its
-//! per-atom arrays (LAMMPS's `grow_arrays`/`copy_arrays`), its `--plan`
-//! line. A fix parses its own arguments (`from_args`).
+//! `--plan` line. A fix parses its own arguments (`from_args`). A fix is
+//! part of the scene and does not change during a run: what it carries
+//! from step to step is its [`FixState`], in the run's state.
 //!
 //! Forces are added chunk by chunk in the sweep that follows the pair pass
 //! (see `engine::sweep`): a fix hands that sweep its work as a [`PostForce`].
@@ -38,6 +39,60 @@ pub enum PostForce<'a> {
         wall_gran_region::WallParams<'a>,
         &'a mut wall_gran_region::WallHistory,
     ),
+}
+
+/// What a fix carries from step to step: kept in the run's
+/// [`State`](crate::engine::system::State) beside the atoms (a checkpoint
+/// holds it), made by [`Fix::new_state`] when the fix is defined. Per-atom
+/// state moves with the atoms, as LAMMPS's `grow_arrays`/`copy_arrays` do.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum FixState {
+    /// Nothing (gravity, nve/sphere, viscous).
+    #[default]
+    None,
+    /// The next step on which the fix forces a list rebuild (balance).
+    NextReneighbor(i64),
+    /// Each atom's contact history with a region's surface (wall/gran/region).
+    Wall(wall_gran_region::WallHistory),
+}
+
+impl FixState {
+    /// Atom i leaves and the last atom takes its index.
+    pub fn swap_remove(&mut self, i: usize) {
+        if let FixState::Wall(h) = self {
+            h.swap_remove(i);
+        }
+    }
+
+    /// Reorder with the atoms (new k = old `order[k]`).
+    pub fn gather(&mut self, order: &[usize]) {
+        if let FixState::Wall(h) = self {
+            h.gather(order);
+        }
+    }
+
+    /// The sweep's chunk size changed (per-atom state laid out by chunk).
+    pub fn set_chunk(&mut self, chunk: usize) {
+        if let FixState::Wall(h) = self {
+            h.set_chunk(chunk);
+        }
+    }
+
+    /// `natoms` atoms exist now (created since the fix was defined).
+    pub fn grow(&mut self, natoms: usize) {
+        if let FixState::Wall(h) = self {
+            h.grow(natoms);
+        }
+    }
+
+    /// How atom i last left the fix's region, if the fix tracks it
+    /// (`wall_gran_region::EXIT_*`).
+    pub fn exit_kind(&self, i: usize) -> Option<u8> {
+        match self {
+            FixState::Wall(h) => h.exit.get(i).copied(),
+            _ => None,
+        }
+    }
 }
 
 /// A per-atom force that needs no memory of earlier steps.
@@ -75,8 +130,13 @@ pub trait Fix: Send + Sync + std::fmt::Debug {
         Ok(())
     }
 
-    /// Before the run's first list build: `natoms` atoms exist now.
-    fn setup(&mut self, _step: i64, _natoms: usize) {}
+    /// The state the fix carries between steps, for `natoms` atoms.
+    fn new_state(&self, _natoms: usize) -> FixState {
+        FixState::None
+    }
+
+    /// Before the run's first list build (`setup_pre_exchange`).
+    fn setup(&self, _step: i64, _state: &mut FixState) {}
 
     /// Velocity-Verlet for solid spheres (`FixNVESphere`): the engine runs
     /// the half-steps of every fix that says so, fused into its sweeps.
@@ -85,15 +145,15 @@ pub trait Fix: Send + Sync + std::fmt::Debug {
     }
 
     /// This step's post-force work, if the fix adds forces.
-    fn post_force(&mut self) -> Option<PostForce<'_>> {
+    fn post_force<'a>(&'a self, _state: &'a mut FixState) -> Option<PostForce<'a>> {
         None
     }
 
     /// `pre_exchange` on a step that rebuilds the lists.
-    fn pre_exchange(&mut self, _step: i64) {}
+    fn pre_exchange(&self, _step: i64, _state: &mut FixState) {}
 
     /// The fix forces a list rebuild on this step (`next_reneighbor`).
-    fn forces_reneighbor(&self, _step: i64) -> bool {
+    fn forces_reneighbor(&self, _step: i64, _state: &FixState) -> bool {
         false
     }
 
@@ -122,19 +182,4 @@ pub trait Fix: Send + Sync + std::fmt::Debug {
     fn acceleration(&self) -> Option<[f64; 3]> {
         None
     }
-
-    /// How atom i left the fix's region before, if the fix tracks it
-    /// (`wall_gran_region::EXIT_*`).
-    fn exit_kind(&self, _i: usize) -> Option<u8> {
-        None
-    }
-
-    /// Per-atom arrays: atom i leaves and the last atom takes its index.
-    fn swap_remove(&mut self, _i: usize) {}
-
-    /// Per-atom arrays: reorder with the atoms (new k = old `order[k]`).
-    fn gather(&mut self, _order: &[usize]) {}
-
-    /// Per-atom arrays laid out by chunk: the sweep's chunk size changed.
-    fn set_chunk(&mut self, _chunk: usize) {}
 }

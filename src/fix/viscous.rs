@@ -41,7 +41,7 @@ impl Fix for Viscous {
     fn describe(&self) -> String {
         format!("drag -{} v", crate::cformat::fmt_f64("%.17g", self.gamma))
     }
-    fn post_force(&mut self) -> Option<PostForce<'_>> {
+    fn post_force<'a>(&'a self, _state: &'a mut super::FixState) -> Option<PostForce<'a>> {
         Some(PostForce::Field(self))
     }
 }

@@ -116,7 +116,7 @@ impl WallHistory {
     /// Atom i's history replaced by the last atom's, which leaves (as
     /// [`Atoms::swap_remove`](crate::engine::atoms::Atoms::swap_remove)):
     /// the vacated slots are cleared, as a fresh layout has them.
-    pub(super) fn swap_remove(&mut self, i: usize) {
+    pub fn swap_remove(&mut self, i: usize) {
         // (The history covers every atom from the run's setup on.)
         let Some(last) = self.ncontact.len().checked_sub(1).filter(|&l| i <= l) else {
             return;
@@ -134,6 +134,30 @@ impl WallHistory {
         let padded = padded_slots(last, self.chunk, self.tmax);
         self.walls.truncate(padded);
         self.shear.truncate(padded);
+    }
+
+    /// Reorder with the atoms (new k = old `order[k]`).
+    pub fn gather(&mut self, order: &[usize]) {
+        *self = self.relaid(order, self.chunk);
+    }
+
+    /// Lay the slots out for chunks of `chunk` atoms (the sweep's).
+    pub fn set_chunk(&mut self, chunk: usize) {
+        if chunk != self.chunk {
+            let order: Vec<usize> = (0..self.ncontact.len()).collect();
+            *self = self.relaid(&order, chunk);
+        }
+    }
+
+    /// Atoms created since the fix was defined start with no wall contacts.
+    /// (A slot's place depends only on the atom index, so this only extends.)
+    pub fn grow(&mut self, n: usize) {
+        self.ncontact.resize(n, 0);
+        self.exit.resize(n, 0);
+        self.inside.resize(n, false);
+        let padded = padded_slots(n, self.chunk, self.tmax);
+        self.walls.resize(padded, 0);
+        self.shear.resize(padded, [0.0; 3]);
     }
 
     /// Shear history of atom i's slot k (tests and diagnostics).

@@ -23,28 +23,24 @@ pub use history::{WallChunk, WallHistory, EXIT_OPENING, EXIT_WALL, MAX_SLOTS};
 pub use pass::{warm_scratch, AtomsChunk, WallParams};
 
 use crate::engine::MAX_CHUNK;
+use crate::fix::{Fix, FixState, PostForce};
 use crate::pair::gran_hertz_history::GranHertzHistory;
 use crate::region::{Blocks, Region};
-use history::padded_slots;
 
+/// The wall's parameters; each atom's contact history is the run's state
+/// ([`WallHistory`], made by [`crate::fix::Fix::new_state`]).
 #[derive(Clone, Debug)]
 pub struct WallGranRegion {
     pub id: String,
     pub model: GranHertzHistory,
     pub region: Region,
     pub tmax: usize,
-    pub history: WallHistory,
     /// The region as blocks, when it is one (the fast paths).
     blocks: Option<Blocks>,
 }
 
 impl WallGranRegion {
-    pub fn new(
-        id: String,
-        model: GranHertzHistory,
-        region: Region,
-        natoms: usize,
-    ) -> Result<Self, String> {
+    pub fn new(id: String, model: GranHertzHistory, region: Region) -> Result<Self, String> {
         let tmax = region.tmax();
         if tmax > MAX_SLOTS {
             return Err(format!(
@@ -58,57 +54,28 @@ impl WallGranRegion {
             model,
             region,
             tmax,
-            history: WallHistory::new(tmax, natoms, MAX_CHUNK),
             blocks,
         })
     }
 
-    /// The parameters and the history, borrowed separately.
-    pub fn parts(&mut self) -> (WallParams<'_>, &mut WallHistory) {
-        (
-            WallParams {
-                model: &self.model,
-                region: &self.region,
-                blocks: &self.blocks,
-                tmax: self.tmax,
-            },
-            &mut self.history,
-        )
-    }
-
-    /// Reorder per-atom history with the atoms (new k = old `order[k]`).
-    pub fn gather(&mut self, order: &[usize]) {
-        self.history = self.history.relaid(order, self.history.chunk);
-    }
-
-    /// Atom i leaves; the last atom takes its place.
-    pub fn swap_remove(&mut self, i: usize) {
-        self.history.swap_remove(i);
-    }
-
-    /// Lay the history out for chunks of `chunk` atoms (the sweep's).
-    pub fn set_chunk(&mut self, chunk: usize) {
-        if chunk != self.history.chunk {
-            let order: Vec<usize> = (0..self.history.ncontact.len()).collect();
-            self.history = self.history.relaid(&order, chunk);
+    /// What the wall's pass needs besides the history.
+    pub fn params(&self) -> WallParams<'_> {
+        WallParams {
+            model: &self.model,
+            region: &self.region,
+            blocks: &self.blocks,
+            tmax: self.tmax,
         }
     }
 
-    /// Atoms created since the fix was defined start with no wall contacts.
-    /// (A slot's place depends only on the atom index, so this only extends.)
-    pub fn grow(&mut self, n: usize) {
-        let h = &mut self.history;
-        h.ncontact.resize(n, 0);
-        h.exit.resize(n, 0);
-        h.inside.resize(n, false);
-        let padded = padded_slots(n, h.chunk, h.tmax);
-        h.walls.resize(padded, 0);
-        h.shear.resize(padded, [0.0; 3]);
+    /// A history for `natoms` atoms, none touching the wall.
+    pub fn new_history(&self, natoms: usize) -> WallHistory {
+        WallHistory::new(self.tmax, natoms, MAX_CHUNK)
     }
 }
 
 /// The wall's hooks.
-impl crate::fix::Fix for WallGranRegion {
+impl Fix for WallGranRegion {
     fn id(&self) -> &str {
         &self.id
     }
@@ -128,12 +95,14 @@ impl crate::fix::Fix for WallGranRegion {
             self.region.describe()
         )
     }
-    fn setup(&mut self, _step: i64, natoms: usize) {
-        self.grow(natoms);
+    fn new_state(&self, natoms: usize) -> FixState {
+        FixState::Wall(self.new_history(natoms))
     }
-    fn post_force(&mut self) -> Option<crate::fix::PostForce<'_>> {
-        let (params, history) = self.parts();
-        Some(crate::fix::PostForce::Wall(params, history))
+    fn post_force<'a>(&'a self, state: &'a mut FixState) -> Option<PostForce<'a>> {
+        match state {
+            FixState::Wall(history) => Some(PostForce::Wall(self.params(), history)),
+            _ => None,
+        }
     }
     /// Hertz normal spring energy of each wall contact, 2/5 kn sqrt(r) delta^(5/2).
     fn elastic_terms(&self, a: &crate::engine::atoms::Atoms) -> Vec<Vec<f64>> {
@@ -153,18 +122,6 @@ impl crate::fix::Fix for WallGranRegion {
     fn contact_stiffness(&self) -> Option<f64> {
         Some(self.model.kn)
     }
-    fn exit_kind(&self, i: usize) -> Option<u8> {
-        self.history.exit.get(i).copied()
-    }
-    fn swap_remove(&mut self, i: usize) {
-        WallGranRegion::swap_remove(self, i);
-    }
-    fn gather(&mut self, order: &[usize]) {
-        WallGranRegion::gather(self, order);
-    }
-    fn set_chunk(&mut self, chunk: usize) {
-        WallGranRegion::set_chunk(self, chunk);
-    }
 }
 
 impl WallGranRegion {
@@ -175,7 +132,6 @@ impl WallGranRegion {
         id: &str,
         args: &[&str],
         region: impl Fn(&str) -> Option<crate::region::Region>,
-        natoms: usize,
     ) -> Result<Self, String> {
         use crate::args::illegal;
         use crate::pair::gran_hertz_history::{ArgsOf, GranHertzHistory};
@@ -207,6 +163,6 @@ impl WallGranRegion {
         }
         let region =
             region(args[k + 1]).ok_or("Region ID for fix wall/gran/region does not exist")?;
-        WallGranRegion::new(id.to_string(), model, region, natoms)
+        WallGranRegion::new(id.to_string(), model, region)
     }
 }

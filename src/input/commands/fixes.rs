@@ -21,8 +21,7 @@ impl Interpreter {
             "viscous" => Box::new(Viscous::from_args(&id, args)?),
             "wall/gran/region" => {
                 let scene = &self.sys.scene;
-                let natoms = self.sys.state.atoms.len();
-                Box::new(WallGranRegion::from_args(&id, args, |rid| scene.region(rid).cloned(), natoms)?)
+                Box::new(WallGranRegion::from_args(&id, args, |rid| scene.region(rid).cloned())?)
             }
             "balance" => {
                 let fix = Balance::from_args(&id, args)?;
@@ -42,13 +41,13 @@ impl Interpreter {
             }
             _ => return Err(format!("Unrecognized fix style '{style}'")),
         };
-        self.sys.scene.add_fix(fix)
+        self.sys.add_fix(fix)
     }
 
     pub(super) fn unfix(&mut self, a: &[&str]) -> CmdResult {
         if a.len() != 1 {
             return Err(illegal("unfix"));
         }
-        self.sys.scene.remove_fix(a[0])
+        self.sys.remove_fix(a[0])
     }
 }
