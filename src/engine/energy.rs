@@ -3,7 +3,7 @@
 //! energy (thermo keywords `erotate`, `egrav`, `eelastic`, `emech`).
 
 use super::neighbor::shift_of;
-use super::system::System;
+use super::system::View;
 use rayon::prelude::*;
 
 /// Items per block of a parallel energy sum.
@@ -42,7 +42,7 @@ impl EnergyParts {
     }
 }
 
-impl System {
+impl View<'_> {
     /// Gravitational potential energy of every gravity fix: -m g . x.
     pub fn gravitational_energy(&self) -> f64 {
         self.scene

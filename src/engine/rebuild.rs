@@ -5,7 +5,7 @@
 
 use super::error::RunError;
 use super::neighbor;
-use super::system::System;
+use super::system::Step;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -13,7 +13,7 @@ use std::time::Instant;
 /// a quarter of the skin keeps them few while refiltering stays rare.
 const CANDIDATE_FRACTION: f64 = 0.25;
 
-impl System {
+impl Step<'_> {
     /// Remove atoms outside the box in non-periodic dimensions, as
     /// `CommBrick::exchange` does on one process (the last atom moves into
     /// the freed slot), dimension by dimension.
@@ -38,7 +38,7 @@ impl System {
             while i < self.state.atoms.len() {
                 let x = self.state.atoms.x[i];
                 if beyond(&x, d) {
-                    self.state.run.energy_lost += self.atom_energy(i);
+                    self.state.run.energy_lost += self.view().atom_energy(i);
                     let exit = self
                         .state
                         .fixes

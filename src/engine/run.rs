@@ -3,7 +3,7 @@
 //! rebuild), force clear, pair, post-force fixes, final integrate, output.
 
 use super::error::RunError;
-use super::system::{LostPolicy, System};
+use super::system::{LostPolicy, Step, System};
 use std::time::Instant;
 
 /// Something that watches the run: thermo, dumps. The engine calls it at
@@ -67,7 +67,7 @@ impl RunPools {
     }
 }
 
-impl System {
+impl Step<'_> {
     fn check_ready(&self) -> Result<(), RunError> {
         if self.scene.domain.is_none() {
             return Err(RunError::NotReady(
@@ -86,28 +86,6 @@ impl System {
             f.init(&self.state.atoms).map_err(RunError::NotReady)?;
         }
         Ok(())
-    }
-
-    /// Thermo's lost-atom check; returns a warning to print, if any.
-    pub fn lost_check(&mut self) -> Result<Option<String>, RunError> {
-        let n = self.state.atoms.len() as i64;
-        if n == self.state.natoms {
-            return Ok(None);
-        }
-        match self.scene.lost {
-            LostPolicy::Ignore => Ok(None),
-            LostPolicy::Warn if self.state.lost_warned => Ok(None),
-            LostPolicy::Error => Err(RunError::LostAtoms {
-                original: self.state.natoms,
-                current: n,
-            }),
-            LostPolicy::Warn => {
-                let w = format!("Lost atoms: original {} current {}", self.state.natoms, n);
-                self.state.natoms = n;
-                self.state.lost_warned = true;
-                Ok(Some(w))
-            }
-        }
     }
 
     /// `Verlet::setup`: prepare lists and forces without advancing history.
@@ -142,7 +120,7 @@ impl System {
         self.reneighbor(true)?;
         self.work.stats.neighbor_builds = 0;
         self.compute_forces(false, false, false)?;
-        self.state.run.emech_start = self.mechanical_energy();
+        self.state.run.emech_start = self.view().mechanical_energy();
         Ok(())
     }
 
@@ -200,7 +178,7 @@ impl System {
         self.work.stats.modify_time += t0.elapsed().as_secs_f64();
         self.work.stats.add("nve/sphere initial", t0);
         if moved.nonfinite {
-            self.check_finite()?;
+            self.view().check_finite()?;
         }
         let td = Instant::now();
         let rebuild = self.decide();
@@ -212,6 +190,30 @@ impl System {
             self.refresh_candidates();
         }
         self.compute_forces(true, true, fuse_next)
+    }
+}
+
+impl System {
+    /// Thermo's lost-atom check; returns a warning to print, if any.
+    pub fn lost_check(&mut self) -> Result<Option<String>, RunError> {
+        let n = self.state.atoms.len() as i64;
+        if n == self.state.natoms {
+            return Ok(None);
+        }
+        match self.scene.lost {
+            LostPolicy::Ignore => Ok(None),
+            LostPolicy::Warn if self.state.lost_warned => Ok(None),
+            LostPolicy::Error => Err(RunError::LostAtoms {
+                original: self.state.natoms,
+                current: n,
+            }),
+            LostPolicy::Warn => {
+                let w = format!("Lost atoms: original {} current {}", self.state.natoms, n);
+                self.state.natoms = n;
+                self.state.lost_warned = true;
+                Ok(Some(w))
+            }
+        }
     }
 
     /// `run N`: setup, then N steps, calling the observer where it asks.
@@ -235,12 +237,12 @@ impl System {
         // The other workers poll for the kernels' tasks (see engine::pool).
         super::pool::run_with_pollers(&pool, |pollers| {
             warm_threads();
-            let set = self.setup();
+            let set = self.parts().setup();
             for w in std::mem::take(&mut self.work.warnings) {
                 obs.warning(&w);
             }
             set?;
-            for w in self.setup_warnings() {
+            for w in self.view().setup_warnings() {
                 obs.warning(&w);
             }
             obs.setup(self)?;
@@ -255,7 +257,7 @@ impl System {
                 // (or the run's last): output must see the completed step.
                 let fuse = self.state.step + 1 != obs.next_step()
                     && self.state.step + 1 < self.state.run.laststep;
-                let stepped = self.step_once(fuse);
+                let stepped = self.parts().step_once(fuse);
                 if !self.work.warnings.is_empty() {
                     for w in std::mem::take(&mut self.work.warnings) {
                         obs.warning(&w);

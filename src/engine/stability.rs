@@ -3,7 +3,7 @@
 //! (naming the atom), and account for every atom lost.
 
 use super::error::RunError;
-use super::system::System;
+use super::system::{System, View};
 
 /// Fraction of the collision time a timestep may be and still resolve a
 /// contact (LAMMPS's granular documentation recommends a few percent).
@@ -43,7 +43,7 @@ pub fn hertz_collision_time(k: f64, m: f64, v: f64) -> f64 {
     2.94 * dmax / v
 }
 
-impl System {
+impl View<'_> {
     fn impact(&self) -> Option<Impact> {
         let a = &self.state.atoms;
         if a.is_empty() {
@@ -228,57 +228,6 @@ impl System {
         Ok(())
     }
 
-    /// Energy audit at an output step: stop when the mechanical energy (plus
-    /// what lost atoms carried off) has grown by more than half its
-    /// magnitude since its lowest value in this run, with nothing to supply
-    /// it (walls are static, gravity is part of the energy).
-    pub fn check_energy_growth(&mut self) -> Result<(), RunError> {
-        // Each part once (the elastic one is the costly one).
-        let p = self.energy_parts();
-        let e = p.mechanical() + self.state.run.energy_lost;
-        let scale = p.kinetic + p.rotational + p.elastic + p.gravitational.abs();
-        let n = self.state.atoms.len();
-        let step = self.state.step;
-        match self.state.run.energy_ref {
-            Some((emin, escale, s0, _)) => {
-                if e < emin {
-                    self.state.run.energy_ref = Some((e, scale, step, n));
-                } else if e - emin > 0.5 * escale.max(f64::MIN_POSITIVE) {
-                    let a = &self.state.atoms;
-                    let (mut fast, mut vmax) = (0usize, -1.0f64);
-                    for i in 0..n {
-                        let v = a.v[i];
-                        let s = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                        if s > vmax {
-                            vmax = s;
-                            fast = i;
-                        }
-                    }
-                    let hint = match self.collision_time() {
-                        Some((tcol, _, _)) => format!(
-                            "timestep {} is {:.3} of the collision time {:.3e}",
-                            crate::cformat::g(self.scene.dt),
-                            self.scene.dt / tcol,
-                            tcol
-                        ),
-                        None => "timestep too large".into(),
-                    };
-                    return Err(RunError::EnergyGrowth {
-                        from: emin,
-                        from_step: s0,
-                        to: e,
-                        step,
-                        fastest: a.id[fast],
-                        speed: vmax.sqrt(),
-                        hint,
-                    });
-                }
-            }
-            None => self.state.run.energy_ref = Some((e, scale, step, n)),
-        }
-        Ok(())
-    }
-
     /// "N atoms lost: ..." summary of this run's losses, if any.
     pub fn lost_report(&self) -> Option<String> {
         if self.state.run.lost_atoms.is_empty() {
@@ -318,6 +267,59 @@ impl System {
             ));
         }
         Some(s)
+    }
+}
+
+impl System {
+    /// Energy audit at an output step: stop when the mechanical energy (plus
+    /// what lost atoms carried off) has grown by more than half its
+    /// magnitude since its lowest value in this run, with nothing to supply
+    /// it (walls are static, gravity is part of the energy).
+    pub fn check_energy_growth(&mut self) -> Result<(), RunError> {
+        // Each part once (the elastic one is the costly one).
+        let p = self.view().energy_parts();
+        let e = p.mechanical() + self.state.run.energy_lost;
+        let scale = p.kinetic + p.rotational + p.elastic + p.gravitational.abs();
+        let n = self.state.atoms.len();
+        let step = self.state.step;
+        match self.state.run.energy_ref {
+            Some((emin, escale, s0, _)) => {
+                if e < emin {
+                    self.state.run.energy_ref = Some((e, scale, step, n));
+                } else if e - emin > 0.5 * escale.max(f64::MIN_POSITIVE) {
+                    let a = &self.state.atoms;
+                    let (mut fast, mut vmax) = (0usize, -1.0f64);
+                    for i in 0..n {
+                        let v = a.v[i];
+                        let s = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                        if s > vmax {
+                            vmax = s;
+                            fast = i;
+                        }
+                    }
+                    let hint = match self.view().collision_time() {
+                        Some((tcol, _, _)) => format!(
+                            "timestep {} is {:.3} of the collision time {:.3e}",
+                            crate::cformat::g(self.scene.dt),
+                            self.scene.dt / tcol,
+                            tcol
+                        ),
+                        None => "timestep too large".into(),
+                    };
+                    return Err(RunError::EnergyGrowth {
+                        from: emin,
+                        from_step: s0,
+                        to: e,
+                        step,
+                        fastest: a.id[fast],
+                        speed: vmax.sqrt(),
+                        hint,
+                    });
+                }
+            }
+            None => self.state.run.energy_ref = Some((e, scale, step, n)),
+        }
+        Ok(())
     }
 }
 

@@ -3,7 +3,7 @@
 //! integrator's half-steps (see [`System::compute_forces`]).
 
 use super::error::RunError;
-use super::system::System;
+use super::system::Step;
 use crate::fix::PostForce;
 use crate::pair::gran_hertz_history;
 use std::time::Instant;
@@ -20,7 +20,7 @@ pub struct SweepMemory {
     pass: super::schedule::PassMemory,
 }
 
-impl System {
+impl Step<'_> {
     /// Pair forces, then, chunk by chunk of atoms, the post-force fixes in
     /// definition order and (when `integrate`) the second half-step, and
     /// (when `next_initial`) the next step's first half-step: one sweep
@@ -304,7 +304,7 @@ impl System {
         self.work.stats.add("fixes and integration", t1);
         self.work.stats.modify_time += t1.elapsed().as_secs_f64();
         if bad || (integrate && nve == 0) {
-            self.check_finite()?;
+            self.view().check_finite()?;
         }
         Ok(())
     }

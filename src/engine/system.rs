@@ -8,7 +8,10 @@
 //! - [`Workspace`]: what makes the run fast (thread pools, reused memory,
 //!   timers); never saved, rebuilt at will.
 //!
-//! [`System`] owns the three; the run loop (`engine::run`) borrows them.
+//! [`System`] owns the three. A step borrows them apart as a [`Step`]
+//! (`&Scene`, `&mut State`, `&mut Workspace`): it cannot change the scene.
+//! What outputs and checks compute (temperature, energies, collision
+//! estimates) is read through a [`View`] (`&Scene`, `&State`).
 
 use super::atoms::Atoms;
 use super::domain::Domain;
@@ -352,10 +355,59 @@ impl System {
         self.scene.neighbor.skin = units.default_skin();
     }
 
-    pub fn region(&self, id: &str) -> Option<&Region> {
-        self.scene.regions.iter().find(|r| r.id == id)
+    /// `timestep` command: keep elapsed time continuous.
+    pub fn set_timestep(&mut self, dt: f64) {
+        self.state.atime += (self.state.step - self.state.atimestep) as f64 * self.scene.dt;
+        self.state.atimestep = self.state.step;
+        self.scene.dt = dt;
     }
 
+    /// A read-only look at the scene and its state.
+    pub fn view(&self) -> View<'_> {
+        View {
+            scene: &self.scene,
+            state: &self.state,
+        }
+    }
+
+    /// The parts one step works on, borrowed apart.
+    pub fn parts(&mut self) -> Step<'_> {
+        Step {
+            scene: &self.scene,
+            state: &mut self.state,
+            work: &mut self.work,
+        }
+    }
+}
+
+/// A read-only look at a scene and its state: what outputs and checks
+/// compute from them (temperature, energies, collision estimates).
+#[derive(Clone, Copy, Debug)]
+pub struct View<'a> {
+    pub scene: &'a Scene,
+    pub state: &'a State,
+}
+
+/// What a step works on: the scene it reads, the state it advances, the
+/// workspace it runs in (`Step::step_once`).
+#[derive(Debug)]
+pub struct Step<'a> {
+    pub scene: &'a Scene,
+    pub state: &'a mut State,
+    pub work: &'a mut Workspace,
+}
+
+impl Step<'_> {
+    /// A read-only look at the scene and the state as they are now.
+    pub fn view(&self) -> View<'_> {
+        View {
+            scene: self.scene,
+            state: self.state,
+        }
+    }
+}
+
+impl View<'_> {
     pub fn run_first_step(&self) -> i64 {
         self.state.run.firststep
     }
@@ -363,13 +415,6 @@ impl System {
     /// Simulated time (`time` keyword).
     pub fn time(&self) -> f64 {
         self.state.atime + (self.state.step - self.state.atimestep) as f64 * self.scene.dt
-    }
-
-    /// `timestep` command: keep elapsed time continuous.
-    pub fn set_timestep(&mut self, dt: f64) {
-        self.state.atime += (self.state.step - self.state.atimestep) as f64 * self.scene.dt;
-        self.state.atimestep = self.state.step;
-        self.scene.dt = dt;
     }
 
     /// Sum of m v^2 over atoms, as `ComputeTemp` accumulates it.

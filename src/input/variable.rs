@@ -283,7 +283,7 @@ impl Context for EvalCtx<'_> {
         }
         Some(match args.get(1) {
             None => Ok(self.sys.state.atoms.len() as f64),
-            Some(Expr::Word(r)) => match self.sys.region(r) {
+            Some(Expr::Word(r)) => match self.sys.scene.region(r) {
                 Some(reg) => Ok(self
                     .sys
                     .state

@@ -64,27 +64,27 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
     let box_val = |f: &dyn Fn(&crate::engine::domain::Domain) -> f64| d.map(f).unwrap_or(0.0);
     Some(match k {
         "step" => sys.state.step as f64,
-        "elapsed" | "elaplong" => (sys.state.step - sys.run_first_step()) as f64,
+        "elapsed" | "elaplong" => (sys.state.step - sys.view().run_first_step()) as f64,
         "dt" => sys.scene.dt,
-        "time" => sys.time(),
+        "time" => sys.view().time(),
         // 0 until the run's loop starts (its setup row), as LAMMPS's.
         "cpu" => sys
             .work
             .run_start
             .map_or(0.0, |t| t.elapsed().as_secs_f64()),
         "atoms" => sys.state.atoms.len() as f64,
-        "temp" => sys.temperature(),
-        "ke" => sys.kinetic_energy(),
-        "pe" | "evdwl" | "epair" => sys.potential_energy(),
+        "temp" => sys.view().temperature(),
+        "ke" => sys.view().kinetic_energy(),
+        "pe" | "evdwl" | "epair" => sys.view().potential_energy(),
         "emol" => 0.0,
-        "press" => sys.pressure(),
-        "etotal" => sys.potential_energy() + sys.kinetic_energy(),
-        "erotate" => sys.rotational_energy(),
-        "egrav" => sys.gravitational_energy(),
-        "eelastic" => sys.elastic_energy(),
-        "emech" => sys.mechanical_energy(),
+        "press" => sys.view().pressure(),
+        "etotal" => sys.view().potential_energy() + sys.view().kinetic_energy(),
+        "erotate" => sys.view().rotational_energy(),
+        "egrav" => sys.view().gravitational_energy(),
+        "eelastic" => sys.view().elastic_energy(),
+        "emech" => sys.view().mechanical_energy(),
         "edissip" => {
-            sys.state.run.emech_start - sys.mechanical_energy() - sys.state.run.energy_lost
+            sys.state.run.emech_start - sys.view().mechanical_energy() - sys.state.run.energy_lost
         }
         "elost" => sys.state.run.energy_lost,
         "vol" => box_val(&|d| d.volume()),

@@ -78,7 +78,7 @@ impl Interpreter {
             }
             return Ok(());
         }
-        if self.sys.region(id).is_some() {
+        if self.sys.scene.region(id).is_some() {
             return Err(format!("Reuse of region ID {id}"));
         }
         let region = match a[1] {
@@ -115,6 +115,7 @@ impl Interpreter {
                 for m in &a[3..3 + n] {
                     members.push(
                         self.sys
+                            .scene
                             .region(m)
                             .cloned()
                             .ok_or("Region union region ID does not exist")?,
@@ -161,6 +162,7 @@ impl Interpreter {
         }
         let r = self
             .sys
+            .scene
             .region(a[1])
             .ok_or("Create_box region ID does not exist")?;
         let (lo, hi) = match &r.shape {
@@ -215,6 +217,7 @@ impl Interpreter {
                 } else {
                     Some(
                         self.sys
+                            .scene
                             .region(a[4])
                             .cloned()
                             .ok_or("Create_atoms region ID does not exist")?,
@@ -301,6 +304,7 @@ impl Interpreter {
             "region" => {
                 let r = self
                     .sys
+                    .scene
                     .region(a[1])
                     .ok_or("Set region ID does not exist")?;
                 (0..atoms.len())

@@ -173,7 +173,7 @@ impl Interpreter {
             &self.sys, nsteps, elapsed,
         ));
         // After LAMMPS's own summary, so log parsers see the usual layout.
-        if let Some(r) = self.sys.lost_report() {
+        if let Some(r) = self.sys.view().lost_report() {
             self.log.msg(&r);
         }
         Ok(())
