@@ -177,7 +177,7 @@ mod tests {
     #[test]
     fn uniform_mass_adds_the_same_bits_as_atom_by_atom() {
         let g = Gravity::vector("g".into(), 0.980665, [0.0, 0.0, -1.0]).unwrap();
-        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(5);
+        let mut rnd = crate::test_support::centred_uniform(5);
         // 8 atoms per block: four blocks and a tail of five; a -0.0
         // component becomes +0.0 as in LAMMPS (0 * m is added to it).
         let n = 37;

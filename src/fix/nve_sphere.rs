@@ -393,7 +393,7 @@ mod tests {
 
     #[test]
     fn fused_half_steps_are_the_two_half_steps() {
-        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(31);
+        let mut rnd = crate::test_support::centred_uniform(31);
         let n = 37;
         let mut v3 = |s: f64| -> Vec<[f64; 3]> {
             (0..n).map(|_| [s * rnd(), s * rnd(), s * rnd()]).collect()

@@ -205,7 +205,7 @@ mod tests {
 
     /// Points over the silo's bottom, the outlet's edges and outside it.
     fn points() -> Vec<([f64; 3], f64)> {
-        let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(5);
+        let mut rnd = crate::test_support::centred_uniform(5);
         (0..20_000)
             .map(|_| {
                 let x = [

@@ -235,7 +235,7 @@ fn scan_reference(pts: &CellPoints, runs: &[(usize, usize)], p: &Probe, out: &mu
 /// with runs of every length from empty to longer than a vector, one run a
 /// call after a place already in `out`, and several runs in one call.
 fn check_scan(scan: impl Fn(&CellPoints, &[(usize, usize)], &Probe, &mut Vec<u64>)) {
-    let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(99);
+    let mut rnd = crate::test_support::centred_uniform(99);
     let pts = scan_points(&mut rnd);
     let n = pts.x.len();
     let mut kept = 0;

@@ -41,7 +41,7 @@ fn gravity_added_in_the_dense_pass_is_the_gravity_pass_then_the_wall() {
     // 37 atoms, every third off the fast path; forces with -0.0
     // components (adding gravity's +0.0 to one makes +0.0 both ways).
     let p = GranHertzHistory::new(1.0e5, None, 20.0, None, 0.5, 1, false).unwrap();
-    let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(11);
+    let mut rnd = crate::test_support::centred_uniform(11);
     let n = 37;
     let mut sv = WallSieve::new();
     for li in 0..n {
@@ -226,7 +226,7 @@ fn axis_kernel_is_bitwise_the_general_one() {
         false,
     )
     .unwrap();
-    let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(987654321);
+    let mut rnd = crate::test_support::centred_uniform(987654321);
     let (mut a, mut g) = (Batch::new(), Batch::new());
     for k in 0..BATCH {
         let axis = k % 3;
@@ -281,7 +281,7 @@ fn wall_kernel_against_reference<const UPDATE: bool, const LIMIT: bool, const AX
 ) -> usize {
     let p = GranHertzHistory::new(1.0e4, None, 20.0, None, 0.5, 1, LIMIT).unwrap();
     let free = GranHertzHistory::new(1.0e4, None, 20.0, None, 0.5, 1, false).unwrap();
-    let mut rnd = crate::pair::gran_hertz_history::tests::centred_uniform(seed);
+    let mut rnd = crate::test_support::centred_uniform(seed);
     let mut b = Batch::new();
     let mut sh = [[0.0; 3]; BATCH];
     for k in 0..BATCH {

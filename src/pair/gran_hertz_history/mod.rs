@@ -26,7 +26,7 @@ mod sieve;
 pub mod microbench;
 
 #[cfg(test)]
-pub(crate) mod tests;
+mod tests;
 
 pub use crate::contact::hertz::{contact, PairForce};
 pub use deep::{DeepContact, MAX_APPROACH_OVERLAP};

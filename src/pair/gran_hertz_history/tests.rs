@@ -9,8 +9,7 @@ use super::sieve::{Sieve, SIEVE};
 use super::GranHertzHistory;
 use crate::contact::hertz::{contact, PairForce};
 
-/// The tests' generator, at the path other modules' tests know it by.
-pub(crate) use crate::test_support::centred_uniform;
+use crate::test_support::centred_uniform;
 
 /// Lane `k` of a computed batch is bitwise the scalar contact: force,
 /// torque term and new shear history.
