@@ -9,6 +9,7 @@ use std::io::Read;
 const USAGE: &str = "\
 Usage: lmpgran [-in FILE] [-var NAME VALUE ...] [-log FILE|none] [-screen FILE|none]
                [-echo none|screen|log|both] [-sf S] [-pk ...] [-nocite] [--plan]
+               [-checkpoint FILE [-checkpoint-every N|30s|10m]] [-resume FILE]
        lmpgran diff A.dump B.dump [--match-positions] [--json]
 Without -in the script is read from standard input.";
 
@@ -30,6 +31,9 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     let mut screen: Option<Option<String>> = None;
     let mut echo: Option<String> = None;
     let mut plan = false;
+    let mut checkpoint: Option<String> = None;
+    let mut checkpoint_every: Option<crate::checkpoint::Every> = None;
+    let mut resume: Option<String> = None;
     let mut ignored: Vec<String> = Vec::new();
     let mut i = 0;
     let need = |i: usize, flag: &str| -> Result<String, i32> {
@@ -92,6 +96,24 @@ fn run_script(args: &[String]) -> Result<(), i32> {
                 ignored.push(a.to_string());
                 i += 1;
             }
+            "-checkpoint" => {
+                checkpoint = Some(need(i, a)?);
+                i += 2;
+            }
+            "-checkpoint-every" => {
+                match crate::checkpoint::Every::parse(&need(i, a)?) {
+                    Ok(e) => checkpoint_every = Some(e),
+                    Err(m) => {
+                        eprintln!("ERROR: {m}");
+                        return Err(1);
+                    }
+                }
+                i += 2;
+            }
+            "-resume" => {
+                resume = Some(need(i, a)?);
+                i += 2;
+            }
             "--plan" | "-plan" => {
                 plan = true;
                 i += 1;
@@ -106,6 +128,53 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             }
         }
     }
+
+    if checkpoint_every.is_some() && checkpoint.is_none() {
+        eprintln!("ERROR: -checkpoint-every needs -checkpoint FILE");
+        return Err(1);
+    }
+    // The script is read first: its text identifies a checkpoint's script.
+    let (script_name, text) = match &input {
+        Some(f) => match std::fs::read_to_string(f) {
+            Ok(s) => (f.clone(), s),
+            Err(e) => {
+                eprintln!(
+                    "ERROR: Cannot open input script {f}: {}",
+                    crate::error::sys_error(&e)
+                );
+                return Err(1);
+            }
+        },
+        None => {
+            let mut s = String::new();
+            if let Err(e) = std::io::stdin().read_to_string(&mut s) {
+                eprintln!("ERROR: Cannot read standard input: {e}");
+                return Err(1);
+            }
+            ("stdin".to_string(), s)
+        }
+    };
+    let script_hash = crate::checkpoint::script_hash(&text, &vars);
+    // A resumed script is checked against its checkpoint before anything
+    // is written.
+    let resumed = match &resume {
+        Some(path) => {
+            let ck = crate::checkpoint::read(path).map_err(|m| {
+                eprintln!("ERROR: {m}");
+                1
+            })?;
+            if ck.script_hash != script_hash {
+                eprintln!(
+                    "ERROR: Checkpoint {path} was written for another script or other -var values (it was {}'s)",
+                    ck.script
+                );
+                return Err(1);
+            }
+            Some((path.clone(), ck))
+        }
+        None => None,
+    };
+    crate::signals::install();
 
     let mut log = Log::new();
     match screen {
@@ -122,7 +191,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         },
         None => {}
     }
-    if let Some(f) = &logfile {
+    if let Some(f) = logfile.as_ref().filter(|_| resumed.is_none()) {
         if let Err(e) = log.open_log(f, false) {
             eprintln!("ERROR: {e}");
             return Err(1);
@@ -153,6 +222,28 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     let screen_is_none = log.screen.is_none();
     let mut it = Interpreter::new(log);
     it.plan_only = plan;
+    if let Some(path) = checkpoint {
+        it.checkpointer = Some(crate::checkpoint::Checkpointer::new(
+            path,
+            checkpoint_every,
+            script_hash,
+            script_name.clone(),
+        ));
+    }
+    it.stop_at = std::env::var("LMPGRAN_STOP_AT_STEP")
+        .ok()
+        .and_then(|s| s.parse().ok());
+    if let Some((path, ck)) = resumed {
+        let screen = it.log.screen.take();
+        it.resume = Some(crate::input::Resume {
+            checkpoint: ck,
+            path,
+            log_path: logfile.clone(),
+            screen,
+            echo: (it.log.echo_screen, it.log.echo_log),
+        });
+        (it.log.echo_screen, it.log.echo_log) = (false, false);
+    }
     for (name, vals) in vars {
         it.vars.vars.push((
             name,
@@ -162,21 +253,31 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             },
         ));
     }
-    let result = match &input {
-        Some(f) => it.file(f),
-        None => {
-            let mut s = String::new();
-            if let Err(e) = std::io::stdin().read_to_string(&mut s) {
-                eprintln!("ERROR: Cannot read standard input: {e}");
-                return Err(1);
-            }
-            it.source("stdin", &s)
+    let result = it.source(&script_name, &text);
+    if let Some(r) = it.resume.take() {
+        // Stopped before the checkpoint's run: nothing was written.
+        it.log.screen = r.screen;
+        (it.log.echo_screen, it.log.echo_log) = r.echo;
+        if result.is_ok() {
+            eprintln!(
+                "ERROR: Checkpoint {} is of run {}, which this script does not reach",
+                r.path, r.checkpoint.run_index
+            );
+            return Err(1);
         }
-    };
+    }
     match result {
         Ok(()) => {
             it.finish();
             Ok(())
+        }
+        Err(crate::error::LmpError::Stopped { signal, message }) => {
+            it.log.warning(&message);
+            if screen_is_none {
+                eprintln!("WARNING: {message}");
+            }
+            it.finish();
+            Err(128 + signal)
         }
         Err(e) => {
             let text = format!("{e}\n");

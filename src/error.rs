@@ -15,6 +15,9 @@ pub enum LmpError {
     /// An error outside any script line (command-line flags, files).
     #[error("ERROR: {0}")]
     Plain(String),
+    /// A signal stopped a run (the message says where, and the checkpoint).
+    #[error("WARNING: {message}")]
+    Stopped { signal: i32, message: String },
 }
 
 /// An I/O error as LAMMPS's `utils::getsyserror()` words it: the C

@@ -16,6 +16,7 @@
 #![warn(clippy::undocumented_unsafe_blocks, clippy::missing_safety_doc)]
 
 pub mod args;
+pub mod checkpoint;
 pub mod cformat;
 pub mod cli;
 pub mod contact;
@@ -27,5 +28,6 @@ pub mod input;
 pub mod output;
 pub mod pair;
 pub mod region;
+pub mod signals;
 #[doc(hidden)]
 pub mod test_support;

@@ -72,7 +72,7 @@ impl Observer for Windows {
         self.mark(sys);
         Ok(())
     }
-    fn next_step(&self) -> i64 {
+    fn next_step(&mut self, _step: i64) -> i64 {
         self.next
     }
     fn write(&mut self, sys: &mut System) -> Result<(), RunError> {

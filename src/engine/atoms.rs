@@ -2,7 +2,7 @@
 
 /// Owned atoms of the simulation. Every vector has `len()` entries; index
 /// order is storage order (LAMMPS's local order), not id order.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Atoms {
     pub id: Vec<i64>,
     pub typ: Vec<i32>,

@@ -49,6 +49,14 @@ pub enum RunError {
     /// An output (dump, thermo, variable) failed.
     #[error("{0}")]
     Output(String),
+    /// A signal stopped the run after a whole step (not an error of the
+    /// run's: the input layer words it as a warning).
+    #[error("Stopped by {} at step {step}{}", crate::signals::name(*signal), match checkpoint { Some(f) => format!("; checkpoint written to {f}"), None => "; no checkpoint (-checkpoint FILE writes one)".into() })]
+    Stopped {
+        signal: i32,
+        step: i64,
+        checkpoint: Option<String>,
+    },
     /// An error raised inside a step whose message does not name it.
     #[error("{error} (step {step})")]
     AtStep { step: i64, error: Box<RunError> },
@@ -63,6 +71,7 @@ impl RunError {
                 | RunError::PassingThrough { .. }
                 | RunError::EnergyGrowth { .. }
                 | RunError::AtStep { .. }
+                | RunError::Stopped { .. }
         )
     }
 

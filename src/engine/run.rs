@@ -11,11 +11,24 @@ use std::time::Instant;
 pub trait Observer: Send {
     /// Called once after setup forces, before the first step.
     fn setup(&mut self, sys: &mut System) -> Result<(), RunError>;
-    /// Next step on which `write` must be called (or i64::MAX).
-    fn next_step(&self) -> i64;
+    /// Next step on which `write` must be called (or i64::MAX). Asked
+    /// before each step (a step before an output is not fused with the
+    /// next) and after it.
+    fn next_step(&mut self, step: i64) -> i64;
     fn write(&mut self, sys: &mut System) -> Result<(), RunError>;
     /// A warning the engine wants the user to see.
     fn warning(&mut self, msg: &str);
+    /// The run should stop after the step that follows `step` (a signal),
+    /// which is then not fused with the next: the state is whole when it
+    /// stops.
+    fn stop_requested(&mut self, _step: i64) -> Option<i32> {
+        None
+    }
+    /// The run stops here, after this step's output: keep what must be
+    /// kept (a checkpoint); returns where it went.
+    fn stopping(&mut self, _sys: &mut System) -> Result<Option<String>, RunError> {
+        Ok(None)
+    }
 }
 
 /// Threads a run uses when it has atoms enough for two chunks:
@@ -218,9 +231,20 @@ impl System {
 
     /// `run N`: setup, then N steps, calling the observer where it asks.
     pub fn run(&mut self, nsteps: i64, obs: &mut dyn Observer) -> Result<(), RunError> {
-        self.work.run_start = None;
         self.state.run.firststep = self.state.step;
         self.state.run.laststep = self.state.step + nsteps;
+        self.run_loop(true, obs)
+    }
+
+    /// Go on with the run the state is in (a resumed checkpoint's), from
+    /// its step to its last, without a new setup: the state holds the
+    /// lists, forces and bookkeeping the setup would otherwise make.
+    pub fn resume(&mut self, obs: &mut dyn Observer) -> Result<(), RunError> {
+        self.run_loop(false, obs)
+    }
+
+    fn run_loop(&mut self, fresh: bool, obs: &mut dyn Observer) -> Result<(), RunError> {
+        self.work.run_start = None;
         // The loop runs on a worker of the thread pool, so each parallel
         // kernel starts at once instead of waking the pool from outside.
         // Only atoms too few for two chunks run on one thread. (Workers
@@ -237,25 +261,36 @@ impl System {
         // The other workers poll for the kernels' tasks (see engine::pool).
         super::pool::run_with_pollers(&pool, |pollers| {
             warm_threads();
-            let set = self.parts().setup();
-            for w in std::mem::take(&mut self.work.warnings) {
-                obs.warning(&w);
+            if fresh {
+                let set = self.parts().setup();
+                for w in std::mem::take(&mut self.work.warnings) {
+                    obs.warning(&w);
+                }
+                set?;
+                for w in self.view().setup_warnings() {
+                    obs.warning(&w);
+                }
+                obs.setup(self)?;
             }
-            set?;
-            for w in self.view().setup_warnings() {
-                obs.warning(&w);
-            }
-            obs.setup(self)?;
             // LAMMPS's timer starts here (`Run::command` after setup): the
             // setup's list build and forces and the step-0 output are in
             // neither the loop time nor its breakdown.
             self.work.stats.restart_timing();
             self.work.run_start = Some(Instant::now());
-            for _ in 0..nsteps {
+            loop {
+                let stop = obs.stop_requested(self.state.step);
+                if self.state.step >= self.state.run.laststep {
+                    return match stop {
+                        Some(signal) => self.stop(signal, obs),
+                        None => Ok(()),
+                    };
+                }
                 pollers.keep();
-                // Fuse the next first half-step unless this step is output
-                // (or the run's last): output must see the completed step.
-                let fuse = self.state.step + 1 != obs.next_step()
+                // Fuse the next first half-step unless this step is output,
+                // the run's last or the last before a stop: output and a
+                // checkpoint must see the completed step.
+                let fuse = stop.is_none()
+                    && self.state.step + 1 != obs.next_step(self.state.step)
                     && self.state.step + 1 < self.state.run.laststep;
                 let stepped = self.parts().step_once(fuse);
                 if !self.work.warnings.is_empty() {
@@ -264,13 +299,25 @@ impl System {
                     }
                 }
                 stepped.map_err(|e| e.at_step(self.state.step))?;
-                if self.state.step == obs.next_step() {
+                if self.state.step == obs.next_step(self.state.step) {
                     let t = Instant::now();
                     obs.write(self)?;
                     self.work.stats.output_time += t.elapsed().as_secs_f64();
                 }
+                if let Some(signal) = stop {
+                    return self.stop(signal, obs);
+                }
             }
-            Ok(())
+        })
+    }
+
+    /// End the run after a whole step: the observer keeps what it keeps.
+    fn stop(&mut self, signal: i32, obs: &mut dyn Observer) -> Result<(), RunError> {
+        let checkpoint = obs.stopping(self)?;
+        Err(RunError::Stopped {
+            signal,
+            step: self.state.step,
+            checkpoint,
         })
     }
 }

@@ -13,7 +13,7 @@ pub const SAFE_FRACTION: f64 = 0.05;
 pub const MAX_OVERLAP: f64 = 1.0;
 
 /// One atom removed because it left the box through a fixed boundary.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LostAtom {
     pub step: i64,
     pub id: i64,

@@ -164,7 +164,7 @@ impl Scene {
 }
 
 /// The neighbor lists and what decides their rebuilds.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct NeighState {
     pub pairlist: PairList,
     /// Positions at the last list build (LAMMPS `xhold`).
@@ -190,7 +190,7 @@ pub struct NeighState {
 }
 
 /// What one `run` fixes at its setup and accumulates until its end.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct RunState {
     /// First and last step of the current run.
     pub firststep: i64,
@@ -213,7 +213,7 @@ pub struct RunState {
 }
 
 /// What a run advances: exactly what a checkpoint must hold.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct State {
     pub step: i64,
     /// Simulated time at `atimestep` (LAMMPS `atime`), so `time` survives

@@ -45,7 +45,7 @@ pub enum PostForce<'a> {
 /// [`State`](crate::engine::system::State) beside the atoms (a checkpoint
 /// holds it), made by [`Fix::new_state`] when the fix is defined. Per-atom
 /// state moves with the atoms, as LAMMPS's `grow_arrays`/`copy_arrays` do.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum FixState {
     /// Nothing (gravity, nve/sphere, viscous).
     #[default]

@@ -99,7 +99,7 @@ impl HalfStep {
 /// or a bound of it no more than three times as large (each atom moved by
 /// at most `dt` times that speed), and whether a position became
 /// non-finite.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Moved {
     pub vmax2: f64,
     pub nonfinite: bool,

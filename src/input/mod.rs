@@ -43,6 +43,27 @@ pub struct Interpreter {
     pub pending_boundary: Option<[[crate::engine::domain::Boundary; 2]; 3]>,
     /// Atom ids to indices, for commands naming one atom at a time.
     pub id_map: crate::engine::atoms::IdMap,
+    /// `-checkpoint`: where and when runs are checkpointed.
+    pub checkpointer: Option<crate::checkpoint::Checkpointer>,
+    /// `-resume`: the checkpoint this script goes on from, until its run.
+    pub resume: Option<Resume>,
+    /// A signal stopped a run: the script ends there.
+    pub stopped: Option<i32>,
+    /// `LMPGRAN_STOP_AT_STEP`: stop as if signalled after this step.
+    pub stop_at: Option<i64>,
+}
+
+/// A script being resumed: until the checkpoint's run its commands rebuild
+/// the scene silently (no screen, no log, runs skipped).
+pub struct Resume {
+    pub checkpoint: crate::checkpoint::Checkpoint,
+    pub path: String,
+    /// The log file to reopen at the checkpoint's length.
+    pub log_path: Option<String>,
+    /// The screen and the echo settings, held back while the script is
+    /// replayed.
+    pub screen: Option<Box<dyn std::io::Write + Send>>,
+    pub echo: (bool, bool),
 }
 
 /// Error text that stops the script, before location is attached.
@@ -67,6 +88,10 @@ impl Interpreter {
             runs: 0,
             pending_boundary: None,
             id_map: Default::default(),
+            checkpointer: None,
+            resume: None,
+            stopped: None,
+            stop_at: None,
         }
     }
 
@@ -108,7 +133,14 @@ impl Interpreter {
             }
             self.origin.text = words.join(" ");
             let saved = self.origin.clone();
-            if let Err(m) = self.execute(&words) {
+            let done = self.execute(&words);
+            if let Some(signal) = self.stopped {
+                return Err(LmpError::Stopped {
+                    signal,
+                    message: done.err().unwrap_or_default(),
+                });
+            }
+            if let Err(m) = done {
                 self.origin = saved;
                 return Err(self.error(m));
             }

@@ -108,3 +108,14 @@ pub fn describe(it: &Interpreter, nsteps: i64) -> String {
     }
     o
 }
+
+/// The scene of [`describe`] without what a run changes (the step, the
+/// atom count): what a checkpoint checks a resumed script rebuilt.
+pub fn scene_fingerprint(it: &Interpreter, nsteps: i64) -> String {
+    describe(it, nsteps)
+        .lines()
+        .skip(1)
+        .filter(|l| !l.starts_with("atoms: "))
+        .map(|l| format!("{l}\n"))
+        .collect()
+}

@@ -86,6 +86,9 @@ pub struct DumpCustom {
     pub last_written: Option<i64>,
     pub next: i64,
     writer: Option<Box<dyn Write + Send>>,
+    /// Go on after what the file holds at the next open (after a
+    /// checkpoint's gzip member, or on resuming), whatever `append` says.
+    continues: bool,
 }
 
 impl DumpCustom {
@@ -115,6 +118,7 @@ impl DumpCustom {
             last_written: None,
             next: 0,
             writer: None,
+            continues: false,
         })
     }
 
@@ -172,8 +176,8 @@ impl DumpCustom {
         let f = std::fs::OpenOptions::new()
             .write(true)
             .create(true)
-            .append(self.append)
-            .truncate(!self.append)
+            .append(self.append || self.continues)
+            .truncate(!(self.append || self.continues))
             .open(&name)
             .map_err(|e| {
                 format!(
@@ -312,6 +316,47 @@ impl DumpCustom {
             self.close();
         }
         self.last_written = Some(step);
+        Ok(())
+    }
+
+    /// The file's length with every frame so far in it, for a checkpoint.
+    /// A gzip file's member is finished there (the next frame starts a new
+    /// member: gzip readers take the members as one stream); one file per
+    /// frame has nothing to cut back, 0.
+    pub fn mark(&mut self) -> Result<u64, String> {
+        if self.file.contains('*') {
+            return Ok(0);
+        }
+        if self.file.ends_with(".gz") {
+            self.close();
+        } else if let Some(w) = &mut self.writer {
+            w.flush()
+                .map_err(|e| format!("Error writing dump {}: {e}", self.file))?;
+        }
+        self.continues = true;
+        Ok(std::fs::metadata(&self.file).map_or(0, |m| m.len()))
+    }
+
+    /// Resume after a checkpoint: the file cut back to `len` bytes, the
+    /// next frames written after them.
+    pub fn resume_at(&mut self, len: u64, next: i64, last_written: Option<i64>) -> Result<(), String> {
+        self.close();
+        if !self.file.contains('*') {
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&self.file)
+                .map_err(|e| {
+                    format!(
+                        "Cannot open dump file {}: {}",
+                        self.file,
+                        crate::error::sys_error(&e)
+                    )
+                })?;
+            f.set_len(len)
+                .map_err(|e| format!("Cannot cut dump file {} back: {e}", self.file))?;
+        }
+        self.continues = true;
+        (self.next, self.last_written) = (next, last_written);
         Ok(())
     }
 

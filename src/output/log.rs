@@ -43,6 +43,31 @@ impl Log {
         Ok(())
     }
 
+    /// Open `path` cut back to `len` bytes and go on writing after them
+    /// (a resumed run's log).
+    pub fn reopen_at(&mut self, path: &str, len: u64) -> Result<(), String> {
+        let fail = |e: std::io::Error| {
+            format!(
+                "Cannot open logfile {path}: {}",
+                crate::error::sys_error(&e)
+            )
+        };
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(fail)?;
+        f.set_len(len).map_err(fail)?;
+        drop(f);
+        self.open_log(path, true)
+    }
+
+    /// The log file's length with everything written so far, if there is one.
+    pub fn mark(&mut self) -> Option<u64> {
+        let w = self.logfile.as_mut()?;
+        w.flush().ok()?;
+        w.get_ref().metadata().ok().map(|m| m.len())
+    }
+
     /// A message for both screen and log.
     pub fn msg(&mut self, s: &str) {
         if let Some(w) = &mut self.screen {

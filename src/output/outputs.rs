@@ -1,5 +1,6 @@
-//! What LAMMPS's `Output` does during a run: thermo rows and dump frames
-//! on the steps they are due, as the engine's [`Observer`].
+//! What LAMMPS's `Output` does during a run: thermo rows, dump frames and
+//! checkpoints on the steps they are due, as the engine's [`Observer`];
+//! and the stop a signal asks for.
 
 use super::dump_custom::{AtomVariables, DumpCustom};
 use super::log::Log;
@@ -18,6 +19,10 @@ pub struct RunOutputs<'a> {
     pub log: &'a mut Log,
     pub thermo: &'a mut Thermo,
     pub dumps: &'a mut Vec<DumpCustom>,
+    pub checkpoint: Option<&'a mut crate::checkpoint::Checkpointer>,
+    /// Stop after this step as if SIGTERM had come (`LMPGRAN_STOP_AT_STEP`,
+    /// for tests that need the stop on a chosen step).
+    pub stop_at: Option<i64>,
 }
 
 impl RunOutputs<'_> {
@@ -57,13 +62,30 @@ impl Observer for RunOutputs<'_> {
         Ok(())
     }
 
-    fn next_step(&self) -> i64 {
+    fn next_step(&mut self, step: i64) -> i64 {
+        let checkpoint = self.checkpoint.as_mut().map_or(i64::MAX, |c| c.next_step(step));
         self.dumps
             .iter()
             .map(|d| d.next)
-            .chain(std::iter::once(self.thermo.next))
+            .chain([self.thermo.next, checkpoint])
             .min()
             .unwrap_or(i64::MAX)
+    }
+
+    fn stop_requested(&mut self, step: i64) -> Option<i32> {
+        match self.stop_at {
+            Some(s) if step + 1 >= s => Some(crate::signals::SIGTERM),
+            _ => crate::signals::received(),
+        }
+    }
+
+    fn stopping(&mut self, sys: &mut System) -> Result<Option<String>, RunError> {
+        self.log.flush_all();
+        let Some(c) = self.checkpoint.as_mut() else {
+            return Ok(None);
+        };
+        c.save_if_due(sys, self.log, self.thermo.next, self.dumps, true)?;
+        Ok(Some(c.path.clone()))
     }
 
     fn warning(&mut self, msg: &str) {
@@ -81,6 +103,9 @@ impl Observer for RunOutputs<'_> {
         if self.thermo.next == step {
             self.thermo_row(sys)?;
             self.schedule_thermo(sys);
+        }
+        if let Some(c) = self.checkpoint.as_mut() {
+            c.save_if_due(sys, self.log, self.thermo.next, self.dumps, false)?;
         }
         Ok(())
     }

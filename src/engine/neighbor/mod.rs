@@ -55,7 +55,7 @@ fn code_of(s: [i32; 3]) -> u8 {
     ((s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1)) as u8
 }
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct PairList {
     pub i: Vec<u32>,
     pub j: Vec<u32>,
@@ -99,7 +99,8 @@ pub struct PairList {
     kept: Vec<bool>,
     /// The candidate arrays the last filter replaced, reused by the next
     /// (candidates are refiltered every few steps, and zeroing fresh
-    /// arrays each time is a sizeable part of a filter).
+    /// arrays each time is a sizeable part of a filter). Not saved.
+    #[serde(skip)]
     spare: Spare,
     /// `newton off`: pairs across a periodic boundary are listed from both
     /// sides, each acting on its i only.

@@ -5,7 +5,7 @@
 /// sweep's, `chunk` atoms) and, inside a chunk, slot-major: slot k of the
 /// chunk's atom li is at `k * chunk + li`. Most atoms touch one wall, so a
 /// sweep reads slot 0 of consecutive atoms from consecutive memory.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallHistory {
     pub tmax: usize,
     /// Atoms per chunk of the layout.

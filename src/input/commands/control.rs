@@ -4,6 +4,7 @@ use super::super::variable::Style;
 use super::super::{CmdResult, Interpreter, VarView};
 use crate::cformat;
 use crate::output::outputs::RunOutputs;
+use std::io::Write;
 use crate::output::thermo::Thermo;
 
 use super::{illegal, yes_no};
@@ -128,30 +129,52 @@ impl Interpreter {
             self.sys.state.step += nsteps;
             return Ok(());
         }
-        if !self.no_effect.is_empty() && self.runs == 1 {
-            let mut s = String::from("lmpgran: accepted with no effect here:\n");
-            for n in &self.no_effect {
-                s.push_str(&format!("  {n}\n"));
+        let resuming = match &self.resume {
+            // A run before the checkpoint's: its outcome is in the checkpoint.
+            Some(r) if self.runs < r.checkpoint.run_index => {
+                self.sys.state.step += nsteps;
+                return Ok(());
             }
-            self.log.msg(&s);
+            Some(_) => true,
+            None => false,
+        };
+        if resuming {
+            self.restore_checkpoint(nsteps)?;
+        } else {
+            if !self.no_effect.is_empty() && self.runs == 1 {
+                let mut s = String::from("lmpgran: accepted with no effect here:\n");
+                for n in &self.no_effect {
+                    s.push_str(&format!("  {n}\n"));
+                }
+                self.log.msg(&s);
+            }
+            let sys = &self.sys;
+            let mem = (sys.state.atoms.len() * 300 + sys.state.neigh.pairlist.len() * 100) as f64
+                / 1048576.0
+                + 1.0;
+            self.log.msg(&format!(
+                "Setting up Verlet run ...\n  Unit style    : {}\n  Current step  : {}\n  Time step     : {}\nPer MPI rank memory allocation (min/avg/max) = {m:.4} | {m:.4} | {m:.4} Mbytes\n",
+                sys.scene.units.name(),
+                sys.state.step,
+                cformat::g(sys.scene.dt),
+                m = mem
+            ));
+            if self.checkpointer.is_some() {
+                let scene = crate::input::plan::scene_fingerprint(self, nsteps);
+                let (runs, step) = (self.runs, self.sys.state.step);
+                if let Some(c) = self.checkpointer.as_mut() {
+                    c.start_run(runs, scene, nsteps, step);
+                }
+            }
         }
-        let sys = &self.sys;
-        let mem = (sys.state.atoms.len() * 300 + sys.state.neigh.pairlist.len() * 100) as f64
-            / 1048576.0
-            + 1.0;
-        self.log.msg(&format!(
-            "Setting up Verlet run ...\n  Unit style    : {}\n  Current step  : {}\n  Time step     : {}\nPer MPI rank memory allocation (min/avg/max) = {m:.4} | {m:.4} | {m:.4} Mbytes\n",
-            sys.scene.units.name(),
-            sys.state.step,
-            cformat::g(sys.scene.dt),
-            m = mem
-        ));
         let Interpreter {
             sys,
             vars,
             log,
             thermo,
             dumps,
+            checkpointer,
+            stop_at,
             ..
         } = self;
         let values = VarView(vars);
@@ -160,15 +183,26 @@ impl Interpreter {
             log,
             thermo,
             dumps,
+            checkpoint: checkpointer.as_mut(),
+            stop_at: *stop_at,
         };
-        let result = sys.run(nsteps, &mut outs);
+        let result = if resuming {
+            sys.resume(&mut outs)
+        } else {
+            sys.run(nsteps, &mut outs)
+        };
         // From the loop's start (after setup), as LAMMPS's "Loop time".
         let elapsed = sys
             .work
             .run_start
             .map_or(0.0, |t| t.elapsed().as_secs_f64());
         self.log.flush_all();
+        if let Err(crate::engine::error::RunError::Stopped { signal, .. }) = &result {
+            self.stopped = Some(*signal);
+        }
         result.map_err(|e| e.to_string())?;
+        let run = &self.sys.state.run;
+        let nsteps = run.laststep - run.firststep;
         self.log.msg(&crate::output::finish::loop_summary(
             &self.sys, nsteps, elapsed,
         ));
@@ -206,6 +240,7 @@ impl Interpreter {
                 format!("{message} (in {file}:{line}: {command})")
             }
             crate::error::LmpError::Plain(m) => m,
+            crate::error::LmpError::Stopped { message, .. } => message,
         })
     }
 
@@ -222,6 +257,56 @@ impl Interpreter {
         self.atom_style_set = false;
         self.pending_boundary = None;
         self.id_map = Default::default();
+        Ok(())
+    }
+
+    /// At the checkpoint's run of a resumed script: check that the script
+    /// built the checkpoint's scene, then put back its state and where
+    /// the outputs stood; the run then goes on from the checkpoint's step.
+    fn restore_checkpoint(&mut self, nsteps: i64) -> CmdResult {
+        let scene = crate::input::plan::scene_fingerprint(self, nsteps);
+        let Some(r) = self.resume.take() else {
+            return Ok(());
+        };
+        let ck = r.checkpoint;
+        if scene != ck.scene {
+            return Err(format!(
+                "Checkpoint {} does not match the scene this script builds for its run {} (the script, a file it includes or a value it reads has changed)",
+                r.path, ck.run_index
+            ));
+        }
+        let mut dumps = Vec::new();
+        for d in &self.dumps {
+            match ck.dumps.iter().find(|m| m.id == d.id && m.file == d.file) {
+                Some(m) => dumps.push(m.clone()),
+                None => return Err(format!("Checkpoint {} has no dump {}", r.path, d.id)),
+            }
+        }
+        // Nothing was changed before this point: the outputs are cut back now.
+        self.log.screen = r.screen;
+        (self.log.echo_screen, self.log.echo_log) = r.echo;
+        if let (Some(path), Some(len)) = (&r.log_path, ck.log_len) {
+            self.log.reopen_at(path, len)?;
+        }
+        for (d, m) in self.dumps.iter_mut().zip(&dumps) {
+            d.resume_at(m.len, m.next, m.last_written)?;
+        }
+        self.sys.state = ck.state;
+        self.sys.work.stats = Default::default();
+        self.sys.work.stats.neighbor_builds = ck.neighbor_builds;
+        self.sys.work.stats.dangerous_builds = ck.dangerous_builds;
+        self.thermo.next = ck.thermo_next;
+        if let Some(w) = self.log.screen.as_mut() {
+            let _ = writeln!(
+                w,
+                "lmpgran: resumed from checkpoint {} at step {}",
+                r.path, self.sys.state.step
+            );
+        }
+        let step = self.sys.state.step;
+        if let Some(c) = self.checkpointer.as_mut() {
+            c.start_run(ck.run_index, ck.scene, ck.run_steps, step);
+        }
         Ok(())
     }
 }

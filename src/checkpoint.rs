@@ -1,0 +1,371 @@
+//! Exact checkpoints (`-checkpoint FILE`, `-resume FILE`): what a stopped
+//! run needs to go on as if it had never stopped. A resumed lmpgran reads
+//! the same script again, rebuilding the scene from it (commands, not
+//! saved data, are the scene's source), skips the runs before the
+//! checkpoint's, and at that run puts back the saved [`State`] (atoms,
+//! forces, lists with their shear histories and rebuild counters, fixes'
+//! state, the run's bookkeeping) and where each output stood (the log's
+//! and dumps' lengths, their next steps). The run then goes on from the
+//! saved step, writing the same bytes it would have written.
+//!
+//! A checkpoint is taken after a step that was not fused with the next
+//! (the state is whole there), after that step's output.
+//!
+//! File layout: `LMPGCKPT`, format version (u32), payload length (u64),
+//! CRC-32 of the payload (u32), all little-endian, then the payload in
+//! bincode.
+
+use crate::engine::system::State;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+
+const MAGIC: &[u8; 8] = b"LMPGCKPT";
+/// Bumped whenever the saved layout changes.
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 8 + 4;
+
+/// Where one dump stood.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct DumpMark {
+    pub id: String,
+    pub file: String,
+    /// The file's length after its last frame (0 for one file per frame).
+    pub len: u64,
+    pub next: i64,
+    pub last_written: Option<i64>,
+}
+
+/// A checkpoint; written from a borrowed state (`Checkpoint<&State>`),
+/// read into an owned one: the two encode alike.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Checkpoint<S = State> {
+    /// Hash of the script text and the command line's variables.
+    pub script_hash: u64,
+    pub script: String,
+    /// Which `run` command (1 for the script's first) was under way.
+    pub run_index: usize,
+    /// The scene as that run saw it (`--plan`'s lines that describe the
+    /// scene), to check that the script rebuilt the same one.
+    pub scene: String,
+    /// The run's length as its command gave it.
+    pub run_steps: i64,
+    pub state: S,
+    pub neighbor_builds: i64,
+    pub dangerous_builds: i64,
+    pub thermo_next: i64,
+    pub dumps: Vec<DumpMark>,
+    /// The log's length, when there is a log file.
+    pub log_len: Option<u64>,
+}
+
+/// FNV-1a over the script and its variables: which script a checkpoint
+/// belongs to.
+pub fn script_hash(text: &str, vars: &[(String, Vec<String>)]) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut eat = |b: &[u8]| {
+        for &c in b {
+            h ^= c as u64;
+            h = h.wrapping_mul(0x100000001b3);
+        }
+        h ^= 0xff;
+        h = h.wrapping_mul(0x100000001b3);
+    };
+    eat(text.as_bytes());
+    for (name, values) in vars {
+        eat(name.as_bytes());
+        for v in values {
+            eat(v.as_bytes());
+        }
+    }
+    h
+}
+
+fn crc(payload: &[u8]) -> u32 {
+    let mut c = flate2::Crc::new();
+    c.update(payload);
+    c.sum()
+}
+
+/// Write `ck` to `path` atomically: a temporary file beside it, synced,
+/// renamed over it, the directory synced. Returns the bytes written.
+pub fn write<S: Serialize>(path: &str, ck: &Checkpoint<S>) -> Result<u64, String> {
+    let payload =
+        bincode::serialize(ck).map_err(|e| format!("Cannot encode checkpoint {path}: {e}"))?;
+    let mut bytes = Vec::with_capacity(HEADER + payload.len());
+    bytes.extend_from_slice(MAGIC);
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&crc(&payload).to_le_bytes());
+    bytes.extend_from_slice(&payload);
+    let tmp = format!("{path}.tmp");
+    let fail = |e: std::io::Error| {
+        format!(
+            "Cannot write checkpoint {path}: {}",
+            crate::error::sys_error(&e)
+        )
+    };
+    {
+        let mut f = std::fs::File::create(&tmp).map_err(fail)?;
+        f.write_all(&bytes).map_err(fail)?;
+        f.sync_all().map_err(fail)?;
+    }
+    std::fs::rename(&tmp, path).map_err(fail)?;
+    let dir = std::path::Path::new(path)
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(bytes.len() as u64)
+}
+
+/// Read and check a checkpoint: its kind, format version and checksum.
+pub fn read(path: &str) -> Result<Checkpoint, String> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        format!(
+            "Cannot open checkpoint {path}: {}",
+            crate::error::sys_error(&e)
+        )
+    })?;
+    if bytes.len() < 8 || &bytes[..8] != MAGIC {
+        // LAMMPS's restart files open with this magic string.
+        let lammps = bytes.starts_with(b"LammpS RestartT");
+        return Err(if lammps {
+            format!("{path} is a LAMMPS restart file, not an lmpgran checkpoint: lmpgran cannot read LAMMPS's binary restart files")
+        } else {
+            format!("{path} is not an lmpgran checkpoint")
+        });
+    }
+    if bytes.len() < HEADER {
+        return Err(format!("Checkpoint {path} is truncated"));
+    }
+    let word = |a: usize, n: usize| -> u64 {
+        let mut v = [0u8; 8];
+        v[..n].copy_from_slice(&bytes[a..a + n]);
+        u64::from_le_bytes(v)
+    };
+    let version = word(8, 4) as u32;
+    if version != FORMAT_VERSION {
+        return Err(format!(
+            "Checkpoint {path} has format version {version}; this lmpgran reads version {FORMAT_VERSION}"
+        ));
+    }
+    let len = word(12, 8);
+    let sum = word(20, 4) as u32;
+    let payload = &bytes[HEADER..];
+    if payload.len() as u64 != len {
+        return Err(format!(
+            "Checkpoint {path} is truncated or corrupted: {} bytes of payload, {len} expected",
+            payload.len()
+        ));
+    }
+    if crc(payload) != sum {
+        return Err(format!(
+            "Checkpoint {path} is corrupted: its checksum does not match"
+        ));
+    }
+    bincode::deserialize(payload).map_err(|e| format!("Checkpoint {path} is corrupted: {e}"))
+}
+
+/// How often to checkpoint: every N steps, or once this much wall time
+/// has passed since the last one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Every {
+    Steps(i64),
+    Seconds(f64),
+}
+
+impl Every {
+    /// `N` (steps), `30s`, `10m`, `2h`.
+    pub fn parse(s: &str) -> Result<Every, String> {
+        let bad = || format!("Invalid -checkpoint-every {s}: give steps (1000) or a time (30s, 10m, 2h)");
+        let (num, unit) = match s.char_indices().last() {
+            Some((k, 's')) => (&s[..k], 1.0),
+            Some((k, 'm')) => (&s[..k], 60.0),
+            Some((k, 'h')) => (&s[..k], 3600.0),
+            _ => {
+                let n: i64 = s.parse().map_err(|_| bad())?;
+                return if n > 0 { Ok(Every::Steps(n)) } else { Err(bad()) };
+            }
+        };
+        let v: f64 = num.parse().map_err(|_| bad())?;
+        if v > 0.0 && v.is_finite() {
+            Ok(Every::Seconds(v * unit))
+        } else {
+            Err(bad())
+        }
+    }
+}
+
+/// `-checkpoint FILE [-checkpoint-every N|30s]`: where and when, and what
+/// identifies the run a checkpoint belongs to.
+#[derive(Debug)]
+pub struct Checkpointer {
+    pub path: String,
+    pub every: Option<Every>,
+    pub script_hash: u64,
+    pub script: String,
+    /// The run under way: its index among the script's runs, its scene
+    /// (see [`Checkpoint::scene`]) and length.
+    pub run_index: usize,
+    pub scene: String,
+    pub run_steps: i64,
+    /// Step of the next checkpoint (i64::MAX: none due).
+    due: i64,
+    last: std::time::Instant,
+    /// Each checkpoint written: step, bytes, seconds taken.
+    pub written: Vec<(i64, u64, f64)>,
+}
+
+impl Checkpointer {
+    pub fn new(path: String, every: Option<Every>, script_hash: u64, script: String) -> Self {
+        Checkpointer {
+            path,
+            every,
+            script_hash,
+            script,
+            run_index: 0,
+            scene: String::new(),
+            run_steps: 0,
+            due: i64::MAX,
+            last: std::time::Instant::now(),
+            written: Vec::new(),
+        }
+    }
+
+    /// A run starts (or resumes) at `step`.
+    pub fn start_run(&mut self, run_index: usize, scene: String, run_steps: i64, step: i64) {
+        (self.run_index, self.scene, self.run_steps) = (run_index, scene, run_steps);
+        self.last = std::time::Instant::now();
+        self.schedule(step);
+    }
+
+    fn schedule(&mut self, step: i64) {
+        self.due = match self.every {
+            Some(Every::Steps(n)) => (step / n) * n + n,
+            _ => i64::MAX,
+        };
+    }
+
+    /// The step the next checkpoint is due on, asked at `step`: a time
+    /// interval that has passed makes the next step due.
+    pub fn next_step(&mut self, step: i64) -> i64 {
+        if let Some(Every::Seconds(s)) = self.every {
+            if self.due == i64::MAX && self.last.elapsed().as_secs_f64() >= s {
+                self.due = step + 1;
+            }
+        }
+        self.due
+    }
+
+    /// Write a checkpoint of `sys` after this step's output, if one is due
+    /// now (or `now`).
+    pub fn save_if_due(
+        &mut self,
+        sys: &crate::engine::System,
+        log: &mut crate::output::log::Log,
+        thermo_next: i64,
+        dumps: &mut [crate::output::dump_custom::DumpCustom],
+        now: bool,
+    ) -> Result<bool, String> {
+        let step = sys.state.step;
+        if !now && step != self.due {
+            return Ok(false);
+        }
+        let t = std::time::Instant::now();
+        let mut marks = Vec::with_capacity(dumps.len());
+        for d in dumps.iter_mut() {
+            marks.push(DumpMark {
+                id: d.id.clone(),
+                file: d.file.clone(),
+                len: d.mark()?,
+                next: d.next,
+                last_written: d.last_written,
+            });
+        }
+        let ck = Checkpoint {
+            script_hash: self.script_hash,
+            script: self.script.clone(),
+            run_index: self.run_index,
+            scene: self.scene.clone(),
+            run_steps: self.run_steps,
+            state: &sys.state,
+            neighbor_builds: sys.work.stats.neighbor_builds,
+            dangerous_builds: sys.work.stats.dangerous_builds,
+            thermo_next,
+            dumps: marks,
+            log_len: log.mark(),
+        };
+        let bytes = write(&self.path, &ck)?;
+        self.written
+            .push((step, bytes, t.elapsed().as_secs_f64()));
+        self.last = std::time::Instant::now();
+        self.schedule(step);
+        Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Checkpoint {
+        let mut state = crate::engine::System::new().state;
+        state.step = 1234;
+        state.atoms.push_default(7, 1, [0.5, -1.0, 2.25]);
+        Checkpoint {
+            script_hash: script_hash("run 10\n", &[]),
+            script: "in.lmp".into(),
+            run_index: 2,
+            scene: "box".into(),
+            run_steps: 10,
+            state,
+            neighbor_builds: 3,
+            dangerous_builds: 0,
+            thermo_next: 1300,
+            dumps: vec![],
+            log_len: Some(99),
+        }
+    }
+
+    #[test]
+    fn round_trip_and_every_damage_is_refused() {
+        let dir = std::env::temp_dir().join(format!("lmpgran-ck-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("ck").to_str().unwrap().to_string();
+        let n = write(&path, &sample()).unwrap();
+        let back = read(&path).unwrap();
+        assert_eq!(back.state.step, 1234);
+        assert_eq!(back.state.atoms.x, vec![[0.5, -1.0, 2.25]]);
+        assert_eq!((back.run_index, back.log_len), (2, Some(99)));
+        let good = std::fs::read(&path).unwrap();
+        assert_eq!(good.len() as u64, n);
+        let damaged = |bytes: &[u8]| {
+            std::fs::write(&path, bytes).unwrap();
+            read(&path).unwrap_err()
+        };
+        let mut flipped = good.clone();
+        *flipped.last_mut().unwrap() ^= 1;
+        assert!(damaged(&flipped).contains("checksum does not match"));
+        assert!(damaged(&good[..good.len() - 5]).contains("truncated"));
+        let mut other = good.clone();
+        other[8] = 9;
+        assert!(damaged(&other).contains("format version 9"));
+        assert!(damaged(b"LammpS RestartT\x00\x01").contains("LAMMPS restart file"));
+        assert!(damaged(b"hello").contains("not an lmpgran checkpoint"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn intervals_in_steps_or_time() {
+        assert_eq!(Every::parse("1000"), Ok(Every::Steps(1000)));
+        assert_eq!(Every::parse("30s"), Ok(Every::Seconds(30.0)));
+        assert_eq!(Every::parse("10m"), Ok(Every::Seconds(600.0)));
+        assert_eq!(Every::parse("1.5h"), Ok(Every::Seconds(5400.0)));
+        for bad in ["0", "-5", "s", "10x", "", "0m"] {
+            assert!(Every::parse(bad).is_err(), "{bad}");
+        }
+        assert_ne!(script_hash("a", &[]), script_hash("a", &[("x".into(), vec!["1".into()])]));
+    }
+}
