@@ -179,14 +179,19 @@ pub enum Every {
 impl Every {
     /// `N` (steps), `30s`, `10m`, `2h`.
     pub fn parse(s: &str) -> Result<Every, String> {
-        let bad = || format!("Invalid -checkpoint-every {s}: give steps (1000) or a time (30s, 10m, 2h)");
+        let bad =
+            || format!("Invalid -checkpoint-every {s}: give steps (1000) or a time (30s, 10m, 2h)");
         let (num, unit) = match s.char_indices().last() {
             Some((k, 's')) => (&s[..k], 1.0),
             Some((k, 'm')) => (&s[..k], 60.0),
             Some((k, 'h')) => (&s[..k], 3600.0),
             _ => {
                 let n: i64 = s.parse().map_err(|_| bad())?;
-                return if n > 0 { Ok(Every::Steps(n)) } else { Err(bad()) };
+                return if n > 0 {
+                    Ok(Every::Steps(n))
+                } else {
+                    Err(bad())
+                };
             }
         };
         let v: f64 = num.parse().map_err(|_| bad())?;
@@ -298,8 +303,7 @@ impl Checkpointer {
             log_len: log.mark(),
         };
         let bytes = write(&self.path, &ck)?;
-        self.written
-            .push((step, bytes, t.elapsed().as_secs_f64()));
+        self.written.push((step, bytes, t.elapsed().as_secs_f64()));
         self.last = std::time::Instant::now();
         self.schedule(step);
         Ok(true)
@@ -366,6 +370,9 @@ mod tests {
         for bad in ["0", "-5", "s", "10x", "", "0m"] {
             assert!(Every::parse(bad).is_err(), "{bad}");
         }
-        assert_ne!(script_hash("a", &[]), script_hash("a", &[("x".into(), vec!["1".into()])]));
+        assert_ne!(
+            script_hash("a", &[]),
+            script_hash("a", &[("x".into(), vec!["1".into()])])
+        );
     }
 }

@@ -16,8 +16,8 @@
 #![warn(clippy::undocumented_unsafe_blocks, clippy::missing_safety_doc)]
 
 pub mod args;
-pub mod checkpoint;
 pub mod cformat;
+pub mod checkpoint;
 pub mod cli;
 pub mod contact;
 pub mod diff;

@@ -18,10 +18,10 @@ pub trait Observer: Send {
     fn write(&mut self, sys: &mut System) -> Result<(), RunError>;
     /// A warning the engine wants the user to see.
     fn warning(&mut self, msg: &str);
-    /// The run should stop after the step that follows `step` (a signal),
+    /// The run should stop (a signal) after the step that follows `step`,
     /// which is then not fused with the next: the state is whole when it
-    /// stops.
-    fn stop_requested(&mut self, _step: i64) -> Option<i32> {
+    /// stops; or, with `last` (no step follows in this run), at `step`.
+    fn stop_requested(&mut self, _step: i64, _last: bool) -> Option<i32> {
         None
     }
     /// The run stops here, after this step's output: keep what must be
@@ -278,8 +278,9 @@ impl System {
             self.work.stats.restart_timing();
             self.work.run_start = Some(Instant::now());
             loop {
-                let stop = obs.stop_requested(self.state.step);
-                if self.state.step >= self.state.run.laststep {
+                let last = self.state.step >= self.state.run.laststep;
+                let stop = obs.stop_requested(self.state.step, last);
+                if last {
                     return match stop {
                         Some(signal) => self.stop(signal, obs),
                         None => Ok(()),

@@ -339,7 +339,12 @@ impl DumpCustom {
 
     /// Resume after a checkpoint: the file cut back to `len` bytes, the
     /// next frames written after them.
-    pub fn resume_at(&mut self, len: u64, next: i64, last_written: Option<i64>) -> Result<(), String> {
+    pub fn resume_at(
+        &mut self,
+        len: u64,
+        next: i64,
+        last_written: Option<i64>,
+    ) -> Result<(), String> {
         self.close();
         if !self.file.contains('*') {
             let f = std::fs::OpenOptions::new()

@@ -63,7 +63,10 @@ impl Observer for RunOutputs<'_> {
     }
 
     fn next_step(&mut self, step: i64) -> i64 {
-        let checkpoint = self.checkpoint.as_mut().map_or(i64::MAX, |c| c.next_step(step));
+        let checkpoint = self
+            .checkpoint
+            .as_mut()
+            .map_or(i64::MAX, |c| c.next_step(step));
         self.dumps
             .iter()
             .map(|d| d.next)
@@ -72,9 +75,9 @@ impl Observer for RunOutputs<'_> {
             .unwrap_or(i64::MAX)
     }
 
-    fn stop_requested(&mut self, step: i64) -> Option<i32> {
+    fn stop_requested(&mut self, step: i64, last: bool) -> Option<i32> {
         match self.stop_at {
-            Some(s) if step + 1 >= s => Some(crate::signals::SIGTERM),
+            Some(s) if step + i64::from(!last) >= s => Some(crate::signals::SIGTERM),
             _ => crate::signals::received(),
         }
     }

@@ -4,8 +4,8 @@ use super::super::variable::Style;
 use super::super::{CmdResult, Interpreter, VarView};
 use crate::cformat;
 use crate::output::outputs::RunOutputs;
-use std::io::Write;
 use crate::output::thermo::Thermo;
+use std::io::Write;
 
 use super::{illegal, yes_no};
 pub use crate::args::inumeric;
