@@ -201,6 +201,23 @@ impl Interpreter {
             self.stopped = Some(*signal);
         }
         result.map_err(|e| e.to_string())?;
+        if let (Some(c), Some(w)) = (self.checkpointer.as_mut(), self.log.screen.as_mut()) {
+            // On the screen only: the log stays the log a run never
+            // checkpointed would write.
+            if !c.written.is_empty() {
+                let n = c.written.len();
+                let bytes = c.written.iter().map(|x| x.1).max().unwrap_or(0);
+                let secs: f64 = c.written.iter().map(|x| x.2).sum();
+                let _ = writeln!(
+                    w,
+                    "lmpgran: {n} checkpoints written to {} in this run ({:.1} MB, {:.1} ms each)",
+                    c.path,
+                    bytes as f64 / 1e6,
+                    1e3 * secs / n as f64
+                );
+                c.written.clear();
+            }
+        }
         let run = &self.sys.state.run;
         let nsteps = run.laststep - run.firststep;
         self.log.msg(&crate::output::finish::loop_summary(
