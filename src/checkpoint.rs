@@ -89,10 +89,21 @@ fn crc(payload: &[u8]) -> u32 {
 /// Write `ck` to `path` atomically: a temporary file beside it, synced,
 /// renamed over it, the directory synced. Returns the bytes written.
 pub fn write<S: Serialize>(path: &str, ck: &Checkpoint<S>) -> Result<u64, String> {
+    write_framed(path, MAGIC, ck, "checkpoint")
+}
+
+/// `value` in bincode behind a header (`magic`, format version, payload
+/// length, CRC-32), written atomically to `path`.
+pub fn write_framed<T: Serialize>(
+    path: &str,
+    magic: &[u8; 8],
+    value: &T,
+    kind: &str,
+) -> Result<u64, String> {
     let payload =
-        bincode::serialize(ck).map_err(|e| format!("Cannot encode checkpoint {path}: {e}"))?;
+        bincode::serialize(value).map_err(|e| format!("Cannot encode {kind} {path}: {e}"))?;
     let mut bytes = Vec::with_capacity(HEADER + payload.len());
-    bytes.extend_from_slice(MAGIC);
+    bytes.extend_from_slice(magic);
     bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&crc(&payload).to_le_bytes());
@@ -100,7 +111,7 @@ pub fn write<S: Serialize>(path: &str, ck: &Checkpoint<S>) -> Result<u64, String
     let tmp = format!("{path}.tmp");
     let fail = |e: std::io::Error| {
         format!(
-            "Cannot write checkpoint {path}: {}",
+            "Cannot write {kind} {path}: {}",
             crate::error::sys_error(&e)
         )
     };
@@ -122,23 +133,28 @@ pub fn write<S: Serialize>(path: &str, ck: &Checkpoint<S>) -> Result<u64, String
 
 /// Read and check a checkpoint: its kind, format version and checksum.
 pub fn read(path: &str) -> Result<Checkpoint, String> {
-    let bytes = std::fs::read(path).map_err(|e| {
-        format!(
-            "Cannot open checkpoint {path}: {}",
-            crate::error::sys_error(&e)
-        )
-    })?;
-    if bytes.len() < 8 || &bytes[..8] != MAGIC {
+    read_framed(path, MAGIC, "checkpoint")
+}
+
+/// Read what [`write_framed`] wrote, checking its kind, version and checksum.
+pub fn read_framed<T: serde::de::DeserializeOwned>(
+    path: &str,
+    magic: &[u8; 8],
+    kind: &str,
+) -> Result<T, String> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| format!("Cannot open {kind} {path}: {}", crate::error::sys_error(&e)))?;
+    if bytes.len() < 8 || &bytes[..8] != magic {
         // LAMMPS's restart files open with this magic string.
         let lammps = bytes.starts_with(b"LammpS RestartT");
         return Err(if lammps {
-            format!("{path} is a LAMMPS restart file, not an lmpgran checkpoint: lmpgran cannot read LAMMPS's binary restart files")
+            format!("{path} is a LAMMPS restart file, not an lmpgran {kind}: lmpgran cannot read LAMMPS's binary restart files")
         } else {
-            format!("{path} is not an lmpgran checkpoint")
+            format!("{path} is not an lmpgran {kind}")
         });
     }
     if bytes.len() < HEADER {
-        return Err(format!("Checkpoint {path} is truncated"));
+        return Err(format!("{} {path} is truncated", capital(kind)));
     }
     let word = |a: usize, n: usize| -> u64 {
         let mut v = [0u8; 8];
@@ -148,7 +164,8 @@ pub fn read(path: &str) -> Result<Checkpoint, String> {
     let version = word(8, 4) as u32;
     if version != FORMAT_VERSION {
         return Err(format!(
-            "Checkpoint {path} has format version {version}; this lmpgran reads version {FORMAT_VERSION}"
+            "{} {path} has format version {version}; this lmpgran reads version {FORMAT_VERSION}",
+            capital(kind)
         ));
     }
     let len = word(12, 8);
@@ -156,16 +173,25 @@ pub fn read(path: &str) -> Result<Checkpoint, String> {
     let payload = &bytes[HEADER..];
     if payload.len() as u64 != len {
         return Err(format!(
-            "Checkpoint {path} is truncated or corrupted: {} bytes of payload, {len} expected",
+            "{} {path} is truncated or corrupted: {} bytes of payload, {len} expected",
+            capital(kind),
             payload.len()
         ));
     }
     if crc(payload) != sum {
         return Err(format!(
-            "Checkpoint {path} is corrupted: its checksum does not match"
+            "{} {path} is corrupted: its checksum does not match",
+            capital(kind)
         ));
     }
-    bincode::deserialize(payload).map_err(|e| format!("Checkpoint {path} is corrupted: {e}"))
+    bincode::deserialize(payload).map_err(|e| format!("{} {path} is corrupted: {e}", capital(kind)))
+}
+
+fn capital(kind: &str) -> String {
+    let mut c = kind.chars();
+    c.next()
+        .map(|f| f.to_uppercase().collect::<String>() + c.as_str())
+        .unwrap_or_default()
 }
 
 /// How often to checkpoint: every N steps, or once this much wall time

@@ -28,6 +28,7 @@ pub mod input;
 pub mod output;
 pub mod pair;
 pub mod region;
+pub mod restart;
 pub mod signals;
 #[doc(hidden)]
 pub mod test_support;

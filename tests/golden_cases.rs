@@ -227,3 +227,57 @@ fn gz_dump_is_the_text_dump_compressed() {
     assert_eq!(plain, unpacked);
     assert_eq!(plain.lines().count(), 9 + 50);
 }
+
+/// The restart case run in one process (settle, periodic restart files
+/// forcing list rebuilds as in LAMMPS, a new wall, drain): bit for bit.
+#[test]
+fn restart_case_in_one_process_bit_for_bit() {
+    let (case, dir, _) = run_case("restart");
+    assert_dumps_match(&case, &dir, "fine.dump", 0.0);
+    assert_logs_match(&case, &dir);
+    for f in [
+        "every.4000.restart",
+        "every.8000.restart",
+        "every.12000.restart",
+        "a.restart",
+        "b.restart",
+    ] {
+        assert!(
+            dir.join(f).exists(),
+            "periodic restart file {f} not written"
+        );
+    }
+}
+
+/// The same scene as two scripts through `write_restart`/`read_restart`:
+/// lmpgran's second script goes on exactly as the run in one process does
+/// (LAMMPS's own restarted run does not: its difference from the run in
+/// one process is golden/cases/restart/restart_vs_continuation.json).
+#[test]
+fn restart_file_carries_the_run_on_bit_for_bit() {
+    let case = golden("cases/restart");
+    let dir = scratch("case_restart_two_scripts");
+    for f in ["in.settle.lmp", "in.drain.lmp"] {
+        std::fs::copy(case.join(f), dir.join(f)).unwrap();
+    }
+    for (script, log) in [
+        ("in.settle.lmp", "settle.log"),
+        ("in.drain.lmp", "log.lammps"),
+    ] {
+        let out = lmpgran(&dir, &["-in", script, "-log", log, "-screen", "none"]);
+        assert!(
+            out.status.success(),
+            "{script}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let drain = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    assert!(drain.contains("Reading restart file ...\n") && drain.contains("  1992 atoms\n"));
+    assert_dumps_match(&case, &dir, "fine.dump", 0.0);
+    // The two logs' thermo rows are the one-process log's, in order (the
+    // second run's first row, at the restart's step, is in both).
+    let mut rows = thermo_rows(&std::fs::read_to_string(dir.join("settle.log")).unwrap());
+    rows.extend(thermo_rows(&drain));
+    let theirs = thermo_rows(&std::fs::read_to_string(case.join("lmp1/log.lammps")).unwrap());
+    assert_eq!(rows, theirs);
+}

@@ -1,7 +1,7 @@
 //! The simulation box and its boundaries (`boundary`, `create_box`).
 
 /// One boundary style per face pair, as LAMMPS's `boundary` command.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Boundary {
     Periodic,
     Fixed,
@@ -21,7 +21,7 @@ impl Boundary {
 }
 
 /// An orthogonal box: `[lo, hi)` in each dimension.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Domain {
     pub lo: [f64; 3],
     pub hi: [f64; 3],

@@ -203,7 +203,10 @@ impl Step<'_> {
     /// `Neighbor::decide` with `check_distance`. The exact distance check
     /// (against `xhold`) runs only when the bound on the displacement
     /// reaches the trigger; below it the check cannot fire.
-    pub(super) fn decide(&mut self) -> bool {
+    pub(super) fn decide(&mut self, forced: bool) -> bool {
+        if forced {
+            return true;
+        }
         let step = self.state.step;
         let fixes = self.scene.fixes.iter().zip(&self.state.fixes);
         if fixes.clone().any(|(f, s)| f.forces_reneighbor(step, s)) {

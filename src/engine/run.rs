@@ -24,6 +24,11 @@ pub trait Observer: Send {
     fn stop_requested(&mut self, _step: i64, _last: bool) -> Option<i32> {
         None
     }
+    /// Whether step `step` must rebuild the neighbor lists (LAMMPS rebuilds
+    /// them on every step that writes a periodic restart file).
+    fn forces_reneighbor(&mut self, _step: i64) -> bool {
+        false
+    }
     /// The run stops here, after this step's output: keep what must be
     /// kept (a checkpoint); returns where it went.
     fn stopping(&mut self, _sys: &mut System) -> Result<Option<String>, RunError> {
@@ -176,7 +181,10 @@ impl Step<'_> {
     /// One velocity-Verlet step. With `fuse_next`, the next step's first
     /// half-step is done in this step's final sweep (allowed when nothing
     /// looks at the atoms in between: no output on this step, not the last).
-    pub fn step_once(&mut self, fuse_next: bool) -> Result<(), RunError> {
+    /// With `force_rebuild` the lists are rebuilt on this step whatever
+    /// `decide` would say (a step that writes a restart file, as LAMMPS's
+    /// `Neighbor::decide` has it).
+    pub fn step_once(&mut self, fuse_next: bool, force_rebuild: bool) -> Result<(), RunError> {
         self.state.step += 1;
         let t0 = Instant::now();
         let moved = match self.state.pending_initial.take() {
@@ -194,7 +202,7 @@ impl Step<'_> {
             self.view().check_finite()?;
         }
         let td = Instant::now();
-        let rebuild = self.decide();
+        let rebuild = self.decide(force_rebuild);
         self.work.stats.add("neighbor decide", td);
         if rebuild {
             let sort_due = self.state.step >= self.state.neigh.nextsort;
@@ -213,20 +221,26 @@ impl System {
         if n == self.state.natoms {
             return Ok(None);
         }
-        match self.scene.lost {
-            LostPolicy::Ignore => Ok(None),
-            LostPolicy::Warn if self.state.lost_warned => Ok(None),
-            LostPolicy::Error => Err(RunError::LostAtoms {
-                original: self.state.natoms,
-                current: n,
-            }),
-            LostPolicy::Warn => {
-                let w = format!("Lost atoms: original {} current {}", self.state.natoms, n);
-                self.state.natoms = n;
-                self.state.lost_warned = true;
-                Ok(Some(w))
+        let warning = match self.scene.lost {
+            LostPolicy::Ignore => None,
+            LostPolicy::Warn if self.state.lost_warned => None,
+            LostPolicy::Error => {
+                return Err(RunError::LostAtoms {
+                    original: self.state.natoms,
+                    current: n,
+                })
             }
-        }
+            LostPolicy::Warn => {
+                self.state.lost_warned = true;
+                Some(format!(
+                    "Lost atoms: original {} current {}",
+                    self.state.natoms, n
+                ))
+            }
+        };
+        // Each thermo output counts the atoms afresh (`Thermo::compute`).
+        self.state.natoms = n;
+        Ok(warning)
     }
 
     /// `run N`: setup, then N steps, calling the observer where it asks.
@@ -293,7 +307,8 @@ impl System {
                 let fuse = stop.is_none()
                     && self.state.step + 1 != obs.next_step(self.state.step)
                     && self.state.step + 1 < self.state.run.laststep;
-                let stepped = self.parts().step_once(fuse);
+                let force = obs.forces_reneighbor(self.state.step + 1);
+                let stepped = self.parts().step_once(fuse, force);
                 if !self.work.warnings.is_empty() {
                     for w in std::mem::take(&mut self.work.warnings) {
                         obs.warning(&w);

@@ -21,7 +21,7 @@ use crate::pair::gran_hertz_history::GranHertzHistory;
 use crate::region::Region;
 
 /// Unit systems; only their constants that granular runs touch.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Units {
     Lj,
     Si,
@@ -212,6 +212,15 @@ pub struct RunState {
     pub energy_lost: f64,
 }
 
+/// A fix's state as a restart file keeps it.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct RestoredFix {
+    pub id: String,
+    pub style: String,
+    pub info: Option<String>,
+    pub state: FixState,
+}
+
 /// What a run advances: exactly what a checkpoint must hold.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct State {
@@ -228,6 +237,9 @@ pub struct State {
     pub run: RunState,
     /// Each fix's state, in the scene's fix order.
     pub fixes: Vec<FixState>,
+    /// Fixes' state read from a restart file, for the fixes the script
+    /// defines again with the same ID and style.
+    pub restored_fixes: Vec<RestoredFix>,
     /// Pair virial of the last force evaluation (trace, sum of del . f).
     pub virial: f64,
     /// The current step's first half-step, when the previous step's
@@ -263,6 +275,7 @@ impl State {
             },
             run: RunState::default(),
             fixes: Vec::new(),
+            restored_fixes: Vec::new(),
             virial: 0.0,
             pending_initial: None,
             forces_zeroed: false,
@@ -315,10 +328,39 @@ impl System {
     }
 
     /// `fix`: a new fix, or one replacing the fix of the same ID (and
-    /// style, keeping its place); either starts with a fresh state.
-    pub fn add_fix(&mut self, fix: Box<dyn Fix>) -> Result<(), String> {
+    /// style, keeping its place); either starts with a fresh state, or the
+    /// state a restart file kept for its ID and style (then the returned
+    /// text is LAMMPS's report of it).
+    pub fn add_fix(&mut self, fix: Box<dyn Fix>) -> Result<Option<String>, String> {
+        let natoms = self.state.atoms.len();
+        let restored = self
+            .state
+            .restored_fixes
+            .iter()
+            .position(|r| r.id == fix.id() && r.style == fix.style());
+        let (state, report) = match restored {
+            Some(k) => {
+                let r = self.state.restored_fixes.remove(k);
+                let named = format!("  fix style: {}, fix ID: {}\n", r.style, r.id);
+                let mut report = String::new();
+                if r.info.is_some() {
+                    report += &format!("Resetting global fix info from restart file:\n{named}");
+                    if r.info != fix.restart_info() {
+                        if let crate::fix::FixState::Wall(_) = r.state {
+                            let region = fix.restart_info().unwrap_or_default();
+                            let id = region.split(' ').next().unwrap_or_default().to_string();
+                            self.work.warnings.push(format!("Region properties for region {id} are inconsistent with restart file, resetting its motion"));
+                        }
+                    }
+                }
+                if r.state != crate::fix::FixState::None {
+                    report += &format!("Resetting peratom fix info from restart file:\n{named}");
+                }
+                (fix.restore_state(r.state, natoms), Some(report))
+            }
+            None => (fix.new_state(natoms), None),
+        };
         let fixes = &mut self.scene.fixes;
-        let state = fix.new_state(self.state.atoms.len());
         match fixes.iter().position(|f| f.id() == fix.id()) {
             Some(pos) if fixes[pos].style() != fix.style() => {
                 Err("Replacing a fix, but new style != old style".into())
@@ -326,12 +368,12 @@ impl System {
             Some(pos) => {
                 fixes[pos] = fix;
                 self.state.fixes[pos] = state;
-                Ok(())
+                Ok(report)
             }
             None => {
                 fixes.push(fix);
                 self.state.fixes.push(state);
-                Ok(())
+                Ok(report)
             }
         }
     }

@@ -135,6 +135,18 @@ pub trait Fix: Send + Sync + std::fmt::Debug {
         FixState::None
     }
 
+    /// The fix's state as read back from a restart file (LAMMPS's
+    /// `unpack_restart`), for `natoms` atoms.
+    fn restore_state(&self, saved: FixState, _natoms: usize) -> FixState {
+        saved
+    }
+
+    /// What a restart file keeps of the fix besides per-atom state
+    /// (LAMMPS's `write_restart`), to compare when it is read back.
+    fn restart_info(&self) -> Option<String> {
+        None
+    }
+
     /// Before the run's first list build (`setup_pre_exchange`).
     fn setup(&self, _step: i64, _state: &mut FixState) {}
 

@@ -51,6 +51,8 @@ pub struct Interpreter {
     pub stopped: Option<i32>,
     /// `LMPGRAN_STOP_AT_STEP`: stop as if signalled after this step.
     pub stop_at: Option<i64>,
+    /// `restart N file ...`: periodic restart files.
+    pub restart_every: Option<commands::restart::RestartEvery>,
 }
 
 /// A script being resumed: until the checkpoint's run its commands rebuild
@@ -92,6 +94,7 @@ impl Interpreter {
             resume: None,
             stopped: None,
             stop_at: None,
+            restart_every: None,
         }
     }
 

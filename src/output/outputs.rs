@@ -20,6 +20,8 @@ pub struct RunOutputs<'a> {
     pub thermo: &'a mut Thermo,
     pub dumps: &'a mut Vec<DumpCustom>,
     pub checkpoint: Option<&'a mut crate::checkpoint::Checkpointer>,
+    /// `restart N ...`: periodic restart files.
+    pub restart: Option<&'a mut crate::input::commands::restart::RestartEvery>,
     /// Stop after this step as if SIGTERM had come (`LMPGRAN_STOP_AT_STEP`,
     /// for tests that need the stop on a chosen step).
     pub stop_at: Option<i64>,
@@ -53,6 +55,9 @@ impl RunOutputs<'_> {
 
 impl Observer for RunOutputs<'_> {
     fn setup(&mut self, sys: &mut System) -> Result<(), RunError> {
+        if let Some(r) = self.restart.as_mut() {
+            r.setup(sys.state.step);
+        }
         for d in self.dumps.iter_mut() {
             d.setup(sys, self.vars)?;
         }
@@ -67,12 +72,17 @@ impl Observer for RunOutputs<'_> {
             .checkpoint
             .as_mut()
             .map_or(i64::MAX, |c| c.next_step(step));
+        let restart = self.restart.as_ref().map_or(i64::MAX, |r| r.next_step());
         self.dumps
             .iter()
             .map(|d| d.next)
-            .chain([self.thermo.next, checkpoint])
+            .chain([self.thermo.next, checkpoint, restart])
             .min()
             .unwrap_or(i64::MAX)
+    }
+
+    fn forces_reneighbor(&mut self, step: i64) -> bool {
+        self.restart.as_ref().is_some_and(|r| r.next_step() == step)
     }
 
     fn stop_requested(&mut self, step: i64, last: bool) -> Option<i32> {
@@ -97,6 +107,12 @@ impl Observer for RunOutputs<'_> {
 
     fn write(&mut self, sys: &mut System) -> Result<(), RunError> {
         let step = sys.state.step;
+        // Restart files before dumps and thermo, as LAMMPS's Output::write.
+        if let Some(r) = self.restart.as_mut() {
+            for f in r.due(step) {
+                crate::restart::write(&f, sys)?;
+            }
+        }
         for d in self.dumps.iter_mut() {
             if d.next == step {
                 d.write(sys, self.vars)?;

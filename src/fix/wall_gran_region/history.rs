@@ -136,6 +136,24 @@ impl WallHistory {
         self.shear.truncate(padded);
     }
 
+    /// The same contacts laid out for `tmax` slots per atom and `natoms`
+    /// atoms (a restart file's history for a fix whose region differs).
+    pub fn with_slots(&self, tmax: usize, natoms: usize) -> WallHistory {
+        let mut h = WallHistory::new(tmax, natoms, self.chunk);
+        for i in 0..natoms.min(self.ncontact.len()) {
+            let n = (self.ncontact[i] as usize).min(tmax);
+            h.ncontact[i] = n as u8;
+            h.exit[i] = self.exit[i];
+            h.inside[i] = self.inside[i];
+            for k in 0..n {
+                let (from, to) = (self.at(i, k), h.at(i, k));
+                h.walls[to] = self.walls[from];
+                h.shear[to] = self.shear[from];
+            }
+        }
+        h
+    }
+
     /// Reorder with the atoms (new k = old `order[k]`).
     pub fn gather(&mut self, order: &[usize]) {
         *self = self.relaid(order, self.chunk);

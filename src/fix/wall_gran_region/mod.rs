@@ -98,6 +98,27 @@ impl Fix for WallGranRegion {
     fn new_state(&self, natoms: usize) -> FixState {
         FixState::Wall(self.new_history(natoms))
     }
+    /// LAMMPS's `unpack_restart`: each atom's contacts (wall index and
+    /// history) into this fix's slots, whatever region the file's fix had.
+    fn restore_state(&self, saved: FixState, natoms: usize) -> FixState {
+        match saved {
+            FixState::Wall(old) => FixState::Wall(old.with_slots(self.tmax, natoms)),
+            _ => self.new_state(natoms),
+        }
+    }
+    /// The region's ID, style and member count, as `FixWallGranRegion`
+    /// writes them (`Region::write_restart`).
+    fn restart_info(&self) -> Option<String> {
+        let members = match &self.region.shape {
+            crate::region::Shape::Union(u) => u.members.len(),
+            _ => 0,
+        };
+        Some(format!(
+            "{} {} {members}",
+            self.region.id,
+            self.region.style()
+        ))
+    }
     fn post_force<'a>(&'a self, state: &'a mut FixState) -> Option<PostForce<'a>> {
         match state {
             FixState::Wall(history) => Some(PostForce::Wall(self.params(), history)),

@@ -175,6 +175,7 @@ impl Interpreter {
             dumps,
             checkpointer,
             stop_at,
+            restart_every,
             ..
         } = self;
         let values = VarView(vars);
@@ -184,6 +185,7 @@ impl Interpreter {
             thermo,
             dumps,
             checkpoint: checkpointer.as_mut(),
+            restart: restart_every.as_mut(),
             stop_at: *stop_at,
         };
         let result = if resuming {
@@ -323,6 +325,9 @@ impl Interpreter {
         let step = self.sys.state.step;
         if let Some(c) = self.checkpointer.as_mut() {
             c.start_run(ck.run_index, ck.scene, ck.run_steps, step);
+        }
+        if let Some(r) = self.restart_every.as_mut() {
+            r.setup(step);
         }
         Ok(())
     }

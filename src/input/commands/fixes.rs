@@ -41,7 +41,10 @@ impl Interpreter {
             }
             _ => return Err(format!("Unrecognized fix style '{style}'")),
         };
-        self.sys.add_fix(fix)
+        if let Some(report) = self.sys.add_fix(fix)? {
+            self.log.msg(&report);
+        }
+        Ok(())
     }
 
     pub(super) fn unfix(&mut self, a: &[&str]) -> CmdResult {

@@ -10,6 +10,7 @@ mod control;
 mod fixes;
 mod interactions;
 mod output;
+pub mod restart;
 mod setup;
 #[cfg(test)]
 mod tests;
@@ -91,14 +92,17 @@ impl Interpreter {
             "echo" => self.echo(&a),
             "include" => self.include(&a),
             "clear" => self.clear(&a),
-            "read_data" | "read_restart" | "write_restart" | "write_data" | "write_dump"
-            | "velocity" | "group" | "compute" | "minimize" | "lattice" | "mass"
-            | "displace_atoms" | "delete_atoms" | "jump" | "label" | "next" | "shell" | "rerun"
-            | "reset_timestep" | "min_style" | "run_style" | "bond_style" | "kspace_style"
-            | "special_bonds" | "fix_modify" | "compute_modify" | "create_bonds" | "replicate"
-            | "change_box" | "info" | "python" | "plugin" | "partition" | "quit" | "uncompute"
-            | "velocity_modify" | "improper_style" | "angle_style" | "dihedral_style"
-            | "pair_modify" | "write_coeff" => Err(format!(
+            "write_restart" => self.write_restart(&a),
+            "read_restart" => self.read_restart(&a),
+            "restart" => self.restart_cmd(&a),
+            "read_data" | "write_data" | "write_dump" | "velocity" | "group" | "compute"
+            | "minimize" | "lattice" | "mass" | "displace_atoms" | "delete_atoms" | "jump"
+            | "label" | "next" | "shell" | "rerun" | "reset_timestep" | "min_style"
+            | "run_style" | "bond_style" | "kspace_style" | "special_bonds" | "fix_modify"
+            | "compute_modify" | "create_bonds" | "replicate" | "change_box" | "info"
+            | "python" | "plugin" | "partition" | "quit" | "uncompute" | "velocity_modify"
+            | "improper_style" | "angle_style" | "dihedral_style" | "pair_modify"
+            | "write_coeff" => Err(format!(
                 "Command {cmd} is a LAMMPS command that lmpgran does not support"
             )),
             _ => Err(format!("Unknown command: {}", w.join(" "))),

@@ -60,6 +60,9 @@ impl Interpreter {
         self.thermo = Thermo::custom(keys);
         self.thermo.every = every;
         self.sys.scene.lost = LostPolicy::Error;
+        // A new thermo style is a new LAMMPS Thermo: it warns of lost atoms
+        // again (its `lostbefore` starts unset).
+        self.sys.state.lost_warned = false;
         Ok(())
     }
 

@@ -202,3 +202,46 @@ fn styles_parse_their_own_words() {
         .describe()
         .starts_with("hertz/history kn 7000 kt 2000"));
 }
+
+#[test]
+fn restart_commands() {
+    check(&[
+        (
+            "write_restart r\n",
+            "Write_restart command before simulation box is defined",
+        ),
+        (
+            &with_prelude("write_restart\n"),
+            "Illegal write_restart command",
+        ),
+        (
+            &with_prelude("write_restart r.% fileper 2\n"),
+            "write_restart keyword fileper is for multiple processes; lmpgran writes one file",
+        ),
+        (
+            &with_prelude("read_restart r\n"),
+            "Cannot read_restart after simulation box is defined",
+        ),
+        ("read_restart\n", "Illegal read_restart command"),
+        (
+            "read_restart nowhere.restart\n",
+            "Cannot open restart file nowhere.restart: No such file or directory",
+        ),
+        ("restart\n", "Illegal restart command"),
+        ("restart 100\n", "Illegal restart command"),
+        ("restart 0 file\n", "Illegal restart command"),
+        ("restart 100 a b c\n", "Illegal restart command"),
+        (
+            "restart v_n file\n",
+            "restart with a variable interval is not supported by lmpgran",
+        ),
+    ]);
+    let mut it = quiet();
+    it.source("t.in", "restart 100 file\nrestart 50 a b\n")
+        .unwrap();
+    let r = it.restart_every.clone().unwrap();
+    assert_eq!(r.single, Some((100, "file.*".to_string())));
+    assert_eq!(r.double, Some((50, ["a".to_string(), "b".to_string()])));
+    it.source("t.in", "restart 0\n").unwrap();
+    assert!(it.restart_every.is_none());
+}

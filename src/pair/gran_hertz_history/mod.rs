@@ -32,7 +32,7 @@ pub use crate::contact::hertz::{contact, PairForce};
 pub use deep::{DeepContact, MAX_APPROACH_OVERLAP};
 pub use pass::{compute, warm_scratch, PairPass, PairPassMemory};
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GranHertzHistory {
     pub kn: f64,
     pub kt: f64,
