@@ -503,10 +503,74 @@ pub fn g(v: f64) -> String {
     float(v, &Spec::plain('g', None))
 }
 
+/// `{}` of a double in the {fmt} 7.1 LAMMPS 29Sep2021 bundles (its
+/// messages): the shortest digits that read back as `v`, in fixed notation
+/// when the first digit's decimal exponent is in -4..16 (`19`, `0.0001`,
+/// `1000000000000000`), else as `d.ddde+XX` (`1e+16`, `1.5e-05`).
+pub fn fmt_shortest(v: f64) -> String {
+    let sign = if v.is_sign_negative() { "-" } else { "" };
+    if v.is_nan() {
+        return format!("{sign}nan");
+    }
+    if v.is_infinite() {
+        return format!("{sign}inf");
+    }
+    if v == 0.0 {
+        return format!("{sign}0");
+    }
+    // Rust's `{:e}` gives the same shortest round-trip digits: d.ddde±x.
+    let e = format!("{:e}", v.abs());
+    let (mantissa, exp) = e.split_once('e').expect("{:e} has an exponent");
+    let exp: i32 = exp.parse().expect("{:e} exponent");
+    let digits: String = mantissa.chars().filter(|c| *c != '.').collect();
+    let n = digits.len() as i32;
+    let body = if !(-4..16).contains(&exp) {
+        let (first, rest) = digits.split_at(1);
+        let dot = if rest.is_empty() { "" } else { "." };
+        let esign = if exp < 0 { '-' } else { '+' };
+        format!("{first}{dot}{rest}e{esign}{:02}", exp.abs())
+    } else if exp < 0 {
+        format!("0.{}{digits}", "0".repeat((-exp - 1) as usize))
+    } else if exp + 1 >= n {
+        format!("{digits}{}", "0".repeat((exp + 1 - n) as usize))
+    } else {
+        let (int, frac) = digits.split_at(exp as usize + 1);
+        format!("{int}.{frac}")
+    };
+    format!("{sign}{body}")
+}
+
 #[cfg(test)]
 #[allow(clippy::excessive_precision, clippy::approx_constant)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fmt_shortest_matches_lammps_messages() {
+        // What Debian's LAMMPS printed in fix halt's message for each value.
+        for (v, text) in [
+            (19.0, "19"),
+            (0.1, "0.1"),
+            (1e15, "1000000000000000"),
+            (1e16, "1e+16"),
+            (1.5e-5, "1.5e-05"),
+            (0.0001, "0.0001"),
+            (1.0 / 3.0, "0.3333333333333333"),
+            (-0.0, "-0"),
+            (123456789012345678.0, "1.2345678901234568e+17"),
+            (2f64.powi(70), "1.1805916207174113e+21"),
+            (1.25e100, "1.25e+100"),
+            (3.5e-300, "3.5e-300"),
+            (-2.5, "-2.5"),
+            (1234567.125, "1234567.125"),
+            (76278.8125, "76278.8125"),
+            (0.0, "0"),
+        ] {
+            assert_eq!(fmt_shortest(v), text, "{v:e}");
+        }
+        assert_eq!(fmt_shortest(f64::INFINITY), "inf");
+        assert_eq!(fmt_shortest(f64::NEG_INFINITY), "-inf");
+    }
 
     #[test]
     fn g_matches_c() {

@@ -21,7 +21,7 @@ use std::io::Write;
 
 const MAGIC: &[u8; 8] = b"LMPGCKPT";
 /// Bumped whenever the saved layout changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Where one dump stood.

@@ -151,6 +151,25 @@ fn stopped_anywhere_a_run_resumes_to_the_same_bytes() {
 }
 
 #[test]
+fn resumes_across_fix_halt() {
+    // Stops mid-run, on the step a continue halt ends run 1 (the run is
+    // then over when resumed), on run 2's first step, and on the step the
+    // soft halt ends run 2: resumed, the next run is still skipped.
+    let script = std::fs::read_to_string(golden("cases/halt").join("in.lmp")).unwrap();
+    stop_and_resume(
+        "ck_halt",
+        &script,
+        &["fine.dump"],
+        &[
+            (5000, "2", "1"),
+            (9700, "1", "2"),
+            (9701, "2", "2"),
+            (21600, "1", "1"),
+        ],
+    );
+}
+
+#[test]
 fn resumes_after_a_list_rebuild_and_mid_discharge() {
     // The small silo: settled, then drained through its opened outlet, with
     // a text and a gzip dump; lists rebuilt every 25 steps so that a stop

@@ -171,6 +171,41 @@ fn viscous_drag_bit_for_bit() {
     assert_logs_match(&case, &dir);
 }
 
+/// fix halt on a silo draining through an outlet: `error continue` ends
+/// the first run when 8 atoms have gone and the next run goes on; the
+/// default (soft) ends it below 30 atoms, the run after it is skipped and
+/// the script goes on. Each message where LAMMPS prints it (before the
+/// step's thermo row, none added on the halted step), its loop summary's
+/// step count, and the trajectory bit for bit, with never-met tlimit and
+/// diskfree checks unfusing steps.
+#[test]
+fn halt_ends_runs_as_lammps_does() {
+    let (case, dir, _) = run_case("halt");
+    assert_dumps_match(&case, &dir, "fine.dump", 0.0);
+    assert_logs_match(&case, &dir);
+    let ours = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    let theirs = std::fs::read_to_string(case.join("lmp1/log.lammps")).unwrap();
+    let pick = |log: &str| -> Vec<String> {
+        log.lines()
+            .filter(|l| {
+                l.starts_with("Fix halt")
+                    || l.starts_with("Loop time")
+                    || l.starts_with("after the halt")
+                    || l.starts_with("Step ")
+            })
+            .map(|l| {
+                let l = l.split(" (src/").next().unwrap();
+                match l.find(" on 1 procs") {
+                    Some(k) => l[k..].to_string(),
+                    None => l.to_string(),
+                }
+            })
+            .collect()
+    };
+    assert_eq!(pick(&ours), pick(&theirs));
+    assert_eq!(pick(&ours).len(), 7, "{:?}", pick(&ours));
+}
+
 /// Many-particle rule: at every frame the largest position error is at
 /// most 10x LAMMPS's own 1-rank vs 2-rank divergence (floor 1e-12).
 fn assert_within_noise_floor(case: &Path, dir: &Path) {

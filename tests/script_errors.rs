@@ -231,3 +231,76 @@ fn garbage_input_never_panics() {
         assert!(!text.contains("panicked"), "input {s:?}: {text}");
     }
 }
+
+/// fix halt `error hard` stops with LAMMPS's message as the error (no loop
+/// summary, exit 1); at a run, a deleted or redefined variable and a path
+/// with no file system are LAMMPS's init errors. Each checked against
+/// Debian LAMMPS's log of the same script.
+#[test]
+fn fix_halt_hard_and_init_errors() {
+    let body =
+        "create_atoms 1 single 5 5 5\nset type 1 diameter 1 density 1\nfix 1 all nve/sphere\n\
+                variable s equal step\nthermo 10\n";
+    let cases = [
+        (
+            "fix h all halt 3 v_s >= 5 error hard\nrun 20\n",
+            "Fix halt condition for fix-id h met on step 6 with value 6",
+            7,
+            "run 20",
+        ),
+        (
+            "fix h all halt 3 v_s >= 5 error hard message no\nrun 20\n",
+            "Fix halt condition for fix-id h met on step 6 with value 6",
+            7,
+            "run 20",
+        ),
+        (
+            "fix h all halt 3 v_s >= 5\nvariable s delete\nrun 20\n",
+            "Could not find fix halt variable name",
+            8,
+            "run 20",
+        ),
+        (
+            "fix h all halt 3 v_s >= 5\nvariable s delete\nvariable s atom x\nrun 20\n",
+            "Fix halt variable is not equal-style variable",
+            9,
+            "run 20",
+        ),
+        (
+            "fix h all halt 3 diskfree < 5 path /nonexistent\nrun 3\n",
+            "Disk limit not supported by OS or illegal path",
+            7,
+            "run 3",
+        ),
+        (
+            "fix h all halt 3 v_s >= 5 error medium\n",
+            "Illegal fix halt command",
+            6,
+            "fix h all halt 3 v_s >= 5 error medium",
+        ),
+    ];
+    for (k, (script, msg, line, command)) in cases.iter().enumerate() {
+        let (code, text, _) = run_script(&format!("halt{k}"), &format!("{PRELUDE}{body}{script}"));
+        assert_eq!(code, 1, "{script}: {text}");
+        let want = format!(
+            "ERROR: {msg} (in.test:{})\nLast command: {command}",
+            line + 5
+        );
+        assert!(
+            text.contains(&want),
+            "{script}: expected {want:?} in:\n{text}"
+        );
+        assert!(!text.contains("Loop time"), "{script}: {text}");
+    }
+    // Soft: the run ends after the step, later runs are skipped (their
+    // arguments unread) until `clear`; the script goes on.
+    let script = "fix h all halt 3 v_s >= 5 message no\nrun 20\nrun abc\nprint \"at $(step)\"\n";
+    let (code, text, _) = run_script("halt_soft", &format!("{PRELUDE}{body}{script}"));
+    assert_eq!(code, 0, "{text}");
+    assert!(!text.contains("Fix halt condition"), "{text}");
+    assert!(
+        text.contains("for 6 steps with 1 atoms") && text.contains("at 6"),
+        "{text}"
+    );
+    assert_eq!(text.matches("Loop time").count(), 1, "{text}");
+}

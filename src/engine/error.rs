@@ -57,6 +57,10 @@ pub enum RunError {
         step: i64,
         checkpoint: Option<String>,
     },
+    /// A fix halt with `error hard` found its condition met (LAMMPS's
+    /// text names the fix, the step and the value).
+    #[error("{0}")]
+    Halted(String),
     /// An error raised inside a step whose message does not name it.
     #[error("{error} (step {step})")]
     AtStep { step: i64, error: Box<RunError> },
@@ -72,6 +76,7 @@ impl RunError {
                 | RunError::EnergyGrowth { .. }
                 | RunError::AtStep { .. }
                 | RunError::Stopped { .. }
+                | RunError::Halted(_)
         )
     }
 

@@ -1,6 +1,7 @@
 //! The velocity-Verlet run loop (`run N`), in LAMMPS's `Verlet` order:
 //! initial integrate, neighbor decision (pbc, lost atoms, sorting, list
-//! rebuild), force clear, pair, post-force fixes, final integrate, output.
+//! rebuild), force clear, pair, post-force fixes, final integrate, end of
+//! step (fix halt, through the observer), output.
 
 use super::error::RunError;
 use super::system::{LostPolicy, Step, System};
@@ -28,6 +29,13 @@ pub trait Observer: Send {
     /// kept (a checkpoint); returns where it went.
     fn stopping(&mut self, _sys: &mut System) -> Result<Option<String>, RunError> {
         Ok(None)
+    }
+    /// The fixes' `end_of_step` (see `Fix::end_of_step_every`), after a
+    /// step on which one is due and before its output, as in LAMMPS's
+    /// Verlet loop. Returns whether the run must end after this step (a
+    /// fix halt's condition met: LAMMPS's `timer->force_timeout`).
+    fn end_of_step(&mut self, _sys: &mut System) -> Result<bool, RunError> {
+        Ok(false)
     }
 }
 
@@ -109,6 +117,7 @@ impl Step<'_> {
         self.state.run.deep_warned = false;
         self.state.run.energy_ref = None;
         self.state.run.energy_lost = 0.0;
+        self.state.run.halted = false;
         let maxrad = self.state.atoms.max_radius();
         self.state.neigh.cutneighmax = if self.scene.pair.is_some() {
             2.0 * maxrad + self.scene.neighbor.skin
@@ -278,7 +287,7 @@ impl System {
             self.work.stats.restart_timing();
             self.work.run_start = Some(Instant::now());
             loop {
-                let last = self.state.step >= self.state.run.laststep;
+                let last = self.state.step >= self.state.run.laststep || self.state.run.halted;
                 let stop = obs.stop_requested(self.state.step, last);
                 if last {
                     return match stop {
@@ -288,9 +297,11 @@ impl System {
                 }
                 pollers.keep();
                 // Fuse the next first half-step unless this step is output,
-                // the run's last or the last before a stop: output and a
-                // checkpoint must see the completed step.
+                // checked by a fix at end_of_step, the run's last or the last
+                // before a stop: they must see the completed step.
+                let end_of_step = self.end_of_step_due(self.state.step + 1);
                 let fuse = stop.is_none()
+                    && !end_of_step
                     && self.state.step + 1 != obs.next_step(self.state.step)
                     && self.state.step + 1 < self.state.run.laststep;
                 let stepped = self.parts().step_once(fuse);
@@ -300,6 +311,9 @@ impl System {
                     }
                 }
                 stepped.map_err(|e| e.at_step(self.state.step))?;
+                if end_of_step && obs.end_of_step(self)? {
+                    self.state.run.halted = true;
+                }
                 if self.state.step == obs.next_step(self.state.step) {
                     let t = Instant::now();
                     obs.write(self)?;
@@ -310,6 +324,15 @@ impl System {
                 }
             }
         })
+    }
+
+    /// Some fix's `end_of_step` runs after `step` (`Modify::end_of_step`:
+    /// on multiples of the fix's N).
+    fn end_of_step_due(&self, step: i64) -> bool {
+        self.scene
+            .fixes
+            .iter()
+            .any(|f| f.end_of_step_every().is_some_and(|n| step % n == 0))
     }
 
     /// End the run after a whole step: the observer keeps what it keeps.

@@ -210,6 +210,8 @@ pub struct RunState {
     pub emech_start: f64,
     /// Mechanical energy carried off by atoms lost in this run.
     pub energy_lost: f64,
+    /// A fix halt's condition was met: the run ended after this step.
+    pub halted: bool,
 }
 
 /// What a run advances: exactly what a checkpoint must hold.

@@ -14,6 +14,7 @@
 
 pub mod balance;
 pub mod gravity;
+pub mod halt;
 pub mod nve_sphere;
 pub mod viscous;
 pub mod wall_gran_region;
@@ -21,6 +22,7 @@ pub mod wall_gran_region;
 use crate::engine::atoms::Atoms;
 pub use balance::Balance;
 pub use gravity::Gravity;
+pub use halt::Halt;
 pub use nve_sphere::NveSphere;
 pub use viscous::Viscous;
 pub use wall_gran_region::WallGranRegion;
@@ -47,13 +49,16 @@ pub enum PostForce<'a> {
 /// state moves with the atoms, as LAMMPS's `grow_arrays`/`copy_arrays` do.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum FixState {
-    /// Nothing (gravity, nve/sphere, viscous).
+    /// Nothing (gravity, nve/sphere, viscous, halt but for tlimit).
     #[default]
     None,
     /// The next step on which the fix forces a list rebuild (balance).
     NextReneighbor(i64),
     /// Each atom's contact history with a region's surface (wall/gran/region).
     Wall(wall_gran_region::WallHistory),
+    /// The step on which halt's `tlimit` next reads the clock, and the
+    /// share of the limit it projects to then (`nextstep`, `tratio`).
+    HaltClock { next: i64, tratio: f64 },
 }
 
 impl FixState {
@@ -180,6 +185,20 @@ pub trait Fix: Send + Sync + std::fmt::Debug {
 
     /// Acceleration the fix imposes, for the collision estimates.
     fn acceleration(&self) -> Option<[f64; 3]> {
+        None
+    }
+
+    /// `end_of_step` runs after steps that are multiples of this (LAMMPS's
+    /// `nevery` with the END_OF_STEP mask). The engine calls
+    /// `Observer::end_of_step` then, and does not fuse such a step with
+    /// the next: what it checks reads the completed step.
+    fn end_of_step_every(&self) -> Option<i64> {
+        None
+    }
+
+    /// A halt condition, which the run's observer checks at `end_of_step`:
+    /// it needs the script's variables, which the engine cannot evaluate.
+    fn halt(&self) -> Option<&Halt> {
         None
     }
 }

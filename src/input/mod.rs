@@ -51,6 +51,9 @@ pub struct Interpreter {
     pub stopped: Option<i32>,
     /// `LMPGRAN_STOP_AT_STEP`: stop as if signalled after this step.
     pub stop_at: Option<i64>,
+    /// A soft fix halt ended a run: later runs are skipped (LAMMPS's
+    /// forced timer timeout, until `clear`).
+    pub timed_out: bool,
 }
 
 /// A script being resumed: until the checkpoint's run its commands rebuild
@@ -92,6 +95,7 @@ impl Interpreter {
             resume: None,
             stopped: None,
             stop_at: None,
+            timed_out: false,
         }
     }
 

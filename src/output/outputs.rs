@@ -1,6 +1,7 @@
 //! What LAMMPS's `Output` does during a run: thermo rows, dump frames and
 //! checkpoints on the steps they are due, as the engine's [`Observer`];
-//! and the stop a signal asks for.
+//! fix halt's check, which reads the script's variables; and the stop a
+//! signal asks for.
 
 use super::dump_custom::{AtomVariables, DumpCustom};
 use super::log::Log;
@@ -8,6 +9,7 @@ use super::thermo::{EqualVariables, Thermo};
 use crate::engine::error::RunError;
 use crate::engine::run::Observer;
 use crate::engine::System;
+use crate::fix::halt::OnHalt;
 
 /// Values of the script's variables, for dumps (atom-style) and thermo
 /// (equal-style).
@@ -89,6 +91,48 @@ impl Observer for RunOutputs<'_> {
         };
         c.save_if_due(sys, self.log, self.thermo.next, self.dumps, true)?;
         Ok(Some(c.path.clone()))
+    }
+
+    /// `FixHalt::end_of_step` of each fix halt due on this step, in fix
+    /// order: a hard one stops with its message as the error, a soft or
+    /// continue one prints it (unless `message no`) and ends the run.
+    fn end_of_step(&mut self, sys: &mut System) -> Result<bool, RunError> {
+        let step = sys.state.step;
+        let seconds = sys
+            .work
+            .run_start
+            .map_or(0.0, |t| t.elapsed().as_secs_f64());
+        let mut halt = false;
+        for i in 0..sys.scene.fixes.len() {
+            let Some(h) = sys.scene.fixes[i].halt() else {
+                continue;
+            };
+            if step % h.every != 0 {
+                continue;
+            }
+            let value = match h.variable() {
+                Some(name) => self.vars.equal_value(name, sys)?,
+                None => {
+                    let firststep = sys.state.run.firststep;
+                    match h.builtin_value(step, firststep, seconds, &mut sys.state.fixes[i]) {
+                        Some(v) => v,
+                        None => continue,
+                    }
+                }
+            };
+            if !h.met(value) {
+                continue;
+            }
+            let text = h.message(step, value);
+            if h.on_halt == OnHalt::Hard {
+                return Err(RunError::Halted(text));
+            }
+            if h.message {
+                self.log.msg(&format!("{text}\n"));
+            }
+            halt = true;
+        }
+        Ok(halt)
     }
 
     fn warning(&mut self, msg: &str) {

@@ -80,6 +80,8 @@ pub fn thermo_rows(log: &str) -> Vec<Vec<String>> {
             continue;
         }
         if inside {
+            // LAMMPS names its source line in messages (fix halt's); lmpgran does not.
+            let l = l.split(" (src/").next().unwrap_or(l);
             rows.push(l.split_whitespace().map(String::from).collect());
         }
     }

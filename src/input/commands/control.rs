@@ -100,6 +100,11 @@ impl Interpreter {
         if a.is_empty() {
             return Err(illegal("run"));
         }
+        // After a soft fix halt, `Run::command` returns at once, its
+        // arguments unread (`timer->is_timeout()`).
+        if self.timed_out {
+            return Ok(());
+        }
         let n = inumeric(a[0])?;
         let mut nsteps = n;
         let mut i = 1;
@@ -141,6 +146,7 @@ impl Interpreter {
         if resuming {
             self.restore_checkpoint(nsteps)?;
         } else {
+            self.check_halt_variables()?;
             if !self.no_effect.is_empty() && self.runs == 1 {
                 let mut s = String::from("lmpgran: accepted with no effect here:\n");
                 for n in &self.no_effect {
@@ -218,8 +224,16 @@ impl Interpreter {
                 c.written.clear();
             }
         }
-        let run = &self.sys.state.run;
-        let nsteps = run.laststep - run.firststep;
+        let halted = self.sys.state.run.halted;
+        // `FixHalt::post_run`: a fix halt with `error continue` restores
+        // the timeout a met condition forced, so later runs go on.
+        let restored = self.sys.scene.fixes.iter().any(|f| {
+            f.halt()
+                .is_some_and(|h| h.on_halt == crate::fix::halt::OnHalt::Continue)
+        });
+        self.timed_out = halted && !restored;
+        // The steps done (`update->nsteps`): fewer than asked when halted.
+        let nsteps = self.sys.state.step - self.sys.state.run.firststep;
         self.log.msg(&crate::output::finish::loop_summary(
             &self.sys, nsteps, elapsed,
         ));
@@ -270,6 +284,8 @@ impl Interpreter {
         }
         self.dumps.clear();
         self.sys = crate::engine::System::new();
+        // A new LAMMPS instance has a new timer: runs go on.
+        self.timed_out = false;
         self.thermo = Thermo::default();
         self.atom_style_set = false;
         self.pending_boundary = None;

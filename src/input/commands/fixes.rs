@@ -1,7 +1,7 @@
 //! `fix` and `unfix`: each fix style parses its own arguments.
 
 use super::super::{CmdResult, Interpreter};
-use crate::fix::{Balance, Fix, Gravity, NveSphere, Viscous, WallGranRegion};
+use crate::fix::{Balance, Fix, Gravity, Halt, NveSphere, Viscous, WallGranRegion};
 
 use super::illegal;
 
@@ -19,6 +19,7 @@ impl Interpreter {
             "gravity" => Box::new(Gravity::from_args(&id, args)?),
             "nve/sphere" => Box::new(NveSphere::from_args(&id, args)?),
             "viscous" => Box::new(Viscous::from_args(&id, args)?),
+            "halt" => Box::new(Halt::from_args(&id, args, |v| self.equal_style(v))?),
             "wall/gran/region" => {
                 let scene = &self.sys.scene;
                 Box::new(WallGranRegion::from_args(&id, args, |rid| scene.region(rid).cloned())?)
@@ -42,6 +43,25 @@ impl Interpreter {
             _ => return Err(format!("Unrecognized fix style '{style}'")),
         };
         self.sys.add_fix(fix)
+    }
+
+    /// Whether variable `name` exists (`Some`) and is equal-style, as
+    /// `Variable::equalstyle` answers fix halt.
+    fn equal_style(&self, name: &str) -> Option<bool> {
+        self.vars
+            .find(name)
+            .map(|s| matches!(s, crate::input::variable::Style::Equal(_)))
+    }
+
+    /// `FixHalt::init` at a run: each fix halt's variable still exists and
+    /// is equal-style.
+    pub(super) fn check_halt_variables(&self) -> CmdResult {
+        for f in &self.sys.scene.fixes {
+            if let Some(h) = f.halt() {
+                h.check_variable(|v| self.equal_style(v))?;
+            }
+        }
+        Ok(())
     }
 
     pub(super) fn unfix(&mut self, a: &[&str]) -> CmdResult {
