@@ -53,6 +53,9 @@ pub struct Interpreter {
     pub stop_at: Option<i64>,
     /// `restart N file ...`: periodic restart files.
     pub restart_every: Option<commands::restart::RestartEvery>,
+    /// A soft fix halt ended a run: later runs are skipped (LAMMPS's
+    /// forced timer timeout, until `clear`).
+    pub timed_out: bool,
 }
 
 /// A script being resumed: until the checkpoint's run its commands rebuild
@@ -95,6 +98,7 @@ impl Interpreter {
             stopped: None,
             stop_at: None,
             restart_every: None,
+            timed_out: false,
         }
     }
 
