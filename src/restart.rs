@@ -76,14 +76,19 @@ pub fn read(path: &str, sys: &mut System) -> Result<(), String> {
     scene.domain = Some(r.domain);
     scene.ntypes = r.ntypes;
     scene.dt = r.dt;
-    // As LAMMPS: newton pair and limit_damping are not read back (the
-    // script says them again), nor the elapsed time (time = step * dt).
+    // As LAMMPS: newton pair is not read back, nor the elapsed time
+    // (time = step * dt). Nor is limit_damping: LAMMPS 29Sep2021 sets it
+    // only when the pair_style command is read, and a pair style restored
+    // from a restart file runs as with limit_damping on (measured on
+    // Debian's build: the restart golden case matches it bit for bit, and
+    // differs from the same run in one process, only by damping limited).
+    // A pair_style command after read_restart sets it as written.
     scene.ghost_velocity = r.ghost_velocity;
     scene.sortfreq = r.sortfreq;
     scene.pair = r
         .pair
         .map(|p| crate::pair::gran_hertz_history::GranHertzHistory {
-            limit_damping: false,
+            limit_damping: true,
             ..p
         });
     scene.pair_coeff_set = r.pair_coeff_set;

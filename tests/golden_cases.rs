@@ -40,14 +40,13 @@ fn run_case(name: &str) -> (std::path::PathBuf, std::path::PathBuf, bool) {
 /// Every numeric column of every frame within `rel` of LAMMPS, relative to
 /// the column's largest magnitude in that frame.
 fn assert_dumps_match(case: &Path, dir: &Path, file: &str, rel: f64) {
+    assert_dumps_match_run(case, "lmp1", dir, file, rel)
+}
+
+/// The same against LAMMPS's outputs in `case/run`.
+fn assert_dumps_match_run(case: &Path, run: &str, dir: &Path, file: &str, rel: f64) {
     let ours = read_dump(dir.join(file).to_str().unwrap()).unwrap();
-    let theirs = read_dump(
-        case.join("lmp1")
-            .join(format!("{file}.gz"))
-            .to_str()
-            .unwrap(),
-    )
-    .unwrap();
+    let theirs = read_dump(case.join(run).join(format!("{file}.gz")).to_str().unwrap()).unwrap();
     assert_eq!(ours.len(), theirs.len(), "{file}: frame count");
     for (a, b) in ours.iter().zip(&theirs) {
         assert_eq!(a.step, b.step);
@@ -285,11 +284,11 @@ fn restart_case_in_one_process_bit_for_bit() {
 }
 
 /// The same scene as two scripts through `write_restart`/`read_restart`:
-/// lmpgran's second script goes on exactly as the run in one process does
-/// (LAMMPS's own restarted run does not: its difference from the run in
-/// one process is golden/cases/restart/restart_vs_continuation.json).
+/// lmpgran's second script runs as LAMMPS's does from LAMMPS's restart
+/// file, bit for bit. (Both depart from the run in one process, as the
+/// restored pair style limits its damping: restart_vs_continuation.json.)
 #[test]
-fn restart_file_carries_the_run_on_bit_for_bit() {
+fn restart_file_carries_the_run_on_as_lammps_does() {
     let case = golden("cases/restart");
     let dir = scratch("case_restart_two_scripts");
     for f in ["in.settle.lmp", "in.drain.lmp"] {
@@ -308,11 +307,11 @@ fn restart_file_carries_the_run_on_bit_for_bit() {
     }
     let drain = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
     assert!(drain.contains("Reading restart file ...\n") && drain.contains("  1992 atoms\n"));
-    assert_dumps_match(&case, &dir, "fine.dump", 0.0);
-    // The two logs' thermo rows are the one-process log's, in order (the
-    // second run's first row, at the restart's step, is in both).
-    let mut rows = thermo_rows(&std::fs::read_to_string(dir.join("settle.log")).unwrap());
-    rows.extend(thermo_rows(&drain));
-    let theirs = thermo_rows(&std::fs::read_to_string(case.join("lmp1/log.lammps")).unwrap());
-    assert_eq!(rows, theirs);
+    assert_dumps_match_run(&case, "lmp_restart", &dir, "fine.dump", 0.0);
+    for (ours, theirs) in [("settle.log", "settle.log"), ("log.lammps", "log.lammps")] {
+        let a = thermo_rows(&std::fs::read_to_string(dir.join(ours)).unwrap());
+        let b =
+            thermo_rows(&std::fs::read_to_string(case.join("lmp_restart").join(theirs)).unwrap());
+        assert_eq!(a, b, "{ours}: thermo rows");
+    }
 }
