@@ -304,3 +304,20 @@ fn fix_halt_hard_and_init_errors() {
     );
     assert_eq!(text.matches("Loop time").count(), 1, "{text}");
 }
+
+/// A count no memory can hold stops with an error naming the line, not an
+/// allocation abort. (LAMMPS reads the count with atoi: 1215752192 atoms,
+/// its arrays grown until an allocation fails.)
+#[test]
+fn create_atoms_beyond_memory_is_an_error() {
+    let script = "units si\natom_style sphere\nboundary p p f\nregion box block 0 1e9 0 1e9 0 1e9\n\
+                  create_box 1 box\ncreate_atoms 1 random 100000000000 123 NULL\n";
+    let (code, text, _) = run_script("create_atoms_huge", script);
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("ERROR: create_atoms would need 1.6e+04 GB for 1e+11 atoms ("),
+        "{text}"
+    );
+    assert!(text.contains("in.test:6)"), "{text}");
+    assert!(!text.contains("panicked") && !text.contains("memory allocation"), "{text}");
+}

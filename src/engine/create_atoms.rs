@@ -5,6 +5,57 @@ use super::domain::Domain;
 use super::random_park::RanPark;
 use crate::region::Region;
 
+/// Bytes one atom takes in `Atoms` (id, type, x, v, f, omega, torque,
+/// radius, rmass, image): 160.
+pub const BYTES_PER_ATOM: u64 = (8 + 4 + 5 * 24 + 8 + 8 + 12) as u64;
+
+/// `MemAvailable` from /proc/meminfo, in bytes (None where there is none).
+fn mem_available() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb.saturating_mul(1024))
+}
+
+/// Room for `n` more atoms, or an error saying how much memory they need:
+/// a count from the script must not end in an allocation abort. (LAMMPS
+/// 29Sep2021 reads `create_atoms 1 random 100000000000 ...` with atoi, so
+/// it tries 1215752192 atoms, growing its arrays until one fails: under a
+/// 1 GB address limit "ERROR on proc 0: Failed to reallocate 15925248 bytes
+/// for array atom:image (src/memory.cpp:105)", measured.)
+fn reserve(atoms: &mut Atoms, n: i64) -> Result<(), String> {
+    let need = n as f64 * BYTES_PER_ATOM as f64;
+    let gb = |b: f64| crate::cformat::fmt_f64("%.2g", b / 1e9);
+    let too_big = |avail: Option<u64>| {
+        let have = match avail {
+            Some(a) => format!("{} GB available", gb(a as f64)),
+            None => "allocation failed".into(),
+        };
+        format!(
+            "create_atoms would need {} GB for {} atoms ({have})",
+            gb(need),
+            crate::cformat::fmt_f64("%.2g", n as f64)
+        )
+    };
+    let avail = mem_available();
+    if avail.is_some_and(|a| need > a as f64) || need > isize::MAX as f64 {
+        return Err(too_big(avail));
+    }
+    let n = n as usize;
+    let fail = |_| too_big(None);
+    atoms.id.try_reserve(n).map_err(fail)?;
+    atoms.typ.try_reserve(n).map_err(fail)?;
+    atoms.x.try_reserve(n).map_err(fail)?;
+    atoms.v.try_reserve(n).map_err(fail)?;
+    atoms.f.try_reserve(n).map_err(fail)?;
+    atoms.omega.try_reserve(n).map_err(fail)?;
+    atoms.torque.try_reserve(n).map_err(fail)?;
+    atoms.radius.try_reserve(n).map_err(fail)?;
+    atoms.rmass.try_reserve(n).map_err(fail)?;
+    atoms.image.try_reserve(n).map_err(fail)?;
+    Ok(())
+}
+
 /// Insert `n` atoms at random points, as `CreateAtoms::add_random` on one
 /// process: 30 warm-up draws, then x, y, z drawn in the box clipped to the
 /// region's bounding box until the region contains the point. Ids follow
@@ -32,6 +83,7 @@ pub fn random(
     if (0..3).any(|d| lo[d] > hi[d]) {
         return Err("No overlap of box and region for create_atoms".into());
     }
+    reserve(atoms, n)?;
     let mut next_id = atoms.id.iter().copied().max().unwrap_or(0) + 1;
     let mut created = 0;
     for _ in 0..n {
@@ -58,4 +110,20 @@ pub fn random(
         }
     }
     Ok(created)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::size_of;
+
+    #[test]
+    fn bytes_per_atom_is_the_atoms_fields() {
+        let sum = size_of::<i64>()
+            + size_of::<i32>()
+            + 5 * size_of::<[f64; 3]>()
+            + 2 * size_of::<f64>()
+            + size_of::<[i32; 3]>();
+        assert_eq!(BYTES_PER_ATOM as usize, sum);
+    }
 }
