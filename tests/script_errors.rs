@@ -310,7 +310,8 @@ fn fix_halt_hard_and_init_errors() {
 /// its arrays grown until an allocation fails.)
 #[test]
 fn create_atoms_beyond_memory_is_an_error() {
-    let script = "units si\natom_style sphere\nboundary p p f\nregion box block 0 1e9 0 1e9 0 1e9\n\
+    let script =
+        "units si\natom_style sphere\nboundary p p f\nregion box block 0 1e9 0 1e9 0 1e9\n\
                   create_box 1 box\ncreate_atoms 1 random 100000000000 123 NULL\n";
     let (code, text, _) = run_script("create_atoms_huge", script);
     assert_eq!(code, 1, "{text}");
@@ -319,5 +320,8 @@ fn create_atoms_beyond_memory_is_an_error() {
         "{text}"
     );
     assert!(text.contains("in.test:6)"), "{text}");
-    assert!(!text.contains("panicked") && !text.contains("memory allocation"), "{text}");
+    assert!(
+        !text.contains("panicked") && !text.contains("memory allocation"),
+        "{text}"
+    );
 }
