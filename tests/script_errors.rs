@@ -325,3 +325,30 @@ fn create_atoms_beyond_memory_is_an_error() {
         "{text}"
     );
 }
+
+/// A cutoff far beyond the box, and a few atoms spread over a huge box,
+/// run with bounded bins (no capacity overflow). LAMMPS 29Sep2021 refuses
+/// both: `neighbor 1e9 bin` in a 10-wide periodic box fails allocating
+/// comm:sendproc for its 1e8 ghost swaps ("ERROR: Cannot use neighbor bins
+/// - box size << cutoff" with fixed walls), the 1e9 box with "Too many atom
+/// sorting bins".
+#[test]
+fn huge_cutoffs_and_sparse_boxes_run_with_bounded_bins() {
+    let body = "create_atoms 1 single 5 5 5\nset type 1 diameter 1 density 1\n\
+                pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
+                comm_modify vel yes\nfix 1 all nve/sphere\n";
+    let far = format!("{PRELUDE}{body}neighbor 1e9 bin\nrun 1\n");
+    let sparse =
+        "units si\natom_style sphere\nboundary f f f\nregion box block 0 1e9 0 1e9 0 1e9\n\
+                  create_box 1 box\ncreate_atoms 1 single 1 1 1\n\
+                  create_atoms 1 single 999999999 999999999 999999999\n\
+                  create_atoms 1 single 1 999999999 1\nset type 1 diameter 1 density 1\n\
+                  pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
+                  comm_modify vel yes\nfix 1 all nve/sphere\nneighbor 0.3 bin\nrun 1\n";
+    for (name, script) in [("far_cutoff", far.as_str()), ("sparse_box", sparse)] {
+        let (code, text, _) = run_script(name, script);
+        assert_eq!(code, 0, "{name}: {text}");
+        assert!(text.contains("Loop time"), "{name}: {text}");
+        assert!(!text.contains("panicked"), "{name}: {text}");
+    }
+}

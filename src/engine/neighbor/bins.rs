@@ -18,7 +18,13 @@ pub(super) struct LammpsBins {
 }
 
 impl LammpsBins {
-    pub(super) fn new(domain: &Domain, cutneighmax: f64) -> Self {
+    /// `extent`: the bounding box of every point to be binned (owned atoms
+    /// and images). The stencil is cut to the bin offsets two of those
+    /// points can have: the offsets left keep LAMMPS's relative order, and
+    /// a cutoff far beyond the box (`neighbor 1e9 bin` in a 10-wide box:
+    /// LAMMPS's stencil reach 1e8 bins) no longer asks for a table of
+    /// (2*reach+1)^3 entries.
+    pub(super) fn new(domain: &Domain, cutneighmax: f64, extent: ([f64; 3], [f64; 3])) -> Self {
         let (lo, hi) = (domain.lo, domain.hi);
         let binsize_optimal = 0.5 * cutneighmax;
         let mut nbin = [1i64; 3];
@@ -38,7 +44,35 @@ impl LammpsBins {
         for d in 0..3 {
             s[d] = (cutneighmax * bininv[d]) as i64;
             if (s[d] as f64) * binsize[d] < cutneighmax {
-                s[d] += 1;
+                s[d] = s[d].saturating_add(1);
+            }
+        }
+        // At most the bin span of the points; an empty set needs none.
+        let (pmin, pmax) = extent;
+        let mut this = Self {
+            lo,
+            hi,
+            nbin,
+            bininv,
+            rank: Vec::new(),
+            reach: [0; 3],
+        };
+        if (0..3).all(|d| pmin[d] <= pmax[d]) {
+            let (b0, b1) = (this.bin(&pmin), this.bin(&pmax));
+            for d in 0..3 {
+                s[d] = s[d].clamp(0, b1[d].saturating_sub(b0[d]).max(0));
+            }
+        } else {
+            s = [0; 3];
+        }
+        // (Only a box far thinner than the cutoff with points spread over
+        // many bins could still ask for more; a run LAMMPS refuses: there
+        // its order is kept within 64 bins.)
+        const MAX_SLOTS: i64 = 1 << 24;
+        let slots = |s: &[i64; 3]| (0..3).fold(1i64, |a, d| a.saturating_mul(2 * s[d] + 1));
+        if slots(&s) > MAX_SLOTS {
+            for r in s.iter_mut() {
+                *r = (*r).min(64);
             }
         }
         let dist = |i: i64, b: f64| -> f64 {
@@ -70,20 +104,19 @@ impl LammpsBins {
                 }
             }
         }
-        Self {
-            lo,
-            hi,
-            nbin,
-            bininv,
-            rank,
-            reach: s,
-        }
+        this.rank = rank;
+        this.reach = s;
+        this
     }
 
     /// Stencil position of the bin offset between two atoms' bins.
     pub(super) fn rank_of(&self, bi: [i64; 3], bj: [i64; 3]) -> u32 {
         let s = self.reach;
-        let d = [bj[0] - bi[0], bj[1] - bi[1], bj[2] - bi[2]];
+        let d = [
+            bj[0].saturating_sub(bi[0]),
+            bj[1].saturating_sub(bi[1]),
+            bj[2].saturating_sub(bi[2]),
+        ];
         if (0..3).any(|k| d[k].abs() > s[k]) {
             return u32::MAX;
         }

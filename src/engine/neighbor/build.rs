@@ -311,6 +311,20 @@ pub fn build(
         }
         nc[d] = (((hi[d] - lo[d]) / cell) as usize).clamp(1, 1 << 20);
     }
+    // Points spread thinly over a large box (three atoms at the corners of
+    // a 1e9 box, a cutoff of 1) would ask for up to 2^60 cells: larger
+    // cells keep the grid to a few per point, and cell numbers within u32.
+    // (Any grid of cells no smaller than the cutoff finds the same
+    // neighbors; their order comes from LAMMPS's bins below.)
+    let max_cells = (8 * pts.len()).clamp(1 << 20, u32::MAX as usize - 1);
+    while nc
+        .iter()
+        .try_fold(1usize, |a, &c| a.checked_mul(c))
+        .is_none_or(|p| p > max_cells)
+    {
+        let d = (0..3).max_by_key(|&d| nc[d]).unwrap();
+        nc[d] = nc[d].div_ceil(2);
+    }
     let inv = [
         nc[0] as f64 / (hi[0] - lo[0]).max(cell),
         nc[1] as f64 / (hi[1] - lo[1]).max(cell),
@@ -343,7 +357,7 @@ pub fn build(
         fill[c as usize] += 1;
     }
 
-    let lb = LammpsBins::new(domain, cutneighmax);
+    let lb = LammpsBins::new(domain, cutneighmax, (lo, hi));
     // The points in cell order, structure of arrays: a cell's points, and
     // a row of cells along x, are contiguous, so the search reads runs.
     let sorted = CellPoints::of(&pts, &order, rad, &lb);
