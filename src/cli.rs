@@ -4,7 +4,14 @@
 use crate::input::variable::Style;
 use crate::input::Interpreter;
 use crate::output::log::Log;
-use std::io::Read;
+use std::io::{Read, Write};
+
+/// `eprintln!` that never panics: stderr may be a closed pipe too.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
 
 const USAGE: &str = "\
 Usage: lmpgran [-in FILE] [-var NAME VALUE ...] [-log FILE|none] [-screen FILE|none]
@@ -38,7 +45,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     let mut i = 0;
     let need = |i: usize, flag: &str| -> Result<String, i32> {
         args.get(i + 1).cloned().ok_or_else(|| {
-            eprintln!("ERROR: Invalid command-line argument: {flag} needs a value\n{USAGE}");
+            say!("ERROR: Invalid command-line argument: {flag} needs a value\n{USAGE}");
             1
         })
     };
@@ -58,7 +65,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
                     k += 1;
                 }
                 if vals.is_empty() {
-                    eprintln!("ERROR: Invalid command-line argument: -var {name} needs a value");
+                    say!("ERROR: Invalid command-line argument: -var {name} needs a value");
                     return Err(1);
                 }
                 vars.push((name, vals));
@@ -104,7 +111,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
                 match crate::checkpoint::Every::parse(&need(i, a)?) {
                     Ok(e) => checkpoint_every = Some(e),
                     Err(m) => {
-                        eprintln!("ERROR: {m}");
+                        say!("ERROR: {m}");
                         return Err(1);
                     }
                 }
@@ -119,18 +126,18 @@ fn run_script(args: &[String]) -> Result<(), i32> {
                 i += 1;
             }
             "-h" | "-help" | "--help" => {
-                println!("{USAGE}");
+                let _ = writeln!(std::io::stdout(), "{USAGE}");
                 return Ok(());
             }
             _ => {
-                eprintln!("ERROR: Invalid command-line argument: {a}\n{USAGE}");
+                say!("ERROR: Invalid command-line argument: {a}\n{USAGE}");
                 return Err(1);
             }
         }
     }
 
     if checkpoint_every.is_some() && checkpoint.is_none() {
-        eprintln!("ERROR: -checkpoint-every needs -checkpoint FILE");
+        say!("ERROR: -checkpoint-every needs -checkpoint FILE");
         return Err(1);
     }
     // The script is read first: its text identifies a checkpoint's script.
@@ -138,7 +145,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         Some(f) => match std::fs::read_to_string(f) {
             Ok(s) => (f.clone(), s),
             Err(e) => {
-                eprintln!(
+                say!(
                     "ERROR: Cannot open input script {f}: {}",
                     crate::error::sys_error(&e)
                 );
@@ -148,7 +155,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         None => {
             let mut s = String::new();
             if let Err(e) = std::io::stdin().read_to_string(&mut s) {
-                eprintln!("ERROR: Cannot read standard input: {e}");
+                say!("ERROR: Cannot read standard input: {e}");
                 return Err(1);
             }
             ("stdin".to_string(), s)
@@ -160,11 +167,11 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     let resumed = match &resume {
         Some(path) => {
             let ck = crate::checkpoint::read(path).map_err(|m| {
-                eprintln!("ERROR: {m}");
+                say!("ERROR: {m}");
                 1
             })?;
             if ck.script_hash != script_hash {
-                eprintln!(
+                say!(
                     "ERROR: Checkpoint {path} was written for another script or other -var values (it was {}'s)",
                     ck.script
                 );
@@ -182,7 +189,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         Some(Some(f)) => match std::fs::File::create(&f) {
             Ok(file) => log.screen = Some(Box::new(std::io::BufWriter::new(file))),
             Err(e) => {
-                eprintln!(
+                say!(
                     "ERROR: Cannot open screen file {f}: {}",
                     crate::error::sys_error(&e)
                 );
@@ -193,7 +200,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     }
     if let Some(f) = logfile.as_ref().filter(|_| resumed.is_none()) {
         if let Err(e) = log.open_log(f, false) {
-            eprintln!("ERROR: {e}");
+            say!("ERROR: {e}");
             return Err(1);
         }
     }
@@ -204,7 +211,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         Some("log") => (log.echo_screen, log.echo_log) = (false, true),
         Some("both") => (log.echo_screen, log.echo_log) = (true, true),
         Some(o) => {
-            eprintln!("ERROR: Invalid command-line argument: -echo {o}");
+            say!("ERROR: Invalid command-line argument: -echo {o}");
             return Err(1);
         }
     }
@@ -259,13 +266,20 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         it.log.screen = r.screen;
         (it.log.echo_screen, it.log.echo_log) = r.echo;
         if result.is_ok() {
-            eprintln!(
+            say!(
                 "ERROR: Checkpoint {} is of run {}, which this script does not reach",
-                r.path, r.checkpoint.run_index
+                r.path,
+                r.checkpoint.run_index
             );
             return Err(1);
         }
     }
+    // A log write error outside a run (a run ends with it).
+    let result = match (result, it.log.failed.take()) {
+        (Ok(()), Some(m)) => Err(crate::error::LmpError::Plain(m)),
+        (r, _) => r,
+    };
+    let screen_is_none = screen_is_none || it.log.screen.is_none();
     match result {
         Ok(()) => {
             it.finish();
@@ -274,7 +288,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
         Err(crate::error::LmpError::Stopped { signal, message }) => {
             it.log.warning(&message);
             if screen_is_none {
-                eprintln!("WARNING: {message}");
+                say!("WARNING: {message}");
             }
             it.finish();
             Err(128 + signal)
@@ -284,7 +298,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             it.log.msg(&text);
             it.log.flush_all();
             if screen_is_none {
-                eprint!("{text}");
+                let _ = write!(std::io::stderr(), "{text}");
             }
             for d in &mut it.dumps {
                 d.close();

@@ -304,7 +304,13 @@ impl DumpCustom {
         self.open(step)?;
         let multi = self.file.contains('*');
         let w = self.writer.as_mut().expect("open dump");
-        let io = |e: std::io::Error| format!("Error writing dump {}: {e}", "file");
+        let name = &self.file;
+        let io = |e: std::io::Error| {
+            format!(
+                "Error writing dump file {name}: {}",
+                crate::error::sys_error(&e)
+            )
+        };
         w.write_all(head.as_bytes()).map_err(io)?;
         for b in &body {
             w.write_all(b.as_bytes()).map_err(io)?;
@@ -330,8 +336,13 @@ impl DumpCustom {
         if self.file.ends_with(".gz") {
             self.close();
         } else if let Some(w) = &mut self.writer {
-            w.flush()
-                .map_err(|e| format!("Error writing dump {}: {e}", self.file))?;
+            w.flush().map_err(|e| {
+                format!(
+                    "Error writing dump file {}: {}",
+                    self.file,
+                    crate::error::sys_error(&e)
+                )
+            })?;
         }
         self.continues = true;
         Ok(std::fs::metadata(&self.file).map_or(0, |m| m.len()))

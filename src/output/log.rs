@@ -7,6 +7,11 @@ use std::io::{BufWriter, Write};
 pub struct Log {
     pub screen: Option<Box<dyn Write + Send>>,
     pub logfile: Option<BufWriter<File>>,
+    /// The log file's name, for its write errors.
+    pub log_path: String,
+    /// The first write error of the log file, once it happened: the file
+    /// is no longer written, and the run (or the script) ends with this.
+    pub failed: Option<String>,
     pub echo_screen: bool,
     pub echo_log: bool,
     pub flush: bool,
@@ -17,6 +22,8 @@ impl Log {
         Self {
             screen: Some(Box::new(std::io::stdout())),
             logfile: None,
+            log_path: String::new(),
+            failed: None,
             echo_screen: false,
             echo_log: true,
             flush: false,
@@ -40,6 +47,7 @@ impl Log {
             let _ = old.flush();
         }
         self.logfile = Some(BufWriter::new(f));
+        self.log_path = path.to_string();
         Ok(())
     }
 
@@ -70,14 +78,50 @@ impl Log {
 
     /// A message for both screen and log.
     pub fn msg(&mut self, s: &str) {
-        if let Some(w) = &mut self.screen {
-            let _ = w.write_all(s.as_bytes());
-        }
-        if let Some(w) = &mut self.logfile {
-            let _ = w.write_all(s.as_bytes());
-        }
+        self.to_screen(s.as_bytes());
+        self.to_log(s.as_bytes());
         if self.flush {
             self.flush_all();
+        }
+    }
+
+    /// Rust ignores SIGPIPE, so a closed pipe (`lmpgran -in x | head -1`)
+    /// is an EPIPE here: the screen is then dropped and the run goes on,
+    /// its files written. (LAMMPS dies of SIGPIPE, log and dumps cut
+    /// short.) Another error (`-screen /dev/full`) is said once on stderr.
+    fn screen_failed(&mut self, e: std::io::Error) {
+        self.screen = None;
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            let _ = writeln!(
+                std::io::stderr(),
+                "WARNING: Cannot write to screen: {}; screen output stopped",
+                crate::error::sys_error(&e)
+            );
+        }
+    }
+
+    fn to_screen(&mut self, b: &[u8]) {
+        if let Some(Err(e)) = self.screen.as_mut().map(|w| w.write_all(b)) {
+            self.screen_failed(e);
+        }
+    }
+
+    /// A log write error stops the log and is kept in `failed` (LAMMPS
+    /// ignores it: `-log /dev/full` runs to the end with no log).
+    fn log_failed(&mut self, e: std::io::Error) {
+        self.logfile = None;
+        if self.failed.is_none() {
+            self.failed = Some(format!(
+                "Cannot write to logfile {}: {}",
+                self.log_path,
+                crate::error::sys_error(&e)
+            ));
+        }
+    }
+
+    fn to_log(&mut self, b: &[u8]) {
+        if let Some(Err(e)) = self.logfile.as_mut().map(|w| w.write_all(b)) {
+            self.log_failed(e);
         }
     }
 
@@ -87,24 +131,21 @@ impl Log {
 
     /// An input line echoed per `-echo` / `echo`.
     pub fn echo(&mut self, s: &str) {
+        let line = format!("{s}\n");
         if self.echo_screen {
-            if let Some(w) = &mut self.screen {
-                let _ = writeln!(w, "{s}");
-            }
+            self.to_screen(line.as_bytes());
         }
         if self.echo_log {
-            if let Some(w) = &mut self.logfile {
-                let _ = writeln!(w, "{s}");
-            }
+            self.to_log(line.as_bytes());
         }
     }
 
     pub fn flush_all(&mut self) {
-        if let Some(w) = &mut self.screen {
-            let _ = w.flush();
+        if let Some(Err(e)) = self.screen.as_mut().map(|w| w.flush()) {
+            self.screen_failed(e);
         }
-        if let Some(w) = &mut self.logfile {
-            let _ = w.flush();
+        if let Some(Err(e)) = self.logfile.as_mut().map(|w| w.flush()) {
+            self.log_failed(e);
         }
     }
 }

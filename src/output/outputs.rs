@@ -45,6 +45,15 @@ impl RunOutputs<'_> {
         Ok(())
     }
 
+    /// A log file that could not be written ends the run (its error kept
+    /// by `Log`, which stopped writing it).
+    fn log_written(&mut self) -> Result<(), RunError> {
+        match self.log.failed.take() {
+            Some(m) => Err(RunError::Output(m)),
+            None => Ok(()),
+        }
+    }
+
     fn schedule_thermo(&mut self, sys: &System) {
         let every = self.thermo.every;
         self.thermo.next = if every > 0 {
@@ -66,7 +75,7 @@ impl Observer for RunOutputs<'_> {
         self.log.msg(&self.thermo.header());
         self.thermo_row(sys)?;
         self.schedule_thermo(sys);
-        Ok(())
+        self.log_written()
     }
 
     fn next_step(&mut self, step: i64) -> i64 {
@@ -170,6 +179,6 @@ impl Observer for RunOutputs<'_> {
         if let Some(c) = self.checkpoint.as_mut() {
             c.save_if_due(sys, self.log, self.thermo.next, self.dumps, false)?;
         }
-        Ok(())
+        self.log_written()
     }
 }
