@@ -37,7 +37,8 @@ fn reserve(atoms: &mut Atoms, n: i64) -> Result<(), String> {
             crate::cformat::fmt_f64("%.2g", n as f64)
         )
     };
-    let avail = mem_available();
+    // (Below a gigabyte try_reserve alone: no file read in the timed command.)
+    let avail = if need > 1e9 { mem_available() } else { None };
     if avail.is_some_and(|a| need > a as f64) || need > isize::MAX as f64 {
         return Err(too_big(avail));
     }
