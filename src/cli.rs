@@ -215,10 +215,13 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             return Err(1);
         }
     }
-    log.msg("LAMMPS (29 Sep 2021 - Update 2)\n");
+    // Says what runs, not LAMMPS's own banner; the version it follows.
     log.msg(&format!(
-        "  lmpgran {} granular engine, up to {} threads\n",
-        env!("CARGO_PKG_VERSION"),
+        "lmpgran {} (LAMMPS 29 Sep 2021 - Update 2 compatible)\n",
+        env!("CARGO_PKG_VERSION")
+    ));
+    log.msg(&format!(
+        "  granular engine, up to {} threads\n",
         crate::engine::run::default_threads()
     ));
     for g in &ignored {

@@ -12,8 +12,8 @@ fn comparable_log(log: &str) -> Vec<String> {
     log.lines()
         .filter(|l| {
             !(l.starts_with("LAMMPS (")
-                || l.starts_with("  lmpgran")
-                || l.starts_with("lmpgran:")
+                || l.starts_with("  granular engine")
+                || l.starts_with("lmpgran")
                 || l.starts_with("  ")
                 || l.starts_with("OMP_NUM_THREADS")
                 || l.starts_with("Total wall time"))

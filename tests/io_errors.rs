@@ -102,3 +102,18 @@ fn write_errors_are_reported() {
         "{text}"
     );
 }
+
+/// The first line of screen and log says which program runs.
+#[test]
+fn banner_names_lmpgran() {
+    let (code, text, dir) = run_script("banner", "print hello\n");
+    assert_eq!(code, 0, "{text}");
+    let want = format!(
+        "lmpgran {} (LAMMPS 29 Sep 2021 - Update 2 compatible)\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    assert!(text.starts_with(&want), "{text}");
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    assert!(log.starts_with(&want), "{log}");
+    assert!(!log.contains("LAMMPS ("), "{log}");
+}
