@@ -229,6 +229,10 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             "lmpgran: command-line flag {g} has no effect here\n"
         ));
     }
+    // A live progress line while runs go, for a person at a terminal.
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        log.progress_out = Some(Box::new(std::io::stderr()));
+    }
     let screen_is_none = log.screen.is_none();
     let mut it = Interpreter::new(log);
     it.plan_only = plan;

@@ -3,6 +3,18 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
+use std::time::{Duration, Instant};
+
+/// A run's live progress line (step, steps/s, ETA), on stderr only.
+pub struct Progress {
+    start: Instant,
+    start_step: i64,
+    laststep: Option<i64>,
+    drawn: Option<Instant>,
+    /// The clock is read every `stride` steps (about 16 times a line).
+    stride: i64,
+    count: i64,
+}
 
 pub struct Log {
     pub screen: Option<Box<dyn Write + Send>>,
@@ -15,6 +27,14 @@ pub struct Log {
     pub echo_screen: bool,
     pub echo_log: bool,
     pub flush: bool,
+    /// Where the progress line goes: stderr when it is a terminal (set by
+    /// the command line), None for no progress line.
+    pub progress_out: Option<Box<dyn Write + Send>>,
+    /// How often the progress line is redrawn.
+    pub progress_every: Duration,
+    progress: Option<Progress>,
+    /// The progress line is on the terminal (to be cleared before screen text).
+    progress_shown: bool,
 }
 
 impl Log {
@@ -27,6 +47,10 @@ impl Log {
             echo_screen: false,
             echo_log: true,
             flush: false,
+            progress_out: None,
+            progress_every: Duration::from_millis(500),
+            progress: None,
+            progress_shown: false,
         }
     }
 
@@ -100,7 +124,91 @@ impl Log {
         }
     }
 
+    /// A run starts at `step` and ends at `laststep`.
+    pub fn progress_start(&mut self, step: i64, laststep: i64) {
+        if self.progress_out.is_some() {
+            self.progress = Some(Progress {
+                start: Instant::now(),
+                start_step: step,
+                laststep: Some(laststep),
+                drawn: None,
+                stride: 1,
+                count: 0,
+            });
+        }
+    }
+
+    /// The run is at `step` (every step: cheap unless a line is due). The
+    /// line shows only while the screen is on; never in the log file.
+    pub fn progress_tick(&mut self, step: i64) {
+        if self.progress_out.is_none() || self.screen.is_none() {
+            return;
+        }
+        let every = self.progress_every;
+        // A resumed run has no setup: its range is unknown.
+        let p = self.progress.get_or_insert_with(|| Progress {
+            start: Instant::now(),
+            start_step: step,
+            laststep: None,
+            drawn: None,
+            stride: 1,
+            count: 0,
+        });
+        p.count += 1;
+        if p.count < p.stride {
+            return;
+        }
+        p.count = 0;
+        let now = Instant::now();
+        let due = match p.drawn {
+            Some(t) => now.duration_since(t) >= every,
+            None => now.duration_since(p.start) >= every,
+        };
+        if !due {
+            return;
+        }
+        p.drawn = Some(now);
+        let secs = now.duration_since(p.start).as_secs_f64();
+        let rate = (step - p.start_step) as f64 / secs.max(1e-9);
+        p.stride = ((rate * every.as_secs_f64() / 16.0) as i64).max(1);
+        let mut line = match p.laststep {
+            Some(last) => format!("\r\x1b[Kstep {step}/{last}, {rate:.0} steps/s"),
+            None => format!("\r\x1b[Kstep {step}, {rate:.0} steps/s"),
+        };
+        if let Some(last) = p.laststep.filter(|_| rate > 0.0) {
+            let eta = ((last - step).max(0) as f64 / rate).round() as u64;
+            line.push_str(&format!(
+                ", ETA {}:{:02}:{:02}",
+                eta / 3600,
+                eta / 60 % 60,
+                eta % 60
+            ));
+        }
+        if let Some(w) = self.progress_out.as_mut() {
+            let ok = w.write_all(line.as_bytes()).and_then(|_| w.flush());
+            if ok.is_err() {
+                self.progress_out = None;
+            }
+        }
+        self.progress_shown = true;
+    }
+
+    /// The run is over: the line is cleared.
+    pub fn progress_end(&mut self) {
+        self.progress = None;
+        self.clear_progress();
+    }
+
+    fn clear_progress(&mut self) {
+        if std::mem::take(&mut self.progress_shown) {
+            if let Some(w) = self.progress_out.as_mut() {
+                let _ = w.write_all(b"\r\x1b[K").and_then(|_| w.flush());
+            }
+        }
+    }
+
     fn to_screen(&mut self, b: &[u8]) {
+        self.clear_progress();
         if let Some(Err(e)) = self.screen.as_mut().map(|w| w.write_all(b)) {
             self.screen_failed(e);
         }
@@ -159,5 +267,71 @@ impl Default for Log {
 impl Drop for Log {
     fn drop(&mut self) {
         self.flush_all();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    #[derive(Clone, Default)]
+    struct Shared(Arc<Mutex<Vec<u8>>>);
+    impl Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    impl Shared {
+        fn text(&self) -> String {
+            String::from_utf8_lossy(&self.0.lock().unwrap()).into_owned()
+        }
+    }
+
+    /// The progress line goes to its own stream, is cleared before screen
+    /// text and at the run's end, and never reaches the log file.
+    #[test]
+    fn progress_line_on_its_stream_only() {
+        let dir = std::env::temp_dir().join(format!("lmpgran-progress-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("log.test");
+        let (screen, progress) = (Shared::default(), Shared::default());
+        let mut log = Log::new();
+        log.screen = Some(Box::new(screen.clone()));
+        log.open_log(path.to_str().unwrap(), false).unwrap();
+        log.progress_out = Some(Box::new(progress.clone()));
+        log.progress_every = Duration::ZERO;
+        log.progress_start(0, 100);
+        log.progress_tick(50);
+        assert!(
+            progress.text().contains("step 50/100, "),
+            "{}",
+            progress.text()
+        );
+        assert!(
+            progress.text().contains("steps/s, ETA 0:00:"),
+            "{}",
+            progress.text()
+        );
+        log.msg("row\n");
+        assert!(progress.text().ends_with("\r\x1b[K"));
+        log.progress_tick(60);
+        log.progress_end();
+        assert!(progress.text().ends_with("\r\x1b[K"));
+        log.flush_all();
+        let logged = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(logged, "row\n");
+        assert_eq!(screen.text(), "row\n");
+        // No screen: no line.
+        let before = progress.text().len();
+        log.screen = None;
+        log.progress_start(0, 100);
+        log.progress_tick(10);
+        assert_eq!(progress.text().len(), before);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

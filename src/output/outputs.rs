@@ -66,6 +66,8 @@ impl RunOutputs<'_> {
 
 impl Observer for RunOutputs<'_> {
     fn setup(&mut self, sys: &mut System) -> Result<(), RunError> {
+        self.log
+            .progress_start(sys.state.step, sys.state.run.laststep);
         if let Some(r) = self.restart.as_mut() {
             r.setup(sys.state.step);
         }
@@ -97,6 +99,12 @@ impl Observer for RunOutputs<'_> {
     }
 
     fn stop_requested(&mut self, step: i64, last: bool) -> Option<i32> {
+        // Called on every step: the live progress line (stderr, a terminal).
+        if last {
+            self.log.progress_end();
+        } else {
+            self.log.progress_tick(step);
+        }
         match self.stop_at {
             Some(s) if step + i64::from(!last) >= s => Some(crate::signals::SIGTERM),
             _ => crate::signals::received(),
@@ -104,6 +112,7 @@ impl Observer for RunOutputs<'_> {
     }
 
     fn stopping(&mut self, sys: &mut System) -> Result<Option<String>, RunError> {
+        self.log.progress_end();
         self.log.flush_all();
         let Some(c) = self.checkpoint.as_mut() else {
             return Ok(None);
