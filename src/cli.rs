@@ -290,7 +290,14 @@ fn run_script(args: &[String]) -> Result<(), i32> {
     match result {
         Ok(()) => {
             it.finish();
-            Ok(())
+            // The log's last buffered bytes are written here.
+            match it.log.failed.take() {
+                Some(m) => {
+                    say!("ERROR: {m}");
+                    Err(1)
+                }
+                None => Ok(()),
+            }
         }
         Err(crate::error::LmpError::Stopped { signal, message }) => {
             it.log.warning(&message);

@@ -89,6 +89,13 @@ fn write_errors_are_reported() {
         "{text}"
     );
     assert!(!text.contains("Loop time"), "{text}");
+    // Written only when the script ends (the log's buffer).
+    let (code, text) = run("io_log_full_short", "print hello\n", &["-log", "/dev/full"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(
+        text.contains("ERROR: Cannot write to logfile /dev/full: No space left on device"),
+        "{text}"
+    );
     let (code, text) = run(
         "io_screen_full",
         &format!("{SCRIPT}run 10\n"),
