@@ -38,6 +38,19 @@ fn thesis_script_runs_with_short_runs() {
     );
     assert!(rows.iter().all(|r| r[2] == "30000"));
     assert!(log.contains("Loop time of"));
+    // Log readers find each thermo table right after LAMMPS's setup lines:
+    // lmpgran's own warnings (this scene's random start has some) come
+    // before "Setting up Verlet run", never between it and the table.
+    let lines: Vec<&str> = log.lines().collect();
+    let setups: Vec<usize> = (0..lines.len())
+        .filter(|&k| lines[k].starts_with("Per MPI rank memory allocation"))
+        .collect();
+    assert_eq!(setups.len(), 2);
+    for k in setups {
+        assert!(lines[k + 1].starts_with("Step "), "after the setup lines: {}", lines[k + 1]);
+        assert_eq!(lines[k - 4], "Setting up Verlet run ...");
+    }
+    assert!(log.contains("WARNING: Impact speed") || log.contains("WARNING: Timestep"), "the scene's setup warning");
 }
 
 #[test]

@@ -22,6 +22,8 @@ pub struct RunOutputs<'a> {
     pub thermo: &'a mut Thermo,
     pub dumps: &'a mut Vec<DumpCustom>,
     pub checkpoint: Option<&'a mut crate::checkpoint::Checkpointer>,
+    /// LAMMPS's "Setting up Verlet run ..." lines, printed at setup.
+    pub header: Option<String>,
     /// `restart N ...`: periodic restart files.
     pub restart: Option<&'a mut crate::input::commands::restart::RestartEvery>,
     /// Stop after this step as if SIGTERM had come (`LMPGRAN_STOP_AT_STEP`,
@@ -66,6 +68,9 @@ impl RunOutputs<'_> {
 
 impl Observer for RunOutputs<'_> {
     fn setup(&mut self, sys: &mut System) -> Result<(), RunError> {
+        if let Some(h) = self.header.take() {
+            self.log.msg(&h);
+        }
         self.log
             .progress_start(sys.state.step, sys.state.run.laststep);
         if let Some(r) = self.restart.as_mut() {

@@ -134,6 +134,7 @@ impl Interpreter {
             self.sys.state.step += nsteps;
             return Ok(());
         }
+        let mut header = None;
         let resuming = match &self.resume {
             // A run before the checkpoint's: its outcome is in the checkpoint.
             Some(r) if self.runs < r.checkpoint.run_index => {
@@ -158,7 +159,10 @@ impl Interpreter {
             let mem = (sys.state.atoms.len() * 300 + sys.state.neigh.pairlist.len() * 100) as f64
                 / 1048576.0
                 + 1.0;
-            self.log.msg(&format!(
+            // Printed once the run's setup is done, after lmpgran's setup
+            // warnings (LAMMPS's own warnings of init come before it too),
+            // so that nothing stands between it and the thermo header.
+            header = Some(format!(
                 "Setting up Verlet run ...\n  Unit style    : {}\n  Current step  : {}\n  Time step     : {}\nPer MPI rank memory allocation (min/avg/max) = {m:.4} | {m:.4} | {m:.4} Mbytes\n",
                 sys.scene.units.name(),
                 sys.state.step,
@@ -192,6 +196,7 @@ impl Interpreter {
             dumps,
             checkpoint: checkpointer.as_mut(),
             restart: restart_every.as_mut(),
+            header,
             stop_at: *stop_at,
         };
         let result = if resuming {
