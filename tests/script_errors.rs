@@ -329,9 +329,9 @@ fn create_atoms_beyond_memory_is_an_error() {
 /// A cutoff far beyond the box, and a few atoms spread over a huge box,
 /// run with bounded bins (no capacity overflow). LAMMPS 29Sep2021 refuses
 /// both: `neighbor 1e9 bin` in a 10-wide periodic box fails allocating
-/// comm:sendproc for its 1e8 ghost swaps ("ERROR: Cannot use neighbor bins
-/// - box size << cutoff" with fixed walls), the 1e9 box with "Too many atom
-/// sorting bins".
+/// comm:sendproc for its 1e8 ghost swaps (with fixed walls: "ERROR: Cannot
+/// use neighbor bins - box size << cutoff"), the 1e9 box with "Too many
+/// atom sorting bins".
 #[test]
 fn huge_cutoffs_and_sparse_boxes_run_with_bounded_bins() {
     let body = "create_atoms 1 single 5 5 5\nset type 1 diameter 1 density 1\n\

@@ -102,8 +102,8 @@ impl Log {
 
     /// A message for both screen and log.
     pub fn msg(&mut self, s: &str) {
-        self.to_screen(s.as_bytes());
-        self.to_log(s.as_bytes());
+        self.write_screen(s.as_bytes());
+        self.write_log(s.as_bytes());
         if self.flush {
             self.flush_all();
         }
@@ -207,7 +207,7 @@ impl Log {
         }
     }
 
-    fn to_screen(&mut self, b: &[u8]) {
+    fn write_screen(&mut self, b: &[u8]) {
         self.clear_progress();
         if let Some(Err(e)) = self.screen.as_mut().map(|w| w.write_all(b)) {
             self.screen_failed(e);
@@ -227,7 +227,7 @@ impl Log {
         }
     }
 
-    fn to_log(&mut self, b: &[u8]) {
+    fn write_log(&mut self, b: &[u8]) {
         if let Some(Err(e)) = self.logfile.as_mut().map(|w| w.write_all(b)) {
             self.log_failed(e);
         }
@@ -241,10 +241,10 @@ impl Log {
     pub fn echo(&mut self, s: &str) {
         let line = format!("{s}\n");
         if self.echo_screen {
-            self.to_screen(line.as_bytes());
+            self.write_screen(line.as_bytes());
         }
         if self.echo_log {
-            self.to_log(line.as_bytes());
+            self.write_log(line.as_bytes());
         }
     }
 
