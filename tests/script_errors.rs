@@ -304,3 +304,25 @@ fn fix_halt_hard_and_init_errors() {
     );
     assert_eq!(text.matches("Loop time").count(), 1, "{text}");
 }
+
+/// Values as Debian's LAMMPS 29Sep2021 prints them for this script: its
+/// constants, and `v_name` read back from the `%.15g` text (`atof`).
+#[test]
+fn formula_constants_and_variable_references_as_lammps() {
+    let script = "print \"$(PI:%.18g) $(version) $(on) $(off) $(true) $(false) $(yes) $(no)\"
+variable kn equal 7259.25925925926
+print \"$(v_kn/2:%.18g)\"
+variable k2 equal 1/3
+print \"$(v_k2*3:%.18g)\"
+variable s string 2+3
+print \"$(v_s:%.18g)\"
+variable i index 1e-3x
+print \"$(v_i:%.18g)\"
+variable p equal PI
+print \"${p}\"
+";
+    let (code, text, _) = run_script("formula_values", script);
+    assert_eq!(code, 0, "{text}");
+    let want = "3.14159265358979312 20210929 1 0 1 0 1 0\n3629.62962962963002\n0.99999999999999889\n2\n0.00100000000000000002\n3.14159265358979\n";
+    assert!(text.contains(want), "{text}");
+}

@@ -268,7 +268,10 @@ pub fn eval(e: &Expr, ctx: &dyn Context, atom: Option<usize>) -> Result<f64, Str
                 BinOp::Xor => truth((x == 0.0) != (y == 0.0)),
             }
         }
-        Expr::Word(w) => ctx.word(w, atom)?,
+        Expr::Word(w) => match constant(w) {
+            Some(c) => c,
+            None => ctx.word(w, atom)?,
+        },
         Expr::Index(w, i) => {
             let idx = eval(i, ctx, atom)?;
             ctx.index(w, idx, atom)?
@@ -286,14 +289,25 @@ pub fn eval(e: &Expr, ctx: &dyn Context, atom: Option<usize>) -> Result<f64, Str
     })
 }
 
+/// LAMMPS 29Sep2021's `constants` table; atom vectors and `v_` names are
+/// looked up before it, thermo keywords after (no name is in two of them).
+fn constant(w: &str) -> Option<f64> {
+    Some(match w {
+        "PI" => std::f64::consts::PI,
+        // `lmp->num_ver` of 29 Sep 2021.
+        "version" => 20210929.0,
+        "yes" | "on" | "true" => 1.0,
+        "no" | "off" | "false" => 0.0,
+        _ => return None,
+    })
+}
+
 fn math(name: &str, v: &[f64]) -> Result<f64, String> {
     let want = |n: usize| -> Result<(), String> {
         if v.len() == n {
             Ok(())
         } else {
-            Err(format!(
-                "Invalid math function {name}() in variable formula: needs {n} argument(s)"
-            ))
+            Err("Invalid math function in variable formula".into())
         }
     };
     let a = v.first().copied().unwrap_or(0.0);
@@ -375,25 +389,16 @@ fn math(name: &str, v: &[f64]) -> Result<f64, String> {
             want(1)?;
             a.round()
         }
-        "min" => {
-            want(2)?;
-            a.min(v[1])
-        }
-        "max" => {
-            want(2)?;
-            a.max(v[1])
-        }
-        "ternary" => {
-            want(3)?;
-            if a != 0.0 {
-                v[1]
-            } else {
-                v[2]
-            }
+        // Special functions of global vectors (compute/fix/vector-style
+        // variable), none of which lmpgran has: whatever their arguments,
+        // LAMMPS rejects plain numbers with this message.
+        "sum" | "min" | "max" | "ave" | "trap" | "slope" => {
+            return Err("Invalid special function in variable formula".into())
         }
         _ => {
+            // Sic: no space before "in", as LAMMPS prints it.
             return Err(format!(
-                "Invalid math function {name}() in variable formula"
+                "Invalid math/group/special function '{name}()'in variable formula"
             ))
         }
     })

@@ -114,7 +114,7 @@ impl Variables {
             vars: self,
             active: RefCell::new(Vec::new()),
         };
-        ctx.variable(name, None)
+        ctx.top(name)
     }
 
     /// Evaluate a formula given inline, as `$(...)` does.
@@ -137,9 +137,9 @@ impl Variables {
         };
         match self.find(name) {
             Some(Style::Atom(f)) => {
-                let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
+                let e = expr::parse(f).map_err(|m| prefixed(name, m))?;
                 (0..sys.state.atoms.len())
-                    .map(|i| expr::eval(&e, &ctx, Some(i)))
+                    .map(|i| expr::eval(&e, &ctx, Some(i)).map_err(|m| prefixed(name, m)))
                     .collect()
             }
             Some(_) => {
@@ -180,41 +180,127 @@ struct EvalCtx<'a> {
     active: RefCell<Vec<String>>,
 }
 
+/// `print_var_error`: an error met while evaluating variable `name` is
+/// prefixed with it, once (the innermost variable names it).
+fn prefixed(name: &str, m: String) -> String {
+    let already = m
+        .strip_prefix("Variable ")
+        .and_then(|r| r.split(' ').next())
+        .is_some_and(|w| w.ends_with(':'));
+    if already {
+        m
+    } else {
+        format!("Variable {name}: {m}")
+    }
+}
+
+/// C's `atof`: the longest leading decimal number, 0 if there is none.
+pub fn c_atof(s: &str) -> f64 {
+    let t = s.trim_start_matches([' ', '\t', '\n', '\r', '\x0b', '\x0c']);
+    let b = t.as_bytes();
+    let mut k = 0;
+    if k < b.len() && (b[k] == b'+' || b[k] == b'-') {
+        k += 1;
+    }
+    let lower = t[k..].to_ascii_lowercase();
+    for (word, len) in [("infinity", 8), ("inf", 3), ("nan", 3)] {
+        if lower.starts_with(word) {
+            let v = if word == "nan" { f64::NAN } else { f64::INFINITY };
+            let _ = len;
+            return if b.first() == Some(&b'-') { -v } else { v };
+        }
+    }
+    let digits = |k: &mut usize| {
+        let s0 = *k;
+        while *k < b.len() && b[*k].is_ascii_digit() {
+            *k += 1;
+        }
+        *k - s0
+    };
+    let mut n = digits(&mut k);
+    if k < b.len() && b[k] == b'.' {
+        k += 1;
+        n += digits(&mut k);
+    }
+    if n == 0 {
+        return 0.0;
+    }
+    let mantissa_end = k;
+    if k < b.len() && (b[k] == b'e' || b[k] == b'E') {
+        let mut e = k + 1;
+        if e < b.len() && (b[e] == b'+' || b[e] == b'-') {
+            e += 1;
+        }
+        if digits(&mut e) > 0 {
+            k = e;
+        }
+    }
+    t[..k].parse().unwrap_or_else(|_| t[..mantissa_end].parse().unwrap_or(0.0))
+}
+
 impl EvalCtx<'_> {
-    fn variable(&self, name: &str, atom: Option<usize>) -> Result<f64, String> {
+    /// Evaluate an equal-style variable's formula (with the circularity
+    /// check LAMMPS's `eval_in_progress` makes).
+    fn equal(&self, name: &str, f: &str) -> Result<f64, String> {
         if self.active.borrow().iter().any(|n| n == name) {
             return Err(format!("Variable {name}: has a circular dependency"));
         }
+        self.active.borrow_mut().push(name.to_string());
+        let r = expr::parse(f)
+            .and_then(|e| expr::eval(&e, self, None))
+            .map_err(|m| prefixed(name, m));
+        self.active.borrow_mut().pop();
+        r
+    }
+
+    /// `Variable::retrieve`, evaluating within this formula's context.
+    fn retrieve(&self, name: &str) -> Result<Option<String>, String> {
+        Ok(match self.vars.find(name) {
+            Some(Style::Equal(f)) => Some(cformat::fmt_f64("%.15g", self.equal(name, f)?)),
+            Some(Style::Format { var, fmt }) => match self.vars.find(var) {
+                Some(Style::Equal(f)) => Some(cformat::fmt_f64(fmt, self.equal(var, f)?)),
+                _ => None,
+            },
+            _ => self.vars.retrieve(name, self.sys)?,
+        })
+    }
+
+    /// `v_name` in a formula. Any style but atom is read as LAMMPS reads
+    /// it: its `retrieve()` text (equal style as `%.15g`) through `atof`,
+    /// in equal- and atom-style formulas alike.
+    fn variable(&self, name: &str, atom: Option<usize>) -> Result<f64, String> {
         let style = self
             .vars
             .find(name)
-            .ok_or_else(|| format!("Invalid variable name in variable formula: v_{name}"))?;
-        self.active.borrow_mut().push(name.to_string());
-        let r = match style {
-            Style::Equal(f) => {
-                let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
-                expr::eval(&e, self, None)
-            }
-            Style::Atom(f) => match atom {
-                Some(_) => {
-                    let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
-                    expr::eval(&e, self, atom)
+            .ok_or_else(|| format!("Invalid variable reference v_{name} in variable formula"))?;
+        match style {
+            Style::Atom(f) => {
+                if atom.is_none() {
+                    return Err("Atom-style variable in equal-style variable formula".into());
                 }
-                None => Err(format!(
-                    "Atom-style variable {name} in equal-style variable formula"
-                )),
-            },
-            other => {
-                let text = match other {
-                    Style::String(s) => s.clone(),
-                    _ => self.vars.retrieve(name, self.sys)?.unwrap_or_default(),
-                };
-                let e = expr::parse(&text).map_err(|m| format!("Variable {name}: {m}"))?;
-                expr::eval(&e, self, atom)
+                if self.active.borrow().iter().any(|n| n == name) {
+                    return Err(format!("Variable {name}: has a circular dependency"));
+                }
+                self.active.borrow_mut().push(name.to_string());
+                let r = expr::parse(f)
+                    .and_then(|e| expr::eval(&e, self, atom))
+                    .map_err(|m| prefixed(name, m));
+                self.active.borrow_mut().pop();
+                r
             }
-        };
-        self.active.borrow_mut().pop();
-        r
+            _ => match self.retrieve(name)? {
+                Some(text) => Ok(c_atof(&text)),
+                None => Err("Invalid variable evaluation in variable formula".into()),
+            },
+        }
+    }
+
+    /// The value of variable `name` itself (`${name}`, thermo `v_name`).
+    fn top(&self, name: &str) -> Result<f64, String> {
+        match self.vars.find(name) {
+            Some(Style::Equal(f)) => self.equal(name, f),
+            _ => self.variable(name, None),
+        }
     }
 }
 

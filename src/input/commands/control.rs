@@ -100,32 +100,45 @@ impl Interpreter {
         if a.is_empty() {
             return Err(illegal("run"));
         }
-        // After a soft fix halt, `Run::command` returns at once, its
-        // arguments unread (`timer->is_timeout()`).
+        // `Run::command`'s order: the box, then a soft fix halt's timeout
+        // (the arguments then unread), then the arguments.
+        if self.sys.scene.domain.is_none() {
+            return Err("Run command before simulation box is defined".into());
+        }
         if self.timed_out {
             return Ok(());
         }
         let n = inumeric(a[0])?;
-        let mut nsteps = n;
+        let mut upto = false;
         let mut i = 1;
         while i < a.len() {
             match a[i] {
                 "upto" => {
-                    nsteps = n - self.sys.state.step;
+                    upto = true;
                     i += 1;
                 }
-                "pre" | "post" => {
-                    yes_no(a.get(i + 1).ok_or_else(|| illegal("run"))?, "run")?;
-                    i += 2;
+                "pre" | "post" => match a.get(i + 1) {
+                    Some(&"yes") | Some(&"no") => i += 2,
+                    _ => return Err(illegal("run")),
+                },
+                // Valid in LAMMPS with their values; lmpgran lacks them.
+                "start" | "stop" if i + 2 <= a.len() => {
+                    return Err(format!("run keyword {} is not supported by lmpgran", a[i]))
                 }
-                k => return Err(format!("run keyword {k} is not supported by lmpgran")),
+                "every" if i + 3 <= a.len() => {
+                    return Err("run keyword every is not supported by lmpgran".into())
+                }
+                _ => return Err(illegal("run")),
             }
         }
-        if nsteps < 0 {
-            return Err("Invalid run command N value".into());
-        }
-        if self.sys.scene.domain.is_none() {
-            return Err("Run command before simulation box is defined".into());
+        let nsteps = if upto { n - self.sys.state.step } else { n };
+        if nsteps < 0 || nsteps > i32::MAX as i64 {
+            return Err(if upto {
+                "Invalid run command upto value"
+            } else {
+                "Invalid run command N value"
+            }
+            .into());
         }
         self.runs += 1;
         if self.plan_only {

@@ -36,7 +36,7 @@ impl Interpreter {
             return Err("Pair_coeff command before simulation box is defined".into());
         }
         if self.sys.scene.pair.is_none() {
-            return Err("Pair_coeff command without a pair style".into());
+            return Err("Pair_coeff command before pair_style is defined".into());
         }
         if a.len() != 2 {
             return Err("Incorrect args for pair coefficients".into());

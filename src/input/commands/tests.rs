@@ -77,7 +77,7 @@ fn interaction_commands() {
         ),
         (
             &with_prelude("pair_coeff * *\n"),
-            "Pair_coeff command without a pair style",
+            "Pair_coeff command before pair_style is defined",
         ),
         (
             &with_prelude("pair_style gran/hooke 1 NULL 1 NULL 0.5 1\n"),
@@ -244,4 +244,61 @@ fn restart_commands() {
     assert_eq!(r.double, Some((50, ["a".to_string(), "b".to_string()])));
     it.source("t.in", "restart 0\n").unwrap();
     assert!(it.restart_every.is_none());
+}
+
+/// Texts Debian's LAMMPS 29Sep2021 prints for the same scripts.
+#[test]
+fn formula_errors_as_lammps() {
+    check(&[
+        (
+            "print \"$(ternary(1,2,3))\"\n",
+            "Invalid math/group/special function 'ternary()'in variable formula",
+        ),
+        (
+            "variable a equal foo(1)\nprint \"${a}\"\n",
+            "Variable a: Invalid math/group/special function 'foo()'in variable formula",
+        ),
+        (
+            "print \"$(min(1,2))\"\n",
+            "Invalid special function in variable formula",
+        ),
+        (
+            "print \"$(max(1,2))\"\n",
+            "Invalid special function in variable formula",
+        ),
+        (
+            "print \"$(min(1))\"\n",
+            "Invalid special function in variable formula",
+        ),
+        (
+            "variable a equal sqrt(1,2)\nprint \"${a}\"\n",
+            "Variable a: Invalid math function in variable formula",
+        ),
+        (
+            "variable a equal 1/0\nprint \"${a}\"\n",
+            "Variable a: Divide by 0 in variable formula",
+        ),
+        (
+            "variable a equal v_b\nvariable b equal v_a\nprint \"${a}\"\n",
+            "Variable a: has a circular dependency",
+        ),
+        ("run 10 extra_word\n", "Run command before simulation box is defined"),
+        (&with_prelude("run 10 extra_word\n"), "Illegal run command"),
+        (&with_prelude("run 10 pre maybe\n"), "Illegal run command"),
+        (&with_prelude("run 10 start\n"), "Illegal run command"),
+        (
+            &with_prelude("pair_coeff * *\n"),
+            "Pair_coeff command before pair_style is defined",
+        ),
+    ]);
+}
+
+#[test]
+fn atof_reads_leading_numbers() {
+    use crate::input::variable::c_atof;
+    assert_eq!(c_atof("2+3"), 2.0);
+    assert_eq!(c_atof("1e-3x"), 1e-3);
+    assert_eq!(c_atof("  -4.5e"), -4.5);
+    assert_eq!(c_atof("abc"), 0.0);
+    assert_eq!(c_atof("3.14159265358979"), 3.14159265358979);
 }
