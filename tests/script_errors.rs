@@ -326,3 +326,45 @@ print \"${p}\"
     let want = "3.14159265358979312 20210929 1 0 1 0 1 0\n3629.62962962963002\n0.99999999999999889\n2\n0.00100000000000000002\n3.14159265358979\n";
     assert!(text.contains(want), "{text}");
 }
+
+/// Deep nesting is a LAMMPS-style error naming the line, never a stack
+/// overflow; moderate nesting and long flat sums still evaluate (LAMMPS
+/// prints 1 and 200000 for these, and crashes on 200000 parentheses).
+#[test]
+fn deep_formulas_are_errors_not_crashes() {
+    let nest = |open: &str, n: usize, close: &str| {
+        format!("{}1{}", open.repeat(n), close.repeat(n))
+    };
+    let deep: &[(String, &str)] = &[
+        (
+            format!("variable a equal {}\nprint ${{a}}\n", nest("(", 200000, ")")),
+            "ERROR: Variable a: Variable formula nested more than 4000 levels deep (in.test:2)",
+        ),
+        (
+            format!("variable a equal {}\nprint ${{a}}\n", nest("-", 200000, "")),
+            "ERROR: Variable a: Variable formula nested more than 4000 levels deep (in.test:2)",
+        ),
+        (
+            format!("print \"$({})\"\n", nest("1+(", 200000, ")")),
+            "ERROR: Variable formula nested more than 4000 levels deep (in.test:1)",
+        ),
+        (
+            format!("print \"{}\"\n", nest("$(", 200000, ")")),
+            "ERROR: Invalid syntax in variable formula (in.test:1)",
+        ),
+    ];
+    for (k, (script, msg)) in deep.iter().enumerate() {
+        let (code, text, _) = run_script(&format!("deep{k}"), script);
+        assert_eq!(code, 1, "case {k}: {}", &text[..text.len().min(300)]);
+        assert!(text.contains(msg), "case {k}: {}", &text[..text.len().min(300)]);
+    }
+    let ok = format!(
+        "variable a equal {}\nprint ${{a}}\nvariable b equal {}\nprint ${{b}}\nprint \"$({})\"\n",
+        nest("(", 2000, ")"),
+        vec!["1"; 200000].join("+"),
+        nest("sqrt(", 2000, ")")
+    );
+    let (code, text, _) = run_script("deep_ok", &ok);
+    assert_eq!(code, 0, "{}", &text[..text.len().min(300)]);
+    assert!(text.contains("\n1\n200000\n1\n"), "{}", &text[..text.len().min(300)]);
+}

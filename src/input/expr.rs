@@ -6,16 +6,6 @@
 //! `2^3^2` is 64) and unary minus binds tighter than `^` (so `-2^2` is 4),
 //! exactly as LAMMPS's operator-stack evaluator behaves.
 
-use nom::{
-    branch::alt,
-    bytes::complete::tag,
-    character::complete::{char, digit0, digit1, multispace0, one_of, satisfy},
-    combinator::{map, opt, recognize},
-    multi::{many0, separated_list0},
-    sequence::{delimited, pair, preceded, tuple},
-    IResult,
-};
-
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BinOp {
     Or,
@@ -40,7 +30,9 @@ pub enum Expr {
     Num(f64),
     Neg(Box<Expr>),
     Not(Box<Expr>),
-    Bin(BinOp, Box<Expr>, Box<Expr>),
+    /// Operands joined left to right by operators of one precedence level,
+    /// kept flat so a long sum is neither a deep tree nor a deep recursion.
+    Chain(Box<Expr>, Vec<(BinOp, Expr)>),
     /// `name(args)`: math, group and special functions.
     Call(String, Vec<Expr>),
     /// A bare word: thermo keyword, atom value (in atom-style context),
@@ -50,158 +42,242 @@ pub enum Expr {
     Index(String, Box<Expr>),
 }
 
-fn ws<'a, O>(
-    inner: impl FnMut(&'a str) -> IResult<&'a str, O>,
-) -> impl FnMut(&'a str) -> IResult<&'a str, O> {
-    delimited(multispace0, inner, multispace0)
+/// How deep parentheses, function arguments, brackets and unary operators
+/// may nest. Each level costs a few stack frames in parsing and one in
+/// evaluating; 4000 keeps both well inside the main thread's 8 MB stack
+/// (about 1 kB a level at worst, measured); LAMMPS crashes at 200000.
+pub const MAX_DEPTH: usize = 4000;
+
+fn syntax() -> String {
+    "Invalid syntax in variable formula".into()
 }
 
-fn number(i: &str) -> IResult<&str, Expr> {
-    let mantissa = alt((
-        recognize(tuple((digit1, opt(pair(char('.'), digit0))))),
-        recognize(pair(char('.'), digit1)),
-    ));
-    let exponent = recognize(tuple((one_of("eE"), opt(one_of("+-")), digit1)));
-    map(recognize(pair(mantissa, opt(exponent))), |s: &str| {
-        Expr::Num(s.parse().unwrap_or(f64::NAN))
-    })(i)
+/// Recursive descent with precedence climbing over LAMMPS's levels.
+struct Parser<'a> {
+    b: &'a [u8],
+    s: &'a str,
+    i: usize,
+    depth: usize,
 }
 
-fn ident(i: &str) -> IResult<&str, &str> {
-    recognize(pair(
-        satisfy(|c| c.is_ascii_alphabetic() || c == '_'),
-        many0(satisfy(|c| c.is_ascii_alphanumeric() || c == '_')),
-    ))(i)
-}
-
-fn word_like(i: &str) -> IResult<&str, Expr> {
-    let (i, name) = ident(i)?;
-    let (i2, _) = multispace0(i)?;
-    if let Ok((rest, args)) = delimited(
-        char::<&str, nom::error::Error<&str>>('('),
-        separated_list0(char(','), ws(expr)),
-        char(')'),
-    )(i2)
-    {
-        return Ok((rest, Expr::Call(name.to_string(), args)));
+fn prec(op: BinOp) -> u8 {
+    match op {
+        BinOp::Or | BinOp::Xor => 1,
+        BinOp::And => 2,
+        BinOp::Eq | BinOp::Ne => 3,
+        BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => 4,
+        BinOp::Add | BinOp::Sub => 5,
+        BinOp::Mul | BinOp::Div | BinOp::Mod => 6,
+        BinOp::Pow => 7,
     }
-    if let Ok((rest, idx)) = delimited(
-        char::<&str, nom::error::Error<&str>>('['),
-        ws(expr),
-        char(']'),
-    )(i)
-    {
-        return Ok((rest, Expr::Index(name.to_string(), Box::new(idx))));
-    }
-    Ok((i, Expr::Word(name.to_string())))
 }
 
-fn primary(i: &str) -> IResult<&str, Expr> {
-    ws(alt((
-        number,
-        word_like,
-        delimited(char('('), ws(expr), char(')')),
-    )))(i)
-}
-
-fn unary(i: &str) -> IResult<&str, Expr> {
-    let (i, _) = multispace0(i)?;
-    alt((
-        map(preceded(char('-'), unary), |e| Expr::Neg(Box::new(e))),
-        map(
-            preceded(pair(char('!'), nom::combinator::not(char('='))), unary),
-            |e| Expr::Not(Box::new(e)),
-        ),
-        primary,
-    ))(i)
-}
-
-/// One left-associative precedence level.
-fn level<'a>(
-    i: &'a str,
-    next: fn(&'a str) -> IResult<&'a str, Expr>,
-    ops: fn(&'a str) -> IResult<&'a str, BinOp>,
-) -> IResult<&'a str, Expr> {
-    let (mut i, mut lhs) = next(i)?;
-    loop {
-        match pair(ws(ops), next)(i) {
-            Ok((rest, (op, rhs))) => {
-                lhs = Expr::Bin(op, Box::new(lhs), Box::new(rhs));
-                i = rest;
-            }
-            Err(nom::Err::Error(_)) => return Ok((i, lhs)),
-            Err(e) => return Err(e),
+impl Parser<'_> {
+    fn skip_ws(&mut self) {
+        while self.i < self.b.len() && self.b[self.i].is_ascii_whitespace() {
+            self.i += 1;
         }
     }
-}
 
-fn pow_ops(i: &str) -> IResult<&str, BinOp> {
-    map(char('^'), |_| BinOp::Pow)(i)
-}
-fn mul_ops(i: &str) -> IResult<&str, BinOp> {
-    alt((
-        map(char('*'), |_| BinOp::Mul),
-        map(char('/'), |_| BinOp::Div),
-        map(char('%'), |_| BinOp::Mod),
-    ))(i)
-}
-fn add_ops(i: &str) -> IResult<&str, BinOp> {
-    alt((
-        map(char('+'), |_| BinOp::Add),
-        map(char('-'), |_| BinOp::Sub),
-    ))(i)
-}
-fn cmp_ops(i: &str) -> IResult<&str, BinOp> {
-    alt((
-        map(tag("<="), |_| BinOp::Le),
-        map(tag(">="), |_| BinOp::Ge),
-        map(char('<'), |_| BinOp::Lt),
-        map(char('>'), |_| BinOp::Gt),
-    ))(i)
-}
-fn eq_ops(i: &str) -> IResult<&str, BinOp> {
-    alt((map(tag("=="), |_| BinOp::Eq), map(tag("!="), |_| BinOp::Ne)))(i)
-}
-fn and_ops(i: &str) -> IResult<&str, BinOp> {
-    map(tag("&&"), |_| BinOp::And)(i)
-}
-fn or_ops(i: &str) -> IResult<&str, BinOp> {
-    alt((
-        map(tag("||"), |_| BinOp::Or),
-        map(tag("|^"), |_| BinOp::Xor),
-    ))(i)
-}
+    fn peek(&self) -> Option<u8> {
+        self.b.get(self.i).copied()
+    }
 
-fn pow_level(i: &str) -> IResult<&str, Expr> {
-    level(i, unary, pow_ops)
-}
-fn mul_level(i: &str) -> IResult<&str, Expr> {
-    level(i, pow_level, mul_ops)
-}
-fn add_level(i: &str) -> IResult<&str, Expr> {
-    level(i, mul_level, add_ops)
-}
-fn cmp_level(i: &str) -> IResult<&str, Expr> {
-    level(i, add_level, cmp_ops)
-}
-fn eq_level(i: &str) -> IResult<&str, Expr> {
-    level(i, cmp_level, eq_ops)
-}
-fn and_level(i: &str) -> IResult<&str, Expr> {
-    level(i, eq_level, and_ops)
-}
+    fn enter(&mut self) -> Result<(), String> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return Err(format!(
+                "Variable formula nested more than {MAX_DEPTH} levels deep"
+            ));
+        }
+        Ok(())
+    }
 
-fn expr(i: &str) -> IResult<&str, Expr> {
-    level(i, and_level, or_ops)
+    /// The binary operator at the cursor (not consumed) and its length.
+    fn op(&self) -> Option<(BinOp, usize)> {
+        let two = self.b.get(self.i..self.i + 2);
+        Some(match two {
+            Some(b"||") => (BinOp::Or, 2),
+            Some(b"|^") => (BinOp::Xor, 2),
+            Some(b"&&") => (BinOp::And, 2),
+            Some(b"==") => (BinOp::Eq, 2),
+            Some(b"!=") => (BinOp::Ne, 2),
+            Some(b"<=") => (BinOp::Le, 2),
+            Some(b">=") => (BinOp::Ge, 2),
+            _ => match self.peek()? {
+                b'<' => (BinOp::Lt, 1),
+                b'>' => (BinOp::Gt, 1),
+                b'+' => (BinOp::Add, 1),
+                b'-' => (BinOp::Sub, 1),
+                b'*' => (BinOp::Mul, 1),
+                b'/' => (BinOp::Div, 1),
+                b'%' => (BinOp::Mod, 1),
+                b'^' => (BinOp::Pow, 1),
+                _ => return None,
+            },
+        })
+    }
+
+    fn binary(&mut self, min: u8) -> Result<Expr, String> {
+        let mut first = self.unary()?;
+        let mut rest: Vec<(BinOp, Expr)> = Vec::new();
+        let mut level = 0;
+        loop {
+            self.skip_ws();
+            let Some((op, len)) = self.op() else { break };
+            let p = prec(op);
+            if p < min {
+                break;
+            }
+            self.i += len;
+            let rhs = self.binary(p + 1)?;
+            if p != level && !rest.is_empty() {
+                first = Expr::Chain(Box::new(first), std::mem::take(&mut rest));
+            }
+            level = p;
+            rest.push((op, rhs));
+        }
+        Ok(if rest.is_empty() {
+            first
+        } else {
+            Expr::Chain(Box::new(first), rest)
+        })
+    }
+
+    fn unary(&mut self) -> Result<Expr, String> {
+        self.skip_ws();
+        let not = self.peek() == Some(b'!') && self.b.get(self.i + 1) != Some(&b'=');
+        if self.peek() == Some(b'-') || not {
+            self.i += 1;
+            self.enter()?;
+            let e = self.unary()?;
+            self.depth -= 1;
+            return Ok(if not {
+                Expr::Not(Box::new(e))
+            } else {
+                Expr::Neg(Box::new(e))
+            });
+        }
+        self.primary()
+    }
+
+    fn expect(&mut self, c: u8) -> Result<(), String> {
+        self.skip_ws();
+        if self.peek() == Some(c) {
+            self.i += 1;
+            Ok(())
+        } else {
+            Err(syntax())
+        }
+    }
+
+    fn primary(&mut self) -> Result<Expr, String> {
+        self.skip_ws();
+        let start = self.i;
+        match self.peek() {
+            Some(b'(') => {
+                self.i += 1;
+                self.enter()?;
+                let e = self.binary(0)?;
+                self.expect(b')')?;
+                self.depth -= 1;
+                Ok(e)
+            }
+            Some(c) if c.is_ascii_digit() || c == b'.' => self.number(start),
+            Some(c) if c.is_ascii_alphabetic() || c == b'_' => {
+                while self
+                    .peek()
+                    .is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_')
+                {
+                    self.i += 1;
+                }
+                let name = self.s[start..self.i].to_string();
+                let after = self.i;
+                self.skip_ws();
+                if self.peek() == Some(b'(') {
+                    self.i += 1;
+                    self.enter()?;
+                    let mut args = Vec::new();
+                    self.skip_ws();
+                    if self.peek() == Some(b')') {
+                        self.i += 1;
+                    } else {
+                        loop {
+                            args.push(self.binary(0)?);
+                            self.skip_ws();
+                            match self.peek() {
+                                Some(b',') => self.i += 1,
+                                Some(b')') => {
+                                    self.i += 1;
+                                    break;
+                                }
+                                _ => return Err(syntax()),
+                            }
+                        }
+                    }
+                    self.depth -= 1;
+                    return Ok(Expr::Call(name, args));
+                }
+                self.i = after;
+                if self.peek() == Some(b'[') {
+                    self.i += 1;
+                    self.enter()?;
+                    let idx = self.binary(0)?;
+                    self.expect(b']')?;
+                    self.depth -= 1;
+                    return Ok(Expr::Index(name, Box::new(idx)));
+                }
+                Ok(Expr::Word(name))
+            }
+            _ => Err(syntax()),
+        }
+    }
+
+    /// `digits[.digits][e[+-]digits]` or `.digits[...]`.
+    fn number(&mut self, start: usize) -> Result<Expr, String> {
+        let digits = |p: &mut Self| {
+            let s0 = p.i;
+            while p.peek().is_some_and(|c| c.is_ascii_digit()) {
+                p.i += 1;
+            }
+            p.i - s0
+        };
+        let mut n = digits(self);
+        if self.peek() == Some(b'.') {
+            self.i += 1;
+            n += digits(self);
+        }
+        if n == 0 {
+            return Err(syntax());
+        }
+        if matches!(self.peek(), Some(b'e' | b'E')) {
+            let save = self.i;
+            self.i += 1;
+            if matches!(self.peek(), Some(b'+' | b'-')) {
+                self.i += 1;
+            }
+            if digits(self) == 0 {
+                self.i = save;
+            }
+        }
+        Ok(Expr::Num(self.s[start..self.i].parse().unwrap_or(f64::NAN)))
+    }
 }
 
 /// Parse a whole formula; trailing text is an error, as in LAMMPS.
 pub fn parse(src: &str) -> Result<Expr, String> {
-    match ws(expr)(src) {
-        Ok(("", e)) => Ok(e),
-        Ok((rest, _)) => Err(format!("Invalid syntax in variable formula near '{rest}'")),
-        Err(_) => Err(format!("Invalid syntax in variable formula '{src}'")),
+    let mut p = Parser {
+        b: src.as_bytes(),
+        s: src,
+        i: 0,
+        depth: 0,
+    };
+    let e = p.binary(0)?;
+    p.skip_ws();
+    if p.i != p.b.len() {
+        return Err(syntax());
     }
+    Ok(e)
 }
 
 /// What a formula can ask of the world outside it.
@@ -228,45 +304,13 @@ pub fn eval(e: &Expr, ctx: &dyn Context, atom: Option<usize>) -> Result<f64, Str
         Expr::Num(v) => *v,
         Expr::Neg(a) => -eval(a, ctx, atom)?,
         Expr::Not(a) => truth(eval(a, ctx, atom)? == 0.0),
-        Expr::Bin(op, a, b) => {
-            let x = eval(a, ctx, atom)?;
-            let y = eval(b, ctx, atom)?;
-            match op {
-                BinOp::Add => x + y,
-                BinOp::Sub => x - y,
-                BinOp::Mul => x * y,
-                BinOp::Div => {
-                    if y == 0.0 {
-                        return Err("Divide by 0 in variable formula".into());
-                    }
-                    x / y
-                }
-                BinOp::Mod => {
-                    if y == 0.0 {
-                        return Err("Modulo 0 in variable formula".into());
-                    }
-                    x % y
-                }
-                BinOp::Pow => {
-                    if y == 0.0 {
-                        1.0
-                    } else {
-                        if x == 0.0 && y < 0.0 {
-                            return Err("Invalid power expression in variable formula".into());
-                        }
-                        x.powf(y)
-                    }
-                }
-                BinOp::Eq => truth(x == y),
-                BinOp::Ne => truth(x != y),
-                BinOp::Lt => truth(x < y),
-                BinOp::Le => truth(x <= y),
-                BinOp::Gt => truth(x > y),
-                BinOp::Ge => truth(x >= y),
-                BinOp::And => truth(x != 0.0 && y != 0.0),
-                BinOp::Or => truth(x != 0.0 || y != 0.0),
-                BinOp::Xor => truth((x == 0.0) != (y == 0.0)),
+        Expr::Chain(first, rest) => {
+            let mut x = eval(first, ctx, atom)?;
+            for (op, e) in rest {
+                let y = eval(e, ctx, atom)?;
+                x = binop(*op, x, y)?;
             }
+            x
         }
         Expr::Word(w) => match constant(w) {
             Some(c) => c,
@@ -299,6 +343,45 @@ fn constant(w: &str) -> Option<f64> {
         "yes" | "on" | "true" => 1.0,
         "no" | "off" | "false" => 0.0,
         _ => return None,
+    })
+}
+
+fn binop(op: BinOp, x: f64, y: f64) -> Result<f64, String> {
+    Ok(match op {
+        BinOp::Add => x + y,
+        BinOp::Sub => x - y,
+        BinOp::Mul => x * y,
+        BinOp::Div => {
+            if y == 0.0 {
+                return Err("Divide by 0 in variable formula".into());
+            }
+            x / y
+        }
+        BinOp::Mod => {
+            if y == 0.0 {
+                return Err("Modulo 0 in variable formula".into());
+            }
+            x % y
+        }
+        BinOp::Pow => {
+            if y == 0.0 {
+                1.0
+            } else {
+                if x == 0.0 && y < 0.0 {
+                    return Err("Invalid power expression in variable formula".into());
+                }
+                x.powf(y)
+            }
+        }
+        BinOp::Eq => truth(x == y),
+        BinOp::Ne => truth(x != y),
+        BinOp::Lt => truth(x < y),
+        BinOp::Le => truth(x <= y),
+        BinOp::Gt => truth(x > y),
+        BinOp::Ge => truth(x >= y),
+        BinOp::And => truth(x != 0.0 && y != 0.0),
+        BinOp::Or => truth(x != 0.0 || y != 0.0),
+        BinOp::Xor => truth((x == 0.0) != (y == 0.0)),
     })
 }
 
@@ -409,9 +492,9 @@ pub fn words(e: &Expr, out: &mut Vec<String>) {
     match e {
         Expr::Num(_) => {}
         Expr::Neg(a) | Expr::Not(a) => words(a, out),
-        Expr::Bin(_, a, b) => {
+        Expr::Chain(a, rest) => {
             words(a, out);
-            words(b, out);
+            rest.iter().for_each(|(_, b)| words(b, out));
         }
         Expr::Call(_, args) => args.iter().for_each(|a| words(a, out)),
         Expr::Word(w) => out.push(w.clone()),
@@ -464,12 +547,46 @@ mod tests {
         assert_eq!(ev("ln(exp(2))"), 2.0);
         assert_eq!(ev("2.5e1"), 25.0);
         assert_eq!(ev(".5"), 0.5);
+        assert_eq!(ev("1-1-1"), -1.0);
+        assert_eq!(ev("10/2/5"), 1.0);
+        assert_eq!(ev("2*3+4*5-1"), 25.0);
+        assert_eq!(ev("1+2 < 4 == 1"), 1.0);
+        assert_eq!(ev("2^2*3"), 12.0);
+        assert_eq!(ev("-(1+2)*2"), -6.0);
+        assert_eq!(ev("1 != 2"), 1.0);
+        assert_eq!(ev("!1 + 1"), 1.0);
+        assert_eq!(ev("1e+2 + 1E-1"), 100.1);
+        assert_eq!(ev("PI"), std::f64::consts::PI);
+        assert_eq!(ev("version"), 20210929.0);
+        assert_eq!(ev("atan2 (1, 1)*4"), std::f64::consts::PI);
+        assert_eq!(
+            parse("x[1+2]"),
+            Ok(Expr::Index(
+                "x".into(),
+                Box::new(Expr::Chain(
+                    Box::new(Expr::Num(1.0)),
+                    vec![(BinOp::Add, Expr::Num(2.0))]
+                ))
+            ))
+        );
+        assert_eq!(parse("f()"), Ok(Expr::Call("f".into(), vec![])));
     }
 
     #[test]
     fn errors() {
         assert!(parse("1 +").is_err());
         assert!(parse("(1").is_err());
+        assert!(parse("1 2").is_err());
+        assert!(parse("f(1,").is_err());
+        assert!(parse("x [1]").is_err());
+        // A test thread's 2 MB stack is smaller than the main thread's.
+        let deep = std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(|| parse(&"(".repeat(MAX_DEPTH + 1)).unwrap_err())
+            .unwrap()
+            .join()
+            .unwrap();
+        assert!(deep.contains("nested more than"), "{deep}");
         assert!(eval(&parse("1/0").unwrap(), &NoCtx, None).is_err());
         assert!(eval(&parse("sqrt(-1)").unwrap(), &NoCtx, None).is_err());
         assert!(eval(&parse("foo(1)").unwrap(), &NoCtx, None).is_err());

@@ -7,7 +7,7 @@ use crate::output::outputs::RunOutputs;
 use crate::output::thermo::Thermo;
 use std::io::Write;
 
-use super::{illegal, yes_no};
+use super::illegal;
 pub use crate::args::inumeric;
 
 impl Interpreter {
