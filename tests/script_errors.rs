@@ -368,3 +368,32 @@ fn deep_formulas_are_errors_not_crashes() {
     assert_eq!(code, 0, "{}", &text[..text.len().min(300)]);
     assert!(text.contains("\n1\n200000\n1\n"), "{}", &text[..text.len().min(300)]);
 }
+
+/// golden/formulas: every printed `STEP `/`F ` line as LAMMPS printed it.
+#[test]
+fn formulas_match_lammps_answers() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("golden/formulas");
+    let mut cases = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("in") {
+            continue;
+        }
+        let name = path.file_stem().unwrap().to_str().unwrap().to_string();
+        let script = std::fs::read_to_string(&path).unwrap();
+        let want = std::fs::read_to_string(path.with_extension("lammps")).unwrap();
+        let (code, text, _) = run_script(&format!("formulas_{name}"), &script);
+        assert_eq!(code, 0, "{name}: {text}");
+        let got: Vec<&str> = text
+            .lines()
+            .filter(|l| l.starts_with("STEP ") || l.starts_with("F "))
+            .collect();
+        let want: Vec<&str> = want.lines().collect();
+        assert_eq!(got.len(), want.len(), "{name}: line count");
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!(g, w, "{name}");
+        }
+        cases += 1;
+    }
+    assert!(cases > 0);
+}

@@ -288,6 +288,10 @@ pub trait Context {
     fn index(&self, name: &str, index: f64, atom: Option<usize>) -> Result<f64, String>;
     /// Group/region functions such as `count(all)`; args are unevaluated.
     fn group_func(&self, name: &str, args: &[Expr]) -> Option<Result<f64, String>>;
+    /// The current timestep, for the step functions (`stagger`, ...).
+    fn step(&self) -> i64 {
+        0
+    }
 }
 
 fn truth(b: bool) -> f64 {
@@ -328,7 +332,7 @@ pub fn eval(e: &Expr, ctx: &dyn Context, atom: Option<usize>) -> Result<f64, Str
                 .iter()
                 .map(|a| eval(a, ctx, atom))
                 .collect::<Result<_, _>>()?;
-            math(name, &v)?
+            math(name, &v, ctx.step())?
         }
     })
 }
@@ -385,7 +389,153 @@ fn binop(op: BinOp, x: f64, y: f64) -> Result<f64, String> {
     })
 }
 
-fn math(name: &str, v: &[f64]) -> Result<f64, String> {
+/// LAMMPS's MAXBIGINT as a double: "never" for `stride` and `stride2`.
+const NEVER: f64 = i64::MAX as f64;
+
+/// `stagger logfreq logfreq2 logfreq3 stride stride2` of `math_function()`,
+/// on the integer (truncated) arguments at timestep `t`.
+fn step_function(name: &str, v: &[f64], t: i64) -> Result<Option<f64>, String> {
+    let n = match name {
+        "stagger" => 2,
+        "logfreq" | "logfreq2" | "logfreq3" | "stride" => 3,
+        "stride2" => 6,
+        _ => return Ok(None),
+    };
+    let bad = || Err("Invalid math function in variable formula".to_string());
+    if v.len() != n {
+        return bad();
+    }
+    let i: Vec<i64> = v.iter().map(|&x| x as i64).collect();
+    Ok(Some(match name {
+        "stagger" => {
+            let (a, b) = (i[0], i[1]);
+            if a <= 0 || b <= 0 || a <= b {
+                return bad();
+            }
+            let lower = t / a * a;
+            (if t - lower < b { lower + b } else { lower + a }) as f64
+        }
+        "logfreq" => {
+            let (a, b, c) = (i[0], i[1], i[2]);
+            if a <= 0 || b <= 0 || c <= 0 || b >= c {
+                return bad();
+            }
+            if t < a {
+                a as f64
+            } else {
+                let mut lower = a;
+                while t >= c * lower {
+                    lower *= c;
+                }
+                let multiple = t / lower;
+                (if multiple < b { (multiple + 1) * lower } else { lower * c }) as f64
+            }
+        }
+        "logfreq2" => {
+            let (a, b, c) = (i[0], i[1], i[2]);
+            if a <= 0 || b <= 0 || c <= 0 {
+                return bad();
+            }
+            let mut value = a as f64;
+            if t >= a {
+                let mut delta = a as f64 * (c as f64 - 1.0) / b as f64;
+                let mut count = 0i64;
+                while t as f64 >= value {
+                    value += delta;
+                    count += 1;
+                    if count % b == 0 {
+                        delta *= c as f64;
+                    }
+                }
+            }
+            value.ceil()
+        }
+        "logfreq3" => {
+            let (a, b, c) = (i[0], i[1], i[2]);
+            if a <= 0 || b <= 1 || c <= 0 || c - a + 1 < b {
+                return bad();
+            }
+            let mut value = a as f64;
+            if t >= a {
+                let mut logsp = a as f64;
+                let factor = (c as f64 / a as f64).powf(1.0 / (b - 1) as f64);
+                let mut linsp = a;
+                while t as f64 >= value {
+                    logsp *= factor;
+                    linsp += 1;
+                    value = if linsp as f64 > logsp {
+                        linsp as f64
+                    } else {
+                        logsp.ceil() - ((logsp.ceil() as i64 - 1) / c) as f64
+                    };
+                }
+            }
+            if t > c {
+                return Err("Calls to variable exceeded limit".into());
+            }
+            value
+        }
+        "stride" => {
+            let (a, b, c) = (i[0], i[1], i[2]);
+            if a < 0 || b < 0 || c <= 0 || a > b {
+                return bad();
+            }
+            if t < a {
+                a as f64
+            } else if t < b {
+                let value = (a + (t - a) / c * c + c) as f64;
+                if value > b as f64 {
+                    NEVER
+                } else {
+                    value
+                }
+            } else {
+                NEVER
+            }
+        }
+        _ => {
+            let (a, b, c, d, e, f) = (i[0], i[1], i[2], i[3], i[4], i[5]);
+            if a < 0 || b < 0 || c <= 0 || a > b {
+                return bad();
+            }
+            if d < 0 || e < 0 || f <= 0 || d > e || d < a || e > b {
+                return bad();
+            }
+            let istep = if t < a {
+                a
+            } else if t < b {
+                if t < d || t > e {
+                    let s = a + (t - a) / c * c + c;
+                    if t < d && s > d {
+                        d
+                    } else {
+                        s
+                    }
+                } else {
+                    let s = d + (t - d) / f * f + f;
+                    if s > e {
+                        let s = a + (e - a) / c * c + c;
+                        if s > b {
+                            i64::MAX
+                        } else {
+                            s
+                        }
+                    } else {
+                        s
+                    }
+                }
+            } else {
+                i64::MAX
+            };
+            istep as f64
+        }
+    }))
+}
+
+fn math(name: &str, v: &[f64], step: i64) -> Result<f64, String> {
+    if let Some(x) = step_function(name, v, step)? {
+        return Ok(x);
+    }
     let want = |n: usize| -> Result<(), String> {
         if v.len() == n {
             Ok(())

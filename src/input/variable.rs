@@ -183,6 +183,10 @@ struct EvalCtx<'a> {
 /// `print_var_error`: an error met while evaluating variable `name` is
 /// prefixed with it, once (the innermost variable names it).
 fn prefixed(name: &str, m: String) -> String {
+    // `error->all` in LAMMPS, not `print_var_error`.
+    if m == "Calls to variable exceeded limit" {
+        return m;
+    }
     let already = m
         .strip_prefix("Variable ")
         .and_then(|r| r.split(' ').next())
@@ -348,6 +352,10 @@ impl Context for EvalCtx<'_> {
                 .position(|&t| t == id)
                 .ok_or_else(|| format!("Variable atom ID {id} is not current"))?;
         atom_value(self.sys, w, i).ok_or_else(|| format!("Invalid {w}[] in variable formula"))
+    }
+
+    fn step(&self) -> i64 {
+        self.sys.state.step
     }
 
     fn group_func(&self, name: &str, args: &[Expr]) -> Option<Result<f64, String>> {

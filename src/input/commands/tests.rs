@@ -290,6 +290,18 @@ fn formula_errors_as_lammps() {
             &with_prelude("pair_coeff * *\n"),
             "Pair_coeff command before pair_style is defined",
         ),
+        (
+            "print \"$(stagger(3,10))\"\n",
+            "Invalid math function in variable formula",
+        ),
+        (
+            "print \"$(stride(5,1,1))\"\n",
+            "Invalid math function in variable formula",
+        ),
+        (
+            "print \"$(logfreq(1,10,10))\"\n",
+            "Invalid math function in variable formula",
+        ),
     ]);
 }
 
