@@ -338,15 +338,15 @@ fn deep_formulas_are_errors_not_crashes() {
     let deep: &[(String, &str)] = &[
         (
             format!("variable a equal {}\nprint ${{a}}\n", nest("(", 200000, ")")),
-            "ERROR: Variable a: Variable formula nested more than 4000 levels deep (in.test:2)",
+            "ERROR: Variable a: Variable formula nested more than 2000 levels deep (in.test:2)",
         ),
         (
             format!("variable a equal {}\nprint ${{a}}\n", nest("-", 200000, "")),
-            "ERROR: Variable a: Variable formula nested more than 4000 levels deep (in.test:2)",
+            "ERROR: Variable a: Variable formula nested more than 2000 levels deep (in.test:2)",
         ),
         (
             format!("print \"$({})\"\n", nest("1+(", 200000, ")")),
-            "ERROR: Variable formula nested more than 4000 levels deep (in.test:1)",
+            "ERROR: Variable formula nested more than 2000 levels deep (in.test:1)",
         ),
         (
             format!("print \"{}\"\n", nest("$(", 200000, ")")),
@@ -367,6 +367,14 @@ fn deep_formulas_are_errors_not_crashes() {
     let (code, text, _) = run_script("deep_ok", &ok);
     assert_eq!(code, 0, "{}", &text[..text.len().min(300)]);
     assert!(text.contains("\n1\n200000\n1\n"), "{}", &text[..text.len().min(300)]);
+    // Thermo evaluates on a worker thread, with a smaller stack.
+    let run = format!(
+        "{PRELUDE}comm_modify vel yes\npair_style gran/hertz/history 1000 NULL 0 NULL 0.5 0\npair_coeff * *\nvariable a equal {}\nthermo_style custom step v_a\nthermo 1\nrun 2\n",
+        nest("1+(", 2000, ")")
+    );
+    let (code, text, _) = run_script("deep_thermo", &run);
+    assert_eq!(code, 0, "{}", &text[..text.len().min(300)]);
+    assert!(text.contains("2001"), "{}", &text[..text.len().min(300)]);
 }
 
 /// golden/formulas: every printed `STEP `/`F ` line as LAMMPS printed it.

@@ -43,10 +43,11 @@ pub enum Expr {
 }
 
 /// How deep parentheses, function arguments, brackets and unary operators
-/// may nest. Each level costs a few stack frames in parsing and one in
-/// evaluating; 4000 keeps both well inside the main thread's 8 MB stack
-/// (about 1 kB a level at worst, measured); LAMMPS crashes at 200000.
-pub const MAX_DEPTH: usize = 4000;
+/// may nest. Each level costs about 0.7 kB of stack in parsing and
+/// evaluating (measured, worst pattern `1+(`); thermo evaluates formulas
+/// on a thread-pool worker's 2 MB stack, which overflows near 3000 levels.
+/// LAMMPS itself crashes at 200000.
+pub const MAX_DEPTH: usize = 2000;
 
 fn syntax() -> String {
     "Invalid syntax in variable formula".into()
@@ -83,6 +84,7 @@ impl Parser<'_> {
         self.b.get(self.i).copied()
     }
 
+    #[inline(never)]
     fn enter(&mut self) -> Result<(), String> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
@@ -184,56 +186,61 @@ impl Parser<'_> {
                 Ok(e)
             }
             Some(c) if c.is_ascii_digit() || c == b'.' => self.number(start),
-            Some(c) if c.is_ascii_alphabetic() || c == b'_' => {
-                while self
-                    .peek()
-                    .is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_')
-                {
-                    self.i += 1;
-                }
-                let name = self.s[start..self.i].to_string();
-                let after = self.i;
-                self.skip_ws();
-                if self.peek() == Some(b'(') {
-                    self.i += 1;
-                    self.enter()?;
-                    let mut args = Vec::new();
-                    self.skip_ws();
-                    if self.peek() == Some(b')') {
-                        self.i += 1;
-                    } else {
-                        loop {
-                            args.push(self.binary(0)?);
-                            self.skip_ws();
-                            match self.peek() {
-                                Some(b',') => self.i += 1,
-                                Some(b')') => {
-                                    self.i += 1;
-                                    break;
-                                }
-                                _ => return Err(syntax()),
-                            }
-                        }
-                    }
-                    self.depth -= 1;
-                    return Ok(Expr::Call(name, args));
-                }
-                self.i = after;
-                if self.peek() == Some(b'[') {
-                    self.i += 1;
-                    self.enter()?;
-                    let idx = self.binary(0)?;
-                    self.expect(b']')?;
-                    self.depth -= 1;
-                    return Ok(Expr::Index(name, Box::new(idx)));
-                }
-                Ok(Expr::Word(name))
-            }
+            Some(c) if c.is_ascii_alphabetic() || c == b'_' => self.word(start),
             _ => Err(syntax()),
         }
     }
 
+    /// A name: a function call, `name[index]` or a bare word.
+    #[inline(never)]
+    fn word(&mut self, start: usize) -> Result<Expr, String> {
+            while self
+                .peek()
+                .is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_')
+            {
+                self.i += 1;
+            }
+            let name = self.s[start..self.i].to_string();
+            let after = self.i;
+            self.skip_ws();
+            if self.peek() == Some(b'(') {
+                self.i += 1;
+                self.enter()?;
+                let mut args = Vec::new();
+                self.skip_ws();
+                if self.peek() == Some(b')') {
+                    self.i += 1;
+                } else {
+                    loop {
+                        args.push(self.binary(0)?);
+                        self.skip_ws();
+                        match self.peek() {
+                            Some(b',') => self.i += 1,
+                            Some(b')') => {
+                                self.i += 1;
+                                break;
+                            }
+                            _ => return Err(syntax()),
+                        }
+                    }
+                }
+                self.depth -= 1;
+                return Ok(Expr::Call(name, args));
+            }
+            self.i = after;
+            if self.peek() == Some(b'[') {
+                self.i += 1;
+                self.enter()?;
+                let idx = self.binary(0)?;
+                self.expect(b']')?;
+                self.depth -= 1;
+                return Ok(Expr::Index(name, Box::new(idx)));
+            }
+            Ok(Expr::Word(name))
+    }
+
     /// `digits[.digits][e[+-]digits]` or `.digits[...]`.
+    #[inline(never)]
     fn number(&mut self, start: usize) -> Result<Expr, String> {
         let digits = |p: &mut Self| {
             let s0 = p.i;
@@ -350,6 +357,7 @@ fn constant(w: &str) -> Option<f64> {
     })
 }
 
+#[inline(never)]
 fn binop(op: BinOp, x: f64, y: f64) -> Result<f64, String> {
     Ok(match op {
         BinOp::Add => x + y,
@@ -394,6 +402,7 @@ const NEVER: f64 = i64::MAX as f64;
 
 /// `stagger logfreq logfreq2 logfreq3 stride stride2` of `math_function()`,
 /// on the integer (truncated) arguments at timestep `t`.
+#[inline(never)]
 fn step_function(name: &str, v: &[f64], t: i64) -> Result<Option<f64>, String> {
     let n = match name {
         "stagger" => 2,
@@ -532,6 +541,7 @@ fn step_function(name: &str, v: &[f64], t: i64) -> Result<Option<f64>, String> {
     }))
 }
 
+#[inline(never)]
 fn math(name: &str, v: &[f64], step: i64) -> Result<f64, String> {
     if let Some(x) = step_function(name, v, step)? {
         return Ok(x);
