@@ -299,6 +299,10 @@ pub trait Context {
     fn step(&self) -> i64 {
         0
     }
+    /// `random(lo,hi,seed)` or `normal(mu,sigma,seed)`, arguments evaluated.
+    fn random(&self, _v: &[f64], _gaussian: bool, _atom: Option<usize>) -> Result<f64, String> {
+        Err("Invalid math function in variable formula".into())
+    }
 }
 
 fn truth(b: bool) -> f64 {
@@ -339,7 +343,10 @@ pub fn eval(e: &Expr, ctx: &dyn Context, atom: Option<usize>) -> Result<f64, Str
                 .iter()
                 .map(|a| eval(a, ctx, atom))
                 .collect::<Result<_, _>>()?;
-            math(name, &v, ctx.step())?
+            match name.as_str() {
+                "random" | "normal" => ctx.random(&v, name == "normal", atom)?,
+                _ => math(name, &v, ctx.step())?,
+            }
         }
     })
 }

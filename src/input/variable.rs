@@ -45,6 +45,105 @@ impl Style {
 #[derive(Clone, Debug, Default)]
 pub struct Variables {
     pub vars: Vec<(String, Style)>,
+    /// `randomequal`: made by the first `random()`/`normal()` of an
+    /// equal-style formula with that call's seed, then shared by all.
+    pub random_equal: RandomSlot,
+}
+
+/// A Mutex (outputs read variables from pool threads) that clones.
+#[derive(Debug, Default)]
+pub struct RandomSlot(std::sync::Mutex<Option<RanMars>>);
+
+impl Clone for RandomSlot {
+    fn clone(&self) -> Self {
+        RandomSlot(std::sync::Mutex::new(self.0.lock().unwrap().clone()))
+    }
+}
+
+/// LAMMPS's `RanMars` (Marsaglia's generator) and its polar Box-Muller.
+#[derive(Clone, Debug)]
+pub struct RanMars {
+    u: [f64; 98],
+    i97: usize,
+    j97: usize,
+    c: f64,
+    cd: f64,
+    cm: f64,
+    second: Option<f64>,
+}
+
+impl RanMars {
+    pub fn new(seed: i32) -> Result<Self, String> {
+        if seed <= 0 || seed > 900000000 {
+            return Err("Invalid seed for Marsaglia random # generator".into());
+        }
+        let ij = (seed - 1) / 30082;
+        let kl = (seed - 1) - 30082 * ij;
+        let (mut i, mut j) = ((ij / 177) % 177 + 2, ij % 177 + 2);
+        let (mut k, mut l) = ((kl / 169) % 178 + 1, kl % 169);
+        let mut u = [0.0; 98];
+        for slot in u.iter_mut().skip(1) {
+            let (mut s, mut t) = (0.0, 0.5);
+            for _ in 0..24 {
+                let m = ((i * j) % 179) * k % 179;
+                i = j;
+                j = k;
+                k = m;
+                l = (53 * l + 1) % 169;
+                if (l * m) % 64 >= 32 {
+                    s += t;
+                }
+                t *= 0.5;
+            }
+            *slot = s;
+        }
+        let mut r = RanMars {
+            u,
+            i97: 97,
+            j97: 33,
+            c: 362436.0 / 16777216.0,
+            cd: 7654321.0 / 16777216.0,
+            cm: 16777213.0 / 16777216.0,
+            second: None,
+        };
+        r.uniform();
+        Ok(r)
+    }
+
+    pub fn uniform(&mut self) -> f64 {
+        let mut uni = self.u[self.i97] - self.u[self.j97];
+        if uni < 0.0 {
+            uni += 1.0;
+        }
+        self.u[self.i97] = uni;
+        self.i97 = if self.i97 == 1 { 97 } else { self.i97 - 1 };
+        self.j97 = if self.j97 == 1 { 97 } else { self.j97 - 1 };
+        self.c -= self.cd;
+        if self.c < 0.0 {
+            self.c += self.cm;
+        }
+        uni -= self.c;
+        if uni < 0.0 {
+            uni += 1.0;
+        }
+        uni
+    }
+
+    pub fn gaussian(&mut self) -> f64 {
+        if let Some(v) = self.second.take() {
+            return v;
+        }
+        loop {
+            let v1 = 2.0 * self.uniform() - 1.0;
+            let v2 = 2.0 * self.uniform() - 1.0;
+            let rsq = v1 * v1 + v2 * v2;
+            if rsq < 1.0 && rsq != 0.0 {
+                let fac = (-2.0 * rsq.ln() / rsq).sqrt();
+                self.second = Some(v1 * fac);
+                return v2 * fac;
+            }
+        }
+    }
 }
 
 impl Variables {
@@ -356,6 +455,37 @@ impl Context for EvalCtx<'_> {
 
     fn step(&self) -> i64 {
         self.sys.state.step
+    }
+
+    fn random(&self, v: &[f64], gaussian: bool, atom: Option<usize>) -> Result<f64, String> {
+        let bad = || Err("Invalid math function in variable formula".to_string());
+        if v.len() != 3 {
+            return bad();
+        }
+        if atom.is_some() {
+            // Atom-style formulas use LAMMPS's per-atom RanPark instead.
+            return Err(
+                "random() and normal() in atom-style variables are not supported by lmpgran"
+                    .into(),
+            );
+        }
+        if gaussian && v[1] < 0.0 {
+            return bad();
+        }
+        let mut slot = self.vars.random_equal.0.lock().unwrap();
+        if slot.is_none() {
+            let seed = v[2] as i32;
+            if seed <= 0 {
+                return bad();
+            }
+            *slot = Some(RanMars::new(seed)?);
+        }
+        let r = slot.as_mut().unwrap();
+        Ok(if gaussian {
+            v[0] + v[1] * r.gaussian()
+        } else {
+            r.uniform() * (v[1] - v[0]) + v[0]
+        })
     }
 
     fn group_func(&self, name: &str, args: &[Expr]) -> Option<Result<f64, String>> {

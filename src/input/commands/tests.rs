@@ -302,6 +302,18 @@ fn formula_errors_as_lammps() {
             "print \"$(logfreq(1,10,10))\"\n",
             "Invalid math function in variable formula",
         ),
+        (
+            "print \"$(random(0,1,0))\"\n",
+            "Invalid math function in variable formula",
+        ),
+        (
+            "print \"$(normal(0,-1,5))\"\n",
+            "Invalid math function in variable formula",
+        ),
+        (
+            "print \"$(random(0,1,900000001))\"\n",
+            "Invalid seed for Marsaglia random # generator",
+        ),
     ]);
 }
 
