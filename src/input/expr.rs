@@ -634,10 +634,14 @@ fn math(name: &str, v: &[f64], step: i64) -> Result<f64, String> {
             want(1)?;
             a.floor()
         }
-        // C's round(): halves away from zero, like Rust's.
+        // LAMMPS's MYROUND: halves up (-2.5 gives -2), not C's round().
         "round" => {
             want(1)?;
-            a.round()
+            if a - a.floor() >= 0.5 {
+                a.ceil()
+            } else {
+                a.floor()
+            }
         }
         // Special functions of global vectors (compute/fix/vector-style
         // variable), none of which lmpgran has: whatever their arguments,
