@@ -352,3 +352,114 @@ fn huge_cutoffs_and_sparse_boxes_run_with_bounded_bins() {
         assert!(!text.contains("panicked"), "{name}: {text}");
     }
 }
+
+/// Values as Debian's LAMMPS 29Sep2021 prints them for this script: its
+/// constants, and `v_name` read back from the `%.15g` text (`atof`).
+#[test]
+fn formula_constants_and_variable_references_as_lammps() {
+    let script = "print \"$(PI:%.18g) $(version) $(on) $(off) $(true) $(false) $(yes) $(no)\"
+variable kn equal 7259.25925925926
+print \"$(v_kn/2:%.18g)\"
+variable k2 equal 1/3
+print \"$(v_k2*3:%.18g)\"
+variable s string 2+3
+print \"$(v_s:%.18g)\"
+variable i index 1e-3x
+print \"$(v_i:%.18g)\"
+variable p equal PI
+print \"${p}\"
+";
+    let (code, text, _) = run_script("formula_values", script);
+    assert_eq!(code, 0, "{text}");
+    let want = "3.14159265358979312 20210929 1 0 1 0 1 0\n3629.62962962963002\n0.99999999999999889\n2\n0.00100000000000000002\n3.14159265358979\n";
+    assert!(text.contains(want), "{text}");
+}
+
+/// Deep nesting is a LAMMPS-style error naming the line, never a stack
+/// overflow; moderate nesting and long flat sums still evaluate (LAMMPS
+/// prints 1 and 200000 for these, and crashes on 200000 parentheses).
+#[test]
+fn deep_formulas_are_errors_not_crashes() {
+    let nest =
+        |open: &str, n: usize, close: &str| format!("{}1{}", open.repeat(n), close.repeat(n));
+    let deep: &[(String, &str)] = &[
+        (
+            format!(
+                "variable a equal {}\nprint ${{a}}\n",
+                nest("(", 200000, ")")
+            ),
+            "ERROR: Variable a: Variable formula nested more than 2000 levels deep (in.test:2)",
+        ),
+        (
+            format!("variable a equal {}\nprint ${{a}}\n", nest("-", 200000, "")),
+            "ERROR: Variable a: Variable formula nested more than 2000 levels deep (in.test:2)",
+        ),
+        (
+            format!("print \"$({})\"\n", nest("1+(", 200000, ")")),
+            "ERROR: Variable formula nested more than 2000 levels deep (in.test:1)",
+        ),
+        (
+            format!("print \"{}\"\n", nest("$(", 200000, ")")),
+            "ERROR: Invalid syntax in variable formula (in.test:1)",
+        ),
+    ];
+    for (k, (script, msg)) in deep.iter().enumerate() {
+        let (code, text, _) = run_script(&format!("deep{k}"), script);
+        assert_eq!(code, 1, "case {k}: {}", &text[..text.len().min(300)]);
+        assert!(
+            text.contains(msg),
+            "case {k}: {}",
+            &text[..text.len().min(300)]
+        );
+    }
+    let ok = format!(
+        "variable a equal {}\nprint ${{a}}\nvariable b equal {}\nprint ${{b}}\nprint \"$({})\"\n",
+        nest("(", 2000, ")"),
+        vec!["1"; 200000].join("+"),
+        nest("sqrt(", 2000, ")")
+    );
+    let (code, text, _) = run_script("deep_ok", &ok);
+    assert_eq!(code, 0, "{}", &text[..text.len().min(300)]);
+    assert!(
+        text.contains("\n1\n200000\n1\n"),
+        "{}",
+        &text[..text.len().min(300)]
+    );
+    // Thermo evaluates on a worker thread, with a smaller stack.
+    let run = format!(
+        "{PRELUDE}comm_modify vel yes\npair_style gran/hertz/history 1000 NULL 0 NULL 0.5 0\npair_coeff * *\nvariable a equal {}\nthermo_style custom step v_a\nthermo 1\nrun 2\n",
+        nest("1+(", 2000, ")")
+    );
+    let (code, text, _) = run_script("deep_thermo", &run);
+    assert_eq!(code, 0, "{}", &text[..text.len().min(300)]);
+    assert!(text.contains("2001"), "{}", &text[..text.len().min(300)]);
+}
+
+/// golden/formulas: every printed `STEP `/`F ` line as LAMMPS printed it.
+#[test]
+fn formulas_match_lammps_answers() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("golden/formulas");
+    let mut cases = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("in") {
+            continue;
+        }
+        let name = path.file_stem().unwrap().to_str().unwrap().to_string();
+        let script = std::fs::read_to_string(&path).unwrap();
+        let want = std::fs::read_to_string(path.with_extension("lammps")).unwrap();
+        let (code, text, _) = run_script(&format!("formulas_{name}"), &script);
+        assert_eq!(code, 0, "{name}: {text}");
+        let got: Vec<&str> = text
+            .lines()
+            .filter(|l| l.starts_with("STEP ") || l.starts_with("F "))
+            .collect();
+        let want: Vec<&str> = want.lines().collect();
+        assert_eq!(got.len(), want.len(), "{name}: line count");
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!(g, w, "{name}");
+        }
+        cases += 1;
+    }
+    assert!(cases > 0);
+}

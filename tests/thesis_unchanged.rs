@@ -47,10 +47,17 @@ fn thesis_script_runs_with_short_runs() {
         .collect();
     assert_eq!(setups.len(), 2);
     for k in setups {
-        assert!(lines[k + 1].starts_with("Step "), "after the setup lines: {}", lines[k + 1]);
+        assert!(
+            lines[k + 1].starts_with("Step "),
+            "after the setup lines: {}",
+            lines[k + 1]
+        );
         assert_eq!(lines[k - 4], "Setting up Verlet run ...");
     }
-    assert!(log.contains("WARNING: Impact speed") || log.contains("WARNING: Timestep"), "the scene's setup warning");
+    assert!(
+        log.contains("WARNING: Impact speed") || log.contains("WARNING: Timestep"),
+        "the scene's setup warning"
+    );
 }
 
 #[test]

@@ -45,6 +45,105 @@ impl Style {
 #[derive(Clone, Debug, Default)]
 pub struct Variables {
     pub vars: Vec<(String, Style)>,
+    /// `randomequal`: made by the first `random()`/`normal()` of an
+    /// equal-style formula with that call's seed, then shared by all.
+    pub random_equal: RandomSlot,
+}
+
+/// A Mutex (outputs read variables from pool threads) that clones.
+#[derive(Debug, Default)]
+pub struct RandomSlot(std::sync::Mutex<Option<RanMars>>);
+
+impl Clone for RandomSlot {
+    fn clone(&self) -> Self {
+        RandomSlot(std::sync::Mutex::new(self.0.lock().unwrap().clone()))
+    }
+}
+
+/// LAMMPS's `RanMars` (Marsaglia's generator) and its polar Box-Muller.
+#[derive(Clone, Debug)]
+pub struct RanMars {
+    u: [f64; 98],
+    i97: usize,
+    j97: usize,
+    c: f64,
+    cd: f64,
+    cm: f64,
+    second: Option<f64>,
+}
+
+impl RanMars {
+    pub fn new(seed: i32) -> Result<Self, String> {
+        if seed <= 0 || seed > 900000000 {
+            return Err("Invalid seed for Marsaglia random # generator".into());
+        }
+        let ij = (seed - 1) / 30082;
+        let kl = (seed - 1) - 30082 * ij;
+        let (mut i, mut j) = ((ij / 177) % 177 + 2, ij % 177 + 2);
+        let (mut k, mut l) = ((kl / 169) % 178 + 1, kl % 169);
+        let mut u = [0.0; 98];
+        for slot in u.iter_mut().skip(1) {
+            let (mut s, mut t) = (0.0, 0.5);
+            for _ in 0..24 {
+                let m = ((i * j) % 179) * k % 179;
+                i = j;
+                j = k;
+                k = m;
+                l = (53 * l + 1) % 169;
+                if (l * m) % 64 >= 32 {
+                    s += t;
+                }
+                t *= 0.5;
+            }
+            *slot = s;
+        }
+        let mut r = RanMars {
+            u,
+            i97: 97,
+            j97: 33,
+            c: 362436.0 / 16777216.0,
+            cd: 7654321.0 / 16777216.0,
+            cm: 16777213.0 / 16777216.0,
+            second: None,
+        };
+        r.uniform();
+        Ok(r)
+    }
+
+    pub fn uniform(&mut self) -> f64 {
+        let mut uni = self.u[self.i97] - self.u[self.j97];
+        if uni < 0.0 {
+            uni += 1.0;
+        }
+        self.u[self.i97] = uni;
+        self.i97 = if self.i97 == 1 { 97 } else { self.i97 - 1 };
+        self.j97 = if self.j97 == 1 { 97 } else { self.j97 - 1 };
+        self.c -= self.cd;
+        if self.c < 0.0 {
+            self.c += self.cm;
+        }
+        uni -= self.c;
+        if uni < 0.0 {
+            uni += 1.0;
+        }
+        uni
+    }
+
+    pub fn gaussian(&mut self) -> f64 {
+        if let Some(v) = self.second.take() {
+            return v;
+        }
+        loop {
+            let v1 = 2.0 * self.uniform() - 1.0;
+            let v2 = 2.0 * self.uniform() - 1.0;
+            let rsq = v1 * v1 + v2 * v2;
+            if rsq < 1.0 && rsq != 0.0 {
+                let fac = (-2.0 * rsq.ln() / rsq).sqrt();
+                self.second = Some(v1 * fac);
+                return v2 * fac;
+            }
+        }
+    }
 }
 
 impl Variables {
@@ -114,7 +213,7 @@ impl Variables {
             vars: self,
             active: RefCell::new(Vec::new()),
         };
-        ctx.variable(name, None)
+        ctx.top(name)
     }
 
     /// Evaluate a formula given inline, as `$(...)` does.
@@ -137,9 +236,9 @@ impl Variables {
         };
         match self.find(name) {
             Some(Style::Atom(f)) => {
-                let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
+                let e = expr::parse(f).map_err(|m| prefixed(name, m))?;
                 (0..sys.state.atoms.len())
-                    .map(|i| expr::eval(&e, &ctx, Some(i)))
+                    .map(|i| expr::eval(&e, &ctx, Some(i)).map_err(|m| prefixed(name, m)))
                     .collect()
             }
             Some(_) => {
@@ -180,41 +279,137 @@ struct EvalCtx<'a> {
     active: RefCell<Vec<String>>,
 }
 
+/// `print_var_error`: an error met while evaluating variable `name` is
+/// prefixed with it, once (the innermost variable names it).
+fn prefixed(name: &str, m: String) -> String {
+    // `error->all` in LAMMPS, not `print_var_error`.
+    if m == "Calls to variable exceeded limit" {
+        return m;
+    }
+    let already = m
+        .strip_prefix("Variable ")
+        .and_then(|r| r.split(' ').next())
+        .is_some_and(|w| w.ends_with(':'));
+    if already {
+        m
+    } else {
+        format!("Variable {name}: {m}")
+    }
+}
+
+/// C's `atof`: the longest leading decimal number, 0 if there is none.
+pub fn c_atof(s: &str) -> f64 {
+    let t = s.trim_start_matches([' ', '\t', '\n', '\r', '\x0b', '\x0c']);
+    let b = t.as_bytes();
+    let mut k = 0;
+    if k < b.len() && (b[k] == b'+' || b[k] == b'-') {
+        k += 1;
+    }
+    let lower = t[k..].to_ascii_lowercase();
+    for (word, len) in [("infinity", 8), ("inf", 3), ("nan", 3)] {
+        if lower.starts_with(word) {
+            let v = if word == "nan" {
+                f64::NAN
+            } else {
+                f64::INFINITY
+            };
+            let _ = len;
+            return if b.first() == Some(&b'-') { -v } else { v };
+        }
+    }
+    let digits = |k: &mut usize| {
+        let s0 = *k;
+        while *k < b.len() && b[*k].is_ascii_digit() {
+            *k += 1;
+        }
+        *k - s0
+    };
+    let mut n = digits(&mut k);
+    if k < b.len() && b[k] == b'.' {
+        k += 1;
+        n += digits(&mut k);
+    }
+    if n == 0 {
+        return 0.0;
+    }
+    let mantissa_end = k;
+    if k < b.len() && (b[k] == b'e' || b[k] == b'E') {
+        let mut e = k + 1;
+        if e < b.len() && (b[e] == b'+' || b[e] == b'-') {
+            e += 1;
+        }
+        if digits(&mut e) > 0 {
+            k = e;
+        }
+    }
+    t[..k]
+        .parse()
+        .unwrap_or_else(|_| t[..mantissa_end].parse().unwrap_or(0.0))
+}
+
 impl EvalCtx<'_> {
-    fn variable(&self, name: &str, atom: Option<usize>) -> Result<f64, String> {
+    /// Evaluate an equal-style variable's formula (with the circularity
+    /// check LAMMPS's `eval_in_progress` makes).
+    fn equal(&self, name: &str, f: &str) -> Result<f64, String> {
         if self.active.borrow().iter().any(|n| n == name) {
             return Err(format!("Variable {name}: has a circular dependency"));
         }
+        self.active.borrow_mut().push(name.to_string());
+        let r = expr::parse(f)
+            .and_then(|e| expr::eval(&e, self, None))
+            .map_err(|m| prefixed(name, m));
+        self.active.borrow_mut().pop();
+        r
+    }
+
+    /// `Variable::retrieve`, evaluating within this formula's context.
+    fn retrieve(&self, name: &str) -> Result<Option<String>, String> {
+        Ok(match self.vars.find(name) {
+            Some(Style::Equal(f)) => Some(cformat::fmt_f64("%.15g", self.equal(name, f)?)),
+            Some(Style::Format { var, fmt }) => match self.vars.find(var) {
+                Some(Style::Equal(f)) => Some(cformat::fmt_f64(fmt, self.equal(var, f)?)),
+                _ => None,
+            },
+            _ => self.vars.retrieve(name, self.sys)?,
+        })
+    }
+
+    /// `v_name` in a formula. Any style but atom is read as LAMMPS reads
+    /// it: its `retrieve()` text (equal style as `%.15g`) through `atof`,
+    /// in equal- and atom-style formulas alike.
+    fn variable(&self, name: &str, atom: Option<usize>) -> Result<f64, String> {
         let style = self
             .vars
             .find(name)
-            .ok_or_else(|| format!("Invalid variable name in variable formula: v_{name}"))?;
-        self.active.borrow_mut().push(name.to_string());
-        let r = match style {
-            Style::Equal(f) => {
-                let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
-                expr::eval(&e, self, None)
-            }
-            Style::Atom(f) => match atom {
-                Some(_) => {
-                    let e = expr::parse(f).map_err(|m| format!("Variable {name}: {m}"))?;
-                    expr::eval(&e, self, atom)
+            .ok_or_else(|| format!("Invalid variable reference v_{name} in variable formula"))?;
+        match style {
+            Style::Atom(f) => {
+                if atom.is_none() {
+                    return Err("Atom-style variable in equal-style variable formula".into());
                 }
-                None => Err(format!(
-                    "Atom-style variable {name} in equal-style variable formula"
-                )),
-            },
-            other => {
-                let text = match other {
-                    Style::String(s) => s.clone(),
-                    _ => self.vars.retrieve(name, self.sys)?.unwrap_or_default(),
-                };
-                let e = expr::parse(&text).map_err(|m| format!("Variable {name}: {m}"))?;
-                expr::eval(&e, self, atom)
+                if self.active.borrow().iter().any(|n| n == name) {
+                    return Err(format!("Variable {name}: has a circular dependency"));
+                }
+                self.active.borrow_mut().push(name.to_string());
+                let r = expr::parse(f)
+                    .and_then(|e| expr::eval(&e, self, atom))
+                    .map_err(|m| prefixed(name, m));
+                self.active.borrow_mut().pop();
+                r
             }
-        };
-        self.active.borrow_mut().pop();
-        r
+            _ => match self.retrieve(name)? {
+                Some(text) => Ok(c_atof(&text)),
+                None => Err("Invalid variable evaluation in variable formula".into()),
+            },
+        }
+    }
+
+    /// The value of variable `name` itself (`${name}`, thermo `v_name`).
+    fn top(&self, name: &str) -> Result<f64, String> {
+        match self.vars.find(name) {
+            Some(Style::Equal(f)) => self.equal(name, f),
+            _ => self.variable(name, None),
+        }
     }
 }
 
@@ -262,6 +457,40 @@ impl Context for EvalCtx<'_> {
                 .position(|&t| t == id)
                 .ok_or_else(|| format!("Variable atom ID {id} is not current"))?;
         atom_value(self.sys, w, i).ok_or_else(|| format!("Invalid {w}[] in variable formula"))
+    }
+
+    fn step(&self) -> i64 {
+        self.sys.state.step
+    }
+
+    fn random(&self, v: &[f64], gaussian: bool, atom: Option<usize>) -> Result<f64, String> {
+        let bad = || Err("Invalid math function in variable formula".to_string());
+        if v.len() != 3 {
+            return bad();
+        }
+        if atom.is_some() {
+            // Atom-style formulas use LAMMPS's per-atom RanPark instead.
+            return Err(
+                "random() and normal() in atom-style variables are not supported by lmpgran".into(),
+            );
+        }
+        if gaussian && v[1] < 0.0 {
+            return bad();
+        }
+        let mut slot = self.vars.random_equal.0.lock().unwrap();
+        if slot.is_none() {
+            let seed = v[2] as i32;
+            if seed <= 0 {
+                return bad();
+            }
+            *slot = Some(RanMars::new(seed)?);
+        }
+        let r = slot.as_mut().unwrap();
+        Ok(if gaussian {
+            v[0] + v[1] * r.gaussian()
+        } else {
+            r.uniform() * (v[1] - v[0]) + v[0]
+        })
     }
 
     fn group_func(&self, name: &str, args: &[Expr]) -> Option<Result<f64, String>> {
