@@ -463,3 +463,76 @@ fn formulas_match_lammps_answers() {
     }
     assert!(cases > 0);
 }
+
+#[test]
+fn group_function_errors_as_lammps() {
+    // Texts and precedence from lmp: group, then region, then argument
+    // count, then the component.
+    let cases: &[(&str, &str)] = &[
+        (
+            "mass(foo)",
+            "Group ID 'foo' in variable formula does not exist",
+        ),
+        ("count()", "Group ID '' in variable formula does not exist"),
+        ("ke(2)", "Group ID '2' in variable formula does not exist"),
+        (
+            "xcm(foo,w)",
+            "Group ID 'foo' in variable formula does not exist",
+        ),
+        (
+            "mass(all,nope)",
+            "Region ID 'nope' in variable formula does not exist",
+        ),
+        (
+            "mass(all,2)",
+            "Region ID '2' in variable formula does not exist",
+        ),
+        (
+            "xcm(all,w,nope)",
+            "Region ID 'nope' in variable formula does not exist",
+        ),
+        ("xcm(all)", "Invalid group function in variable formula"),
+        ("xcm(all,w)", "Invalid group function in variable formula"),
+        (
+            "xcm(all,x,low,3)",
+            "Invalid group function in variable formula",
+        ),
+        (
+            "mass(all,low,x)",
+            "Invalid group function in variable formula",
+        ),
+        (
+            "count(all,low,2)",
+            "Invalid group function in variable formula",
+        ),
+        ("bound(all,x)", "Invalid group function in variable formula"),
+        (
+            "inertia(all,yx)",
+            "Invalid group function in variable formula",
+        ),
+        (
+            "gyration(all,low,x)",
+            "Invalid group function in variable formula",
+        ),
+        ("omega(all)", "Invalid group function in variable formula"),
+    ];
+    for (k, (f, msg)) in cases.iter().enumerate() {
+        let script = format!(
+            "{PRELUDE}region low block 0 10 0 10 0 5\nvariable a equal {f}\nprint \"$a\"\n"
+        );
+        let (code, text, _) = run_script(&format!("groupfn{k}"), &script);
+        assert_eq!(code, 1, "{f}: {text}");
+        assert!(
+            text.contains(&format!("ERROR: Variable a: {msg} (in.test:8)")),
+            "{f}: expected '{msg}' in:\n{text}"
+        );
+        let (_, text, _) = run_script(
+            &format!("groupfn_inline{k}"),
+            &format!("{PRELUDE}print \"$({f})\"\n"),
+        );
+        assert!(
+            text.contains(&format!("ERROR: {msg} (in.test:6)")),
+            "{f}: {text}"
+        );
+    }
+}

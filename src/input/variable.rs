@@ -494,36 +494,255 @@ impl Context for EvalCtx<'_> {
     }
 
     fn group_func(&self, name: &str, args: &[Expr]) -> Option<Result<f64, String>> {
-        if name != "count" {
+        const NAMES: [&str; 12] = [
+            "count", "mass", "xcm", "vcm", "fcm", "bound", "gyration", "ke", "angmom", "torque",
+            "inertia", "omega",
+        ];
+        if !NAMES.contains(&name) {
             return None;
         }
-        let group = match args.first() {
-            Some(Expr::Word(g)) => g.clone(),
-            _ => {
-                return Some(Err(
-                    "Invalid group function count() in variable formula".into()
-                ))
-            }
-        };
-        if group != "all" {
-            return Some(Err(format!(
-                "Group ID {group} in variable formula does not exist"
-            )));
-        }
-        Some(match args.get(1) {
-            None => Ok(self.sys.state.atoms.len() as f64),
-            Some(Expr::Word(r)) => match self.sys.scene.region(r) {
-                Some(reg) => Ok(self
-                    .sys
-                    .state
-                    .atoms
-                    .x
-                    .iter()
-                    .filter(|x| reg.matches(x, false))
-                    .count() as f64),
-                None => Err(format!("Region ID {r} in variable formula does not exist")),
-            },
-            Some(_) => Err("Invalid group function count() in variable formula".into()),
-        })
+        Some(group_function(self.sys, name, args))
     }
+}
+
+/// An argument as LAMMPS's `parse_args` would hand it over: the word itself.
+fn arg_text(e: &Expr) -> String {
+    match e {
+        Expr::Word(w) => w.clone(),
+        Expr::Num(v) => format!("{v}"),
+        _ => format!("{e:?}"),
+    }
+}
+
+/// `Variable::group_function()` over the one group lmpgran has, `all`:
+/// each sum runs over the atoms in index order as `Group`'s loops do, so
+/// the rounding is LAMMPS's (mvv2e is 1 in the units lmpgran offers).
+fn group_function(sys: &System, name: &str, args: &[Expr]) -> Result<f64, String> {
+    let bad = || "Invalid group function in variable formula".to_string();
+    // LAMMPS's parse_args gives `f()` one empty argument.
+    let text: Vec<String> = if args.is_empty() {
+        vec![String::new()]
+    } else {
+        args.iter().map(arg_text).collect()
+    };
+    if text[0] != "all" {
+        return Err(format!(
+            "Group ID '{}' in variable formula does not exist",
+            text[0]
+        ));
+    }
+    let base = match name {
+        "count" | "mass" | "gyration" | "ke" => 1,
+        _ => 2,
+    };
+    // The region is looked up before the component is checked, as LAMMPS.
+    let region = match text.len().checked_sub(base) {
+        Some(0) => None,
+        Some(1) => Some(sys.scene.region(&text[base]).ok_or_else(|| {
+            format!(
+                "Region ID '{}' in variable formula does not exist",
+                text[base]
+            )
+        })?),
+        _ => return Err(bad()),
+    };
+    let a = &sys.state.atoms;
+    let sel: Vec<usize> = (0..a.len())
+        .filter(|&i| region.is_none_or(|r| r.matches(&a.x[i], false)))
+        .collect();
+    let prd = sys
+        .scene
+        .domain
+        .as_ref()
+        .map_or([0.0; 3], |d| [d.prd(0), d.prd(1), d.prd(2)]);
+    // Domain::unmap for an orthogonal box.
+    let unmap = |i: usize| {
+        let (x, m) = (a.x[i], a.image[i]);
+        [
+            x[0] + m[0] as f64 * prd[0],
+            x[1] + m[1] as f64 * prd[1],
+            x[2] + m[2] as f64 * prd[2],
+        ]
+    };
+    let mass = || sel.iter().fold(0.0, |s, &i| s + a.rmass[i]);
+    let xcm = || {
+        let total = mass();
+        let mut c = [0.0; 3];
+        for &i in &sel {
+            let u = unmap(i);
+            for d in 0..3 {
+                c[d] += u[d] * a.rmass[i];
+            }
+        }
+        if total > 0.0 {
+            c.iter_mut().for_each(|v| *v /= total);
+        }
+        c
+    };
+    let rel = |i: usize, c: &[f64; 3]| {
+        let u = unmap(i);
+        [u[0] - c[0], u[1] - c[1], u[2] - c[2]]
+    };
+    let angmom = |c: &[f64; 3]| {
+        let mut p = [0.0; 3];
+        for &i in &sel {
+            let ([dx, dy, dz], v, m) = (rel(i, c), a.v[i], a.rmass[i]);
+            p[0] += m * (dy * v[2] - dz * v[1]);
+            p[1] += m * (dz * v[0] - dx * v[2]);
+            p[2] += m * (dx * v[1] - dy * v[0]);
+        }
+        p
+    };
+    let inertia = |c: &[f64; 3]| {
+        let mut t = [[0.0; 3]; 3];
+        for &i in &sel {
+            let ([dx, dy, dz], m) = (rel(i, c), a.rmass[i]);
+            t[0][0] += m * (dy * dy + dz * dz);
+            t[1][1] += m * (dx * dx + dz * dz);
+            t[2][2] += m * (dx * dx + dy * dy);
+            t[0][1] -= m * dx * dy;
+            t[1][2] -= m * dy * dz;
+            t[0][2] -= m * dx * dz;
+        }
+        t[1][0] = t[0][1];
+        t[2][1] = t[1][2];
+        t[2][0] = t[0][2];
+        t
+    };
+    let dim = || match text[1].as_str() {
+        "x" => Ok(0),
+        "y" => Ok(1),
+        "z" => Ok(2),
+        _ => Err(bad()),
+    };
+    Ok(match name {
+        "count" => sel.len() as f64,
+        "mass" => mass(),
+        "xcm" => xcm()[dim()?],
+        "vcm" => {
+            let total = mass();
+            let mut p = [0.0; 3];
+            for &i in &sel {
+                for d in 0..3 {
+                    p[d] += a.v[i][d] * a.rmass[i];
+                }
+            }
+            if total > 0.0 {
+                p.iter_mut().for_each(|v| *v /= total);
+            }
+            p[dim()?]
+        }
+        "fcm" => {
+            let mut f = [0.0; 3];
+            for &i in &sel {
+                for d in 0..3 {
+                    f[d] += a.f[i][d];
+                }
+            }
+            f[dim()?]
+        }
+        "bound" => {
+            let k = ["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"]
+                .iter()
+                .position(|&k| k == text[1])
+                .ok_or_else(bad)?;
+            let (d, max) = (k / 2, k % 2 == 1);
+            // BIG, LAMMPS's value for a group with no atoms.
+            let mut e = if max { -1.0e20 } else { 1.0e20 };
+            for &i in &sel {
+                let x = a.x[i][d];
+                // LAMMPS's MIN and MAX macros, as written.
+                let keep = if max { e > x } else { e < x };
+                e = if keep { e } else { x };
+            }
+            e
+        }
+        "gyration" => {
+            let (total, c) = (mass(), xcm());
+            let mut rg = 0.0;
+            for &i in &sel {
+                let [dx, dy, dz] = rel(i, &c);
+                rg += (dx * dx + dy * dy + dz * dz) * a.rmass[i];
+            }
+            if total > 0.0 {
+                (rg / total).sqrt()
+            } else {
+                0.0
+            }
+        }
+        "ke" => {
+            let mut one = 0.0;
+            for &i in &sel {
+                let v = a.v[i];
+                one += (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * a.rmass[i];
+            }
+            one * 0.5
+        }
+        "angmom" => angmom(&xcm())[dim()?],
+        "torque" => {
+            let c = xcm();
+            let mut t = [0.0; 3];
+            for &i in &sel {
+                let ([dx, dy, dz], f) = (rel(i, &c), a.f[i]);
+                t[0] += dy * f[2] - dz * f[1];
+                t[1] += dz * f[0] - dx * f[2];
+                t[2] += dx * f[1] - dy * f[0];
+            }
+            t[dim()?]
+        }
+        "inertia" => {
+            let t = inertia(&xcm());
+            let (r, c) = match text[1].as_str() {
+                "xx" => (0, 0),
+                "yy" => (1, 1),
+                "zz" => (2, 2),
+                "xy" => (0, 1),
+                "yz" => (1, 2),
+                "xz" => (0, 2),
+                _ => return Err(bad()),
+            };
+            t[r][c]
+        }
+        "omega" => {
+            let c = xcm();
+            omega(&angmom(&c), &inertia(&c))?[dim()?]
+        }
+        _ => unreachable!("group function names are checked by the caller"),
+    })
+}
+
+/// `Group::omega`: L = I w solved by the adjugate while det(I) > 1e-6.
+fn omega(l: &[f64; 3], i: &[[f64; 3]; 3]) -> Result<[f64; 3], String> {
+    let det =
+        i[0][0] * i[1][1] * i[2][2] + i[0][1] * i[1][2] * i[2][0] + i[0][2] * i[1][0] * i[2][1]
+            - i[0][0] * i[1][2] * i[2][1]
+            - i[0][1] * i[1][0] * i[2][2]
+            - i[2][0] * i[1][1] * i[0][2];
+    let invertible = det > 1.0e-6; // false for NaN too, as LAMMPS's test
+    if !invertible {
+        // LAMMPS diagonalizes a (nearly) singular I with jacobi3 instead.
+        return Err(
+            "omega() of a group with a (nearly) singular inertia tensor is not supported by lmpgran"
+                .into(),
+        );
+    }
+    let mut inv = [
+        [
+            i[1][1] * i[2][2] - i[1][2] * i[2][1],
+            -(i[0][1] * i[2][2] - i[0][2] * i[2][1]),
+            i[0][1] * i[1][2] - i[0][2] * i[1][1],
+        ],
+        [
+            -(i[1][0] * i[2][2] - i[1][2] * i[2][0]),
+            i[0][0] * i[2][2] - i[0][2] * i[2][0],
+            -(i[0][0] * i[1][2] - i[0][2] * i[1][0]),
+        ],
+        [
+            i[1][0] * i[2][1] - i[1][1] * i[2][0],
+            -(i[0][0] * i[2][1] - i[0][1] * i[2][0]),
+            i[0][0] * i[1][1] - i[0][1] * i[1][0],
+        ],
+    ];
+    inv.iter_mut().flatten().for_each(|v| *v /= det);
+    Ok([0, 1, 2].map(|r| inv[r][0] * l[0] + inv[r][1] * l[1] + inv[r][2] * l[2]))
 }
