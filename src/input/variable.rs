@@ -720,11 +720,44 @@ fn omega(l: &[f64; 3], i: &[[f64; 3]; 3]) -> Result<[f64; 3], String> {
             - i[2][0] * i[1][1] * i[0][2];
     let invertible = det > 1.0e-6; // false for NaN too, as LAMMPS's test
     if !invertible {
-        // LAMMPS diagonalizes a (nearly) singular I with jacobi3 instead.
-        return Err(
-            "omega() of a group with a (nearly) singular inertia tensor is not supported by lmpgran"
-                .into(),
-        );
+        // A (nearly) singular I (two atoms, a line): principal axes instead.
+        let (mut idiag, ev) = jacobi3(i).ok_or("Insufficient Jacobi rotations for group::omega")?;
+        let ex = [ev[0][0], ev[1][0], ev[2][0]];
+        let ey = [ev[0][1], ev[1][1], ev[2][1]];
+        let mut ez = [ev[0][2], ev[1][2], ev[2][2]];
+        let cross = [
+            ex[1] * ey[2] - ex[2] * ey[1],
+            ex[2] * ey[0] - ex[0] * ey[2],
+            ex[0] * ey[1] - ex[1] * ey[0],
+        ];
+        if cross[0] * ez[0] + cross[1] * ez[1] + cross[2] * ez[2] < 0.0 {
+            ez = ez.map(|v| -v);
+        }
+        let mut max = if idiag[0] > idiag[1] {
+            idiag[0]
+        } else {
+            idiag[1]
+        };
+        max = if max > idiag[2] { max } else { idiag[2] };
+        idiag.iter_mut().for_each(|d| {
+            if *d < 1.0e-6 * max {
+                *d = 0.0
+            }
+        });
+        // MathExtra::angmom_to_omega.
+        let body = |e: &[f64; 3], d: f64| {
+            if d == 0.0 {
+                0.0
+            } else {
+                (l[0] * e[0] + l[1] * e[1] + l[2] * e[2]) / d
+            }
+        };
+        let wb = [
+            body(&ex, idiag[0]),
+            body(&ey, idiag[1]),
+            body(&ez, idiag[2]),
+        ];
+        return Ok([0, 1, 2].map(|k| wb[0] * ex[k] + wb[1] * ey[k] + wb[2] * ez[k]));
     }
     let mut inv = [
         [
@@ -745,4 +778,134 @@ fn omega(l: &[f64; 3], i: &[[f64; 3]; 3]) -> Result<[f64; 3], String> {
     ];
     inv.iter_mut().flatten().for_each(|v| *v /= det);
     Ok([0, 1, 2].map(|r| inv[r][0] * l[0] + inv[r][1] * l[1] + inv[r][2] * l[2]))
+}
+
+/// `MathEigen::jacobi3`: LAMMPS's Jacobi eigensolver (math_eigen_impl.h)
+/// step for step, eigenvalues decreasing, eigenvectors as columns; None
+/// when 50 sweeps do not converge.
+fn jacobi3(mat: &[[f64; 3]; 3]) -> Option<([f64; 3], [[f64; 3]; 3])> {
+    const N: usize = 3;
+    let mut m = *mat;
+    let mut evec = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let max_entry_row = |m: &[[f64; 3]; 3], i: usize| {
+        let mut j_max = i + 1;
+        for j in i + 2..N {
+            if m[i][j].abs() > m[i][j_max].abs() {
+                j_max = j;
+            }
+        }
+        j_max
+    };
+    // Row 2's entry (3) is never read, as in LAMMPS.
+    let mut row = [max_entry_row(&m, 0), max_entry_row(&m, 1), N];
+    let max_iters = 50 * N * (N - 1) / 2;
+    let mut iters = 0;
+    while iters < max_iters {
+        let (mut i, mut j) = (0, row[0]);
+        let mut max_entry = m[i][j].abs();
+        for ii in 1..N - 1 {
+            let jj = row[ii];
+            if m[ii][jj].abs() > max_entry {
+                max_entry = m[ii][jj].abs();
+                i = ii;
+                j = jj;
+            }
+        }
+        if m[i][i] + m[i][j] == m[i][i] && m[j][j] + m[i][j] == m[j][j] {
+            m[i][j] = 0.0;
+            row[i] = max_entry_row(&m, i);
+        }
+        if m[i][j] == 0.0 {
+            break;
+        }
+        // CalcRot
+        let mut t = 1.0;
+        let mjj_ii = m[j][j] - m[i][i];
+        if mjj_ii != 0.0 {
+            let mut kappa = mjj_ii;
+            t = 0.0;
+            let mij = m[i][j];
+            if mij != 0.0 {
+                kappa /= 2.0 * mij;
+                t = 1.0 / ((1.0 + kappa * kappa).sqrt() + kappa.abs());
+                if kappa < 0.0 {
+                    t = -t;
+                }
+            }
+        }
+        let c = 1.0 / (1.0 + t * t).sqrt();
+        let s = c * t;
+        // ApplyRot
+        m[i][i] -= t * m[i][j];
+        m[j][j] += t * m[i][j];
+        m[i][j] = 0.0;
+        for w in 0..i {
+            m[i][w] = m[w][i];
+            m[w][i] = c * m[w][i] - s * m[w][j];
+            if i == row[w] {
+                row[w] = max_entry_row(&m, w);
+            } else if m[w][i].abs() > m[w][row[w]].abs() {
+                row[w] = i;
+            }
+        }
+        for w in i + 1..j {
+            m[w][i] = m[i][w];
+            m[i][w] = c * m[i][w] - s * m[w][j];
+        }
+        for w in j + 1..N {
+            m[w][i] = m[i][w];
+            m[i][w] = c * m[i][w] - s * m[j][w];
+        }
+        row[i] = max_entry_row(&m, i);
+        for w in 0..i {
+            m[w][j] = s * m[i][w] + c * m[w][j];
+            if j == row[w] {
+                row[w] = max_entry_row(&m, w);
+            } else if m[w][j].abs() > m[w][row[w]].abs() {
+                row[w] = j;
+            }
+        }
+        for w in i + 1..j {
+            m[w][j] = s * m[w][i] + c * m[w][j];
+            if j == row[w] {
+                row[w] = max_entry_row(&m, w);
+            } else if m[w][j].abs() > m[w][row[w]].abs() {
+                row[w] = j;
+            }
+        }
+        for w in j + 1..N {
+            m[j][w] = s * m[w][i] + c * m[j][w];
+        }
+        row[j] = max_entry_row(&m, j);
+        // ApplyRotLeft
+        for v in 0..N {
+            let eiv = evec[i][v];
+            evec[i][v] = c * evec[i][v] - s * evec[j][v];
+            evec[j][v] = s * eiv + c * evec[j][v];
+        }
+        iters += 1;
+    }
+    let mut eval = [m[0][0], m[1][1], m[2][2]];
+    // SortRows, decreasing.
+    for i in 0..N - 1 {
+        let mut i_max = i;
+        for j in i + 1..N {
+            if eval[j] > eval[i_max] {
+                i_max = j;
+            }
+        }
+        eval.swap(i, i_max);
+        evec.swap(i, i_max);
+    }
+    if iters == max_iters {
+        return None;
+    }
+    // Rows to columns.
+    let mut cols = evec;
+    for (a, row) in evec.iter().enumerate() {
+        for (b, &v) in row.iter().enumerate() {
+            cols[b][a] = v;
+        }
+    }
+    Some((eval, cols))
 }
