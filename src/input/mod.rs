@@ -3,6 +3,7 @@
 
 pub mod commands;
 pub mod expr;
+mod group_functions;
 pub mod lines;
 pub mod plan;
 pub mod variable;
