@@ -62,6 +62,22 @@ impl Domain {
         (0..3).all(|d| self.periodic(d) || (x[d] >= self.lo[d] && x[d] < self.hi[d]))
     }
 
+    /// `Domain::print_box`'s words: `orthogonal box = (lo) to (hi)`, each
+    /// bound as `%#.8g`.
+    pub fn box_text(&self) -> String {
+        let f = |v: f64| crate::cformat::fmt_f64("%#.8g", v);
+        let (lo, hi) = (self.lo, self.hi);
+        format!(
+            "orthogonal box = ({} {} {}) to ({} {} {})",
+            f(lo[0]),
+            f(lo[1]),
+            f(lo[2]),
+            f(hi[0]),
+            f(hi[1]),
+            f(hi[2])
+        )
+    }
+
     pub fn volume(&self) -> f64 {
         self.prd(0) * self.prd(1) * self.prd(2)
     }

@@ -1,7 +1,6 @@
 //! Regions and atoms: `region`, `create_box`, `create_atoms`, `set`.
 
 use super::super::{CmdResult, Interpreter};
-use crate::cformat;
 use crate::engine::create_atoms;
 use crate::engine::domain::{Boundary, Domain};
 use crate::region::{Block, Region, Shape, Union, BIG};
@@ -172,18 +171,13 @@ impl Interpreter {
         let boundary = self
             .pending_boundary
             .unwrap_or([[Boundary::Periodic; 2]; 3]);
-        self.sys.scene.domain = Some(Domain { lo, hi, boundary });
-        self.sys.scene.ntypes = n as usize;
-        let f = |v: f64| cformat::fmt_f64("%#.8g", v);
+        let domain = Domain { lo, hi, boundary };
         self.log.msg(&format!(
-            "Created orthogonal box = ({} {} {}) to ({} {} {})\n  1 by 1 by 1 MPI processor grid\n",
-            f(lo[0]),
-            f(lo[1]),
-            f(lo[2]),
-            f(hi[0]),
-            f(hi[1]),
-            f(hi[2])
+            "Created {}\n  1 by 1 by 1 MPI processor grid\n",
+            domain.box_text()
         ));
+        self.sys.scene.domain = Some(domain);
+        self.sys.scene.ntypes = n as usize;
         Ok(())
     }
 
@@ -262,15 +256,9 @@ impl Interpreter {
             }
         }
         self.sys.state.natoms = self.sys.state.atoms.len() as i64;
-        let f = |v: f64| cformat::fmt_f64("%#.8g", v);
         self.log.msg(&format!(
-            "Created {created} atoms\n  using lattice units in orthogonal box = ({} {} {}) to ({} {} {})\n  create_atoms CPU = {:.3} seconds\n",
-            f(domain.lo[0]),
-            f(domain.lo[1]),
-            f(domain.lo[2]),
-            f(domain.hi[0]),
-            f(domain.hi[1]),
-            f(domain.hi[2]),
+            "Created {created} atoms\n  using lattice units in {}\n  create_atoms CPU = {:.3} seconds\n",
+            domain.box_text(),
             t0.elapsed().as_secs_f64()
         ));
         Ok(())

@@ -2,7 +2,6 @@
 
 use super::super::{CmdResult, Interpreter};
 use super::illegal;
-use crate::cformat;
 
 /// `restart N file` (a file per write: `*` becomes the step, `.*` added
 /// when the name has none) and `restart N file1 file2` (the two in turn),
@@ -154,16 +153,10 @@ impl Interpreter {
         self.log.msg("Reading restart file ...\n");
         crate::restart::read(&name, &mut self.sys)?;
         self.atom_style_set = true;
-        let d = self.sys.scene.domain.clone().expect("restored box");
-        let f = |v: f64| cformat::fmt_f64("%#.8g", v);
+        let box_text = self.sys.scene.domain.as_ref().map(|d| d.box_text());
         let mut s = format!(
-            "  restoring atom style sphere from restart\n  orthogonal box = ({} {} {}) to ({} {} {})\n  1 by 1 by 1 MPI processor grid\n",
-            f(d.lo[0]),
-            f(d.lo[1]),
-            f(d.lo[2]),
-            f(d.hi[0]),
-            f(d.hi[1]),
-            f(d.hi[2])
+            "  restoring atom style sphere from restart\n  {}\n  1 by 1 by 1 MPI processor grid\n",
+            box_text.unwrap_or_default()
         );
         if self.sys.scene.pair.is_some() {
             s.push_str("  restoring pair style gran/hertz/history from restart\n");
