@@ -14,3 +14,18 @@ pub fn centred_uniform(mut seed: u64) -> impl FnMut() -> f64 {
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     }
 }
+
+/// The soft contact of the golden two-sphere cases (E = 1e4 Pa, as the
+/// thesis's softest; friction 0.5), for kernel tests.
+pub fn thesis_model() -> crate::pair::gran_hertz_history::GranHertzHistory {
+    crate::pair::gran_hertz_history::GranHertzHistory::new(
+        7259.25925925926,
+        None,
+        19.0984514538869,
+        None,
+        0.5,
+        1,
+        false,
+    )
+    .expect("valid parameters")
+}

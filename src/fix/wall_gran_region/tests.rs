@@ -216,16 +216,7 @@ fn slot_bookkeeping_like_lammps() {
 
 #[test]
 fn axis_kernel_is_bitwise_the_general_one() {
-    let p = GranHertzHistory::new(
-        7259.25925925926,
-        None,
-        19.0984514538869,
-        None,
-        0.5,
-        1,
-        false,
-    )
-    .unwrap();
+    let p = crate::test_support::thesis_model();
     let mut rnd = crate::test_support::centred_uniform(987654321);
     let (mut a, mut g) = (Batch::new(), Batch::new());
     for k in 0..BATCH {

@@ -58,16 +58,7 @@ fn deep_contact_passes_through_when_faster_than_its_spring_can_stop() {
 #[test]
 fn batched_kernel_is_bitwise_the_scalar_formulas() {
     // Pseudo-random overlapping pairs, some sliding, some not.
-    let p = GranHertzHistory::new(
-        7259.25925925926,
-        None,
-        19.0984514538869,
-        None,
-        0.5,
-        1,
-        false,
-    )
-    .unwrap();
+    let p = crate::test_support::thesis_model();
     let mut b = Batch::new();
     let mut rnd = centred_uniform(12345);
     let mut cases = Vec::new();
@@ -118,16 +109,7 @@ fn batched_kernel_is_bitwise_the_scalar_formulas() {
 fn uniform_kernels_are_bitwise_the_scalar_formulas() {
     // Same radius and mass everywhere: radsum 1.0 (a power of two, the
     // division becomes a product) and 1.2 (it stays a division).
-    let p = GranHertzHistory::new(
-        7259.25925925926,
-        None,
-        19.0984514538869,
-        None,
-        0.5,
-        1,
-        false,
-    )
-    .unwrap();
+    let p = crate::test_support::thesis_model();
     for (r0, m0, radii) in [(0.5, 0.52, UNIFORM_POW2), (0.6, 0.9, UNIFORM)] {
         let u = Uniform::new(r0, m0);
         assert_eq!(u.radsum_is_power_of_two(), radii == UNIFORM_POW2);
