@@ -25,6 +25,9 @@ pub trait Observer: Send {
     fn stop_requested(&mut self, _step: i64, _last: bool) -> Option<i32> {
         None
     }
+    /// Before each step (`last`: none follows in this run): where the run
+    /// stands, for a progress display.
+    fn progress(&mut self, _step: i64, _last: bool) {}
     /// Whether step `step` must rebuild the neighbor lists (LAMMPS rebuilds
     /// them on every step that writes a periodic restart file).
     fn forces_reneighbor(&mut self, _step: i64) -> bool {
@@ -302,6 +305,7 @@ impl System {
             self.work.run_start = Some(Instant::now());
             loop {
                 let last = self.state.step >= self.state.run.laststep || self.state.run.halted;
+                obs.progress(self.state.step, last);
                 let stop = obs.stop_requested(self.state.step, last);
                 if last {
                     return match stop {

@@ -103,13 +103,16 @@ impl Observer for RunOutputs<'_> {
         self.restart.as_ref().is_some_and(|r| r.next_step() == step)
     }
 
-    fn stop_requested(&mut self, step: i64, last: bool) -> Option<i32> {
-        // Called on every step: the live progress line (stderr, a terminal).
+    /// The live progress line (stderr, a terminal).
+    fn progress(&mut self, step: i64, last: bool) {
         if last {
             self.log.progress_end();
         } else {
             self.log.progress_tick(step);
         }
+    }
+
+    fn stop_requested(&mut self, step: i64, last: bool) -> Option<i32> {
         match self.stop_at {
             Some(s) if step + i64::from(!last) >= s => Some(crate::signals::SIGTERM),
             _ => crate::signals::received(),
