@@ -347,12 +347,8 @@ impl System {
                 let mut report = String::new();
                 if r.info.is_some() {
                     report += &format!("Resetting global fix info from restart file:\n{named}");
-                    if r.info != fix.restart_info() {
-                        if let crate::fix::FixState::Wall(_) = r.state {
-                            let region = fix.restart_info().unwrap_or_default();
-                            let id = region.split(' ').next().unwrap_or_default().to_string();
-                            self.work.warnings.push(format!("Region properties for region {id} are inconsistent with restart file, resetting its motion"));
-                        }
+                    if let Some(w) = fix.restart_info_mismatch(r.info.as_deref()) {
+                        self.work.warnings.push(w);
                     }
                 }
                 if r.state != crate::fix::FixState::None {

@@ -152,6 +152,12 @@ pub trait Fix: Send + Sync + std::fmt::Debug {
         None
     }
 
+    /// The warning for a restart file's [`Fix::restart_info`] that is not
+    /// this fix's own (LAMMPS's `restart()` finding it inconsistent).
+    fn restart_info_mismatch(&self, _saved: Option<&str>) -> Option<String> {
+        None
+    }
+
     /// Before the run's first list build (`setup_pre_exchange`).
     fn setup(&self, _step: i64, _state: &mut FixState) {}
 

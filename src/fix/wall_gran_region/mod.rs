@@ -119,6 +119,16 @@ impl Fix for WallGranRegion {
             self.region.style()
         ))
     }
+    /// `FixWallGranRegion::init` after `restart()` found the saved region
+    /// unlike this one.
+    fn restart_info_mismatch(&self, saved: Option<&str>) -> Option<String> {
+        (saved != self.restart_info().as_deref()).then(|| {
+            format!(
+                "Region properties for region {} are inconsistent with restart file, resetting its motion",
+                self.region.id
+            )
+        })
+    }
     fn post_force<'a>(&'a self, state: &'a mut FixState) -> Option<PostForce<'a>> {
         match state {
             FixState::Wall(history) => Some(PostForce::Wall(self.params(), history)),
