@@ -290,6 +290,24 @@ impl Checkpointer {
         self.due
     }
 
+    /// What this run's checkpoints were (count, size, time each), once:
+    /// the list starts afresh.
+    pub fn report(&mut self) -> Option<String> {
+        if self.written.is_empty() {
+            return None;
+        }
+        let n = self.written.len();
+        let bytes = self.written.iter().map(|x| x.1).max().unwrap_or(0);
+        let secs: f64 = self.written.iter().map(|x| x.2).sum();
+        self.written.clear();
+        Some(format!(
+            "lmpgran: {n} checkpoints written to {} in this run ({:.1} MB, {:.1} ms each)\n",
+            self.path,
+            bytes as f64 / 1e6,
+            1e3 * secs / n as f64
+        ))
+    }
+
     /// Write a checkpoint of `sys` after this step's output, if one is due
     /// now (or `now`).
     pub fn save_if_due(

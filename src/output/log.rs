@@ -109,6 +109,15 @@ impl Log {
         }
     }
 
+    /// A message for the screen alone (lmpgran's own, which a log written
+    /// as LAMMPS writes it does not have).
+    pub fn screen_msg(&mut self, s: &str) {
+        self.write_screen(s.as_bytes());
+        if self.flush {
+            self.flush_all();
+        }
+    }
+
     /// Rust ignores SIGPIPE, so a closed pipe (`lmpgran -in x | head -1`)
     /// is an EPIPE here: the screen is then dropped and the run goes on,
     /// its files written. (LAMMPS dies of SIGPIPE, log and dumps cut

@@ -5,7 +5,6 @@ use super::super::{CmdResult, Interpreter, VarView};
 use crate::cformat;
 use crate::output::outputs::RunOutputs;
 use crate::output::thermo::Thermo;
-use std::io::Write;
 
 use super::illegal;
 pub use crate::args::inumeric;
@@ -227,22 +226,10 @@ impl Interpreter {
             self.stopped = Some(*signal);
         }
         result.map_err(|e| e.to_string())?;
-        if let (Some(c), Some(w)) = (self.checkpointer.as_mut(), self.log.screen.as_mut()) {
-            // On the screen only: the log stays the log a run never
-            // checkpointed would write.
-            if !c.written.is_empty() {
-                let n = c.written.len();
-                let bytes = c.written.iter().map(|x| x.1).max().unwrap_or(0);
-                let secs: f64 = c.written.iter().map(|x| x.2).sum();
-                let _ = writeln!(
-                    w,
-                    "lmpgran: {n} checkpoints written to {} in this run ({:.1} MB, {:.1} ms each)",
-                    c.path,
-                    bytes as f64 / 1e6,
-                    1e3 * secs / n as f64
-                );
-                c.written.clear();
-            }
+        // On the screen only: the log stays the log a run never
+        // checkpointed would write.
+        if let Some(report) = self.checkpointer.as_mut().and_then(|c| c.report()) {
+            self.log.screen_msg(&report);
         }
         let halted = self.sys.state.run.halted;
         // `FixHalt::post_run`: a fix halt with `error continue` restores
@@ -351,13 +338,10 @@ impl Interpreter {
         self.sys.work.stats.neighbor_builds = ck.neighbor_builds;
         self.sys.work.stats.dangerous_builds = ck.dangerous_builds;
         self.thermo.next = ck.thermo_next;
-        if let Some(w) = self.log.screen.as_mut() {
-            let _ = writeln!(
-                w,
-                "lmpgran: resumed from checkpoint {} at step {}",
-                r.path, self.sys.state.step
-            );
-        }
+        self.log.screen_msg(&format!(
+            "lmpgran: resumed from checkpoint {} at step {}\n",
+            r.path, self.sys.state.step
+        ));
         let step = self.sys.state.step;
         if let Some(c) = self.checkpointer.as_mut() {
             c.start_run(ck.run_index, ck.scene, ck.run_steps, step);
