@@ -112,17 +112,6 @@ impl Interpreter {
         }
     }
 
-    /// Run a whole script file.
-    pub fn file(&mut self, path: &str) -> Result<(), LmpError> {
-        let src = std::fs::read_to_string(path).map_err(|e| {
-            LmpError::Plain(format!(
-                "Cannot open input script {path}: {}",
-                crate::error::sys_error(&e)
-            ))
-        })?;
-        self.source(path, &src)
-    }
-
     /// Run script text; `name` is how errors refer to it.
     pub fn source(&mut self, name: &str, src: &str) -> Result<(), LmpError> {
         for line in lines::logical_lines(src) {
