@@ -8,6 +8,14 @@
 //! and dumps' lengths, their next steps). The run then goes on from the
 //! saved step, writing the same bytes it would have written.
 //!
+//! A checkpoint also names every variable the script had read when it was
+//! taken, with the value the command line gave it (if it did). The script
+//! text must be the same to resume, but the command line may differ in a
+//! variable not read yet: execution up to the checkpoint depended only on
+//! the variables it read, so the same reads give the same state. This is
+//! how runs that differ in a variable read only later (an outlet width
+//! read after the settling run) branch from one checkpoint.
+//!
 //! A checkpoint is taken after a step that was not fused with the next
 //! (the state is whole there), after that step's output.
 //!
@@ -21,7 +29,7 @@ use std::io::Write;
 
 const MAGIC: &[u8; 8] = b"LMPGCKPT";
 /// Bumped whenever the saved layout changes.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Where one dump stood.
@@ -39,9 +47,12 @@ pub struct DumpMark {
 /// read into an owned one: the two encode alike.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Checkpoint<S = State> {
-    /// Hash of the script text and the command line's variables.
+    /// Hash of the script text.
     pub script_hash: u64,
     pub script: String,
+    /// The variables read before the checkpoint, in first-read order, each
+    /// with its `-var` values (None: the command line did not set it).
+    pub reads: Vec<(String, Option<Vec<String>>)>,
     /// Which `run` command (1 for the script's first) was under way.
     pub run_index: usize,
     /// The scene as that run saw it (`--plan`'s lines that describe the
@@ -58,9 +69,8 @@ pub struct Checkpoint<S = State> {
     pub log_len: Option<u64>,
 }
 
-/// FNV-1a over the script and its variables: which script a checkpoint
-/// belongs to.
-pub fn script_hash(text: &str, vars: &[(String, Vec<String>)]) -> u64 {
+/// FNV-1a over the script text: which script a checkpoint belongs to.
+pub fn script_hash(text: &str) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut eat = |b: &[u8]| {
         for &c in b {
@@ -71,13 +81,38 @@ pub fn script_hash(text: &str, vars: &[(String, Vec<String>)]) -> u64 {
         h = h.wrapping_mul(0x100000001b3);
     };
     eat(text.as_bytes());
-    for (name, values) in vars {
-        eat(name.as_bytes());
-        for v in values {
-            eat(v.as_bytes());
+    h
+}
+
+/// The values `-var` gives `name` (the first `-var name`, as the
+/// variable store finds it).
+fn given<'a>(command_line: &'a [(String, Vec<String>)], name: &str) -> Option<&'a Vec<String>> {
+    command_line.iter().find(|(n, _)| n == name).map(|(_, v)| v)
+}
+
+/// Whether a script run with `command_line` reads, up to the checkpoint,
+/// the values the checkpointed run read: every variable read so far must
+/// come from the same `-var` values (or from none on both).
+pub fn check_variables(
+    ck: &Checkpoint,
+    path: &str,
+    command_line: &[(String, Vec<String>)],
+) -> Result<(), String> {
+    let says = |name: &str, v: Option<&Vec<String>>| match v {
+        Some(v) => format!("-var {name} {}", v.join(" ")),
+        None => format!("no -var {name}"),
+    };
+    for (name, was) in &ck.reads {
+        let now = given(command_line, name);
+        if now != was.as_ref() {
+            return Err(format!(
+                "Checkpoint {path} was written with {}, this command line has {}: the script had read {name} before the checkpoint",
+                says(name, was.as_ref()),
+                says(name, now)
+            ));
         }
     }
-    h
+    Ok(())
 }
 
 fn crc(payload: &[u8]) -> u32 {
@@ -237,6 +272,8 @@ pub struct Checkpointer {
     pub every: Option<Every>,
     pub script_hash: u64,
     pub script: String,
+    /// The command line's variables, to record with the reads.
+    pub command_line: Vec<(String, Vec<String>)>,
     /// The run under way: its index among the script's runs, its scene
     /// (see [`Checkpoint::scene`]) and length.
     pub run_index: usize,
@@ -250,12 +287,19 @@ pub struct Checkpointer {
 }
 
 impl Checkpointer {
-    pub fn new(path: String, every: Option<Every>, script_hash: u64, script: String) -> Self {
+    pub fn new(
+        path: String,
+        every: Option<Every>,
+        script_hash: u64,
+        script: String,
+        command_line: Vec<(String, Vec<String>)>,
+    ) -> Self {
         Checkpointer {
             path,
             every,
             script_hash,
             script,
+            command_line,
             run_index: 0,
             scene: String::new(),
             run_steps: 0,
@@ -309,10 +353,11 @@ impl Checkpointer {
     }
 
     /// Write a checkpoint of `sys` after this step's output, if one is due
-    /// now (or `now`).
+    /// now (or `now`); `reads` are the variables read so far.
     pub fn save_if_due(
         &mut self,
         sys: &crate::engine::System,
+        reads: &dyn Fn() -> Vec<String>,
         log: &mut crate::output::log::Log,
         thermo_next: i64,
         dumps: &mut [crate::output::dump_custom::DumpCustom],
@@ -333,9 +378,17 @@ impl Checkpointer {
                 last_written: d.last_written,
             });
         }
+        let reads = reads()
+            .into_iter()
+            .map(|n| {
+                let v = given(&self.command_line, &n).cloned();
+                (n, v)
+            })
+            .collect();
         let ck = Checkpoint {
             script_hash: self.script_hash,
             script: self.script.clone(),
+            reads,
             run_index: self.run_index,
             scene: self.scene.clone(),
             run_steps: self.run_steps,
@@ -363,8 +416,9 @@ mod tests {
         state.step = 1234;
         state.atoms.push_default(7, 1, [0.5, -1.0, 2.25]);
         Checkpoint {
-            script_hash: script_hash("run 10\n", &[]),
+            script_hash: script_hash("run 10\n"),
             script: "in.lmp".into(),
+            reads: vec![("E".into(), Some(vec!["1e5".into()])), ("x".into(), None)],
             run_index: 2,
             scene: "box".into(),
             run_steps: 10,
@@ -414,9 +468,25 @@ mod tests {
         for bad in ["0", "-5", "s", "10x", "", "0m"] {
             assert!(Every::parse(bad).is_err(), "{bad}");
         }
-        assert_ne!(
-            script_hash("a", &[]),
-            script_hash("a", &[("x".into(), vec!["1".into()])])
+        assert_ne!(script_hash("a"), script_hash("b"));
+    }
+
+    #[test]
+    fn only_the_variables_read_must_agree() {
+        let ck = sample();
+        let var = |n: &str, v: &str| (n.to_string(), vec![v.to_string()]);
+        // Not read before the checkpoint: D0 may differ or be new.
+        assert_eq!(check_variables(&ck, "ck", &[var("E", "1e5")]), Ok(()));
+        assert_eq!(
+            check_variables(&ck, "ck", &[var("D0", "9"), var("E", "1e5")]),
+            Ok(())
         );
+        let e = check_variables(&ck, "ck", &[var("E", "1e6")]).unwrap_err();
+        assert_eq!(e, "Checkpoint ck was written with -var E 1e5, this command line has -var E 1e6: the script had read E before the checkpoint");
+        let e = check_variables(&ck, "ck", &[]).unwrap_err();
+        assert!(e.contains("this command line has no -var E"), "{e}");
+        // Read from the script's own definition: no -var may replace it.
+        let e = check_variables(&ck, "ck", &[var("E", "1e5"), var("x", "2")]).unwrap_err();
+        assert!(e.contains("written with no -var x"), "{e}");
     }
 }

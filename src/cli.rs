@@ -161,7 +161,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             ("stdin".to_string(), s)
         }
     };
-    let script_hash = crate::checkpoint::script_hash(&text, &vars);
+    let script_hash = crate::checkpoint::script_hash(&text);
     // A resumed script is checked against its checkpoint before anything
     // is written.
     let resumed = match &resume {
@@ -172,11 +172,15 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             })?;
             if ck.script_hash != script_hash {
                 say!(
-                    "ERROR: Checkpoint {path} was written for another script or other -var values (it was {}'s)",
+                    "ERROR: Checkpoint {path} was written for another script (it was {}'s)",
                     ck.script
                 );
                 return Err(1);
             }
+            crate::checkpoint::check_variables(&ck, path, &vars).map_err(|m| {
+                say!("ERROR: {m}");
+                1
+            })?;
             Some((path.clone(), ck))
         }
         None => None,
@@ -242,6 +246,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             checkpoint_every,
             script_hash,
             script_name.clone(),
+            vars.clone(),
         ));
     }
     it.stop_at = std::env::var("LMPGRAN_STOP_AT_STEP")

@@ -301,8 +301,6 @@ fn a_damaged_or_foreign_checkpoint_changes_nothing() {
     flipped[mid] ^= 0x10;
     assert!(try_resume(&flipped, &[]).contains("is corrupted: its checksum does not match"));
     assert!(try_resume(&good[..good.len() / 3], &[]).contains("is truncated"));
-    assert!(try_resume(&good, &["-var", "extra", "1"])
-        .contains("was written for another script or other -var values"));
     let mut version = good.clone();
     version[8] = 99;
     assert!(try_resume(&version, &[]).contains("format version 99"));

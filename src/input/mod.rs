@@ -292,4 +292,8 @@ impl EqualVariables for VarView<'_> {
     }
 }
 
-impl crate::output::outputs::VariableValues for VarView<'_> {}
+impl crate::output::outputs::VariableValues for VarView<'_> {
+    fn read_names(&self) -> Vec<String> {
+        self.0.reads.names()
+    }
+}

@@ -48,6 +48,33 @@ pub struct Variables {
     /// `randomequal`: made by the first `random()`/`normal()` of an
     /// equal-style formula with that call's seed, then shared by all.
     pub random_equal: RandomSlot,
+    /// Every variable looked up so far, by name in first-read order: what
+    /// a checkpoint's state can depend on (see `checkpoint::Checkpoint::reads`).
+    pub reads: ReadLog,
+}
+
+/// The names of the variables read, kept from pool threads too (outputs
+/// evaluate variables there).
+#[derive(Debug, Default)]
+pub struct ReadLog(std::sync::Mutex<Vec<String>>);
+
+impl Clone for ReadLog {
+    fn clone(&self) -> Self {
+        ReadLog(std::sync::Mutex::new(self.names()))
+    }
+}
+
+impl ReadLog {
+    pub fn note(&self, name: &str) {
+        let mut v = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        if !v.iter().any(|n| n == name) {
+            v.push(name.to_string());
+        }
+    }
+
+    pub fn names(&self) -> Vec<String> {
+        self.0.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
 }
 
 /// A Mutex (outputs read variables from pool threads) that clones.
@@ -147,7 +174,9 @@ impl RanMars {
 }
 
 impl Variables {
+    /// A variable by name; every lookup is a read (see [`ReadLog`]).
     pub fn find(&self, name: &str) -> Option<&Style> {
+        self.reads.note(name);
         self.vars.iter().find(|(n, _)| n == name).map(|(_, s)| s)
     }
 

@@ -13,7 +13,12 @@ use crate::fix::halt::OnHalt;
 
 /// Values of the script's variables, for dumps (atom-style) and thermo
 /// (equal-style).
-pub trait VariableValues: AtomVariables + EqualVariables {}
+pub trait VariableValues: AtomVariables + EqualVariables {
+    /// The variables read so far, for a checkpoint.
+    fn read_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+}
 
 /// The outputs a run writes, borrowed from the interpreter for its length.
 pub struct RunOutputs<'a> {
@@ -125,7 +130,15 @@ impl Observer for RunOutputs<'_> {
         let Some(c) = self.checkpoint.as_mut() else {
             return Ok(None);
         };
-        c.save_if_due(sys, self.log, self.thermo.next, self.dumps, true)?;
+        let vars = self.vars;
+        c.save_if_due(
+            sys,
+            &|| vars.read_names(),
+            self.log,
+            self.thermo.next,
+            self.dumps,
+            true,
+        )?;
         Ok(Some(c.path.clone()))
     }
 
@@ -194,7 +207,15 @@ impl Observer for RunOutputs<'_> {
             self.schedule_thermo(sys);
         }
         if let Some(c) = self.checkpoint.as_mut() {
-            c.save_if_due(sys, self.log, self.thermo.next, self.dumps, false)?;
+            let vars = self.vars;
+            c.save_if_due(
+                sys,
+                &|| vars.read_names(),
+                self.log,
+                self.thermo.next,
+                self.dumps,
+                false,
+            )?;
         }
         self.log_written()
     }

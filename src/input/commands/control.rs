@@ -333,6 +333,10 @@ impl Interpreter {
         for (d, m) in self.dumps.iter_mut().zip(&dumps) {
             d.resume_at(m.len, m.next, m.last_written)?;
         }
+        // What the checkpointed run had read is read by this one too.
+        for (name, _) in &ck.reads {
+            self.vars.reads.note(name);
+        }
         self.sys.state = ck.state;
         self.sys.work.stats = Default::default();
         self.sys.work.stats.neighbor_builds = ck.neighbor_builds;
