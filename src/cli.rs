@@ -18,12 +18,16 @@ Usage: lmpgran [-in FILE] [-var NAME VALUE ...] [-log FILE|none] [-screen FILE|n
                [-echo none|screen|log|both] [-sf S] [-pk ...] [-nocite] [--plan]
                [-checkpoint FILE [-checkpoint-every N|30s|10m]] [-resume FILE]
        lmpgran diff A.dump B.dump [--match-positions] [--json]
+       lmpgran analyze flow|beverloo|profile|temperature|waves|render ... (--help)
 Without -in the script is read from standard input.";
 
 pub fn main() -> i32 {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(|s| s.as_str()) == Some("diff") {
         return crate::diff::cli(&args[1..]);
+    }
+    if args.get(1).map(|s| s.as_str()) == Some("analyze") {
+        return crate::analyze::cli(&args[1..]);
     }
     match run_script(&args[1..]) {
         Ok(()) => 0,

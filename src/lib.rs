@@ -7,7 +7,8 @@
 //!   contact models in [`pair`], walls and integrators in [`fix`], and
 //!   geometry in [`region`];
 //! - [`output`] observes the engine: dumps, thermo, the log;
-//! - [`diff`] compares two LAMMPS-format dumps.
+//! - [`diff`] compares two LAMMPS-format dumps;
+//! - [`analyze`] turns dumps into the thesis's measurements and figures.
 
 // Loops over the three coordinates index several arrays at once; iterator
 // chains would hide the arithmetic that must match LAMMPS's.
@@ -15,6 +16,7 @@
 // Every unsafe block says why it is sound; every unsafe fn, its contract.
 #![warn(clippy::undocumented_unsafe_blocks, clippy::missing_safety_doc)]
 
+pub mod analyze;
 pub mod args;
 pub mod cformat;
 pub mod checkpoint;

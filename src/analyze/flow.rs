@@ -1,0 +1,227 @@
+//! Discharge rate (thesis 4.3.1): particles leaving the silo per second,
+//! binned as the thesis does (10 frames of 0.1 s added into one second),
+//! averaged over the steady window.
+
+use serde::Serialize;
+use std::path::Path;
+
+/// Particles still above the outlet (or in the box) at each sample time.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct CountSeries {
+    pub t: Vec<f64>,
+    pub remaining: Vec<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct FlowOptions {
+    /// Steady window `[t0, t1]` in seconds; `None`: found from the series
+    /// (see [`steady_window`]).
+    pub window: Option<(f64, f64)>,
+    /// Mass per particle of Table A.3 (4.188 = 4/3 π 1³: the thesis's
+    /// m = ρV with the diameter taken as the radius).
+    pub kg_per_particle: f64,
+    /// Mass of the spheres the script creates: density 1 × π/6 × 1³.
+    pub true_mass: f64,
+    /// Width of one W(t) bin in seconds.
+    pub bin_s: f64,
+    /// The window ends when this fraction of the initial particles is left
+    /// (the thesis: about 7000 of 30000).
+    pub end_fraction: f64,
+    /// The window starts with the first bin whose flow reaches this
+    /// fraction of the running level (the median bin of the flowing part).
+    pub rise_fraction: f64,
+}
+
+impl Default for FlowOptions {
+    fn default() -> Self {
+        FlowOptions {
+            window: None,
+            kg_per_particle: 4.0 / 3.0 * std::f64::consts::PI,
+            true_mass: std::f64::consts::PI / 6.0,
+            bin_s: 1.0,
+            end_fraction: 0.23,
+            rise_fraction: 0.9,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FlowResult {
+    pub atoms_per_s: f64,
+    pub kg_per_s: f64,
+    /// Standard deviation of the steady bins (Table A.3's "flow deviation").
+    pub sigma_kg_per_s: f64,
+    pub kg_per_s_true_mass: f64,
+    pub window_s: [f64; 2],
+    /// Number of whole bins inside the window.
+    pub bins: usize,
+    /// Every bin: `[bin centre (s), mass flow (kg/s, Table A.3's mass)]`.
+    pub w_t: Vec<[f64; 2]>,
+}
+
+/// Per-bin flow (particles per second) of a count series: bins of `bin_s`
+/// starting at the first sample; a sample interval belongs to the bin that
+/// holds its end. Returns `(bin start times, atoms/s)`.
+pub fn binned(series: &CountSeries, bin_s: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = series.t.len();
+    if n < 2 || bin_s <= 0.0 {
+        return (Vec::new(), Vec::new());
+    }
+    let t_first = series.t[0];
+    let span = series.t[n - 1] - t_first;
+    // A tiny tolerance keeps a sample that lands on a bin edge (0.1 s frames
+    // adding up to 1.0 s with rounding) in the bin it ends.
+    let eps = 1e-9 * bin_s;
+    let nbins = ((span - eps) / bin_s).floor().max(0.0) as usize + 1;
+    let mut counts = vec![0.0; nbins];
+    for i in 1..n {
+        let k = (((series.t[i] - t_first - eps) / bin_s).floor().max(0.0)) as usize;
+        if k < nbins {
+            counts[k] += series.remaining[i - 1] - series.remaining[i];
+        }
+    }
+    let starts = (0..nbins).map(|k| t_first + k as f64 * bin_s).collect();
+    let rates = counts.into_iter().map(|c| c / bin_s).collect();
+    (starts, rates)
+}
+
+/// The steady window of a series: from the start of the first bin whose
+/// flow reaches `rise_fraction` of the running level, to the first time at
+/// which `end_fraction` of the initial particles (the first sample) is left.
+/// The running level is the median of the bins with any flow that end
+/// before the pile falls to `end_fraction`.
+pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f64), String> {
+    let n0 = *series.remaining.first().ok_or("no samples")?;
+    let target = opts.end_fraction * n0;
+    let t_end = series
+        .t
+        .iter()
+        .zip(&series.remaining)
+        .find(|(_, &r)| r <= target)
+        .map(|(&t, _)| t)
+        .ok_or_else(|| {
+            format!(
+                "the pile never falls to {:.0} % of its {n0} particles (the last sample has {}); the run may still be going: give --window T0 T1",
+                opts.end_fraction * 100.0,
+                series.remaining.last().copied().unwrap_or(0.0)
+            )
+        })?;
+    let (starts, rates) = binned(series, opts.bin_s);
+    let mut flowing: Vec<f64> = starts
+        .iter()
+        .zip(&rates)
+        .filter(|(&s, &w)| w > 0.0 && s + opts.bin_s <= t_end)
+        .map(|(_, &w)| w)
+        .collect();
+    if flowing.is_empty() {
+        return Err("no flow before the pile runs low".into());
+    }
+    flowing.sort_by(|a, b| a.total_cmp(b));
+    let level = flowing[flowing.len() / 2];
+    let t0 = starts
+        .iter()
+        .zip(&rates)
+        .find(|(_, &w)| w >= opts.rise_fraction * level)
+        .map(|(&s, _)| s)
+        .ok_or("the flow never reaches its running level")?;
+    if t0 >= t_end {
+        return Err("the flow reaches its running level only after the pile runs low".into());
+    }
+    Ok((t0, t_end))
+}
+
+/// Mean flow and its spread over the steady window (thesis 4.3.1, Fig. 4.9).
+pub fn steady_flow(series: &CountSeries, opts: &FlowOptions) -> Result<FlowResult, String> {
+    if series.t.len() != series.remaining.len() {
+        return Err("count series: t and remaining differ in length".into());
+    }
+    if series.t.len() < 2 {
+        return Err("a flow needs at least two samples".into());
+    }
+    if !(opts.bin_s > 0.0) {
+        return Err("the bin width must be positive".into());
+    }
+    let (t0, t1) = match opts.window {
+        Some(w) => w,
+        None => steady_window(series, opts)?,
+    };
+    if !(t1 > t0) {
+        return Err(format!("empty window {t0} .. {t1}"));
+    }
+    let (starts, rates) = binned(series, opts.bin_s);
+    let eps = 1e-9 * opts.bin_s;
+    let inside: Vec<f64> = starts
+        .iter()
+        .zip(&rates)
+        .filter(|(&s, _)| s >= t0 - eps && s + opts.bin_s <= t1 + eps)
+        .map(|(_, &w)| w)
+        .collect();
+    if inside.is_empty() {
+        return Err(format!(
+            "the window {t0} .. {t1} s holds no whole bin of {} s",
+            opts.bin_s
+        ));
+    }
+    let m = inside.len() as f64;
+    let mean = inside.iter().sum::<f64>() / m;
+    let var = if inside.len() > 1 {
+        inside.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / (m - 1.0)
+    } else {
+        0.0
+    };
+    let w_t = starts
+        .iter()
+        .zip(&rates)
+        .map(|(&s, &w)| [s + 0.5 * opts.bin_s, w * opts.kg_per_particle])
+        .collect();
+    Ok(FlowResult {
+        atoms_per_s: mean,
+        kg_per_s: mean * opts.kg_per_particle,
+        sigma_kg_per_s: var.sqrt() * opts.kg_per_particle,
+        kg_per_s_true_mass: mean * opts.true_mass,
+        window_s: [t0, t1],
+        bins: inside.len(),
+        w_t,
+    })
+}
+
+/// From a LAMMPS/lmpgran log.lammps: the `Step` and `Atoms` columns of every
+/// thermo block (time = step × dt).
+pub fn count_series_from_log(path: &Path, dt: f64) -> Result<CountSeries, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out = CountSeries::default();
+    let mut cols: Option<(usize, usize, usize)> = None; // step, atoms, width
+    for line in text.lines() {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        if words.first() == Some(&"Step") {
+            let atoms = words.iter().position(|w| w.eq_ignore_ascii_case("Atoms"));
+            cols = atoms.map(|a| (0, a, words.len()));
+            continue;
+        }
+        let Some((s, a, width)) = cols else { continue };
+        if words.len() != width {
+            cols = None;
+            continue;
+        }
+        match (words[s].parse::<f64>(), words[a].parse::<f64>()) {
+            (Ok(step), Ok(atoms)) => {
+                let t = step * dt;
+                // A run's first row repeats the previous run's last one.
+                if out.t.last() == Some(&t) {
+                    *out.remaining.last_mut().expect("same length as t") = atoms;
+                } else {
+                    out.t.push(t);
+                    out.remaining.push(atoms);
+                }
+            }
+            _ => cols = None,
+        }
+    }
+    if out.t.is_empty() {
+        return Err(format!(
+            "{}: no thermo block with Step and Atoms columns (thermo_style custom step atoms ...)",
+            path.display()
+        ));
+    }
+    Ok(out)
+}
