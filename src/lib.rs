@@ -27,6 +27,7 @@ pub mod fix;
 pub mod input;
 pub mod output;
 pub mod pair;
+pub mod plot;
 pub mod region;
 pub mod restart;
 pub mod signals;
