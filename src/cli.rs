@@ -18,6 +18,7 @@ Usage: lmpgran [-in FILE] [-var NAME VALUE ...] [-log FILE|none] [-screen FILE|n
                [-echo none|screen|log|both] [-sf S] [-pk ...] [-nocite] [--plan]
                [-checkpoint FILE [-checkpoint-every N|30s|10m]] [-resume FILE]
        lmpgran diff A.dump B.dump [--match-positions] [--json]
+       lmpgran sweep plan|run|collect GRID.csv --script FILE --out DIR ... (--help)
        lmpgran analyze flow|beverloo|profile|temperature|waves|render ... (--help)
 Without -in the script is read from standard input.";
 
@@ -25,6 +26,9 @@ pub fn main() -> i32 {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(|s| s.as_str()) == Some("diff") {
         return crate::diff::cli(&args[1..]);
+    }
+    if args.get(1).map(|s| s.as_str()) == Some("sweep") {
+        return crate::sweep::cli(&args[1..]);
     }
     if args.get(1).map(|s| s.as_str()) == Some("analyze") {
         return crate::analyze::cli(&args[1..]);

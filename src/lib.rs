@@ -33,5 +33,6 @@ pub mod plot;
 pub mod region;
 pub mod restart;
 pub mod signals;
+pub mod sweep;
 #[doc(hidden)]
 pub mod test_support;
