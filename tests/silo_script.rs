@@ -5,6 +5,7 @@
 
 mod common;
 use common::*;
+use std::io::Write;
 use std::path::Path;
 
 /// Both scripts with the same scene edits (600 atoms created just above
@@ -84,7 +85,10 @@ fn lammps() -> Option<&'static str> {
         return Some("lmp");
     }
     let require = std::env::var("LMPGRAN_REQUIRE_LAMMPS").is_ok_and(|v| v == "1");
-    eprintln!(
+    // Written to stderr itself, not through the test harness's capture:
+    // a skip shows in every run.
+    let _ = writeln!(
+        std::io::stderr(),
         "\n*** SKIPPED: Debian's LAMMPS (lmp) is not installed, so silo.in is not checked on it \
          (apt-get install lammps; LMPGRAN_REQUIRE_LAMMPS=1 makes this a failure) ***\n"
     );

@@ -7,6 +7,7 @@
 //! Slurm answers; a failure then under LMPGRAN_REQUIRE_SLURM=1.
 
 mod sweep_scene;
+use std::io::Write;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -17,8 +18,9 @@ const LOCAL_CONF: &str = "/tmp/lmpgran-slurm/slurm.conf";
 /// SLURM_CONF for the Slurm commands, when a Slurm answers.
 fn slurm() -> Option<String> {
     let conf = std::env::var("SLURM_CONF").unwrap_or_else(|_| LOCAL_CONF.to_string());
-    let up = Command::new("sinfo")
-        .args(["-h", "-o", "%T"])
+    // sinfo retries a controller that is down for a minute: 10 s is enough.
+    let up = Command::new("timeout")
+        .args(["10", "sinfo", "-h", "-o", "%T"])
         .env("SLURM_CONF", &conf)
         .output()
         .is_ok_and(|o| {
@@ -29,7 +31,10 @@ fn slurm() -> Option<String> {
         return Some(conf);
     }
     let require = std::env::var("LMPGRAN_REQUIRE_SLURM").is_ok_and(|v| v == "1");
-    eprintln!(
+    // Written to stderr itself, not through the test harness's capture:
+    // a skip shows in every run.
+    let _ = writeln!(
+        std::io::stderr(),
         "\n*** SKIPPED: no Slurm answers (sinfo with SLURM_CONF={conf}); \
          scripts/slurm-local install && scripts/slurm-local up starts one; \
          LMPGRAN_REQUIRE_SLURM=1 makes this a failure ***\n"
