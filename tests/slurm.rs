@@ -2,7 +2,9 @@
 //! 4-cell grid of the small silo submitted with scripts/table-a3.sbatch
 //! (settle array, then the cells after it, sbatch --wait); one cell task
 //! requeued mid-run (scontrol requeue) checkpoints, and the requeued task
-//! resumes from its checkpoint; the collected table equals a serial
+//! resumes from its checkpoint; another gets the time-limit warning
+//! (SIGTERM to its batch shell only, as --signal=B:TERM@120 sends it),
+//! checkpoints, requeues itself and resumes; the collected table equals a serial
 //! `sweep run` of the same grid byte for byte. Skipped, loudly, when no
 //! Slurm answers; a failure then under LMPGRAN_REQUIRE_SLURM=1.
 
@@ -63,6 +65,38 @@ fn last_step(log: &Path) -> i64 {
         })
         .last()
         .unwrap_or(0)
+}
+
+/// The batch shell of array task `task` of this test (the parent of its
+/// `lmpgran sweep run --task` runner), if it runs.
+fn batch_shell(task: usize, script: &Path) -> Option<i32> {
+    let script = script.to_str()?;
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|&b| b == 0)
+            .map(|a| String::from_utf8_lossy(a).to_string())
+            .collect();
+        let has = |w: &str| args.iter().any(|a| a == w);
+        let task_s = task.to_string();
+        let at = args.iter().position(|a| a == "--task");
+        if has("sweep") && has(script) && at.is_some_and(|k| args.get(k + 1) == Some(&task_s)) {
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+            // pid (comm) state ppid ...: the comm may hold spaces.
+            let after = &stat[stat.rfind(')')? + 2..];
+            return after.split_whitespace().nth(1)?.parse().ok();
+        }
+    }
+    None
+}
+
+fn cell_status(cell: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(cell.join("cell.json")).unwrap()).unwrap()
 }
 
 /// Cancels this test's jobs if it ends early.
@@ -133,6 +167,26 @@ fn an_array_on_slurm_survives_a_requeue_and_equals_a_serial_sweep() {
         }
         std::thread::sleep(Duration::from_millis(200));
     };
+    // Task 4 (E1e6_g10_D10): the time-limit warning, to its batch shell.
+    let warned_cell = dir.join("out/E1e6_g10_D10");
+    let t2 = Instant::now();
+    let warned = loop {
+        assert!(
+            t2.elapsed() < Duration::from_secs(180),
+            "task 4 never ran far enough"
+        );
+        if last_step(&warned_cell.join("log.lammps")) >= 20000 {
+            if let Some(shell) = batch_shell(4, &dir.join("small.in")) {
+                let ok = Command::new("kill")
+                    .args(["-TERM", &shell.to_string()])
+                    .status()
+                    .unwrap();
+                assert!(ok.success());
+                break last_step(&warned_cell.join("log.lammps"));
+            }
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
     let t1 = Instant::now();
     let status = loop {
         if let Some(s) = submit.try_wait().unwrap() {
@@ -150,8 +204,7 @@ fn an_array_on_slurm_survives_a_requeue_and_equals_a_serial_sweep() {
         submitted.contains("table-a3: settle runs: job"),
         "{submitted}"
     );
-    let st: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(cell.join("cell.json")).unwrap()).unwrap();
+    let st = cell_status(&cell);
     assert_eq!(st["status"], "done", "{st}");
     assert_eq!(st["starts"], 2, "{st}");
     assert_eq!(st["resumes"][0]["from"], "cell.ckpt", "{st}");
