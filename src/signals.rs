@@ -37,6 +37,8 @@ mod os {
 
 /// The monotonic clock in ms (async-signal-safe).
 #[cfg(unix)]
+// c_long is 32 bits on some targets.
+#[allow(clippy::unnecessary_cast)]
 fn now_ms() -> i64 {
     let mut t = os::Timespec {
         tv_sec: 0,

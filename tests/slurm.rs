@@ -63,7 +63,7 @@ fn last_step(log: &Path) -> i64 {
             let w: Vec<&str> = l.split_whitespace().collect();
             (w.len() == 4).then(|| w[0].parse::<i64>().ok()).flatten()
         })
-        .last()
+        .next_back()
         .unwrap_or(0)
 }
 
@@ -213,20 +213,32 @@ fn an_array_on_slurm_survives_a_requeue_and_equals_a_serial_sweep() {
         step >= requeued && step < 108000,
         "resumed at {step}, requeued at {requeued}"
     );
-    let outs: Vec<String> = std::fs::read_dir(dir.join("out"))
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .filter(|n| n.starts_with("slurm-") && n.ends_with("_2.out"))
-        .collect();
-    let task_out = std::fs::read_to_string(dir.join("out").join(&outs[0])).unwrap();
-    assert!(task_out.contains("DUE TO JOB REQUEUE"), "{task_out}");
+    let task_out = |task: &str| {
+        let outs: Vec<String> = std::fs::read_dir(dir.join("out"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n.starts_with("slurm-") && n.ends_with(&format!("_{task}.out")))
+            .collect();
+        std::fs::read_to_string(dir.join("out").join(&outs[0])).unwrap()
+    };
+    let stopped_at =
+        |step: i64| format!("Stopped by SIGTERM at step {step}; checkpoint written to cell.ckpt");
+    let out2 = task_out("2");
+    assert!(out2.contains("DUE TO JOB REQUEUE"), "{out2}");
+    assert!(out2.contains(&stopped_at(step)), "{out2}");
+    // The warned task requeued itself and went on from its checkpoint.
+    let st = cell_status(&warned_cell);
+    assert_eq!(st["status"], "done", "{st}");
+    assert_eq!(st["starts"], 2, "{st}");
+    assert_eq!(st["resumes"][0]["from"], "cell.ckpt", "{st}");
+    let step = st["resumes"][0]["step"].as_i64().unwrap();
     assert!(
-        task_out.contains(&format!(
-            "Stopped by SIGTERM at step {step}; checkpoint written to cell.ckpt"
-        )),
-        "{task_out}"
+        step >= warned && step < 108000,
+        "resumed at {step}, warned at {warned}"
     );
+    let out4 = task_out("4");
+    assert!(out4.contains(&stopped_at(step)), "{out4}");
 
     // The same grid run serially, here.
     let mut a = vec![

@@ -134,7 +134,7 @@ pub fn collect(dir: &Path) -> Result<(), String> {
     let key = |r: &Row| -> Vec<(String, String)> {
         r.vars.iter().filter(|(n, _)| n != "D0").cloned().collect()
     };
-    let mut series: Vec<(Vec<(String, String)>, Vec<usize>)> = Vec::new();
+    let mut series: Vec<(super::grid::Vars, Vec<usize>)> = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         let k = key(r);
         match series.iter_mut().find(|(s, _)| *s == k) {

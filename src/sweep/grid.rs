@@ -5,6 +5,9 @@
 
 use std::collections::BTreeMap;
 
+/// Variables and their values, in order.
+pub type Vars = Vec<(String, String)>;
+
 /// The script's `variable NAME index VALUE...` lines: name and first value,
 /// in script order.
 pub fn index_variables(script: &str) -> Vec<(String, String)> {

@@ -82,7 +82,7 @@ macro_rules! say {
 }
 
 /// `-var NAME VALUE` pairs taken out of the arguments.
-fn take_vars(args: &[String]) -> Result<(Vec<String>, Vec<(String, String)>), String> {
+fn take_vars(args: &[String]) -> Result<(Vec<String>, grid::Vars), String> {
     let mut rest = Vec::new();
     let mut vars = Vec::new();
     let mut i = 0;
