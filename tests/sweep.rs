@@ -344,3 +344,61 @@ fn collect_sets_table_a3_beside_each_cell() {
         text(&o)
     );
 }
+
+#[test]
+fn a_signal_repeated_within_a_second_is_one_request() {
+    // A terminal signals its whole foreground group, Slurm every process of
+    // a job, and the runner forwards it too: the run gets it twice, the
+    // second while it writes its checkpoint (the whole scene's, 14 MB).
+    let dir = setup("sweep/twice");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+        .args([
+            "-in",
+            "../../../../scripts/silo.in",
+            "-screen",
+            "none",
+            "-checkpoint",
+            "ck",
+        ])
+        .args([
+            "-var",
+            "settle",
+            "400000",
+            "-var",
+            "drain",
+            "0",
+            "-var",
+            "dump_every",
+            "100000",
+        ])
+        .current_dir(&dir)
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !dir.join("log.lammps").exists() || thermo(&dir.join("log.lammps")).is_empty() {
+        assert!(t0.elapsed().as_secs() < 120, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let pid = child.id().to_string();
+    for _ in 0..2 {
+        let sent = std::process::Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        std::thread::sleep(std::time::Duration::from_millis(15));
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(143));
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    assert!(
+        log.contains("; checkpoint written to ck"),
+        "{}",
+        &log[log.len() - 300..]
+    );
+    assert!(lmpgran_checkpoint_is_whole(&dir.join("ck")));
+}
+
+fn lmpgran_checkpoint_is_whole(path: &Path) -> bool {
+    std::fs::read(path).is_ok_and(|b| b.starts_with(b"LMPGCKPT") && b.len() > 1_000_000)
+}
