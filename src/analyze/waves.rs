@@ -1,0 +1,338 @@
+//! `analyze waves`: pressure waves (thesis chapter 5). The speed spacetime
+//! diagram (mean particle speed across the silo per height bin and frame,
+//! Fig. 5.4); a slice at one height with its peaks (minimum prominence, as
+//! MATLAB's findpeaks) gives the frequency from the mean peak spacing; the
+//! lag of the cross-correlation of two slices gives the speed; λ = c/f;
+//! periodograms of the slice and of the flow-rate fluctuations (Fig. 5.14).
+
+use super::{flow, frames, Common};
+use clap::Args;
+use rustfft::{num_complex::Complex, FftPlanner};
+
+#[derive(Args, Clone, Debug)]
+pub struct WavesArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// Top of the spacetime diagram, in diameters above the outlet plane.
+    #[arg(long, default_value_t = 450.0)]
+    pub height: f64,
+    /// Height bin of the diagram, in diameters.
+    #[arg(long = "bin-height", default_value_t = 1.0)]
+    pub bin_height: f64,
+    /// Height of the slice, in diameters above the outlet (Fig. 5.6: 100).
+    #[arg(long, default_value_t = 100.0)]
+    pub slice: f64,
+    /// The second slice for the speed is this many diameters higher.
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+    pub gap: f64,
+    /// Minimum peak prominence (m/s); default: the slice's standard deviation.
+    #[arg(long)]
+    pub prominence: Option<f64>,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Waves {
+    pub run: String,
+    pub frequency_hz: Option<f64>,
+    /// Positive: the waves travel up the silo.
+    pub speed_m_per_s: Option<f64>,
+    pub wavelength_m: Option<f64>,
+    pub lag_s: Option<f64>,
+    pub peaks: usize,
+    pub peak_times_s: Vec<f64>,
+    pub prominence: f64,
+    pub slice_height_d: f64,
+    pub gap_d: f64,
+    pub window_s: [f64; 2],
+    pub frames: usize,
+    /// Frequency of the largest periodogram value of the slice and of the flow rate.
+    pub slice_peak_hz: Option<f64>,
+    pub flow_peak_hz: Option<f64>,
+}
+
+/// Indices of the local maxima of `x` whose prominence (height above the
+/// higher of the two lowest points between it and the nearest higher
+/// samples on either side, or the ends) is at least `min_prominence`.
+/// A plateau counts once, at its first sample.
+pub fn find_peaks(x: &[f64], min_prominence: f64) -> Vec<usize> {
+    let n = x.len();
+    let mut out = Vec::new();
+    let mut i = 1;
+    while i + 1 < n {
+        if x[i] > x[i - 1] {
+            let mut j = i;
+            while j + 1 < n && x[j + 1] == x[i] {
+                j += 1;
+            }
+            if j + 1 < n && x[j + 1] < x[i] {
+                let mut lmin = x[i];
+                let mut k = i;
+                while k > 0 {
+                    k -= 1;
+                    if x[k] > x[i] {
+                        break;
+                    }
+                    lmin = lmin.min(x[k]);
+                }
+                let mut rmin = x[i];
+                let mut k = j;
+                while k + 1 < n {
+                    k += 1;
+                    if x[k] > x[i] {
+                        break;
+                    }
+                    rmin = rmin.min(x[k]);
+                }
+                if x[i] - lmin.max(rmin) >= min_prominence {
+                    out.push(i);
+                }
+            }
+            i = j + 1;
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+/// Lag of `b` behind `a` (in samples, sub-sample by a parabola through the
+/// best lag and its neighbours) maximising their normalised
+/// cross-correlation within ±max_lag.
+pub fn xcorr_lag(a: &[f64], b: &[f64], max_lag: usize) -> Option<f64> {
+    let n = a.len().min(b.len());
+    if n < 3 {
+        return None;
+    }
+    let ma = a[..n].iter().sum::<f64>() / n as f64;
+    let mb = b[..n].iter().sum::<f64>() / n as f64;
+    let m = max_lag.min(n - 2) as isize;
+    let r = |l: isize| -> f64 {
+        let mut s = 0.0;
+        let mut c = 0usize;
+        for i in 0..n as isize {
+            let j = i + l;
+            if j >= 0 && j < n as isize {
+                s += (a[i as usize] - ma) * (b[j as usize] - mb);
+                c += 1;
+            }
+        }
+        if c > 0 {
+            s / c as f64
+        } else {
+            f64::NEG_INFINITY
+        }
+    };
+    let vals: Vec<f64> = (-m..=m).map(r).collect();
+    let (best, _) = vals.iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1))?;
+    let mut lag = best as f64 - m as f64;
+    if best > 0 && best + 1 < vals.len() {
+        let (y0, y1, y2) = (vals[best - 1], vals[best], vals[best + 1]);
+        let den = y0 - 2.0 * y1 + y2;
+        if den < 0.0 {
+            lag += 0.5 * (y0 - y2) / den;
+        }
+    }
+    Some(lag)
+}
+
+/// One-sided periodogram (power spectral density) of `x` sampled every
+/// `dt`, its mean removed: `(frequencies, psd)` without the zero frequency.
+pub fn periodogram(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    if n < 4 {
+        return (Vec::new(), Vec::new());
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v - mean, 0.0)).collect();
+    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    let (mut f, mut p) = (Vec::new(), Vec::new());
+    for k in 1..=n / 2 {
+        let both = if 2 * k == n { 1.0 } else { 2.0 };
+        f.push(k as f64 / (n as f64 * dt));
+        p.push(both * buf[k].norm_sqr() * dt / n as f64);
+    }
+    (f, p)
+}
+
+struct PerFrame {
+    t: f64,
+    remaining: f64,
+    speed: Vec<f32>,
+}
+
+pub fn run(a: &WavesArgs) -> Result<String, String> {
+    let c = &a.common;
+    c.check()?;
+    if !(a.height > 0.0 && a.bin_height > 0.0 && a.slice >= 0.0 && a.slice < a.height && a.slice + a.gap < a.height && a.gap != 0.0) {
+        return Err("--height, --bin-height must be positive, --slice and --slice + --gap below --height, --gap not 0".into());
+    }
+    let out = c.out_dir()?;
+    let mut text = String::new();
+    let mut runs = Vec::new();
+    for path in &c.dumps {
+        let s = c.scene(path);
+        let nb = ((a.height / a.bin_height).round() as usize).max(1);
+        let bh = a.bin_height * s.d;
+        let (ylo, yhi) = s.silo_y;
+        let mut per: Vec<PerFrame> = Vec::new();
+        frames::for_each_frame(
+            path,
+            "waves",
+            &frames::Wanted { required: &["y", "z", "vy", "vz"], optional: &["vx"] },
+            |f| {
+                let (y, z, vy, vz, vx) = (&f.cols[0], &f.cols[1], &f.cols[2], &f.cols[3], &f.cols[4]);
+                let mut sum = vec![0.0f64; nb];
+                let mut n = vec![0u32; nb];
+                let mut rem = 0usize;
+                for i in 0..y.len() {
+                    let h = z[i] - s.outlet_z;
+                    if h >= 0.0 {
+                        rem += 1;
+                        let k = (h / bh) as usize;
+                        if k < nb && y[i] >= ylo && y[i] < yhi {
+                            let vx2 = vx.get(i).map_or(0.0, |v| v * v);
+                            sum[k] += (vx2 + vy[i] * vy[i] + vz[i] * vz[i]).sqrt();
+                            n[k] += 1;
+                        }
+                    }
+                }
+                let speed = sum.iter().zip(&n).map(|(s, &n)| if n > 0 { (s / n as f64) as f32 } else { f32::NAN }).collect();
+                PerFrame { t: f.step as f64 * s.dt, remaining: rem as f64, speed }
+            },
+            |p| per.push(p),
+        )?;
+        let series = flow::CountSeries { t: per.iter().map(|p| p.t).collect(), remaining: per.iter().map(|p| p.remaining).collect() };
+        let (t0, t1) = super::window_or_all(&series, &c.flow_options(), &s.name);
+        let nf = per.len();
+        let dtf = if nf > 1 { (per[nf - 1].t - per[0].t) / (nf - 1) as f64 } else { s.dt };
+        // Spacetime diagram: every frame, heights up the rows.
+        let grid = crate::plot::Grid {
+            title: format!("{}: mean speed", s.name),
+            x_label: "time (s)".into(),
+            y_label: "height above the outlet (d)".into(),
+            colour_label: "speed (m/s)".into(),
+            x_range: (per[0].t, per[nf - 1].t),
+            y_range: (0.0, a.height),
+            nx: nf,
+            ny: nb,
+            values: (0..nb).flat_map(|j| per.iter().map(move |p| p.speed[j] as f64)).collect(),
+        };
+        let st_png = out.join(format!("waves_spacetime_{}.png", s.name));
+        super::figure(crate::plot::heatmap_png(&grid, &st_png, 1000, 600), &st_png);
+        // Slices over the window, while both heights are inside the pile.
+        let k1 = ((a.slice / a.bin_height) as usize).min(nb - 1);
+        let k2 = (((a.slice + a.gap) / a.bin_height) as usize).min(nb - 1);
+        let in_win: Vec<&PerFrame> = per
+            .iter()
+            .filter(|p| p.t >= t0 && p.t <= t1)
+            .take_while(|p| p.speed[k1].is_finite() && p.speed[k2].is_finite())
+            .collect();
+        let ts: Vec<f64> = in_win.iter().map(|p| p.t).collect();
+        let s1: Vec<f64> = in_win.iter().map(|p| p.speed[k1] as f64).collect();
+        let s2: Vec<f64> = in_win.iter().map(|p| p.speed[k2] as f64).collect();
+        if s1.len() < 4 {
+            return Err(format!(
+                "{}: fewer than 4 frames in t = {t0} .. {t1} s with particles at {} and {} d above the outlet",
+                path.display(),
+                a.slice,
+                a.slice + a.gap
+            ));
+        }
+        let m = s1.len() as f64;
+        let mean = s1.iter().sum::<f64>() / m;
+        let sd = (s1.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m).sqrt();
+        let prom = a.prominence.unwrap_or(sd);
+        let pk = find_peaks(&s1, prom);
+        let peak_t: Vec<f64> = pk.iter().map(|&i| ts[i]).collect();
+        let freq = if peak_t.len() >= 2 {
+            Some((peak_t.len() - 1) as f64 / (peak_t[peak_t.len() - 1] - peak_t[0]))
+        } else {
+            None
+        };
+        // Search lags within half a period so the next wave is not taken.
+        let max_lag = match freq {
+            Some(f) => ((0.5 / (f * dtf)).floor() as usize).max(1),
+            None => s1.len() / 4,
+        };
+        let lag = xcorr_lag(&s1, &s2, max_lag).map(|l| l * dtf);
+        let speed = lag.filter(|l| l.abs() > 1e-9 * dtf).map(|l| a.gap * s.d / l);
+        if lag.is_some() && speed.is_none() {
+            eprintln!("WARNING: {}: the two slices peak in the same frame: the waves cross {} d in less than a frame; try a larger --gap", s.name, a.gap);
+        }
+        let wavelength = match (speed, freq) {
+            (Some(c), Some(f)) => Some(c.abs() / f),
+            _ => None,
+        };
+        // Periodograms of the slice and of the flow-rate fluctuations.
+        let (fs, ps) = periodogram(&s1, dtf);
+        let q: Vec<f64> = in_win.windows(2).map(|w| (w[0].remaining - w[1].remaining) / (w[1].t - w[0].t)).collect();
+        let (fq, pq) = periodogram(&q, dtf);
+        let argmax = |f: &[f64], p: &[f64]| p.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| f[i]);
+        let norm = |p: &[f64]| {
+            let mx = p.iter().cloned().fold(0.0, f64::max);
+            p.iter().map(|v| (v / mx.max(1e-300)).max(1e-12)).collect::<Vec<_>>()
+        };
+        let slice_png = out.join(format!("waves_slice_{}.png", s.name));
+        let plot = crate::plot::XYPlot {
+            title: format!("{}: speed at {} d, {} peaks", s.name, a.slice, pk.len()),
+            x_label: "time (s)".into(),
+            y_label: "mean speed (m/s)".into(),
+            series: vec![
+                crate::plot::Series { label: format!("{} d", a.slice), x: ts.clone(), y: s1.clone(), yerr: None, style: crate::plot::SeriesStyle::Line },
+                crate::plot::Series { label: "peaks".into(), x: peak_t.clone(), y: pk.iter().map(|&i| s1[i]).collect(), yerr: None, style: crate::plot::SeriesStyle::Points },
+            ],
+            log_x: false,
+            log_y: false,
+        };
+        super::figure(crate::plot::xy_png(&plot, &slice_png, 1000, 450), &slice_png);
+        let psd_png = out.join(format!("waves_periodogram_{}.png", s.name));
+        let plot = crate::plot::XYPlot {
+            title: format!("{}: periodograms", s.name),
+            x_label: "frequency (Hz)".into(),
+            y_label: "PSD / its maximum".into(),
+            series: vec![
+                crate::plot::Series { label: "speed slice".into(), x: fs.clone(), y: norm(&ps), yerr: None, style: crate::plot::SeriesStyle::Line },
+                crate::plot::Series { label: "flow rate".into(), x: fq.clone(), y: norm(&pq), yerr: None, style: crate::plot::SeriesStyle::Line },
+            ],
+            log_x: false,
+            log_y: true,
+        };
+        super::figure(crate::plot::xy_png(&plot, &psd_png, 900, 500), &psd_png);
+        let w = Waves {
+            run: s.name.clone(),
+            frequency_hz: freq,
+            speed_m_per_s: speed,
+            wavelength_m: wavelength,
+            lag_s: lag,
+            peaks: pk.len(),
+            peak_times_s: peak_t,
+            prominence: prom,
+            slice_height_d: a.slice,
+            gap_d: a.gap,
+            window_s: [ts[0], ts[ts.len() - 1]],
+            frames: ts.len(),
+            slice_peak_hz: argmax(&fs, &ps),
+            flow_peak_hz: argmax(&fq, &pq),
+        };
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
+        text += &format!(
+            "{}: f = {} Hz ({} peaks of prominence >= {:.4} m/s at {} d), c = {} m/s (lag {} s over {} d), lambda = {} m; t = {:.1} .. {:.1} s\n  figures {} {} {}\n",
+            w.run,
+            opt(w.frequency_hz),
+            w.peaks,
+            w.prominence,
+            a.slice,
+            opt(w.speed_m_per_s),
+            opt(w.lag_s),
+            a.gap,
+            opt(w.wavelength_m),
+            w.window_s[0],
+            w.window_s[1],
+            st_png.display(),
+            slice_png.display(),
+            psd_png.display()
+        );
+        runs.push(serde_json::to_value(&w).unwrap_or_default());
+    }
+    Ok(if c.json { super::json_runs(runs) } else { text })
+}
