@@ -72,7 +72,9 @@ pub struct GroupFit {
 /// Reads a flow table; rows with an empty flow are kept with `flow: None`.
 pub fn read_table(path: &Path, rho_b: Option<f64>, g_default: f64) -> Result<Vec<Row>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
     let header: Vec<String> = lines
         .next()
         .ok_or_else(|| format!("{}: empty table", path.display()))?
@@ -80,25 +82,44 @@ pub fn read_table(path: &Path, rho_b: Option<f64>, g_default: f64) -> Result<Vec
         .map(|s| s.trim().to_ascii_lowercase())
         .collect();
     let col = |names: &[&str]| header.iter().position(|h| names.contains(&h.as_str()));
-    let d0c = col(&["d0"]).ok_or_else(|| format!("{}: no D0 column (header: {})", path.display(), header.join(",")))?;
-    let wc = col(&["flow", "w"]).ok_or_else(|| format!("{}: no flow column (header: {})", path.display(), header.join(",")))?;
-    let (sdc, rc, ec, gc) = (col(&["flow_sd", "sigma", "sd"]), col(&["rho_b"]), col(&["e"]), col(&["g"]));
+    let d0c = col(&["d0"]).ok_or_else(|| {
+        format!(
+            "{}: no D0 column (header: {})",
+            path.display(),
+            header.join(",")
+        )
+    })?;
+    let wc = col(&["flow", "w"]).ok_or_else(|| {
+        format!(
+            "{}: no flow column (header: {})",
+            path.display(),
+            header.join(",")
+        )
+    })?;
+    let (sdc, rc, ec, gc) = (
+        col(&["flow_sd", "sigma", "sd"]),
+        col(&["rho_b"]),
+        col(&["e"]),
+        col(&["g"]),
+    );
     let mut rows = Vec::new();
     for (i, l) in lines.enumerate() {
         let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
         let num = |c: Option<usize>| -> Result<Option<f64>, String> {
             match c.and_then(|c| f.get(c)).copied() {
                 None | Some("") => Ok(None),
-                Some(s) => s
-                    .parse::<f64>()
-                    .map(Some)
-                    .map_err(|_| format!("{}: row {}: '{s}' is not a number", path.display(), i + 2)),
+                Some(s) => s.parse::<f64>().map(Some).map_err(|_| {
+                    format!("{}: row {}: '{s}' is not a number", path.display(), i + 2)
+                }),
             }
         };
-        let d0 = num(Some(d0c))?.ok_or_else(|| format!("{}: row {}: no D0", path.display(), i + 2))?;
+        let d0 =
+            num(Some(d0c))?.ok_or_else(|| format!("{}: row {}: no D0", path.display(), i + 2))?;
         let rho = match (num(rc)?, rho_b) {
             (Some(r), _) | (None, Some(r)) => r,
-            (None, None) => return Err("no rho_b column in the table: give --rho-b or --rho-b-from".into()),
+            (None, None) => {
+                return Err("no rho_b column in the table: give --rho-b or --rho-b-from".into())
+            }
         };
         rows.push(Row {
             e: num(ec)?,
@@ -113,7 +134,12 @@ pub fn read_table(path: &Path, rho_b: Option<f64>, g_default: f64) -> Result<Vec
 }
 
 /// One fit per (E, g) run of the table, in the table's order.
-pub fn fit_groups(rows: &[Row], d: f64, fit_k: bool, weighted: bool) -> Result<Vec<GroupFit>, String> {
+pub fn fit_groups(
+    rows: &[Row],
+    d: f64,
+    fit_k: bool,
+    weighted: bool,
+) -> Result<Vec<GroupFit>, String> {
     let mut keys: Vec<(Option<f64>, f64)> = Vec::new();
     for r in rows {
         if !keys.iter().any(|k| k.0 == r.e && k.1 == r.g) {
@@ -122,14 +148,23 @@ pub fn fit_groups(rows: &[Row], d: f64, fit_k: bool, weighted: bool) -> Result<V
     }
     let mut out = Vec::new();
     for (e, g) in keys {
-        let mine: Vec<&Row> = rows.iter().filter(|r| r.e == e && r.g == g && r.flow.is_some()).collect();
+        let mine: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.e == e && r.g == g && r.flow.is_some())
+            .collect();
         if mine.is_empty() {
             continue;
         }
         let rho_b = mine[0].rho_b;
         let pts: Vec<(f64, f64, f64)> = mine
             .iter()
-            .map(|r| (r.d0, r.flow.unwrap_or(0.0), if weighted { r.flow_sd } else { 0.0 }))
+            .map(|r| {
+                (
+                    r.d0,
+                    r.flow.unwrap_or(0.0),
+                    if weighted { r.flow_sd } else { 0.0 },
+                )
+            })
             .collect();
         let fit = beverloo::fit(&pts, g * G_TABLE, rho_b, d, fit_k)
             .map_err(|e2| format!("E = {e:?}, g = {g}: {e2}"))?;
@@ -160,11 +195,18 @@ pub fn rho_b_from_dump(path: &Path, a: &BeverlooArgs) -> Result<f64, String> {
     frames::for_each_frame(
         path,
         "beverloo",
-        &frames::Wanted { required: &["y", "z"], optional: &[] },
+        &frames::Wanted {
+            required: &["y", "z"],
+            optional: &[],
+        },
         |f| {
             let (y, z) = (&f.cols[0], &f.cols[1]);
             let below = z.iter().any(|&z| z < a.outlet_z);
-            let n = y.iter().zip(z).filter(|(&y, &z)| y >= ylo && y < yhi && z >= zlo && z < zhi).count();
+            let n = y
+                .iter()
+                .zip(z)
+                .filter(|(&y, &z)| y >= ylo && y < yhi && z >= zlo && z < zhi)
+                .count();
             (below, n)
         },
         |(below, n)| {
@@ -176,7 +218,12 @@ pub fn rho_b_from_dump(path: &Path, a: &BeverlooArgs) -> Result<f64, String> {
             }
         },
     )?;
-    let n = best.ok_or_else(|| format!("{}: particles are below the outlet from the first frame: no packing to measure", path.display()))?;
+    let n = best.ok_or_else(|| {
+        format!(
+            "{}: particles are below the outlet from the first frame: no packing to measure",
+            path.display()
+        )
+    })?;
     Ok(a.mass * n / ((yhi - ylo) * (zhi - zlo)))
 }
 
@@ -193,7 +240,8 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
     if groups.is_empty() {
         return Err(format!("{}: no row with a flow", a.table.display()));
     }
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
     let mut csv = String::from("E,g,D0,flow,rho_b,W0,C_row,C_fit,k\n");
     let mut text = String::new();
     let mut series = Vec::new();
@@ -202,7 +250,14 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
         for i in 0..gf.d0.len() {
             csv += &format!(
                 "{e},{},{},{},{},{},{},{},{}\n",
-                gf.g, gf.d0[i], gf.flow[i], gf.rho_b, gf.fit.w0[i], gf.c_rows[i], gf.fit.c, gf.fit.k
+                gf.g,
+                gf.d0[i],
+                gf.flow[i],
+                gf.rho_b,
+                gf.fit.w0[i],
+                gf.c_rows[i],
+                gf.fit.c,
+                gf.fit.k
             );
         }
         text += &format!(
@@ -213,8 +268,11 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
             gf.fit.c,
             gf.fit.c_stderr,
             gf.fit.k,
-            gf.fit.k_stderr.map_or(String::new(), |s| format!(" ± {s:.3}")),
-            gf.gamma.map_or(String::new(), |g| format!(", Gamma = {g:.3e}"))
+            gf.fit
+                .k_stderr
+                .map_or(String::new(), |s| format!(" ± {s:.3}")),
+            gf.gamma
+                .map_or(String::new(), |g| format!(", Gamma = {g:.3e}"))
         );
         let sg = (gf.g * G_TABLE).sqrt();
         let label = format!("E={e} g={}", gf.g);
@@ -225,10 +283,15 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
             yerr: None,
             style: crate::plot::SeriesStyle::Points,
         });
-        let xs: Vec<f64> = (0..50).map(|i| gf.d0[0].min(5.0) + i as f64 * 0.35).collect();
+        let xs: Vec<f64> = (0..50)
+            .map(|i| gf.d0[0].min(5.0) + i as f64 * 0.35)
+            .collect();
         series.push(crate::plot::Series {
             label: format!("fit C={:.3}", gf.fit.c),
-            y: xs.iter().map(|&x| gf.fit.c * beverloo::w0(x, gf.g * G_TABLE, gf.rho_b, a.d, gf.fit.k) / sg).collect(),
+            y: xs
+                .iter()
+                .map(|&x| gf.fit.c * beverloo::w0(x, gf.g * G_TABLE, gf.rho_b, a.d, gf.fit.k) / sg)
+                .collect(),
             x: xs,
             yerr: None,
             style: crate::plot::SeriesStyle::Line,

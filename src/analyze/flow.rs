@@ -199,8 +199,12 @@ pub fn count_series_from_log(path: &Path, dt: f64) -> Result<CountSeries, String
             continue;
         }
         let Some((s, a, width)) = cols else { continue };
-        if words.len() != width {
+        if line.starts_with("Loop time") || line.starts_with("ERROR") {
             cols = None;
+            continue;
+        }
+        // WARNING lines and the like may interrupt a thermo block.
+        if words.len() != width {
             continue;
         }
         match (words[s].parse::<f64>(), words[a].parse::<f64>()) {
@@ -214,7 +218,7 @@ pub fn count_series_from_log(path: &Path, dt: f64) -> Result<CountSeries, String
                     out.remaining.push(atoms);
                 }
             }
-            _ => cols = None,
+            _ => continue,
         }
     }
     if out.t.is_empty() {

@@ -45,21 +45,30 @@ struct Block {
 }
 
 fn open(path: &Path) -> Result<Box<dyn Read + Send>, String> {
-    let mut f = std::fs::File::open(path).map_err(|e| format!("cannot open dump {}: {e}", path.display()))?;
+    let mut f = std::fs::File::open(path)
+        .map_err(|e| format!("cannot open dump {}: {e}", path.display()))?;
     let mut magic = [0u8; 2];
-    let n = f.read(&mut magic).map_err(|e| format!("{}: {e}", path.display()))?;
+    let n = f
+        .read(&mut magic)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     use std::io::Seek;
     f.seek(std::io::SeekFrom::Start(0))
         .map_err(|e| format!("{}: {e}", path.display()))?;
     if n == 2 && magic == [0x1f, 0x8b] {
-        Ok(Box::new(flate2::read::MultiGzDecoder::new(std::io::BufReader::with_capacity(1 << 20, f))))
+        Ok(Box::new(flate2::read::MultiGzDecoder::new(
+            std::io::BufReader::with_capacity(1 << 20, f),
+        )))
     } else {
         Ok(Box::new(f))
     }
 }
 
 /// Reads `src` and sends blocks of whole frames.
-fn cut_blocks(mut src: Box<dyn Read + Send>, tx: mpsc::SyncSender<Result<Block, String>>, name: String) {
+fn cut_blocks(
+    mut src: Box<dyn Read + Send>,
+    tx: mpsc::SyncSender<Result<Block, String>>,
+    name: String,
+) {
     let finder = memchr::memmem::Finder::new(HEADER);
     let mut buf: Vec<u8> = Vec::with_capacity(BLOCK_BYTES + (4 << 20));
     let mut index = 0usize;
@@ -85,12 +94,16 @@ fn cut_blocks(mut src: Box<dyn Read + Send>, tx: mpsc::SyncSender<Result<Block, 
         let starts: Vec<usize> = finder.find_iter(&buf).collect();
         if starts.is_empty() {
             if !buf.iter().all(|b| b.is_ascii_whitespace()) {
-                let _ = tx.send(Err(format!("{name}: not a LAMMPS text dump (no ITEM: TIMESTEP)")));
+                let _ = tx.send(Err(format!(
+                    "{name}: not a LAMMPS text dump (no ITEM: TIMESTEP)"
+                )));
             }
             return;
         }
         if index == 0 && !buf[..starts[0]].iter().all(|b| b.is_ascii_whitespace()) {
-            let _ = tx.send(Err(format!("{name}: not a LAMMPS text dump (it does not begin with ITEM: TIMESTEP)")));
+            let _ = tx.send(Err(format!(
+                "{name}: not a LAMMPS text dump (it does not begin with ITEM: TIMESTEP)"
+            )));
             return;
         }
         // Keep the last (possibly partial) frame unless the stream ended;
@@ -121,7 +134,11 @@ fn cut_blocks(mut src: Box<dyn Read + Send>, tx: mpsc::SyncSender<Result<Block, 
         };
         let rest = buf.split_off(cut);
         let n = starts.len();
-        let block = Block { text: std::mem::replace(&mut buf, rest), starts, first_index: index };
+        let block = Block {
+            text: std::mem::replace(&mut buf, rest),
+            starts,
+            first_index: index,
+        };
         index += n;
         if tx.send(Ok(block)).is_err() {
             return;
@@ -142,7 +159,12 @@ struct Layout {
 }
 
 fn layout(names: &[&str], wanted: &Wanted, file: &str, what: &str) -> Result<Layout, String> {
-    let all: Vec<&str> = wanted.required.iter().chain(wanted.optional).copied().collect();
+    let all: Vec<&str> = wanted
+        .required
+        .iter()
+        .chain(wanted.optional)
+        .copied()
+        .collect();
     let mut slot = vec![None; names.len()];
     let mut present = vec![false; all.len()];
     for (k, w) in all.iter().enumerate() {
@@ -157,7 +179,11 @@ fn layout(names: &[&str], wanted: &Wanted, file: &str, what: &str) -> Result<Lay
         }
     }
     let last = slot.iter().rposition(|s| s.is_some()).unwrap_or(0);
-    Ok(Layout { slot, last, present })
+    Ok(Layout {
+        slot,
+        last,
+        present,
+    })
 }
 
 fn line_end(text: &[u8], from: usize) -> usize {
@@ -192,7 +218,10 @@ fn parse_frame(
     let mut pos = 0usize;
     next_line(text, &mut pos); // ITEM: TIMESTEP
     let step_line = next_line(text, &mut pos).ok_or_else(|| bad("truncated"))?;
-    let step: i64 = match std::str::from_utf8(step_line).ok().and_then(|s| s.trim().parse().ok()) {
+    let step: i64 = match std::str::from_utf8(step_line)
+        .ok()
+        .and_then(|s| s.trim().parse().ok())
+    {
         Some(s) => s,
         None if pos >= text.len() => return Ok(Parsed::Truncated),
         None => return Err(bad("bad step")),
@@ -201,17 +230,27 @@ fn parse_frame(
     let mut bounds = [[0.0; 2]; 3];
     let names: Vec<&str>;
     loop {
-        let Some(l) = next_line(text, &mut pos) else { return Ok(Parsed::Truncated) };
-        let l = std::str::from_utf8(l).map_err(|_| bad("not text"))?.trim_end();
+        let Some(l) = next_line(text, &mut pos) else {
+            return Ok(Parsed::Truncated);
+        };
+        let l = std::str::from_utf8(l)
+            .map_err(|_| bad("not text"))?
+            .trim_end();
         if l.starts_with("ITEM: NUMBER OF ATOMS") {
-            let Some(v) = next_line(text, &mut pos) else { return Ok(Parsed::Truncated) };
-            natoms = std::str::from_utf8(v).ok().and_then(|s| s.trim().parse().ok());
+            let Some(v) = next_line(text, &mut pos) else {
+                return Ok(Parsed::Truncated);
+            };
+            natoms = std::str::from_utf8(v)
+                .ok()
+                .and_then(|s| s.trim().parse().ok());
             if natoms.is_none() {
                 return Err(bad("bad NUMBER OF ATOMS"));
             }
         } else if l.starts_with("ITEM: BOX BOUNDS") {
             for b in bounds.iter_mut() {
-                let Some(v) = next_line(text, &mut pos) else { return Ok(Parsed::Truncated) };
+                let Some(v) = next_line(text, &mut pos) else {
+                    return Ok(Parsed::Truncated);
+                };
                 let s = std::str::from_utf8(v).map_err(|_| bad("not text"))?;
                 let mut w = s.split_whitespace().map(|x| x.parse::<f64>());
                 match (w.next(), w.next()) {
@@ -233,7 +272,11 @@ fn parse_frame(
     let owned: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     let first = header.get_or_init(|| owned.clone());
     if *first != owned {
-        return Err(bad(&format!("its columns ({}) differ from the first frame's ({})", owned.join(" "), first.join(" "))));
+        return Err(bad(&format!(
+            "its columns ({}) differ from the first frame's ({})",
+            owned.join(" "),
+            first.join(" ")
+        )));
     }
     let lay = layout(&names, wanted, file, what)?;
     let mut cols: Vec<Vec<f64>> = lay
@@ -253,17 +296,25 @@ fn parse_frame(
                 p += 1;
             }
             if p >= end {
-                return if end == text.len() { Ok(Parsed::Truncated) } else { Err(bad("a short atom line")) };
+                return if end == text.len() {
+                    Ok(Parsed::Truncated)
+                } else {
+                    Err(bad("a short atom line"))
+                };
             }
             match lay.slot[j] {
                 Some(k) => {
-                    let (v, used) = fast_float2::parse_partial::<f64, _>(&line[p..end]).map_err(|_| {
-                        bad(&format!(
-                            "column `{}` holds '{}', not a number",
-                            names[j],
-                            String::from_utf8_lossy(&line[p..end]).split_whitespace().next().unwrap_or("")
-                        ))
-                    })?;
+                    let (v, used) =
+                        fast_float2::parse_partial::<f64, _>(&line[p..end]).map_err(|_| {
+                            bad(&format!(
+                                "column `{}` holds '{}', not a number",
+                                names[j],
+                                String::from_utf8_lossy(&line[p..end])
+                                    .split_whitespace()
+                                    .next()
+                                    .unwrap_or("")
+                            ))
+                        })?;
                     cols[k].push(v);
                     p += used;
                 }
@@ -282,13 +333,24 @@ fn parse_frame(
         }
         pos = end + 1;
     }
-    Ok(Parsed::Frame(Frame { step, index, bounds, cols }))
+    Ok(Parsed::Frame(Frame {
+        step,
+        index,
+        bounds,
+        cols,
+    }))
 }
 
 /// Every frame of `path`, reduced by `f` (in parallel) and handed to `sink`
 /// in file order. Columns are checked on the first frame. A last frame cut
 /// short (a dump still being written) is left out with a warning.
-pub fn for_each_frame<R, F, S>(path: &Path, what: &str, wanted: &Wanted, f: F, mut sink: S) -> Result<usize, String>
+pub fn for_each_frame<R, F, S>(
+    path: &Path,
+    what: &str,
+    wanted: &Wanted,
+    f: F,
+    mut sink: S,
+) -> Result<usize, String>
 where
     R: Send,
     F: Fn(&Frame) -> R + Sync,
@@ -311,14 +373,27 @@ where
                 break;
             }
         };
-        let ends: Vec<usize> = block.starts.iter().skip(1).copied().chain([block.text.len()]).collect();
+        let ends: Vec<usize> = block
+            .starts
+            .iter()
+            .skip(1)
+            .copied()
+            .chain([block.text.len()])
+            .collect();
         let parsed: Vec<Result<Option<R>, String>> = block
             .starts
             .par_iter()
             .zip(ends.par_iter())
             .enumerate()
             .map(|(i, (&s, &e))| {
-                match parse_frame(&block.text[s..e], block.first_index + i, wanted, &file, what, &header)? {
+                match parse_frame(
+                    &block.text[s..e],
+                    block.first_index + i,
+                    wanted,
+                    &file,
+                    what,
+                    &header,
+                )? {
                     Parsed::Frame(fr) => Ok(Some(f(&fr))),
                     Parsed::Truncated => Ok(None),
                 }
@@ -334,7 +409,10 @@ where
                 Ok(None) => {
                     truncated = true;
                     if i + 1 != nframes {
-                        result = Err(format!("{file}: frame {} is cut short", block.first_index + i));
+                        result = Err(format!(
+                            "{file}: frame {} is cut short",
+                            block.first_index + i
+                        ));
                     }
                 }
                 Err(e) => {

@@ -130,13 +130,16 @@ impl Scene {
 /// Run name: the dump's directory (runs are laid out one per directory),
 /// else the file's stem.
 pub fn run_name(path: &Path) -> String {
-    let parent = path
-        .canonicalize()
-        .ok()
-        .and_then(|p| p.parent().and_then(|d| d.file_name()).map(|s| s.to_string_lossy().into_owned()));
+    let parent = path.canonicalize().ok().and_then(|p| {
+        p.parent()
+            .and_then(|d| d.file_name())
+            .map(|s| s.to_string_lossy().into_owned())
+    });
     match parent {
         Some(p) if !p.is_empty() => p,
-        _ => path.file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned()),
+        _ => path
+            .file_stem()
+            .map_or("run".into(), |s| s.to_string_lossy().into_owned()),
     }
 }
 
@@ -171,7 +174,10 @@ impl Common {
         pos(self.mass, "--mass")?;
         pos(self.true_mass, "--true-mass")?;
         if !(self.end_fraction > 0.0 && self.end_fraction < 1.0) {
-            return Err(format!("--end-fraction must lie between 0 and 1, not {}", self.end_fraction));
+            return Err(format!(
+                "--end-fraction must lie between 0 and 1, not {}",
+                self.end_fraction
+            ));
         }
         if self.silo_y[1] <= self.silo_y[0] {
             return Err("--silo-y: LO must be below HI".into());
@@ -226,14 +232,19 @@ impl Common {
     }
 
     pub fn out_dir(&self) -> Result<&Path, String> {
-        std::fs::create_dir_all(&self.out).map_err(|e| format!("cannot create {}: {e}", self.out.display()))?;
+        std::fs::create_dir_all(&self.out)
+            .map_err(|e| format!("cannot create {}: {e}", self.out.display()))?;
         Ok(&self.out)
     }
 }
 
 /// The steady window of a run from its count series, or the whole series
 /// (with a warning) when the run never reaches a steady flow.
-pub fn window_or_all(series: &flow::CountSeries, opts: &flow::FlowOptions, name: &str) -> (f64, f64) {
+pub fn window_or_all(
+    series: &flow::CountSeries,
+    opts: &flow::FlowOptions,
+    name: &str,
+) -> (f64, f64) {
     if let Some(w) = opts.window {
         return w;
     }
@@ -242,7 +253,9 @@ pub fn window_or_all(series: &flow::CountSeries, opts: &flow::FlowOptions, name:
         Err(e) => {
             let t0 = series.t.first().copied().unwrap_or(0.0);
             let t1 = series.t.last().copied().unwrap_or(0.0);
-            eprintln!("WARNING: {name}: no steady window ({e}); using every frame, t = {t0} .. {t1} s");
+            eprintln!(
+                "WARNING: {name}: no steady window ({e}); using every frame, t = {t0} .. {t1} s"
+            );
             (t0, t1)
         }
     }
@@ -294,7 +307,11 @@ pub fn figure(r: Result<(), String>, path: &Path) -> bool {
 
 /// JSON of one run, or an array of several.
 pub fn json_runs(mut runs: Vec<serde_json::Value>) -> String {
-    let v = if runs.len() == 1 { runs.remove(0) } else { serde_json::Value::Array(runs) };
+    let v = if runs.len() == 1 {
+        runs.remove(0)
+    } else {
+        serde_json::Value::Array(runs)
+    };
     serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
 }
 
@@ -305,7 +322,10 @@ pub fn count_series_from_dump(path: &Path, scene: &Scene) -> Result<flow::CountS
     frames::for_each_frame(
         path,
         "flow",
-        &frames::Wanted { required: &["z"], optional: &[] },
+        &frames::Wanted {
+            required: &["z"],
+            optional: &[],
+        },
         |f| (f.step, f.cols[0].iter().filter(|&&z| z >= z0).count()),
         |(step, n)| {
             s.t.push(step as f64 * scene.dt);
@@ -317,9 +337,12 @@ pub fn count_series_from_dump(path: &Path, scene: &Scene) -> Result<flow::CountS
 
 fn is_dump(path: &Path) -> Result<bool, String> {
     use std::io::Read;
-    let mut f = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let mut f =
+        std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
     let mut head = [0u8; 16];
-    let n = f.read(&mut head).map_err(|e| format!("{}: {e}", path.display()))?;
+    let n = f
+        .read(&mut head)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(head[..n].starts_with(&[0x1f, 0x8b]) || head[..n].starts_with(b"ITEM:"))
 }
 
@@ -336,7 +359,8 @@ fn run_flow(c: &Common) -> Result<String, String> {
         } else {
             count_series_from_dump(path, &scene)?
         };
-        let r = flow::steady_flow(&series, &opts).map_err(|e| format!("{}: {e}", path.display()))?;
+        let r =
+            flow::steady_flow(&series, &opts).map_err(|e| format!("{}: {e}", path.display()))?;
         let out = c.out_dir()?;
         let png = out.join(format!("flow_{}.png", scene.name));
         let csv = out.join(format!("flow_{}.csv", scene.name));
@@ -347,11 +371,20 @@ fn run_flow(c: &Common) -> Result<String, String> {
         std::fs::write(&csv, body).map_err(|e| format!("{}: {e}", csv.display()))?;
         let (ts, ws): (Vec<f64>, Vec<f64>) = r.w_t.iter().map(|p| (p[0], p[1])).unzip();
         let plot = crate::plot::XYPlot {
-            title: format!("{}: {:.1} ± {:.1} kg/s", scene.name, r.kg_per_s, r.sigma_kg_per_s),
+            title: format!(
+                "{}: {:.1} ± {:.1} kg/s",
+                scene.name, r.kg_per_s, r.sigma_kg_per_s
+            ),
             x_label: "time (s)".into(),
             y_label: "mass flow (kg/s)".into(),
             series: vec![
-                crate::plot::Series { label: "W(t)".into(), x: ts, y: ws, yerr: None, style: crate::plot::SeriesStyle::Line },
+                crate::plot::Series {
+                    label: "W(t)".into(),
+                    x: ts,
+                    y: ws,
+                    yerr: None,
+                    style: crate::plot::SeriesStyle::Line,
+                },
                 crate::plot::Series {
                     label: "steady mean".into(),
                     x: vec![r.window_s[0], r.window_s[1]],
@@ -389,4 +422,3 @@ fn run_flow(c: &Common) -> Result<String, String> {
     }
     Ok(if c.json { json_runs(runs) } else { text })
 }
-

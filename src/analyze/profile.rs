@@ -48,7 +48,10 @@ pub fn profile_of(path: &std::path::Path, a: &ProfileArgs) -> Result<Profile, St
     frames::for_each_frame(
         path,
         "profile",
-        &frames::Wanted { required: &["y", "z", "vz"], optional: &[] },
+        &frames::Wanted {
+            required: &["y", "z", "vz"],
+            optional: &[],
+        },
         |f| {
             let (y, z, vz) = (&f.cols[0], &f.cols[1], &f.cols[2]);
             let mut sum = vec![0.0; nb];
@@ -64,11 +67,19 @@ pub fn profile_of(path: &std::path::Path, a: &ProfileArgs) -> Result<Profile, St
                     n[k] += 1;
                 }
             }
-            PerFrame { t: f.step as f64 * s.dt, remaining: rem as f64, sum, n }
+            PerFrame {
+                t: f.step as f64 * s.dt,
+                remaining: rem as f64,
+                sum,
+                n,
+            }
         },
         |p| per.push(p),
     )?;
-    let series = flow::CountSeries { t: per.iter().map(|p| p.t).collect(), remaining: per.iter().map(|p| p.remaining).collect() };
+    let series = flow::CountSeries {
+        t: per.iter().map(|p| p.t).collect(),
+        remaining: per.iter().map(|p| p.remaining).collect(),
+    };
     let (t0, t1) = super::window_or_all(&series, &c.flow_options(), &s.name);
     let mut sum = vec![0.0; nb];
     let mut n = vec![0u64; nb];
@@ -83,8 +94,14 @@ pub fn profile_of(path: &std::path::Path, a: &ProfileArgs) -> Result<Profile, St
     let yc = s.centre_y();
     Ok(Profile {
         run: s.name.clone(),
-        x_d: (0..nb).map(|k| (ylo + (k as f64 + 0.5) * w - yc) / s.d).collect(),
-        vz: sum.iter().zip(&n).map(|(s, &n)| if n > 0 { s / n as f64 } else { f64::NAN }).collect(),
+        x_d: (0..nb)
+            .map(|k| (ylo + (k as f64 + 0.5) * w - yc) / s.d)
+            .collect(),
+        vz: sum
+            .iter()
+            .zip(&n)
+            .map(|(s, &n)| if n > 0 { s / n as f64 } else { f64::NAN })
+            .collect(),
         samples: n,
         window_s: [t0, t1],
         frames: used,
@@ -108,14 +125,29 @@ pub fn run(a: &ProfileArgs) -> Result<String, String> {
         for k in 0..p.x_d.len() {
             csv += &format!("{},{},{},{}\n", p.run, p.x_d[k], p.vz[k], p.samples[k]);
         }
-        let centre = p.vz.iter().zip(&p.x_d).filter(|(v, x)| x.abs() < 1.0 && v.is_finite()).map(|(v, _)| *v).fold(f64::NAN, f64::min);
-        let wall = [p.vz.first(), p.vz.last()].iter().flatten().map(|v| **v).filter(|v| v.is_finite()).sum::<f64>() / 2.0;
+        let centre =
+            p.vz.iter()
+                .zip(&p.x_d)
+                .filter(|(v, x)| x.abs() < 1.0 && v.is_finite())
+                .map(|(v, _)| *v)
+                .fold(f64::NAN, f64::min);
+        let wall = [p.vz.first(), p.vz.last()]
+            .iter()
+            .flatten()
+            .map(|v| **v)
+            .filter(|v| v.is_finite())
+            .sum::<f64>()
+            / 2.0;
         text += &format!(
             "{}: {} frames, t = {:.1} .. {:.1} s; vz at the centre {:.3}, at the walls {:.3} (m/s)\n",
             p.run, p.frames, p.window_s[0], p.window_s[1], centre, wall
         );
     }
-    let name = if profiles.len() == 1 { format!("profile_{}", profiles[0].run) } else { "profile".to_string() };
+    let name = if profiles.len() == 1 {
+        format!("profile_{}", profiles[0].run)
+    } else {
+        "profile".to_string()
+    };
     let csv_path = out.join(format!("{name}.csv"));
     std::fs::write(&csv_path, csv).map_err(|e| format!("{}: {e}", csv_path.display()))?;
     let png = out.join(format!("{name}.png"));
@@ -126,8 +158,20 @@ pub fn run(a: &ProfileArgs) -> Result<String, String> {
         series: profiles
             .iter()
             .map(|p| {
-                let (x, y): (Vec<f64>, Vec<f64>) = p.x_d.iter().zip(&p.vz).filter(|(_, v)| v.is_finite()).map(|(x, v)| (*x, *v)).unzip();
-                crate::plot::Series { label: p.run.clone(), x, y, yerr: None, style: crate::plot::SeriesStyle::LineAndPoints }
+                let (x, y): (Vec<f64>, Vec<f64>) = p
+                    .x_d
+                    .iter()
+                    .zip(&p.vz)
+                    .filter(|(_, v)| v.is_finite())
+                    .map(|(x, v)| (*x, *v))
+                    .unzip();
+                crate::plot::Series {
+                    label: p.run.clone(),
+                    x,
+                    y,
+                    yerr: None,
+                    style: crate::plot::SeriesStyle::LineAndPoints,
+                }
             })
             .collect(),
         log_x: false,
@@ -136,7 +180,10 @@ pub fn run(a: &ProfileArgs) -> Result<String, String> {
     super::figure(crate::plot::xy_png(&plot, &png, 900, 600), &png);
     text += &format!("  figure {}\n", png.display());
     if c.json {
-        let runs = profiles.iter().map(|p| serde_json::to_value(p).unwrap_or_default()).collect();
+        let runs = profiles
+            .iter()
+            .map(|p| serde_json::to_value(p).unwrap_or_default())
+            .collect();
         Ok(super::json_runs(runs))
     } else {
         Ok(text)

@@ -78,7 +78,12 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
             } else {
                 out.join(format!("render_{}.png", s.name))
             };
-            let top = p.centres.iter().map(|c| c.1).fold(s.outlet_z + 10.0 * s.d, f64::max) + s.d;
+            let top = p
+                .centres
+                .iter()
+                .map(|c| c.1)
+                .fold(s.outlet_z + 10.0 * s.d, f64::max)
+                + s.d;
             let discs = crate::plot::Discs {
                 title: format!("{} t = {:.1} s: {}", s.name, p.t, a.column),
                 colour_label: a.column.clone(),
@@ -95,7 +100,10 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
         frames::for_each_frame(
             path,
             "render",
-            &frames::Wanted { required: &required, optional: &["radius", "diameter"] },
+            &frames::Wanted {
+                required: &required,
+                optional: &["radius", "diameter"],
+            },
             |f| {
                 let t = f.step as f64 * s.dt;
                 if !select(f.index, t) {
@@ -110,7 +118,13 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
                 } else {
                     vec![0.5 * s.d; y.len()]
                 };
-                Some(Picked { index: f.index, t, centres: y.iter().copied().zip(z.iter().copied()).collect(), radii, values: f.cols[vslot].clone() })
+                Some(Picked {
+                    index: f.index,
+                    t,
+                    centres: y.iter().copied().zip(z.iter().copied()).collect(),
+                    radii,
+                    values: f.cols[vslot].clone(),
+                })
             },
             |p| {
                 let Some(p) = p else { return };
@@ -138,15 +152,25 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
             return Err(e);
         }
         if a.every.is_none() {
-            let p = last.ok_or_else(|| format!("{}: no frame matches --frame/--time", path.display()))?;
+            let p =
+                last.ok_or_else(|| format!("{}: no frame matches --frame/--time", path.display()))?;
             let png = draw(&p)?;
             n_written += 1;
             written.push(png.display().to_string());
         }
-        text += &format!("{}: {} picture(s) in {}\n", s.name, n_written, out.display());
+        text += &format!(
+            "{}: {} picture(s) in {}\n",
+            s.name,
+            n_written,
+            out.display()
+        );
     }
     if c.json {
-        Ok(serde_json::to_string_pretty(&serde_json::json!({ "figures": written })).unwrap_or_default() + "\n")
+        Ok(
+            serde_json::to_string_pretty(&serde_json::json!({ "figures": written }))
+                .unwrap_or_default()
+                + "\n",
+        )
     } else {
         Ok(text)
     }

@@ -66,7 +66,10 @@ pub fn temperature_of(path: &std::path::Path, a: &TemperatureArgs) -> Result<Tem
     frames::for_each_frame(
         path,
         "temperature",
-        &frames::Wanted { required: &["y", "z", "vy"], optional: &[] },
+        &frames::Wanted {
+            required: &["y", "z", "vy"],
+            optional: &[],
+        },
         |f| {
             let (y, z, vy) = (&f.cols[0], &f.cols[1], &f.cols[2]);
             let (mut n, mut s1) = (0usize, 0.0);
@@ -99,7 +102,10 @@ pub fn temperature_of(path: &std::path::Path, a: &TemperatureArgs) -> Result<Tem
         },
         |p| per.push(p),
     )?;
-    let series = flow::CountSeries { t: per.iter().map(|p| p.t).collect(), remaining: per.iter().map(|p| p.remaining).collect() };
+    let series = flow::CountSeries {
+        t: per.iter().map(|p| p.t).collect(),
+        remaining: per.iter().map(|p| p.remaining).collect(),
+    };
     let opts = c.flow_options();
     let (t0, t1) = match opts.window {
         Some(w) => w,
@@ -107,11 +113,21 @@ pub fn temperature_of(path: &std::path::Path, a: &TemperatureArgs) -> Result<Tem
             let (t0, _) = super::window_or_all(&series, &opts, &s.name);
             // From the end of the transient while the pile stays taller
             // than the box.
-            let t1 = per.iter().filter(|p| p.t >= t0).take_while(|p| p.top > zhi).map(|p| p.t).last().unwrap_or(t0);
+            let t1 = per
+                .iter()
+                .filter(|p| p.t >= t0)
+                .take_while(|p| p.top > zhi)
+                .map(|p| p.t)
+                .last()
+                .unwrap_or(t0);
             (t0, t1)
         }
     };
-    let vals: Vec<f64> = per.iter().filter(|p| p.t >= t0 && p.t <= t1 && p.top > zhi && p.n > 1).map(|p| p.var).collect();
+    let vals: Vec<f64> = per
+        .iter()
+        .filter(|p| p.t >= t0 && p.t <= t1 && p.top > zhi && p.n > 1)
+        .map(|p| p.var)
+        .collect();
     if vals.is_empty() {
         return Err(format!(
             "{}: no frame in t = {t0} .. {t1} s with the pile taller than the {} d box and particles in it",
@@ -150,7 +166,10 @@ pub fn run(a: &TemperatureArgs) -> Result<String, String> {
     let mut csv = String::from("run,E,g,D0,Gamma,T_gx,T_gx_over_g,sd_over_g,frames\n");
     let mut text = String::new();
     for t in &all {
-        csv += &format!("{},{},{},{},{},{},{},{},{}\n", t.run, t.e, t.g, t.d0, t.gamma, t.t_gx, t.t_gx_over_g, t.sd_over_g, t.frames);
+        csv += &format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            t.run, t.e, t.g, t.d0, t.gamma, t.t_gx, t.t_gx_over_g, t.sd_over_g, t.frames
+        );
         text += &format!(
             "{}: T_gx = {:.5} m²/s², T_gx/g = {:.5} ± {:.5} m (E = {:e} Pa, g = {} g, D0 = {}, Gamma = {:.3e}; {} frames, t = {:.1} .. {:.1} s)\n",
             t.run, t.t_gx, t.t_gx_over_g, t.sd_over_g, t.e, t.g, t.d0, t.gamma, t.frames, t.window_s[0], t.window_s[1]
@@ -172,7 +191,11 @@ pub fn run(a: &TemperatureArgs) -> Result<String, String> {
     super::figure(crate::plot::coloured_points_png(&pts, &png, 800, 600), &png);
     text += &format!("  figure {}\n", png.display());
     if c.json {
-        Ok(super::json_runs(all.iter().map(|t| serde_json::to_value(t).unwrap_or_default()).collect()))
+        Ok(super::json_runs(
+            all.iter()
+                .map(|t| serde_json::to_value(t).unwrap_or_default())
+                .collect(),
+        ))
     } else {
         Ok(text)
     }

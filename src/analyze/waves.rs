@@ -163,7 +163,13 @@ struct PerFrame {
 pub fn run(a: &WavesArgs) -> Result<String, String> {
     let c = &a.common;
     c.check()?;
-    if !(a.height > 0.0 && a.bin_height > 0.0 && a.slice >= 0.0 && a.slice < a.height && a.slice + a.gap < a.height && a.gap != 0.0) {
+    if !(a.height > 0.0
+        && a.bin_height > 0.0
+        && a.slice >= 0.0
+        && a.slice < a.height
+        && a.slice + a.gap < a.height
+        && a.gap != 0.0)
+    {
         return Err("--height, --bin-height must be positive, --slice and --slice + --gap below --height, --gap not 0".into());
     }
     let out = c.out_dir()?;
@@ -178,9 +184,13 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         frames::for_each_frame(
             path,
             "waves",
-            &frames::Wanted { required: &["y", "z", "vy", "vz"], optional: &["vx"] },
+            &frames::Wanted {
+                required: &["y", "z", "vy", "vz"],
+                optional: &["vx"],
+            },
             |f| {
-                let (y, z, vy, vz, vx) = (&f.cols[0], &f.cols[1], &f.cols[2], &f.cols[3], &f.cols[4]);
+                let (y, z, vy, vz, vx) =
+                    (&f.cols[0], &f.cols[1], &f.cols[2], &f.cols[3], &f.cols[4]);
                 let mut sum = vec![0.0f64; nb];
                 let mut n = vec![0u32; nb];
                 let mut rem = 0usize;
@@ -196,15 +206,36 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
                         }
                     }
                 }
-                let speed = sum.iter().zip(&n).map(|(s, &n)| if n > 0 { (s / n as f64) as f32 } else { f32::NAN }).collect();
-                PerFrame { t: f.step as f64 * s.dt, remaining: rem as f64, speed }
+                let speed = sum
+                    .iter()
+                    .zip(&n)
+                    .map(|(s, &n)| {
+                        if n > 0 {
+                            (s / n as f64) as f32
+                        } else {
+                            f32::NAN
+                        }
+                    })
+                    .collect();
+                PerFrame {
+                    t: f.step as f64 * s.dt,
+                    remaining: rem as f64,
+                    speed,
+                }
             },
             |p| per.push(p),
         )?;
-        let series = flow::CountSeries { t: per.iter().map(|p| p.t).collect(), remaining: per.iter().map(|p| p.remaining).collect() };
+        let series = flow::CountSeries {
+            t: per.iter().map(|p| p.t).collect(),
+            remaining: per.iter().map(|p| p.remaining).collect(),
+        };
         let (t0, t1) = super::window_or_all(&series, &c.flow_options(), &s.name);
         let nf = per.len();
-        let dtf = if nf > 1 { (per[nf - 1].t - per[0].t) / (nf - 1) as f64 } else { s.dt };
+        let dtf = if nf > 1 {
+            (per[nf - 1].t - per[0].t) / (nf - 1) as f64
+        } else {
+            s.dt
+        };
         // Spacetime diagram: every frame, heights up the rows.
         let grid = crate::plot::Grid {
             title: format!("{}: mean speed", s.name),
@@ -215,7 +246,9 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             y_range: (0.0, a.height),
             nx: nf,
             ny: nb,
-            values: (0..nb).flat_map(|j| per.iter().map(move |p| p.speed[j] as f64)).collect(),
+            values: (0..nb)
+                .flat_map(|j| per.iter().map(move |p| p.speed[j] as f64))
+                .collect(),
         };
         let st_png = out.join(format!("waves_spacetime_{}.png", s.name));
         super::figure(crate::plot::heatmap_png(&grid, &st_png, 1000, 600), &st_png);
@@ -255,7 +288,9 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             None => s1.len() / 4,
         };
         let lag = xcorr_lag(&s1, &s2, max_lag).map(|l| l * dtf);
-        let speed = lag.filter(|l| l.abs() > 1e-9 * dtf).map(|l| a.gap * s.d / l);
+        let speed = lag
+            .filter(|l| l.abs() > 1e-9 * dtf)
+            .map(|l| a.gap * s.d / l);
         if lag.is_some() && speed.is_none() {
             eprintln!("WARNING: {}: the two slices peak in the same frame: the waves cross {} d in less than a frame; try a larger --gap", s.name, a.gap);
         }
@@ -265,12 +300,22 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         };
         // Periodograms of the slice and of the flow-rate fluctuations.
         let (fs, ps) = periodogram(&s1, dtf);
-        let q: Vec<f64> = in_win.windows(2).map(|w| (w[0].remaining - w[1].remaining) / (w[1].t - w[0].t)).collect();
+        let q: Vec<f64> = in_win
+            .windows(2)
+            .map(|w| (w[0].remaining - w[1].remaining) / (w[1].t - w[0].t))
+            .collect();
         let (fq, pq) = periodogram(&q, dtf);
-        let argmax = |f: &[f64], p: &[f64]| p.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| f[i]);
+        let argmax = |f: &[f64], p: &[f64]| {
+            p.iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map(|(i, _)| f[i])
+        };
         let norm = |p: &[f64]| {
             let mx = p.iter().cloned().fold(0.0, f64::max);
-            p.iter().map(|v| (v / mx.max(1e-300)).max(1e-12)).collect::<Vec<_>>()
+            p.iter()
+                .map(|v| (v / mx.max(1e-300)).max(1e-12))
+                .collect::<Vec<_>>()
         };
         let slice_png = out.join(format!("waves_slice_{}.png", s.name));
         let plot = crate::plot::XYPlot {
@@ -278,21 +323,48 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             x_label: "time (s)".into(),
             y_label: "mean speed (m/s)".into(),
             series: vec![
-                crate::plot::Series { label: format!("{} d", a.slice), x: ts.clone(), y: s1.clone(), yerr: None, style: crate::plot::SeriesStyle::Line },
-                crate::plot::Series { label: "peaks".into(), x: peak_t.clone(), y: pk.iter().map(|&i| s1[i]).collect(), yerr: None, style: crate::plot::SeriesStyle::Points },
+                crate::plot::Series {
+                    label: format!("{} d", a.slice),
+                    x: ts.clone(),
+                    y: s1.clone(),
+                    yerr: None,
+                    style: crate::plot::SeriesStyle::Line,
+                },
+                crate::plot::Series {
+                    label: "peaks".into(),
+                    x: peak_t.clone(),
+                    y: pk.iter().map(|&i| s1[i]).collect(),
+                    yerr: None,
+                    style: crate::plot::SeriesStyle::Points,
+                },
             ],
             log_x: false,
             log_y: false,
         };
-        super::figure(crate::plot::xy_png(&plot, &slice_png, 1000, 450), &slice_png);
+        super::figure(
+            crate::plot::xy_png(&plot, &slice_png, 1000, 450),
+            &slice_png,
+        );
         let psd_png = out.join(format!("waves_periodogram_{}.png", s.name));
         let plot = crate::plot::XYPlot {
             title: format!("{}: periodograms", s.name),
             x_label: "frequency (Hz)".into(),
             y_label: "PSD / its maximum".into(),
             series: vec![
-                crate::plot::Series { label: "speed slice".into(), x: fs.clone(), y: norm(&ps), yerr: None, style: crate::plot::SeriesStyle::Line },
-                crate::plot::Series { label: "flow rate".into(), x: fq.clone(), y: norm(&pq), yerr: None, style: crate::plot::SeriesStyle::Line },
+                crate::plot::Series {
+                    label: "speed slice".into(),
+                    x: fs.clone(),
+                    y: norm(&ps),
+                    yerr: None,
+                    style: crate::plot::SeriesStyle::Line,
+                },
+                crate::plot::Series {
+                    label: "flow rate".into(),
+                    x: fq.clone(),
+                    y: norm(&pq),
+                    yerr: None,
+                    style: crate::plot::SeriesStyle::Line,
+                },
             ],
             log_x: false,
             log_y: true,

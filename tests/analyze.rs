@@ -1,0 +1,533 @@
+//! `lmpgran analyze` on small generated dumps with known answers, and the
+//! Table A.3 refit.
+
+use lmpgran::analyze::{beverloo, beverloo_cli, flow, waves};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lmpgran-analyze-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.join("run")).unwrap();
+    d
+}
+
+/// A dump in the thesis's columns; `atoms(t)` gives (y, z, vy, vz) per atom.
+fn write_dump(path: &Path, steps: &[i64], dt: f64, atoms: impl Fn(f64) -> Vec<[f64; 4]>, gz: bool) {
+    let mut text = String::new();
+    for &s in steps {
+        let a = atoms(s as f64 * dt);
+        text += &format!(
+            "ITEM: TIMESTEP\n{s}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS pp pp ff\n0 21.1\n0 80\n-50 650\nITEM: ATOMS x y z vy vz fy fz v_timecopy id\n",
+            a.len()
+        );
+        for (i, p) in a.iter().enumerate() {
+            text += &format!(
+                "10.55 {} {} {} {} 0 -1.5 {} {}\n",
+                p[0],
+                p[1],
+                p[2],
+                p[3],
+                s as f64 * dt,
+                i + 1
+            );
+        }
+    }
+    if gz {
+        let f = std::fs::File::create(path).unwrap();
+        let mut e = flate2::write::GzEncoder::new(f, flate2::Compression::fast());
+        e.write_all(text.as_bytes()).unwrap();
+        e.finish().unwrap();
+    } else {
+        std::fs::write(path, text).unwrap();
+    }
+}
+
+/// 4 columns × 100 rows falling at 5 d/s through the outlet: 20 particles
+/// cross the plane z = -20 per second; atoms below z = -50 leave the box.
+fn falling_lattice(t: f64) -> Vec<[f64; 4]> {
+    let mut a = Vec::new();
+    for j in 0..100 {
+        for i in 0..4 {
+            let z = -20.0 + 0.05 + j as f64 - 5.0 * t;
+            if z > -50.0 {
+                a.push([40.15 + i as f64, z, 0.0, -5.0]);
+            }
+        }
+    }
+    a
+}
+
+fn lmpgran(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn json(s: &str) -> serde_json::Value {
+    serde_json::from_str(s).unwrap_or_else(|e| panic!("not JSON ({e}): {s}"))
+}
+
+/// Width, height and number of distinct pixels of an 8-bit RGB(A) PNG.
+fn png_facts(path: &Path) -> (u32, u32, usize) {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(
+        &b[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    let (mut pos, mut w, mut h, mut ct, mut idat) = (8, 0u32, 0u32, 0u8, Vec::new());
+    while pos + 8 <= b.len() {
+        let len = u32::from_be_bytes(b[pos..pos + 4].try_into().unwrap()) as usize;
+        let kind = &b[pos + 4..pos + 8];
+        let data = &b[pos + 8..pos + 8 + len];
+        if kind == b"IHDR" {
+            w = u32::from_be_bytes(data[0..4].try_into().unwrap());
+            h = u32::from_be_bytes(data[4..8].try_into().unwrap());
+            assert_eq!(data[8], 8, "bit depth");
+            ct = data[9];
+            assert_eq!(data[12], 0, "interlaced");
+        } else if kind == b"IDAT" {
+            idat.extend_from_slice(data);
+        }
+        pos += 12 + len;
+    }
+    let bpp = match ct {
+        2 => 3,
+        6 => 4,
+        0 => 1,
+        4 => 2,
+        other => panic!("colour type {other}"),
+    };
+    let mut raw = Vec::new();
+    std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&idat[..]), &mut raw).unwrap();
+    let stride = w as usize * bpp;
+    let mut img = vec![0u8; stride * h as usize];
+    for y in 0..h as usize {
+        let f = raw[y * (stride + 1)];
+        for x in 0..stride {
+            let v = raw[y * (stride + 1) + 1 + x];
+            let a = if x >= bpp {
+                img[y * stride + x - bpp]
+            } else {
+                0
+            } as i32;
+            let up = if y > 0 { img[(y - 1) * stride + x] } else { 0 } as i32;
+            let c = if x >= bpp && y > 0 {
+                img[(y - 1) * stride + x - bpp]
+            } else {
+                0
+            } as i32;
+            let pred = match f {
+                0 => 0,
+                1 => a,
+                2 => up,
+                3 => (a + up) / 2,
+                4 => {
+                    let p = a + up - c;
+                    let (pa, pb, pc) = ((p - a).abs(), (p - up).abs(), (p - c).abs());
+                    if pa <= pb && pa <= pc {
+                        a
+                    } else if pb <= pc {
+                        up
+                    } else {
+                        c
+                    }
+                }
+                _ => panic!("filter {f}"),
+            };
+            img[y * stride + x] = (v as i32 + pred) as u8;
+        }
+    }
+    let mut colours: Vec<&[u8]> = img.chunks(bpp).collect();
+    colours.sort();
+    colours.dedup();
+    (w, h, colours.len())
+}
+
+fn assert_figure(path: &Path, min_w: u32, min_h: u32) {
+    let (w, h, n) = png_facts(path);
+    assert!(w >= min_w && h >= min_h, "{}: {w}x{h}", path.display());
+    assert!(n >= 3, "{}: {n} colours: blank", path.display());
+}
+
+#[test]
+fn flow_of_a_falling_lattice_is_its_crossing_rate() {
+    let d = tmp("flow");
+    let dump = d.join("run/silo.dump");
+    let steps: Vec<i64> = (0..=200).map(|i| i * 1000).collect();
+    write_dump(&dump, &steps, 1e-4, falling_lattice, false);
+    let (code, out, err) = lmpgran(&[
+        "analyze",
+        "flow",
+        dump.to_str().unwrap(),
+        "--json",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert!(
+        (v["atoms_per_s"].as_f64().unwrap() - 20.0).abs() < 1e-9,
+        "{v}"
+    );
+    let kg = 20.0 * 4.0 / 3.0 * std::f64::consts::PI;
+    assert!((v["kg_per_s"].as_f64().unwrap() - kg).abs() < 1e-9, "{v}");
+    assert!(
+        (v["kg_per_s_true_mass"].as_f64().unwrap() - 20.0 * std::f64::consts::PI / 6.0).abs()
+            < 1e-9
+    );
+    assert!(v["sigma_kg_per_s"].as_f64().unwrap().abs() < 1e-9, "{v}");
+    // 400 particles; 23 % (92) are left once rows j = 0..76 have crossed,
+    // row j at t = (0.05 + j) / 5: the frame at t = 15.3 s.
+    let w = v["window_s"].as_array().unwrap();
+    assert!(w[0].as_f64().unwrap().abs() < 1e-9, "{v}");
+    assert!((w[1].as_f64().unwrap() - 15.3).abs() < 1e-9, "{v}");
+    assert_eq!(v["bins"].as_u64().unwrap(), 15);
+    // The same from a gzipped copy.
+    let gz = d.join("run/silo.dump.gz");
+    write_dump(&gz, &steps, 1e-4, falling_lattice, true);
+    let (code, out2, err) = lmpgran(&[
+        "analyze",
+        "flow",
+        gz.to_str().unwrap(),
+        "--json",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(json(&out2)["kg_per_s"], v["kg_per_s"]);
+    // Profile of the same lattice: every occupied bin falls at 5 m/s.
+    let (code, out, err) = lmpgran(&[
+        "analyze",
+        "profile",
+        dump.to_str().unwrap(),
+        "--json",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let p = json(&out);
+    let vz: Vec<f64> = p["vz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|x| x.as_f64())
+        .collect();
+    assert_eq!(vz.len(), 4, "{p}");
+    assert!(vz.iter().all(|v| (v + 5.0).abs() < 1e-12), "{p}");
+    assert_figure(&d.join("flow_run.png"), 400, 200);
+    assert_figure(&d.join("profile_run.png"), 400, 200);
+}
+
+#[test]
+fn flow_from_a_log_matches_its_atoms_column() {
+    let d = tmp("log");
+    let log = d.join("log.lammps");
+    let mut t = String::from("LAMMPS (29 Sep 2021)\nStep CPU Atoms KinEng \n");
+    for s in 0..=300 {
+        // 30000 atoms, 50 leave per second from t = 2 s until 6000 are left.
+        let tt = s as f64 * 0.1;
+        let n = if tt <= 2.0 {
+            30000.0
+        } else {
+            (30000.0 - 50.0 * (tt - 2.0)).max(6000.0)
+        };
+        t += &format!("{:8} {:12.4} {:8} 1.0\n", s * 1000, s as f64, n.round());
+        if s == 5 {
+            t += "WARNING: a warning inside the thermo block\n";
+        }
+    }
+    t += "Loop time of 1 on 1 procs for 300000 steps with 6000 atoms\n";
+    std::fs::write(&log, t).unwrap();
+    let s = flow::count_series_from_log(&log, 1e-4).unwrap();
+    assert_eq!(s.t.len(), 301);
+    // The pile never gets down to 23 %: an explicit window.
+    let opts = flow::FlowOptions {
+        window: Some((3.0, 20.0)),
+        ..Default::default()
+    };
+    let r = flow::steady_flow(&s, &opts).unwrap();
+    assert!((r.atoms_per_s - 50.0).abs() < 1e-9, "{r:?}");
+    assert_eq!(r.bins, 17);
+    // Without a window the error says what to do.
+    let e = flow::steady_flow(&s, &flow::FlowOptions::default()).unwrap_err();
+    assert!(e.contains("--window"), "{e}");
+}
+
+#[test]
+fn temperature_is_the_variance_of_vy_in_the_box_over_g() {
+    let d = tmp("temp");
+    let dump = d.join("run/silo.dump");
+    let atoms = |_t: f64| {
+        let mut a = Vec::new();
+        // In the box (y 26.65..56.65, z -20..30): vy = 1 ± 0.5.
+        for i in 0..30 {
+            for j in 0..50 {
+                let s = if (i + j) % 2 == 0 { 0.5 } else { -0.5 };
+                a.push([27.0 + i as f64, -19.5 + j as f64, 1.0 + s, -1.0]);
+            }
+        }
+        // Above the box and beside it: other speeds that must not count.
+        for j in 0..40 {
+            a.push([40.0, 30.5 + j as f64, 7.0, -1.0]);
+            a.push([12.0, -10.0 + j as f64, -3.0, 0.0]);
+        }
+        a
+    };
+    write_dump(&dump, &[0, 1000, 2000], 1e-4, atoms, false);
+    let (code, out, err) = lmpgran(&[
+        "analyze",
+        "temperature",
+        dump.to_str().unwrap(),
+        "--window",
+        "0",
+        "1",
+        "--json",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert!((v["t_gx"].as_f64().unwrap() - 0.25).abs() < 1e-12, "{v}");
+    assert!(
+        (v["t_gx_over_g"].as_f64().unwrap() - 0.25 / (0.1 * 9.80665)).abs() < 1e-12,
+        "{v}"
+    );
+    assert_eq!(v["frames"].as_u64().unwrap(), 3);
+    assert_figure(&d.join("temperature.png"), 300, 200);
+}
+
+#[test]
+fn waves_recover_frequency_speed_and_wavelength() {
+    let d = tmp("waves");
+    let dump = d.join("run/silo.dump");
+    let (f, c) = (0.5, 100.0);
+    let atoms = move |t: f64| {
+        let mut a = Vec::new();
+        for k in 0..140 {
+            let h = k as f64 + 0.5;
+            let speed = 1.0 + 0.5 * (2.0 * std::f64::consts::PI * f * (t - h / c)).cos();
+            for i in 0..5 {
+                a.push([10.5 + i as f64, -20.0 + h, 0.0, -speed]);
+            }
+        }
+        a
+    };
+    let steps: Vec<i64> = (0..=400).map(|i| i * 1000).collect();
+    write_dump(&dump, &steps, 1e-4, atoms, false);
+    let (code, out, err) = lmpgran(&[
+        "analyze",
+        "waves",
+        dump.to_str().unwrap(),
+        "--silo-y",
+        "10",
+        "15",
+        "--height",
+        "140",
+        "--gap",
+        "20",
+        "--window",
+        "0",
+        "40",
+        "--json",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert!(
+        (v["frequency_hz"].as_f64().unwrap() - f).abs() < 1e-6,
+        "{v}"
+    );
+    assert!(
+        (v["speed_m_per_s"].as_f64().unwrap() - c).abs() < 0.01 * c,
+        "{v}"
+    );
+    assert!(
+        (v["wavelength_m"].as_f64().unwrap() - c / f).abs() < 0.01 * c / f,
+        "{v}"
+    );
+    assert!(
+        (v["slice_peak_hz"].as_f64().unwrap() - f).abs() < 0.03,
+        "{v}"
+    );
+    assert_eq!(v["peaks"].as_u64().unwrap(), 20, "{v}");
+    for name in ["spacetime", "slice", "periodogram"] {
+        assert_figure(&d.join(format!("waves_{name}_run.png")), 300, 200);
+    }
+    // A frame as discs coloured by vz.
+    let (code, _, err) = lmpgran(&[
+        "analyze",
+        "render",
+        dump.to_str().unwrap(),
+        "--silo-y",
+        "10",
+        "15",
+        "--frame",
+        "3",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_figure(&d.join("render_run.png"), 100, 100);
+}
+
+#[test]
+fn a_missing_column_is_named() {
+    let d = tmp("missing");
+    let dump = d.join("other.dump");
+    std::fs::write(&dump, "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp ff\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y vz\n1 1 0.5 0.5 -1\n").unwrap();
+    let (code, _, err) = lmpgran(&[
+        "analyze",
+        "flow",
+        dump.to_str().unwrap(),
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(
+        err.starts_with("ERROR:")
+            && err.contains("needs the dump column `z`")
+            && err.contains("id type x y vz"),
+        "{err}"
+    );
+    let (code, _, err) = lmpgran(&[
+        "analyze",
+        "waves",
+        dump.to_str().unwrap(),
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("`z`"), "{err}");
+    // Other columns in another order are fine (type, no vy for flow).
+    let (code, _, err) = lmpgran(&[
+        "analyze",
+        "render",
+        dump.to_str().unwrap(),
+        "--column",
+        "vy",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("`z`") || err.contains("`vy`"), "{err}");
+    let (code, _, err) = lmpgran(&["analyze", "flow", "/nonexistent/silo.dump"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("cannot open"), "{err}");
+}
+
+#[test]
+fn table_a3_refit_reproduces_its_w0_and_c() {
+    let table = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden/thesis/table_a3.csv");
+    let rows = beverloo_cli::read_table(&table, None, 1.0).unwrap();
+    assert_eq!(rows.len(), 110);
+    // Table A.3's own W0 and C columns, read beside.
+    let text = std::fs::read_to_string(&table).unwrap();
+    let golden: Vec<(f64, Option<f64>)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[6].parse().unwrap(), f[7].parse().ok())
+        })
+        .collect();
+    for (r, (w0, _)) in rows.iter().zip(&golden) {
+        let mine = beverloo::w0(r.d0, r.g * beverloo::G_TABLE, r.rho_b, 1.0, 1.0);
+        assert!(
+            (mine - w0).abs() < 1e-6 * w0,
+            "E={:?} g={} D0={}: {mine} vs {w0}",
+            r.e,
+            r.g,
+            r.d0
+        );
+    }
+    // One point at a time, the fit's C is the table's W / W0.
+    for (r, (w0, c)) in rows.iter().zip(&golden) {
+        let (Some(w), Some(c)) = (r.flow, c) else {
+            continue;
+        };
+        let fit = beverloo::fit(
+            &[(r.d0, w, 0.0)],
+            r.g * beverloo::G_TABLE,
+            r.rho_b,
+            1.0,
+            false,
+        )
+        .unwrap();
+        assert!((fit.w0[0] - w0).abs() < 1e-6 * w0);
+        // The table rounds some C to two digits and some flows to three.
+        assert!(
+            (fit.c - c).abs() <= 0.0051 + 0.003 * c,
+            "E={:?} g={} D0={}: C {} vs {c}",
+            r.e,
+            r.g,
+            r.d0,
+            fit.c
+        );
+    }
+    let groups = beverloo_cli::fit_groups(&rows, 1.0, false, false).unwrap();
+    assert_eq!(groups.len(), 15);
+    // A.1's run, E = 1e4, 0.1 g: the row C values lie around the group's C.
+    let a1 = groups
+        .iter()
+        .find(|g| g.e == Some(1e4) && g.g == 0.1)
+        .unwrap();
+    assert!((a1.c_rows[6] - 0.588619727).abs() < 1e-6, "{:?}", a1.c_rows);
+    assert!(a1.fit.c > 0.58 && a1.fit.c < 0.74, "{}", a1.fit.c);
+    // Γ of A.1: 0.1 × 9.81 / 1e4.
+    assert!((a1.gamma.unwrap() - 0.981e-4).abs() < 1e-12);
+    // The empty D0 = 15 row of E = 1e5, 1 g is left out of its fit.
+    let e5 = groups
+        .iter()
+        .find(|g| g.e == Some(1e5) && g.g == 1.0)
+        .unwrap();
+    assert_eq!(e5.d0.len(), 6);
+}
+
+#[test]
+fn beverloo_fit_recovers_c_and_k() {
+    let (c, k, g, rho) = (0.62, 1.4, 9.81, 4.5);
+    let pts: Vec<(f64, f64, f64)> = [5.0, 7.0, 9.0, 11.0, 15.0, 20.0]
+        .iter()
+        .map(|&d0| (d0, c * beverloo::w0(d0, g, rho, 1.0, k), 0.0))
+        .collect();
+    let f = beverloo::fit(&pts, g, rho, 1.0, true).unwrap();
+    assert!((f.c - c).abs() < 1e-9 && (f.k - k).abs() < 1e-9, "{f:?}");
+    assert!(f.k_stderr.unwrap() < 1e-6);
+    let f1 = beverloo::fit(&pts, g, rho, 1.0, false).unwrap();
+    assert_eq!(f1.k, 1.0);
+    assert!(f1.c_stderr > 0.0);
+}
+
+#[test]
+fn peaks_lags_and_periodograms() {
+    let x = [0.0, 1.0, 0.0, 0.2, 0.1, 3.0, 3.0, 0.0, 0.5, 0.4];
+    assert_eq!(waves::find_peaks(&x, 0.5), vec![1, 5]);
+    assert_eq!(waves::find_peaks(&x, 0.05), vec![1, 3, 5, 8]);
+    let a: Vec<f64> = (0..200).map(|i| (i as f64 * 0.3).sin()).collect();
+    let b: Vec<f64> = (0..200).map(|i| ((i as f64 - 3.0) * 0.3).sin()).collect();
+    let lag = waves::xcorr_lag(&a, &b, 8).unwrap();
+    assert!((lag - 3.0).abs() < 0.05, "{lag}");
+    let (f, p) = waves::periodogram(&a, 0.1);
+    let k = p
+        .iter()
+        .enumerate()
+        .max_by(|x, y| x.1.total_cmp(y.1))
+        .unwrap()
+        .0;
+    assert!(
+        (f[k] - 0.3 / (2.0 * std::f64::consts::PI) / 0.1).abs() < 1.0 / 20.0,
+        "{}",
+        f[k]
+    );
+}
