@@ -52,7 +52,8 @@ fn falling_lattice(t: f64) -> Vec<[f64; 4]> {
         for i in 0..4 {
             let z = -20.0 + 0.05 + j as f64 - 5.0 * t;
             if z > -50.0 {
-                a.push([40.15 + i as f64, z, 0.0, -5.0]);
+                // Centres of the profile bins 30..33 (63 bins across 63.3).
+                a.push([10.0 + (30.5 + i as f64) * 63.3 / 63.0, z, 0.0, -5.0]);
             }
         }
     }
