@@ -34,7 +34,7 @@ pub struct Wanted<'a> {
 
 /// Bytes handed to the parsers at once: enough frames to keep every thread
 /// busy, few enough that the pipeline stays at a few tens of MB.
-const BLOCK_BYTES: usize = 24 << 20;
+const BLOCK_BYTES: usize = 8 << 20;
 const HEADER: &[u8] = b"ITEM: TIMESTEP";
 
 struct Block {
@@ -358,7 +358,7 @@ where
 {
     let file = path.display().to_string();
     let src = open(path)?;
-    let (tx, rx) = mpsc::sync_channel::<Result<Block, String>>(2);
+    let (tx, rx) = mpsc::sync_channel::<Result<Block, String>>(1);
     let name = file.clone();
     let reader = std::thread::spawn(move || cut_blocks(src, tx, name));
     let header = std::sync::OnceLock::new();
