@@ -496,6 +496,32 @@ fn table_a3_refit_reproduces_its_w0_and_c() {
 }
 
 #[test]
+fn rho_b_is_measured_from_the_settled_packing() {
+    let d = tmp("rhob");
+    let dump = d.join("run/silo.dump");
+    // A square lattice of spacing 1 filling the silo's width: in the box
+    // 5..55 d above the outlet, 63 columns × 50 rows over 63.3 × 50.
+    let atoms = |_t: f64| {
+        let mut a = Vec::new();
+        for i in 0..63 {
+            for j in 0..80 {
+                a.push([10.5 + i as f64, -19.5 + j as f64, 0.0, 0.0]);
+            }
+        }
+        a
+    };
+    write_dump(&dump, &[0, 1000], 1e-4, atoms, false);
+    let table = d.join("flows.csv");
+    std::fs::write(&table, "D0,flow\n10,100\n20,300\n").unwrap();
+    let (code, out, err) = lmpgran(&["analyze", "beverloo", table.to_str().unwrap(), "--rho-b-from", dump.to_str().unwrap(), "--json", "-o", d.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    let want = 4.0 / 3.0 * std::f64::consts::PI * 3150.0 / (63.3 * 50.0);
+    assert!((v["rho_b"].as_f64().unwrap() - want).abs() < 1e-9, "{v}");
+    assert_figure(&d.join("beverloo.png"), 300, 200);
+}
+
+#[test]
 fn beverloo_fit_recovers_c_and_k() {
     let (c, k, g, rho) = (0.62, 1.4, 9.81, 4.5);
     let pts: Vec<(f64, f64, f64)> = [5.0, 7.0, 9.0, 11.0, 15.0, 20.0]
