@@ -513,7 +513,16 @@ fn rho_b_is_measured_from_the_settled_packing() {
     write_dump(&dump, &[0, 1000], 1e-4, atoms, false);
     let table = d.join("flows.csv");
     std::fs::write(&table, "D0,flow\n10,100\n20,300\n").unwrap();
-    let (code, out, err) = lmpgran(&["analyze", "beverloo", table.to_str().unwrap(), "--rho-b-from", dump.to_str().unwrap(), "--json", "-o", d.to_str().unwrap()]);
+    let (code, out, err) = lmpgran(&[
+        "analyze",
+        "beverloo",
+        table.to_str().unwrap(),
+        "--rho-b-from",
+        dump.to_str().unwrap(),
+        "--json",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     let v = json(&out);
     let want = 4.0 / 3.0 * std::f64::consts::PI * 3150.0 / (63.3 * 50.0);

@@ -6,6 +6,9 @@
 //! linearised form W^{2/3} = (C ρ_b √g)^{2/3} (D0 − k d). Two parameters
 //! need no matrix library.
 
+// `!(x > 0.0)` is meant: NaN must fail these checks too.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize)]

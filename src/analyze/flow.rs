@@ -2,6 +2,9 @@
 //! binned as the thesis does (10 frames of 0.1 s added into one second),
 //! averaged over the steady window.
 
+// `!(x > 0.0)` is meant: NaN must fail these checks too.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use serde::Serialize;
 use std::path::Path;
 

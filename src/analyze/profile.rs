@@ -2,6 +2,9 @@
 //! in the measurement box of Fig. 4.1 (25 d tall, from 30 d above the
 //! silo's floor), over the steady window (Fig. 4.2).
 
+// `!(x > 0.0)` is meant: NaN must fail these checks too.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::{flow, frames, Common};
 use clap::Args;
 

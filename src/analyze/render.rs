@@ -62,7 +62,7 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
         };
         let select = |index: usize, t: f64| -> bool {
             match (a.every, a.frame, a.time) {
-                (Some(n), _, _) => index % n == 0,
+                (Some(n), _, _) => index.is_multiple_of(n),
                 (None, Some(k), _) => index == k,
                 (None, None, Some(t0)) => t >= t0 - 1e-9 * s.dt,
                 _ => true,
