@@ -383,6 +383,71 @@ fn waves_recover_frequency_speed_and_wavelength() {
 }
 
 #[test]
+fn frames_larger_than_a_block_and_a_cut_last_frame() {
+    let d = tmp("big");
+    let dump = d.join("run/silo.dump");
+    // 250000 atoms a frame (about 12 MB, more than one read block); 1000
+    // more fall below the outlet in each frame.
+    let atoms = |t: f64| {
+        let below = (t * 10.0).round() as usize * 1000;
+        (0..250_000)
+            .map(|i| {
+                [
+                    20.0 + (i % 50) as f64,
+                    if i < below {
+                        -30.0
+                    } else {
+                        5.0 + (i / 50) as f64 * 0.01
+                    },
+                    0.0,
+                    -1.0,
+                ]
+            })
+            .collect::<Vec<_>>()
+    };
+    write_dump(&dump, &[0, 1000, 2000], 1e-4, atoms, false);
+    // A fourth frame cut in the middle of its atoms, as in a dump still being written.
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&dump)
+        .unwrap();
+    f.write_all(b"ITEM: TIMESTEP\n3000\nITEM: NUMBER OF ATOMS\n250000\nITEM: BOX BOUNDS pp pp ff\n0 21.1\n0 80\n-50 650\nITEM: ATOMS x y z vy vz fy fz v_timecopy id\n10.5 20 5.0 0 -1 0 0 0.3 1\n10.5 21 5.").unwrap();
+    drop(f);
+    let run = |threads: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+            .args([
+                "analyze",
+                "flow",
+                dump.to_str().unwrap(),
+                "--window",
+                "0",
+                "0.2",
+                "--bin",
+                "0.1",
+                "--json",
+                "-o",
+                d.to_str().unwrap(),
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{err}");
+        assert!(err.contains("cut short"), "{err}");
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let one = run("1");
+    let v = json(&one);
+    // 1000 particles per 0.1 s frame.
+    assert!(
+        (v["atoms_per_s"].as_f64().unwrap() - 10000.0).abs() < 1e-9,
+        "{v}"
+    );
+    assert_eq!(v["bins"].as_u64().unwrap(), 2, "{v}");
+    assert_eq!(one, run("2"));
+}
+
+#[test]
 fn a_missing_column_is_named() {
     let d = tmp("missing");
     let dump = d.join("other.dump");
