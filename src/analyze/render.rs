@@ -21,7 +21,7 @@ pub struct RenderArgs {
     /// Every N-th frame (from frame 0) as a sequence.
     #[arg(long)]
     pub every: Option<usize>,
-    /// Colour scale LO HI (default: the frame's range).
+    /// Colour scale LO HI (default: the frame's 1st to 99th percentile).
     #[arg(long, num_args = 2, value_names = ["LO", "HI"], allow_hyphen_values = true)]
     pub range: Option<Vec<f64>>,
     /// Image width in pixels.
@@ -35,6 +35,16 @@ struct Picked {
     centres: Vec<(f64, f64)>,
     radii: Vec<f64>,
     values: Vec<f64>,
+}
+
+/// The `q` quantile of `v` (reordered); NaN when empty.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((v.len() - 1) as f64 * q).round() as usize;
+    let (_, x, _) = v.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    *x
 }
 
 pub fn run(a: &RenderArgs) -> Result<String, String> {
@@ -78,12 +88,13 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
             } else {
                 out.join(format!("render_{}.png", s.name))
             };
-            let top = p
-                .centres
-                .iter()
-                .map(|c| c.1)
-                .fold(s.outlet_z + 10.0 * s.d, f64::max)
-                + s.d;
+            // The pile's top and the colour scale leave out the few
+            // particles thrown far from the rest.
+            let mut zs: Vec<f64> = p.centres.iter().map(|c| c.1).collect();
+            let top = quantile(&mut zs, 0.9995).max(s.outlet_z + 10.0 * s.d) + 2.0 * s.d;
+            let mut vs: Vec<f64> = p.values.iter().copied().filter(|v| v.is_finite()).collect();
+            let auto = (quantile(&mut vs, 0.01), quantile(&mut vs, 0.99));
+            let auto = if auto.1 > auto.0 { Some(auto) } else { None };
             let discs = crate::plot::Discs {
                 title: format!("{} t = {:.1} s: {}", s.name, p.t, a.column),
                 colour_label: a.column.clone(),
@@ -92,7 +103,7 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
                 values: p.values.clone(),
                 x_range: (s.silo_y.0 - s.d, s.silo_y.1 + s.d),
                 y_range: (s.outlet_z - 10.0 * s.d, top),
-                colour_range: a.range.as_ref().map(|r| (r[0], r[1])),
+                colour_range: a.range.as_ref().map(|r| (r[0], r[1])).or(auto),
             };
             crate::plot::discs_png(&discs, &png, a.width)?;
             Ok(png)
