@@ -650,3 +650,37 @@ fn peaks_lags_and_periodograms() {
         f[k]
     );
 }
+
+#[test]
+fn the_steady_window_skips_settling_losses_and_the_opening_ramp() {
+    // 0.1 s samples: 300 particles lost in the first second of settling
+    // (a burst at 6 times the running rate),
+    // the outlet opens at 60 s, the rate ramps linearly to 50/s over 2 s.
+    let mut s = flow::CountSeries::default();
+    let mut n = 10_000.0;
+    for i in 0..=4000 {
+        let t = i as f64 * 0.1;
+        if i > 0 {
+            let rate = if t <= 1.0 + 1e-9 {
+                300.0
+            } else if t <= 60.0 + 1e-9 {
+                0.0
+            } else {
+                50.0 * ((t - 60.0) / 2.0).min(1.0)
+            };
+            n -= rate * 0.1;
+        }
+        s.t.push(t);
+        s.remaining.push(n.max(0.0));
+    }
+    let r = flow::steady_flow(&s, &flow::FlowOptions::default()).unwrap();
+    assert!((r.window_s[0] - 62.0).abs() < 1e-9, "{:?}", r.window_s);
+    // 23 % of 10000 = 2300 left: 9700 - 2300 = 7400 particles after the
+    // opening, 50 of them in the ramp, then 50/s from 62 s.
+    assert!(
+        (r.window_s[1] - (62.0 + 7350.0 / 50.0)).abs() < 0.11,
+        "{:?}",
+        r.window_s
+    );
+    assert!((r.atoms_per_s - 50.0).abs() < 1e-6, "{r:?}");
+}

@@ -88,8 +88,12 @@ pub fn binned(series: &CountSeries, bin_s: f64) -> (Vec<f64>, Vec<f64>) {
     (starts, rates)
 }
 
-/// The steady window of a series: from the start of the first bin whose
-/// flow reaches `rise_fraction` of the running level, to the first time at
+/// Bins in a row that must reach the running level for the window to start.
+pub const SUSTAIN_BINS: usize = 3;
+
+/// The steady window of a series: from the start of the first of
+/// [`SUSTAIN_BINS`] bins in a row whose flow reaches `rise_fraction` of the
+/// running level, to the first time at
 /// which `end_fraction` of the initial particles (the first sample) is left.
 /// The running level is the median of the bins with any flow that end
 /// before the pile falls to `end_fraction`.
@@ -121,11 +125,16 @@ pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f
     }
     flowing.sort_by(|a, b| a.total_cmp(b));
     let level = flowing[flowing.len() / 2];
-    let t0 = starts
+    // The first of SUSTAIN_BINS bins in a row at the level: losses while
+    // the pile settles (particles thrown out of the box) come in bursts
+    // that do not last.
+    let at_level: Vec<bool> = rates
         .iter()
-        .zip(&rates)
-        .find(|(_, &w)| w >= opts.rise_fraction * level)
-        .map(|(&s, _)| s)
+        .map(|&w| w >= opts.rise_fraction * level)
+        .collect();
+    let t0 = (0..at_level.len())
+        .find(|&k| at_level[k..].iter().take(SUSTAIN_BINS).all(|&b| b))
+        .map(|k| starts[k])
         .ok_or("the flow never reaches its running level")?;
     if t0 >= t_end {
         return Err("the flow reaches its running level only after the pile runs low".into());
