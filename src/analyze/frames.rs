@@ -356,6 +356,25 @@ where
     F: Fn(&Frame) -> R + Sync,
     S: FnMut(R),
 {
+    for_each_frame_while(path, what, wanted, f, |r| {
+        sink(r);
+        true
+    })
+}
+
+/// [`for_each_frame`] that stops reading once `sink` returns false.
+pub fn for_each_frame_while<R, F, S>(
+    path: &Path,
+    what: &str,
+    wanted: &Wanted,
+    f: F,
+    mut sink: S,
+) -> Result<usize, String>
+where
+    R: Send,
+    F: Fn(&Frame) -> R + Sync,
+    S: FnMut(R) -> bool,
+{
     let file = path.display().to_string();
     let src = open(path)?;
     let (tx, rx) = mpsc::sync_channel::<Result<Block, String>>(1);
@@ -365,6 +384,7 @@ where
     let mut count = 0usize;
     let mut result = Ok(());
     let mut truncated = false;
+    let mut stopped = false;
     for block in rx.iter() {
         let block = match block {
             Ok(b) => b,
@@ -403,8 +423,11 @@ where
         for (i, p) in parsed.into_iter().enumerate() {
             match p {
                 Ok(Some(r)) => {
-                    sink(r);
                     count += 1;
+                    if !sink(r) {
+                        stopped = true;
+                        break;
+                    }
                 }
                 Ok(None) => {
                     truncated = true;
@@ -423,10 +446,11 @@ where
                 break;
             }
         }
-        if result.is_err() {
+        if result.is_err() || stopped {
             break;
         }
     }
+    // The reader stops at its next send.
     drop(rx);
     let _ = reader.join();
     result?;

@@ -81,7 +81,6 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
         let mut last: Option<Picked> = None;
         let mut err: Option<String> = None;
         let mut n_written = 0usize;
-        let mut done = false;
         let draw = |p: &Picked| -> Result<std::path::PathBuf, String> {
             let png = if a.every.is_some() {
                 out.join(format!("render_{}_{:05}.png", s.name, p.index))
@@ -108,7 +107,7 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
             crate::plot::discs_png(&discs, &png, a.width)?;
             Ok(png)
         };
-        frames::for_each_frame(
+        frames::for_each_frame_while(
             path,
             "render",
             &frames::Wanted {
@@ -138,24 +137,23 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
                 })
             },
             |p| {
-                let Some(p) = p else { return };
-                if done || err.is_some() {
-                    return;
-                }
+                let Some(p) = p else { return true };
                 if a.every.is_some() {
                     match draw(&p) {
                         Ok(png) => {
                             n_written += 1;
                             written.push(png.display().to_string());
+                            true
                         }
-                        Err(e) => err = Some(e),
+                        Err(e) => {
+                            err = Some(e);
+                            false
+                        }
                     }
                 } else {
                     // --frame and --time take the first match; default the last.
-                    if a.frame.is_some() || a.time.is_some() {
-                        done = true;
-                    }
                     last = Some(p);
+                    a.frame.is_none() && a.time.is_none()
                 }
             },
         )?;
