@@ -25,6 +25,9 @@ pub struct WavesArgs {
     /// The second slice for the speed is this many diameters higher.
     #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     pub gap: f64,
+    /// Colour scale of the spacetime diagram LO HI (m/s; default: up to the 99.5th percentile).
+    #[arg(long, num_args = 2, value_names = ["LO", "HI"], allow_hyphen_values = true)]
+    pub range: Option<Vec<f64>>,
     /// Minimum peak prominence (m/s); default: the slice's standard deviation.
     #[arg(long)]
     pub prominence: Option<f64>,
@@ -172,6 +175,11 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
     {
         return Err("--height, --bin-height must be positive, --slice and --slice + --gap below --height, --gap not 0".into());
     }
+    if let Some(r) = &a.range {
+        if r[1] <= r[0] {
+            return Err("--range: LO must be below HI".into());
+        }
+    }
     let out = c.out_dir()?;
     let mut text = String::new();
     let mut runs = Vec::new();
@@ -236,18 +244,41 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         } else {
             s.dt
         };
-        // Spacetime diagram: every frame, heights up the rows.
+        // Spacetime diagram over the window, heights up the rows; speeds
+        // above --range's HI (default: the 99.5th percentile) are drawn at
+        // HI, so the few particles thrown about do not wash the waves out.
+        let shown: Vec<&PerFrame> = per.iter().filter(|p| p.t >= t0 && p.t <= t1).collect();
+        let shown = if shown.len() >= 2 {
+            shown
+        } else {
+            per.iter().collect()
+        };
+        let mut finite: Vec<f64> = shown
+            .iter()
+            .flat_map(|p| p.speed.iter().map(|&v| v as f64))
+            .filter(|v| v.is_finite())
+            .collect();
+        let (lo, hi) = match &a.range {
+            Some(r) => (r[0], r[1]),
+            None if !finite.is_empty() => {
+                let k = ((finite.len() - 1) as f64 * 0.995) as usize;
+                let (_, v, _) = finite.select_nth_unstable_by(k, |x, y| x.total_cmp(y));
+                (f64::NEG_INFINITY, *v)
+            }
+            None => (f64::NEG_INFINITY, f64::INFINITY),
+        };
         let grid = crate::plot::Grid {
             title: format!("{}: mean speed", s.name),
             x_label: "time (s)".into(),
             y_label: "height above the outlet (d)".into(),
             colour_label: "speed (m/s)".into(),
-            x_range: (per[0].t, per[nf - 1].t),
+            x_range: (shown[0].t, shown[shown.len() - 1].t),
             y_range: (0.0, a.height),
-            nx: nf,
+            nx: shown.len(),
             ny: nb,
             values: (0..nb)
-                .flat_map(|j| per.iter().map(move |p| p.speed[j] as f64))
+                .flat_map(|j| shown.iter().map(move |p| p.speed[j] as f64))
+                .map(|v| if v.is_finite() { v.clamp(lo, hi) } else { v })
                 .collect(),
         };
         let st_png = out.join(format!("waves_spacetime_{}.png", s.name));
