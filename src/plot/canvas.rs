@@ -116,6 +116,13 @@ impl Canvas {
         }
     }
 
+    /// The pixel at (x, y).
+    #[cfg(test)]
+    pub fn pixel(&self, x: i32, y: i32) -> [u8; 3] {
+        let o = (y as usize * self.width as usize + x as usize) * 3;
+        [self.rgb[o], self.rgb[o + 1], self.rgb[o + 2]]
+    }
+
     pub fn write_png(&self, path: &Path) -> Result<(), String> {
         let err = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
         let file = std::fs::File::create(path).map_err(|e| err(&e))?;

@@ -81,8 +81,13 @@ pub(crate) fn render(d: &Discs, width: u32) -> Result<(Canvas, PixelRect), Strin
     let bar_w = colour_bar_width(width, px);
     // The axes' frame around the picture is fixed in pixels: measured on a
     // square image, it sets the height that keeps the picture's aspect.
-    let mut probe = Canvas::new(&what, width, width.max(64))?;
+    let mut probe = Canvas::new(&what, width, 1000)?;
     let r = probe.draw(|root| frame(root, d, crange, bar_w, px))?.0;
+    if r.width() < 16 {
+        return Err(format!(
+            "{what}: {width} pixels leave no room for the picture beside its axes and colour bar"
+        ));
+    }
     let aspect = (d.y_range.1 - d.y_range.0) / (d.x_range.1 - d.x_range.0);
     let fw = r.width().max(1) as usize;
     let fh = (fw as f64 * aspect).round().max(1.0);

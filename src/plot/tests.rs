@@ -121,6 +121,48 @@ fn xy_png_draws_points_error_bars_lines_and_legend() {
 }
 
 #[test]
+fn xy_png_a_noisy_line_stays_inside_the_plot() {
+    // Noise sampled finer than the pixels: a wide polyline's mitred joins
+    // at its sharp turns would spike out of the plot.
+    let x: Vec<f64> = (0..5601).map(|i| i as f64 * 0.1).collect();
+    let y: Vec<f64> = (0..5601u64)
+        .map(|i| {
+            let s = i
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            220.0 + 26.0 * ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+        })
+        .collect();
+    let plot = XYPlot {
+        title: "W(t)".into(),
+        x_label: "t".into(),
+        y_label: "W".into(),
+        series: vec![Series {
+            label: String::new(),
+            x,
+            y,
+            yerr: None,
+            style: SeriesStyle::Line,
+        }],
+        log_x: false,
+        log_y: false,
+    };
+    let (canvas, frame) = xy::render(&plot, 800, 600).expect("render");
+    let r = frame.rect;
+    let mut inside = 0;
+    for y in 0..600 {
+        for x in 0..800 {
+            if canvas.pixel(x, y) == colour::series(0) {
+                let within = x >= r.x0 - 2 && x < r.x1 + 2 && y >= r.y0 - 2 && y < r.y1 + 2;
+                assert!(within, "line pixel at ({x}, {y}) outside the plot {r:?}");
+                inside += 1;
+            }
+        }
+    }
+    assert!(inside > 50000, "{inside} line pixels");
+}
+
+#[test]
 fn xy_png_log_axes() {
     let plot = XYPlot {
         title: "Periodogram".into(),

@@ -198,11 +198,20 @@ where
         let line = matches!(s.style, SeriesStyle::Line | SeriesStyle::LineAndPoints);
         let points = matches!(s.style, SeriesStyle::Points | SeriesStyle::LineAndPoints);
         if line {
+            // Thin when denser than every other pixel column, where width hides
+            // the shape and costs time.
+            let line_w = if 2 * pts.len() > root.dim_in_pixel().0 as usize {
+                1
+            } else {
+                line_w
+            };
+            // Segment by segment: plotters joins a wide polyline with mitres,
+            // which spike far out of the plot at the sharp turns of noisy data.
             chart
-                .draw_series(std::iter::once(PathElement::new(
-                    pts.clone(),
-                    c.stroke_width(line_w),
-                )))
+                .draw_series(
+                    pts.windows(2)
+                        .map(|w| PathElement::new(vec![w[0], w[1]], c.stroke_width(line_w))),
+                )
                 .map_err(drawing)?;
         }
         if points {
