@@ -163,6 +163,30 @@ fn xy_png_a_noisy_line_stays_inside_the_plot() {
 }
 
 #[test]
+fn xy_png_a_single_point_gets_a_range_around_it() {
+    let plot = XYPlot {
+        title: String::new(),
+        x_label: String::new(),
+        y_label: String::new(),
+        series: vec![Series {
+            label: "one".into(),
+            x: vec![3.0],
+            y: vec![0.0],
+            yerr: None,
+            style: SeriesStyle::LineAndPoints,
+        }],
+        log_x: false,
+        log_y: false,
+    };
+    let (canvas, frame) = xy::render(&plot, 300, 200).expect("render");
+    assert_eq!((frame.x.0 + frame.x.1) / 2.0, 3.0);
+    assert_eq!((frame.y.0 + frame.y.1) / 2.0, 0.0);
+    assert!(frame.y.1 > frame.y.0);
+    let (x, y) = frame.pixel(3.0, 0.0);
+    assert_eq!(canvas.pixel(x, y), colour::series(0));
+}
+
+#[test]
 fn xy_png_log_axes() {
     let plot = XYPlot {
         title: "Periodogram".into(),
