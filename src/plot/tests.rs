@@ -537,8 +537,14 @@ fn a_missing_font_is_a_clear_error() {
         e.contains("fonts-dejavu-core") && e.contains("/no/such/b.ttf"),
         "{e}"
     );
-    let (p, bytes) = font::find(None, &["/no/such/a.ttf", font::SYSTEM_FONTS[0]])
-        .expect("this system's DejaVu Sans (fonts-dejavu-core)");
-    assert_eq!(p, Path::new(font::SYSTEM_FONTS[0]));
-    assert!(bytes.len() > 100_000);
+    // Figures need one of the system fonts (Debian: fonts-dejavu-core).
+    let (p, bytes) = font::find(None, font::SYSTEM_FONTS)
+        .expect("a system TrueType font: apt-get install fonts-dejavu-core");
+    assert!(font::SYSTEM_FONTS.iter().any(|c| Path::new(c) == p));
+    assert_eq!(
+        &bytes[..4],
+        &[0, 1, 0, 0],
+        "{}: a TrueType file",
+        p.display()
+    );
 }
