@@ -255,7 +255,7 @@ fn an_array_on_slurm_survives_a_requeue_and_equals_a_serial_sweep() {
     let o = sweep(&dir, &a, &[]);
     assert!(o.status.success(), "{}", text(&o));
     for d in ["out", "serial"] {
-        let o = sweep(&dir, &["collect", d], &[]);
+        let o = sweep(&dir, &["collect", d, "--flow-bin", "0.5"], &[]);
         assert!(o.status.success(), "{}", text(&o));
     }
     for f in ["table.csv", "table.md"] {

@@ -130,7 +130,16 @@ fn a_sweep_branches_to_the_whole_runs_and_skips_what_is_done() {
     assert_eq!(st["kind"], "branch");
     assert!(st["wall_s"].as_f64().unwrap() > 0.0);
     assert!(st["atoms_lost"].as_f64().unwrap() > 100.0, "{st}");
-    assert!(st["flow"]["atoms_per_s"].as_f64().unwrap() > 50.0, "{st}");
+    // The flow, from the log, in half-second bins (this silo drains in 3 s).
+    let o = sweep(&dir, &["collect", "out", "--flow-bin", "0.5"], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = std::fs::read_to_string(dir.join("out/table.csv")).unwrap();
+    let row = csv
+        .lines()
+        .find(|l| l.starts_with("1e5,10,14,done,"))
+        .unwrap();
+    let atoms_per_s: f64 = row.split(',').nth(6).unwrap().parse().unwrap();
+    assert!(atoms_per_s > 50.0, "{row}");
     // The cell, run whole by hand with the same variables.
     let whole = dir.join("whole");
     std::fs::create_dir_all(&whole).unwrap();
@@ -231,7 +240,7 @@ fn stopped_runs_resume_to_the_results_of_a_sweep_never_stopped() {
         );
     }
     for d in ["out", "ref"] {
-        let o = sweep(&dir, &["collect", d], &[]);
+        let o = sweep(&dir, &["collect", d, "--flow-bin", "0.5"], &[]);
         assert!(o.status.success(), "{}", text(&o));
     }
     for f in ["table.csv", "table.md"] {
@@ -303,7 +312,7 @@ fn collect_sets_table_a3_beside_each_cell() {
     std::fs::write(dir.join("grid.csv"), rows).unwrap();
     let out = run(&dir, "out", &[], &[]);
     assert!(out.status.success(), "{}", text(&out));
-    let o = sweep(&dir, &["collect", "out"], &[]);
+    let o = sweep(&dir, &["collect", "out", "--flow-bin", "0.5"], &[]);
     assert!(o.status.success(), "{}", text(&o));
     let csv = std::fs::read_to_string(dir.join("out/table.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
@@ -333,7 +342,9 @@ fn collect_sets_table_a3_beside_each_cell() {
     let mut a = vec!["run", "grid2.csv", "--script", "small.in", "--out", "out2"];
     a.extend_from_slice(VARS);
     assert!(sweep(&dir, &a, &[]).status.success());
-    assert!(sweep(&dir, &["collect", "out2"], &[]).status.success());
+    assert!(sweep(&dir, &["collect", "out2", "--flow-bin", "0.5"], &[])
+        .status
+        .success());
     let csv2 = std::fs::read_to_string(dir.join("out2/table.csv")).unwrap();
     assert_eq!(csv2.lines().nth(1), Some(lines[1]));
     let o = sweep(&dir, &["collect", "nowhere"], &[]);

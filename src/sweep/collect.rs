@@ -2,7 +2,9 @@
 //! DIR/table.md and DIR/table.csv, and a figure per (E, g) series of
 //! outlets (W against D0: the table's points, ours, the Beverloo fits).
 //!
-//! Flows are the thesis's (4.3.1, [`crate::analyze::flow`]): kg/s with
+//! Flows are computed afresh from each cell's log.lammps (so that they
+//! follow the flow's definition, and `--flow-bin`), as the thesis's
+//! (4.3.1, [`crate::analyze::flow`]): kg/s with
 //! Table A.3's mass per sphere (4.188), atoms/s, the steady window and the
 //! deviation of its one-second bins. The reference values come from the
 //! grid's own columns when it has them (Table A.3's CSV as a grid), else
@@ -96,7 +98,28 @@ fn fit(points: &[(f64, f64, f64)], g: f64, rho_b: f64) -> Option<beverloo::Bever
     beverloo::fit(&pts, g * beverloo::G_TABLE, rho_b, 1.0, false).ok()
 }
 
-pub fn collect(dir: &Path) -> Result<(), String> {
+/// The flow of a finished cell from its log (None with the reason when
+/// it has none).
+fn flow_of(log: &Path, dt: f64, bin_s: f64) -> Result<super::run::Flow, String> {
+    use crate::analyze::flow;
+    let series = flow::count_series_from_log(log, dt)?;
+    let opts = flow::FlowOptions {
+        bin_s,
+        ..Default::default()
+    };
+    let f = flow::steady_flow(&series, &opts)?;
+    Ok(super::run::Flow {
+        atoms_per_s: f.atoms_per_s,
+        kg_per_s: f.kg_per_s,
+        sigma_kg_per_s: f.sigma_kg_per_s,
+        window_s: f.window_s,
+    })
+}
+
+pub fn collect(dir: &Path, flow_bin: f64) -> Result<(), String> {
+    if !(flow_bin > 0.0 && flow_bin.is_finite()) {
+        return Err(format!("--flow-bin {flow_bin}: give a width in seconds"));
+    }
     let plan_path = dir.join("plan.json");
     let text = std::fs::read_to_string(&plan_path).map_err(|e| {
         format!(
@@ -110,7 +133,14 @@ pub fn collect(dir: &Path) -> Result<(), String> {
     let mut rows = Vec::new();
     for c in &plan.cells {
         let run = &plan.runs[c.run];
-        let st = read_status(&dir.join(&run.dir).join(status_file(run)));
+        let mut st = read_status(&dir.join(&run.dir).join(status_file(run)));
+        if let Some(s) = st.as_mut().filter(|s| s.status == "done") {
+            let log = dir.join(&run.dir).join("log.lammps");
+            match flow_of(&log, run.dt.unwrap_or(1.0), flow_bin) {
+                Ok(f) => (s.flow, s.flow_error) = (Some(f), None),
+                Err(m) => (s.flow, s.flow_error) = (None, Some(m)),
+            }
+        }
         let mut r = reference_of(&c.reference);
         let row_vars = Row {
             vars: c.vars.clone(),
@@ -148,7 +178,7 @@ pub fn collect(dir: &Path) -> Result<(), String> {
     csv.push_str(&names.join(","));
     csv.push_str(",status,flow_kg_s,flow_sd_kg_s,flow_atoms_s,window_t0_s,window_t1_s,atoms_lost,table_flow_kg_s,table_flow_sd_kg_s,diff_in_table_sd,rho_b,table_C,C\n");
     let mut md = format!(
-        "# Sweep results beside Table A.3\n\nScript {}, grid {}.\nFlow in kg/s with Table A.3's mass per sphere (4.188), in the steady window; ± is the deviation of its one-second bins. Δ/σ is (ours − table) in units of the table's deviation; C = W / W0 with the table's W0.\n",
+        "# Sweep results beside Table A.3\n\nScript {}, grid {}.\nFlow in kg/s with Table A.3's mass per sphere (4.188), in the steady window; ± is the deviation of its {flow_bin} s bins. Δ/σ is (ours − table) in units of the table's deviation; C = W / W0 with the table's W0.\n",
         Path::new(&plan.script).file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
         Path::new(&plan.grid).file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
     );

@@ -57,6 +57,10 @@ enum Cmd {
     Collect {
         /// The sweep's directory (as --out gave it)
         dir: String,
+        /// Width of the flow's bins in seconds (the thesis: 1; a small silo
+        /// that drains in seconds needs less)
+        #[arg(long, default_value_t = 1.0)]
+        flow_bin: f64,
     },
 }
 
@@ -199,7 +203,7 @@ pub fn cli(args: &[String]) -> i32 {
             };
             Ok(run::run(&p, Path::new(&grid.out), &opts))
         })(),
-        Cmd::Collect { dir } => collect::collect(Path::new(&dir)).map(|_| 0),
+        Cmd::Collect { dir, flow_bin } => collect::collect(Path::new(&dir), flow_bin).map(|_| 0),
     };
     match r {
         Ok(c) => c,
