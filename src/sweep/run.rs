@@ -172,6 +172,12 @@ pub fn run(plan: &Plan, out: &Path, opts: &Options) -> i32 {
     let total = order.len();
     for (k, &i) in order.iter().enumerate() {
         let r = &plan.runs[i];
+        // A signal stops the sweep: no further run is started (it would be
+        // handed the same signal at once).
+        if let Some(sig) = crate::signals::received() {
+            say!("sweep: stopped by a signal before task {i} {}", r.dir);
+            return 128 + sig;
+        }
         if tty {
             let eta = if steps_done > 0 {
                 format!(
@@ -254,6 +260,9 @@ pub fn run(plan: &Plan, out: &Path, opts: &Options) -> i32 {
 fn ensure_settled(plan: &Plan, out: &Path, s: usize, opts: &Options) -> Result<(), Outcome> {
     let mut said = false;
     loop {
+        if let Some(sig) = crate::signals::received() {
+            return Err(Outcome::Interrupted(128 + sig));
+        }
         match run_one(plan, out, s, opts) {
             Ok(Outcome::Done { .. }) => return Ok(()),
             Ok(Outcome::Held(h)) => {
@@ -265,9 +274,6 @@ fn ensure_settled(plan: &Plan, out: &Path, s: usize, opts: &Options) -> Result<(
                         h.host
                     );
                     said = true;
-                }
-                if let Some(sig) = crate::signals::received() {
-                    return Err(Outcome::Interrupted(128 + sig));
                 }
                 std::thread::sleep(Duration::from_secs(2));
             }
