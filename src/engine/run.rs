@@ -270,6 +270,17 @@ impl System {
     }
 
     fn run_loop(&mut self, fresh: bool, obs: &mut dyn Observer) -> Result<(), RunError> {
+        let (start, stop) = std::mem::take(&mut self.work.next_bounds);
+        self.work.run_bounds = Some((
+            start.unwrap_or(self.state.run.firststep),
+            stop.unwrap_or(self.state.run.laststep),
+        ));
+        let r = self.run_loop_bounded(fresh, obs);
+        self.work.run_bounds = None;
+        r
+    }
+
+    fn run_loop_bounded(&mut self, fresh: bool, obs: &mut dyn Observer) -> Result<(), RunError> {
         self.work.run_start = None;
         // The loop runs on a worker of the thread pool, so each parallel
         // kernel starts at once instead of waking the pool from outside.

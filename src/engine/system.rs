@@ -299,6 +299,11 @@ pub struct Workspace {
     pub pools: super::run::RunPools,
     /// Threads of the last run's pool, for its summary.
     pub run_threads: usize,
+    /// While a run goes on: its `start`/`stop` bounds (LAMMPS's
+    /// `update->beginstep`/`endstep`), for the formulas' `ramp` and kin.
+    pub run_bounds: Option<(i64, i64)>,
+    /// `run ... start S stop T` given to the next run.
+    pub next_bounds: (Option<i64>, Option<i64>),
     /// Warnings raised inside a step, handed to the observer after it.
     pub warnings: Vec<String>,
 }

@@ -3,29 +3,13 @@
 //! `omega`), as `Variable::group_function()` and the `Group` class compute
 //! them, over the one group lmpgran has.
 
-use super::expr::Expr;
 use crate::engine::System;
-
-/// An argument as LAMMPS's `parse_args` would hand it over: the word itself.
-fn arg_text(e: &Expr) -> String {
-    match e {
-        Expr::Word(w) => w.clone(),
-        Expr::Num(v) => format!("{v}"),
-        _ => format!("{e:?}"),
-    }
-}
 
 /// `Variable::group_function()` over the one group lmpgran has, `all`:
 /// each sum runs over the atoms in index order as `Group`'s loops do, so
 /// the rounding is LAMMPS's (mvv2e is 1 in the units lmpgran offers).
-pub(super) fn group_function(sys: &System, name: &str, args: &[Expr]) -> Result<f64, String> {
+pub(super) fn group_function(sys: &System, name: &str, text: &[String]) -> Result<f64, String> {
     let bad = || "Invalid group function in variable formula".to_string();
-    // LAMMPS's parse_args gives `f()` one empty argument.
-    let text: Vec<String> = if args.is_empty() {
-        vec![String::new()]
-    } else {
-        args.iter().map(arg_text).collect()
-    };
     if text[0] != "all" {
         return Err(format!(
             "Group ID '{}' in variable formula does not exist",

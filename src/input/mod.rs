@@ -4,6 +4,7 @@
 pub mod commands;
 pub mod expr;
 mod group_functions;
+mod info;
 pub mod lines;
 pub mod plan;
 pub mod variable;

@@ -1,6 +1,6 @@
 //! The `variable` command's store and the evaluation of its styles.
 
-use super::expr::{self, Context, Expr};
+use super::expr::{self, Context, Evaluator, Node, RunClock, VarKind};
 use crate::cformat;
 use crate::engine::System;
 use crate::output::thermo::keyword_value;
@@ -26,6 +26,58 @@ pub enum Style {
         fmt: String,
     },
     Getenv(String),
+    /// `internal`: a number set by the command (and, in LAMMPS, by fixes).
+    Internal(f64),
+    /// `file`: the current value and the file's reader.
+    File(std::sync::Arc<std::sync::Mutex<FileVar>>),
+}
+
+/// A file-style variable's reader (`VarReader::read_scalar`).
+#[derive(Debug)]
+pub struct FileVar {
+    pub value: String,
+    lines: std::vec::IntoIter<String>,
+    /// The file ended at a `next`: LAMMPS deletes the variable.
+    pub done: bool,
+}
+
+impl FileVar {
+    /// Open `path` and read its first value.
+    pub fn open(path: &str) -> Result<Self, String> {
+        let text = std::fs::read(path).map_err(|e| {
+            format!(
+                "Cannot open file variable file {path}: {}",
+                crate::error::sys_error(&e)
+            )
+        })?;
+        let text = String::from_utf8_lossy(&text);
+        let lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let mut f = FileVar {
+            value: String::new(),
+            lines: lines.into_iter(),
+            done: false,
+        };
+        if !f.read() {
+            return Err("File variable could not read value".into());
+        }
+        Ok(f)
+    }
+
+    /// The next non-blank line, without its `#` comment, cut at its first
+    /// white space; false at the end of the file.
+    pub fn read(&mut self) -> bool {
+        for line in self.lines.by_ref() {
+            let line = line.split('#').next().unwrap_or("");
+            let ws = |c: char| matches!(c, ' ' | '\t' | '\n' | '\r' | '\x0c');
+            let t = line.trim_start_matches(ws);
+            let t = t.split(ws).next().unwrap_or("");
+            if !t.is_empty() {
+                self.value = t.to_string();
+                return true;
+            }
+        }
+        false
+    }
 }
 
 impl Style {
@@ -38,6 +90,8 @@ impl Style {
             Style::Atom(_) => "atom",
             Style::Format { .. } => "format",
             Style::Getenv(_) => "getenv",
+            Style::Internal(_) => "internal",
+            Style::File(_) => "file",
         }
     }
 }
@@ -48,6 +102,8 @@ pub struct Variables {
     /// `randomequal`: made by the first `random()`/`normal()` of an
     /// equal-style formula with that call's seed, then shared by all.
     pub random_equal: RandomSlot,
+    /// `randomatom`: the same for atom-style formulas (seed + rank 0).
+    pub random_atom: RandomSlot,
 }
 
 /// A Mutex (outputs read variables from pool threads) that clones.
@@ -147,32 +203,42 @@ impl RanMars {
 }
 
 impl Variables {
+    /// A variable by name (a file-style one that ended is gone).
     pub fn find(&self, name: &str) -> Option<&Style> {
-        self.vars.iter().find(|(n, _)| n == name).map(|(_, s)| s)
+        self.vars
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, s)| s)
+            .filter(|s| match s {
+                Style::File(f) => !f.lock().map(|f| f.done).unwrap_or(true),
+                _ => true,
+            })
     }
 
     pub fn remove(&mut self, name: &str) {
         self.vars.retain(|(n, _)| n != name);
     }
 
-    /// Define or redefine, with LAMMPS's rules: index and loop variables
-    /// that exist are left alone (so `-var` on the command line wins);
-    /// string, equal, atom and format replace a variable of the same style.
+    /// Define or redefine, with LAMMPS's rules: index, loop and file
+    /// variables that exist are left alone (so `-var` on the command line
+    /// wins); string, equal, atom and format replace a variable of the same
+    /// style; an internal one keeps its value (LAMMPS stores the new one
+    /// in the wrong slot).
     pub fn set(&mut self, name: &str, style: Style) -> Result<(), String> {
+        self.vars.retain(|(n, s)| {
+            n != name || !matches!(s, Style::File(f) if f.lock().map(|f| f.done).unwrap_or(true))
+        });
         if let Some(pos) = self.vars.iter().position(|(n, _)| n == name) {
             let old = &self.vars[pos].1;
             match (&style, old) {
-                (Style::Index { .. } | Style::Loop { .. }, _) => return Ok(()),
+                (Style::Index { .. } | Style::Loop { .. } | Style::File(_), _) => return Ok(()),
+                (Style::Internal(_), Style::Internal(_)) => return Ok(()),
                 _ if std::mem::discriminant(&style) == std::mem::discriminant(old) => {
                     self.vars[pos].1 = style;
                 }
                 // A string variable may replace an index one given by -var.
                 (Style::String(_), Style::Index { .. }) => return Ok(()),
-                _ => {
-                    return Err(format!(
-                        "Cannot redefine variable {name} as a different style"
-                    ))
-                }
+                _ => return Err("Cannot redefine variable as a different style".into()),
             }
         } else {
             self.vars.push((name.to_string(), style));
@@ -180,67 +246,36 @@ impl Variables {
         Ok(())
     }
 
-    /// Text for `$name` / `${name}`, or None where LAMMPS's `retrieve` gives
-    /// none (undefined, atom style). Equal style is formatted `%.15g`.
-    pub fn retrieve(&self, name: &str, sys: &System) -> Result<Option<String>, String> {
-        Ok(match self.find(name) {
-            None => None,
-            Some(Style::Index { values, which }) => values.get(*which).cloned(),
-            Some(Style::Loop { pad, which, .. }) => Some(if *pad > 0 {
-                format!("{:0width$}", which, width = *pad)
-            } else {
-                which.to_string()
-            }),
-            Some(Style::String(s)) => Some(s.clone()),
-            Some(Style::Equal(_)) => {
-                Some(cformat::fmt_f64("%.15g", self.compute_equal(name, sys)?))
-            }
-            Some(Style::Format { var, fmt }) => {
-                if !matches!(self.find(var), Some(Style::Equal(_))) {
-                    return Ok(None);
-                }
-                Some(cformat::fmt_f64(fmt, self.compute_equal(var, sys)?))
-            }
-            Some(Style::Getenv(v)) => Some(std::env::var(v).unwrap_or_default()),
-            Some(Style::Atom(_)) => None,
-        })
-    }
-
-    /// Evaluate an equal-style (or numeric) variable.
-    pub fn compute_equal(&self, name: &str, sys: &System) -> Result<f64, String> {
-        let ctx = EvalCtx {
+    fn ctx<'a>(&'a self, sys: &'a System) -> EvalCtx<'a> {
+        EvalCtx {
             sys,
             vars: self,
             active: RefCell::new(Vec::new()),
-        };
-        ctx.top(name)
+        }
+    }
+
+    /// Text for `$name` / `${name}`, or None where LAMMPS's `retrieve` gives
+    /// none (undefined, atom style). Equal style is formatted `%.15g`.
+    pub fn retrieve(&self, name: &str, sys: &System) -> Result<Option<String>, String> {
+        self.ctx(sys).retrieve(name)
+    }
+
+    /// Evaluate an equal-style (or internal) variable.
+    pub fn compute_equal(&self, name: &str, sys: &System) -> Result<f64, String> {
+        self.ctx(sys).compute_equal(name)
     }
 
     /// Evaluate a formula given inline, as `$(...)` does.
     pub fn eval_formula(&self, formula: &str, sys: &System) -> Result<f64, String> {
-        let e = expr::parse(formula)?;
-        let ctx = EvalCtx {
-            sys,
-            vars: self,
-            active: RefCell::new(Vec::new()),
-        };
-        expr::eval(&e, &ctx, None)
+        let ctx = self.ctx(sys);
+        Evaluator::new(&ctx).equal(formula, None)
     }
 
     /// Per-atom values of an atom-style (or equal-style, broadcast) variable.
     pub fn compute_atom(&self, name: &str, sys: &System) -> Result<Vec<f64>, String> {
-        let ctx = EvalCtx {
-            sys,
-            vars: self,
-            active: RefCell::new(Vec::new()),
-        };
+        let ctx = self.ctx(sys);
         match self.find(name) {
-            Some(Style::Atom(f)) => {
-                let e = expr::parse(f).map_err(|m| prefixed(name, m))?;
-                (0..sys.state.atoms.len())
-                    .map(|i| expr::eval(&e, &ctx, Some(i)).map_err(|m| prefixed(name, m)))
-                    .collect()
-            }
+            Some(Style::Atom(_)) => ctx.compute_atom(name),
             Some(_) => {
                 let v = self.compute_equal(name, sys)?;
                 Ok(vec![v; sys.state.atoms.len()])
@@ -249,51 +284,6 @@ impl Variables {
                 "Variable name {name} for dump custom does not exist"
             )),
         }
-    }
-}
-
-/// Per-atom quantities a formula can name in atom-style context.
-fn atom_value(sys: &System, w: &str, i: usize) -> Option<f64> {
-    let a = &sys.state.atoms;
-    Some(match w {
-        "id" => a.id[i] as f64,
-        "type" => a.typ[i] as f64,
-        "mass" => a.rmass[i],
-        "radius" => a.radius[i],
-        "x" => a.x[i][0],
-        "y" => a.x[i][1],
-        "z" => a.x[i][2],
-        "vx" => a.v[i][0],
-        "vy" => a.v[i][1],
-        "vz" => a.v[i][2],
-        "fx" => a.f[i][0],
-        "fy" => a.f[i][1],
-        "fz" => a.f[i][2],
-        _ => return None,
-    })
-}
-
-struct EvalCtx<'a> {
-    sys: &'a System,
-    vars: &'a Variables,
-    active: RefCell<Vec<String>>,
-}
-
-/// `print_var_error`: an error met while evaluating variable `name` is
-/// prefixed with it, once (the innermost variable names it).
-fn prefixed(name: &str, m: String) -> String {
-    // `error->all` in LAMMPS, not `print_var_error`.
-    if m == "Calls to variable exceeded limit" {
-        return m;
-    }
-    let already = m
-        .strip_prefix("Variable ")
-        .and_then(|r| r.split(' ').next())
-        .is_some_and(|w| w.ends_with(':'));
-    if already {
-        m
-    } else {
-        format!("Variable {name}: {m}")
     }
 }
 
@@ -306,14 +296,13 @@ pub fn c_atof(s: &str) -> f64 {
         k += 1;
     }
     let lower = t[k..].to_ascii_lowercase();
-    for (word, len) in [("infinity", 8), ("inf", 3), ("nan", 3)] {
+    for word in ["infinity", "inf", "nan"] {
         if lower.starts_with(word) {
             let v = if word == "nan" {
                 f64::NAN
             } else {
                 f64::INFINITY
             };
-            let _ = len;
             return if b.first() == Some(&b'-') { -v } else { v };
         }
     }
@@ -347,160 +336,255 @@ pub fn c_atof(s: &str) -> f64 {
         .unwrap_or_else(|_| t[..mantissa_end].parse().unwrap_or(0.0))
 }
 
+/// C's `static_cast<int>` of a double on x86-64: out of range (or NaN)
+/// gives INT_MIN.
+fn c_int(x: f64) -> i32 {
+    if x.is_nan() || x >= 2147483648.0 || x <= -2147483649.0 {
+        i32::MIN
+    } else {
+        x as i32
+    }
+}
+
+/// Per-atom quantities a formula can name (LAMMPS's atom vectors).
+fn atom_value(sys: &System, w: &str, i: usize) -> f64 {
+    let a = &sys.state.atoms;
+    match w {
+        "id" => a.id[i] as f64,
+        "type" => a.typ[i] as f64,
+        "mass" => a.rmass[i],
+        "x" => a.x[i][0],
+        "y" => a.x[i][1],
+        "z" => a.x[i][2],
+        "vx" => a.v[i][0],
+        "vy" => a.v[i][1],
+        "vz" => a.v[i][2],
+        "fx" => a.f[i][0],
+        "fy" => a.f[i][1],
+        "fz" => a.f[i][2],
+        _ => 0.0,
+    }
+}
+
+struct EvalCtx<'a> {
+    sys: &'a System,
+    vars: &'a Variables,
+    /// LAMMPS's `eval_in_progress`: the variables being evaluated.
+    active: RefCell<Vec<String>>,
+}
+
 impl EvalCtx<'_> {
-    /// Evaluate an equal-style variable's formula (with the circularity
-    /// check LAMMPS's `eval_in_progress` makes).
-    fn equal(&self, name: &str, f: &str) -> Result<f64, String> {
-        if self.active.borrow().iter().any(|n| n == name) {
+    fn guarded<T>(&self, name: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+        if self.in_progress(name) {
             return Err(format!("Variable {name}: has a circular dependency"));
         }
         self.active.borrow_mut().push(name.to_string());
-        let r = expr::parse(f)
-            .and_then(|e| expr::eval(&e, self, None))
-            .map_err(|m| prefixed(name, m));
+        let r = f();
         self.active.borrow_mut().pop();
         r
     }
 
-    /// `Variable::retrieve`, evaluating within this formula's context.
-    fn retrieve(&self, name: &str) -> Result<Option<String>, String> {
-        Ok(match self.vars.find(name) {
-            Some(Style::Equal(f)) => Some(cformat::fmt_f64("%.15g", self.equal(name, f)?)),
-            Some(Style::Format { var, fmt }) => match self.vars.find(var) {
-                Some(Style::Equal(f)) => Some(cformat::fmt_f64(fmt, self.equal(var, f)?)),
-                _ => None,
+    /// `Variable::compute_equal(ivar)`.
+    fn compute_equal(&self, name: &str) -> Result<f64, String> {
+        match self.vars.find(name) {
+            Some(Style::Equal(f)) => {
+                self.guarded(name, || Evaluator::new(self).equal(f, Some(name)))
+            }
+            Some(Style::Internal(v)) => Ok(*v),
+            Some(Style::Atom(_)) => Err(format!(
+                "Variable {name}: Atom-style variable in equal-style variable formula"
+            )),
+            Some(_) => match self.retrieve(name)? {
+                Some(t) => Ok(c_atof(&t)),
+                None => Err(format!(
+                    "Variable {name}: Invalid variable evaluation in variable formula"
+                )),
             },
-            _ => self.vars.retrieve(name, self.sys)?,
+            None => Err(format!(
+                "Invalid variable reference v_{name} in variable formula"
+            )),
+        }
+    }
+
+    /// `Variable::compute_atom(ivar)`: scan, fold, evaluate per atom.
+    fn compute_atom(&self, name: &str) -> Result<Vec<f64>, String> {
+        let Some(Style::Atom(f)) = self.vars.find(name) else {
+            return Err(format!(
+                "Variable {name}: Invalid variable evaluation in variable formula"
+            ));
+        };
+        self.guarded(name, || {
+            let mut tree = Evaluator::new(self).evaluate(f, true, Some(name))?;
+            expr::collapse(&mut tree, self)?;
+            (0..self.sys.state.atoms.len())
+                .map(|i| expr::eval_tree(&tree, self, i))
+                .collect()
         })
     }
 
-    /// `v_name` in a formula. Any style but atom is read as LAMMPS reads
-    /// it: its `retrieve()` text (equal style as `%.15g`) through `atof`,
-    /// in equal- and atom-style formulas alike.
-    fn variable(&self, name: &str, atom: Option<usize>) -> Result<f64, String> {
-        let style = self
-            .vars
-            .find(name)
-            .ok_or_else(|| format!("Invalid variable reference v_{name} in variable formula"))?;
-        match style {
-            Style::Atom(f) => {
-                if atom.is_none() {
-                    return Err("Atom-style variable in equal-style variable formula".into());
-                }
-                if self.active.borrow().iter().any(|n| n == name) {
-                    return Err(format!("Variable {name}: has a circular dependency"));
-                }
-                self.active.borrow_mut().push(name.to_string());
-                let r = expr::parse(f)
-                    .and_then(|e| expr::eval(&e, self, atom))
-                    .map_err(|m| prefixed(name, m));
-                self.active.borrow_mut().pop();
-                r
+    /// `Variable::retrieve`.
+    fn retrieve(&self, name: &str) -> Result<Option<String>, String> {
+        let Some(style) = self.vars.find(name) else {
+            return Ok(None);
+        };
+        if let Style::Index { values, which } = style {
+            if *which >= values.len() {
+                return Ok(None);
             }
-            _ => match self.retrieve(name)? {
-                Some(text) => Ok(c_atof(&text)),
-                None => Err("Invalid variable evaluation in variable formula".into()),
-            },
         }
+        self.guarded(name, || {
+            Ok(match style {
+                Style::Index { values, which } => values.get(*which).cloned(),
+                Style::Loop { pad, which, .. } => Some(if *pad > 0 {
+                    format!("{:0width$}", which, width = *pad)
+                } else {
+                    which.to_string()
+                }),
+                Style::String(s) => Some(s.clone()),
+                Style::Equal(f) => {
+                    let v = Evaluator::new(self).equal(f, Some(name))?;
+                    Some(cformat::fmt_f64("%.15g", v))
+                }
+                Style::Format { var, fmt } => {
+                    if !matches!(self.vars.find(var), Some(Style::Equal(_) | Style::Internal(_)))
+                    {
+                        return Ok(None);
+                    }
+                    Some(cformat::fmt_f64(fmt, self.compute_equal(var)?))
+                }
+                Style::Getenv(v) => Some(std::env::var(v).unwrap_or_default()),
+                Style::Internal(v) => Some(cformat::fmt_f64("%.15g", *v)),
+                Style::File(f) => Some(f.lock().map(|f| f.value.clone()).unwrap_or_default()),
+                Style::Atom(_) => None,
+            })
+        })
     }
 
-    /// The value of variable `name` itself (`${name}`, thermo `v_name`).
-    fn top(&self, name: &str) -> Result<f64, String> {
-        match self.vars.find(name) {
-            Some(Style::Equal(f)) => self.equal(name, f),
-            _ => self.variable(name, None),
+    /// The shared generator `slot`, made with `seed` on first use.
+    fn random(slot: &RandomSlot, seed: i32, gaussian: bool) -> Result<f64, String> {
+        let mut g = slot.0.lock().unwrap_or_else(|e| e.into_inner());
+        if g.is_none() {
+            if seed <= 0 {
+                return Err("Invalid math function in variable formula".into());
+            }
+            *g = Some(RanMars::new(seed)?);
         }
+        let r = g.as_mut().expect("made above");
+        Ok(if gaussian { r.gaussian() } else { r.uniform() })
     }
 }
 
+/// Thermo keywords that need a run going on.
+const RUN_ONLY: [&str; 6] = ["elapsed", "elaplong", "cpu", "tpcpu", "spcpu", "cpuremain"];
+
 impl Context for EvalCtx<'_> {
-    fn word(&self, w: &str, atom: Option<usize>) -> Result<f64, String> {
-        if let Some(v) = w.strip_prefix("v_") {
-            return self.variable(v, atom);
-        }
-        if let Some(i) = atom {
-            if let Some(v) = atom_value(self.sys, w, i) {
-                return Ok(v);
-            }
-        }
-        if let Some(v) = keyword_value(self.sys, w) {
-            return Ok(v);
-        }
-        if atom_value(self.sys, w, 0).is_some()
-            || self.sys.state.atoms.is_empty()
-                && matches!(
-                    w,
-                    "x" | "y"
-                        | "z"
-                        | "vx"
-                        | "vy"
-                        | "vz"
-                        | "fx"
-                        | "fy"
-                        | "fz"
-                        | "mass"
-                        | "radius"
-                        | "id"
-                        | "type"
-                )
-        {
-            return Err(format!("Atom vector {w} in equal-style variable formula"));
-        }
-        Err(format!("Invalid thermo keyword '{w}' in variable formula"))
+    fn box_exists(&self) -> bool {
+        self.sys.scene.domain.is_some()
     }
 
-    fn index(&self, w: &str, index: f64, _atom: Option<usize>) -> Result<f64, String> {
-        let id = index as i64;
-        let a = &self.sys.state.atoms;
-        let i =
-            a.id.iter()
-                .position(|&t| t == id)
-                .ok_or_else(|| format!("Variable atom ID {id} is not current"))?;
-        atom_value(self.sys, w, i).ok_or_else(|| format!("Invalid {w}[] in variable formula"))
+    fn thermo(&self, word: &str) -> Result<Option<f64>, String> {
+        if RUN_ONLY.contains(&word) && self.sys.work.run_bounds.is_none() {
+            return Err("This variable thermo keyword cannot be used between runs".into());
+        }
+        Ok(keyword_value(self.sys, word))
+    }
+
+    fn natoms(&self) -> usize {
+        self.sys.state.atoms.len()
+    }
+
+    fn atom_value(&self, word: &str, i: usize) -> f64 {
+        atom_value(self.sys, word, i)
+    }
+
+    fn atom_index(&self, id: i64) -> Option<usize> {
+        self.sys.state.atoms.id.iter().position(|&t| t == id)
+    }
+
+    fn max_tag(&self) -> i64 {
+        self.sys.state.atoms.id.iter().copied().max().unwrap_or(0)
+    }
+
+    fn in_region(&self, name: &str, i: usize) -> bool {
+        self.sys
+            .scene
+            .region(name)
+            .is_some_and(|r| r.matches(&self.sys.state.atoms.x[i], false))
+    }
+
+    fn region_exists(&self, name: &str) -> bool {
+        self.sys.scene.region(name).is_some()
+    }
+
+    fn var_kind(&self, name: &str) -> VarKind {
+        match self.vars.find(name) {
+            None => VarKind::Missing,
+            Some(Style::Internal(v)) => VarKind::Internal(*v),
+            Some(Style::Atom(f)) => VarKind::Atom(f.clone()),
+            Some(_) => VarKind::Text,
+        }
+    }
+
+    fn retrieve(&self, name: &str) -> Result<Option<String>, String> {
+        EvalCtx::retrieve(self, name)
+    }
+
+    fn in_progress(&self, name: &str) -> bool {
+        self.active.borrow().iter().any(|n| n == name)
+    }
+
+    fn atom_values(&self, name: &str) -> Result<Vec<f64>, String> {
+        self.compute_atom(name)
+    }
+
+    fn group(&self, name: &str, args: &[String]) -> Option<Result<f64, String>> {
+        Some(super::group_functions::group_function(self.sys, name, args))
+    }
+
+    fn info(&self, func: &str, category: &str, what: &str) -> Result<bool, String> {
+        super::info::query(self.sys, self.vars, func, category, what)
+    }
+
+    fn fix_exists(&self, id: &str) -> bool {
+        self.sys.scene.fixes.iter().any(|f| f.id() == id)
+    }
+
+    fn next(&self, name: &str) -> Result<f64, String> {
+        match self.vars.find(name) {
+            Some(Style::File(f)) => {
+                let mut f = f.lock().unwrap_or_else(|e| e.into_inner());
+                let v = c_atof(&f.value);
+                if !f.read() {
+                    f.done = true;
+                }
+                Ok(v)
+            }
+            _ => Err("Invalid variable style in special function next".into()),
+        }
     }
 
     fn step(&self) -> i64 {
         self.sys.state.step
     }
 
-    fn random(&self, v: &[f64], gaussian: bool, atom: Option<usize>) -> Result<f64, String> {
-        let bad = || Err("Invalid math function in variable formula".to_string());
-        if v.len() != 3 {
-            return bad();
-        }
-        if atom.is_some() {
-            // Atom-style formulas use LAMMPS's per-atom RanPark instead.
-            return Err(
-                "random() and normal() in atom-style variables are not supported by lmpgran".into(),
-            );
-        }
-        if gaussian && v[1] < 0.0 {
-            return bad();
-        }
-        let mut slot = self.vars.random_equal.0.lock().unwrap();
-        if slot.is_none() {
-            let seed = v[2] as i32;
-            if seed <= 0 {
-                return bad();
-            }
-            *slot = Some(RanMars::new(seed)?);
-        }
-        let r = slot.as_mut().unwrap();
-        Ok(if gaussian {
-            v[0] + v[1] * r.gaussian()
-        } else {
-            r.uniform() * (v[1] - v[0]) + v[0]
+    fn run(&self) -> Option<RunClock> {
+        self.sys.work.run_bounds.map(|(begin, end)| RunClock {
+            step: self.sys.state.step,
+            begin,
+            end,
+            dt: self.sys.scene.dt,
         })
     }
 
-    fn group_func(&self, name: &str, args: &[Expr]) -> Option<Result<f64, String>> {
-        const NAMES: [&str; 12] = [
-            "count", "mass", "xcm", "vcm", "fcm", "bound", "gyration", "ke", "angmom", "torque",
-            "inertia", "omega",
-        ];
-        if !NAMES.contains(&name) {
-            return None;
-        }
-        Some(super::group_functions::group_function(self.sys, name, args))
+    fn random_equal(&self, seed: f64, gaussian: bool) -> Result<f64, String> {
+        EvalCtx::random(&self.vars.random_equal, c_int(seed), gaussian)
+    }
+
+    fn random_atom(&self, seed: f64, gaussian: bool) -> Result<f64, String> {
+        EvalCtx::random(&self.vars.random_atom, c_int(seed), gaussian)
     }
 }
+
+/// Nodes are only built here; keep the import used in every build.
+#[allow(dead_code)]
+fn _node(_: Node) {}

@@ -83,12 +83,43 @@ impl Interpreter {
                     fmt: a[3].into(),
                 }
             }
-            "world" | "universe" | "uloop" | "file" | "atomfile" | "python" | "internal"
-            | "vector" | "timer" => {
+            "internal" => {
+                if a.len() != 3 {
+                    return Err(illegal("variable"));
+                }
+                Style::Internal(crate::args::numeric(a[2])?)
+            }
+            "file" => {
+                if a.len() != 3 {
+                    return Err(illegal("variable"));
+                }
+                if self.vars.find(name).is_some() {
+                    return Ok(());
+                }
+                let f = super::super::variable::FileVar::open(a[2])?;
+                Style::File(std::sync::Arc::new(std::sync::Mutex::new(f)))
+            }
+            // One partition: a world variable holds its one value.
+            "world" => {
+                if a.len() < 3 {
+                    return Err(illegal("variable"));
+                }
+                if a.len() != 3 {
+                    return Err("World variable count doesn't match # of partitions".into());
+                }
+                Style::Index {
+                    values: vec![a[2].to_string()],
+                    which: 0,
+                }
+            }
+            "universe" | "uloop" | "atomfile" | "python" | "vector" => {
+                if a.len() < 3 {
+                    return Err(illegal("variable"));
+                }
                 return Err(format!(
                     "Variable style {} is valid in LAMMPS but not supported by lmpgran",
                     a[1]
-                ))
+                ));
             }
             _ => return Err(illegal("variable")),
         };
@@ -109,6 +140,7 @@ impl Interpreter {
         }
         let n = inumeric(a[0])?;
         let mut upto = false;
+        let mut bounds = (None, None);
         let mut i = 1;
         while i < a.len() {
             match a[i] {
@@ -120,9 +152,17 @@ impl Interpreter {
                     Some(&"yes") | Some(&"no") => i += 2,
                     _ => return Err(illegal("run")),
                 },
-                // Valid in LAMMPS with their values; lmpgran lacks them.
-                "start" | "stop" if i + 2 <= a.len() => {
-                    return Err(format!("run keyword {} is not supported by lmpgran", a[i]))
+                "start" | "stop" => {
+                    let Some(v) = a.get(i + 1) else {
+                        return Err(illegal("run"));
+                    };
+                    let v = inumeric(v)?;
+                    if a[i] == "start" {
+                        bounds.0 = Some(v);
+                    } else {
+                        bounds.1 = Some(v);
+                    }
+                    i += 2;
                 }
                 "every" if i + 3 <= a.len() => {
                     return Err("run keyword every is not supported by lmpgran".into())
@@ -139,6 +179,18 @@ impl Interpreter {
             }
             .into());
         }
+        // `Run::command`'s checks of start and stop against the run.
+        let (first, last) = (self.sys.state.step, self.sys.state.step + nsteps);
+        if bounds.0.is_some_and(|s: i64| s < 0) || bounds.1.is_some_and(|s: i64| s < 0) {
+            return Err("Invalid run command start/stop value".into());
+        }
+        if bounds.0.is_some_and(|s| s > first) {
+            return Err("Run command start value is after start of run".into());
+        }
+        if bounds.1.is_some_and(|s| s < last) {
+            return Err("Run command stop value is before end of run".into());
+        }
+        self.sys.work.next_bounds = bounds;
         self.runs += 1;
         if self.plan_only {
             let text = crate::input::plan::describe(self, nsteps);
