@@ -208,7 +208,8 @@ fn sign_of(neg: bool, s: &Spec) -> &'static str {
 /// Format a float with a float conversion (`%f %e %g`, upper-case too).
 pub fn float(v: f64, s: &Spec) -> String {
     let neg = v.is_sign_negative();
-    let sign = sign_of(neg && !v.is_nan(), s);
+    // glibc prints a NaN's sign too (x86's default NaN has it set: `-nan`).
+    let sign = sign_of(neg, s);
     if !v.is_finite() {
         let t = if v.is_nan() { "nan" } else { "inf" };
         let t = if s.conv.is_ascii_uppercase() {

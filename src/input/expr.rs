@@ -187,8 +187,8 @@ pub trait Context {
     /// `is_active`, `is_defined`, `is_available` (`func` without `is_`);
     /// errors are unprefixed.
     fn info(&self, func: &str, category: &str, what: &str) -> Result<bool, String>;
-    /// Is there a fix with this ID?
-    fn fix_exists(&self, id: &str) -> bool;
+    /// The style of the fix with this ID.
+    fn fix_style(&self, id: &str) -> Option<&'static str>;
     /// `next(name)` of a file-style variable: its current value, then the
     /// next line is read. Err with an unprefixed text.
     fn next(&self, name: &str) -> Result<f64, String>;
@@ -293,11 +293,13 @@ impl<'a> Evaluator<'a> {
         Self { ctx, depth: 0 }
     }
 
-    fn deeper(&mut self) -> Result<(), String> {
+    fn deeper(&mut self, ivar: Option<&str>) -> Result<(), String> {
         self.depth += 1;
-        if self.depth > MAX_DEPTH {
-            return Err(format!(
-                "Variable formula nested more than {MAX_DEPTH} levels deep"
+        // The formula itself is the first level.
+        if self.depth > MAX_DEPTH + 1 {
+            return Err(named(
+                ivar,
+                &format!("Variable formula nested more than {MAX_DEPTH} levels deep"),
             ));
         }
         Ok(())
@@ -306,7 +308,7 @@ impl<'a> Evaluator<'a> {
     /// Evaluate an equal-style formula (`tree` false) or scan an atom-style
     /// one into a tree (`tree` true). `ivar` names the variable evaluated.
     pub fn evaluate(&mut self, s: &str, tree: bool, ivar: Option<&str>) -> Result<Node, String> {
-        self.deeper()?;
+        self.deeper(ivar)?;
         let r = self.scan(s, tree, ivar);
         self.depth -= 1;
         r
@@ -432,7 +434,7 @@ impl<'a> Evaluator<'a> {
                 i += 1;
                 if expect_arg && (op == Op::Sub || op == Op::Not) {
                     // Unary operators nest like parentheses.
-                    self.deeper()?;
+                    self.deeper(ivar)?;
                     ops.push(if op == Op::Sub { Op::Unary } else { Op::Not });
                     continue;
                 }
@@ -472,11 +474,7 @@ impl<'a> Evaluator<'a> {
     fn reduce_un(&mut self, op: Op, v: Node, tree: bool) -> Node {
         let _ = tree;
         match v {
-            Node::Num(x) => Node::Num(if op == Op::Unary {
-                -x
-            } else {
-                truth(x == 0.0)
-            }),
+            Node::Num(x) => Node::Num(if op == Op::Unary { -x } else { truth(x == 0.0) }),
             other => Node::Un(op, Box::new(other)),
         }
     }
@@ -519,10 +517,7 @@ impl<'a> Evaluator<'a> {
                 if y == 0.0 {
                     1.0
                 } else if x == 0.0 && y < 0.0 {
-                    return Err(named(
-                        ivar,
-                        "Invalid power expression in variable formula",
-                    ));
+                    return Err(named(ivar, "Invalid power expression in variable formula"));
                 } else {
                     x.powf(y)
                 }
@@ -565,10 +560,17 @@ impl<'a> Evaluator<'a> {
             if !ctx.box_exists() {
                 return Err(before_box());
             }
-            if ctx.fix_exists(id) {
-                return Err(format!(
-                    "Fix {id} in a variable formula is not supported by lmpgran"
-                ));
+            match ctx.fix_style(id) {
+                // Fixes with no global or per-atom output.
+                Some("nve/sphere" | "viscous" | "halt") => {
+                    return Err(named(ivar, "Mismatched fix in variable formula"))
+                }
+                Some(_) => {
+                    return Err(format!(
+                        "Fix {id} in a variable formula is not supported by lmpgran"
+                    ))
+                }
+                None => {}
             }
             return Err(named(
                 ivar,
@@ -597,7 +599,10 @@ impl<'a> Evaluator<'a> {
                             &format!("Group ID '{}' in variable formula does not exist", args[0]),
                         ));
                     }
-                    return Err("Group function charge() needs charges, which atom style sphere has not".into());
+                    return Err(
+                        "Group function charge() needs charges, which atom style sphere has not"
+                            .into(),
+                    );
                 }
                 let r = ctx.group(word, &args).expect("a group function");
                 return r.map(Node::Num).map_err(|m| named(ivar, &m));
@@ -678,7 +683,10 @@ impl<'a> Evaluator<'a> {
             },
             (VarKind::Atom(f), None) => {
                 if !tree {
-                    return Err(named(me, "Atom-style variable in equal-style variable formula"));
+                    return Err(named(
+                        me,
+                        "Atom-style variable in equal-style variable formula",
+                    ));
                 }
                 self.evaluate(&f, true, me)
             }
@@ -784,7 +792,10 @@ impl<'a> Evaluator<'a> {
             return bad();
         }
         let run = self.ctx.run();
-        if matches!(fun, Fun::Ramp | Fun::Vdisplace | Fun::Swiggle | Fun::Cwiggle) && run.is_none()
+        if matches!(
+            fun,
+            Fun::Ramp | Fun::Vdisplace | Fun::Swiggle | Fun::Cwiggle
+        ) && run.is_none()
         {
             let name = format!("{fun:?}").to_ascii_lowercase();
             return Err(named(
@@ -794,7 +805,11 @@ impl<'a> Evaluator<'a> {
         }
         if tree {
             // LAMMPS's tree stores swiggle as cwiggle.
-            let fun = if fun == Fun::Swiggle { Fun::Cwiggle } else { fun };
+            let fun = if fun == Fun::Swiggle {
+                Fun::Cwiggle
+            } else {
+                fun
+            };
             return Ok(Node::Math(fun, v));
         }
         let x: Vec<f64> = v
@@ -816,7 +831,10 @@ impl<'a> Evaluator<'a> {
             }
             Fun::Ln | Fun::Log => {
                 if a <= 0.0 {
-                    return Err(named(ivar, "Log of zero/negative value in variable formula"));
+                    return Err(named(
+                        ivar,
+                        "Log of zero/negative value in variable formula",
+                    ));
                 }
                 if fun == Fun::Ln {
                     a.ln()
@@ -827,7 +845,10 @@ impl<'a> Evaluator<'a> {
             Fun::Asin | Fun::Acos => {
                 if !(-1.0..=1.0).contains(&a) {
                     let w = if fun == Fun::Asin { "Arcsin" } else { "Arccos" };
-                    return Err(named(ivar, &format!("{w} of invalid value in variable formula")));
+                    return Err(named(
+                        ivar,
+                        &format!("{w} of invalid value in variable formula"),
+                    ));
                 }
                 if fun == Fun::Asin {
                     a.asin()
@@ -840,10 +861,13 @@ impl<'a> Evaluator<'a> {
                 if gaussian && b < 0.0 {
                     return bad();
                 }
-                let r = self
-                    .ctx
-                    .random_equal(x[2], gaussian)
-                    .map_err(|m| if m == BAD_MATH { named(ivar, &m) } else { m })?;
+                let r = self.ctx.random_equal(x[2], gaussian).map_err(|m| {
+                    if m == BAD_MATH {
+                        named(ivar, &m)
+                    } else {
+                        m
+                    }
+                })?;
                 if gaussian {
                     a + b * r
                 } else {
@@ -935,7 +959,7 @@ impl<'a> Evaluator<'a> {
                 }
                 if let Some(id) = a.strip_prefix("f_") {
                     let id = id.split('[').next().unwrap_or("");
-                    if ctx.fix_exists(id) {
+                    if ctx.fix_style(id).is_some() {
                         return Err(format!(
                             "Fix {id} in a variable formula is not supported by lmpgran"
                         ));
@@ -1003,7 +1027,10 @@ impl<'a> Evaluator<'a> {
             }
             "is_file" => {
                 if n != 1 {
-                    return Err(named(ivar, "Invalid is_file() function in variable formula"));
+                    return Err(named(
+                        ivar,
+                        "Invalid is_file() function in variable formula",
+                    ));
                 }
                 Ok(Node::Num(truth(std::fs::File::open(&args[0]).is_ok())))
             }
@@ -1311,7 +1338,12 @@ fn tree_bin(op: Op, x: f64, y: f64) -> Result<f64, String> {
 
 /// A math function of a tree, its arguments evaluated for atom `atom`
 /// (None when folding).
-fn tree_math(fun: Fun, args: &[Node], ctx: &dyn Context, atom: Option<usize>) -> Result<f64, String> {
+fn tree_math(
+    fun: Fun,
+    args: &[Node],
+    ctx: &dyn Context,
+    atom: Option<usize>,
+) -> Result<f64, String> {
     let mut x = Vec::with_capacity(args.len());
     for a in args {
         x.push(match atom {
@@ -1356,7 +1388,12 @@ fn tree_math(fun: Fun, args: &[Node], ctx: &dyn Context, atom: Option<usize>) ->
             }
             timed(fun, &x, r)
         }
-        Fun::Stagger | Fun::Logfreq | Fun::Logfreq2 | Fun::Logfreq3 | Fun::Stride | Fun::Stride2 => {
+        Fun::Stagger
+        | Fun::Logfreq
+        | Fun::Logfreq2
+        | Fun::Logfreq3
+        | Fun::Stride
+        | Fun::Stride2 => {
             let v = step_function(fun, &x, step).ok_or(BAD_MATH)?;
             if fun == Fun::Logfreq3 && step > x[2] as i64 {
                 return Err("Calls to variable exceeded limit".into());
@@ -1398,4 +1435,210 @@ pub fn eval_tree(n: &Node, ctx: &dyn Context, i: usize) -> Result<f64, String> {
         }
         Node::Math(fun, args) => tree_math(*fun, args, ctx, Some(i))?,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A world with no box, no atoms and no variables.
+    struct Bare;
+    impl Context for Bare {
+        fn box_exists(&self) -> bool {
+            false
+        }
+        fn thermo(&self, _: &str) -> Result<Option<f64>, String> {
+            Ok(None)
+        }
+        fn natoms(&self) -> usize {
+            0
+        }
+        fn atom_value(&self, _: &str, _: usize) -> f64 {
+            0.0
+        }
+        fn atom_index(&self, _: i64) -> Option<usize> {
+            None
+        }
+        fn max_tag(&self) -> i64 {
+            0
+        }
+        fn in_region(&self, _: &str, _: usize) -> bool {
+            false
+        }
+        fn region_exists(&self, _: &str) -> bool {
+            false
+        }
+        fn var_kind(&self, _: &str) -> VarKind {
+            VarKind::Missing
+        }
+        fn retrieve(&self, _: &str) -> Result<Option<String>, String> {
+            Ok(None)
+        }
+        fn in_progress(&self, _: &str) -> bool {
+            false
+        }
+        fn atom_values(&self, _: &str) -> Result<Vec<f64>, String> {
+            Ok(Vec::new())
+        }
+        fn group(&self, _: &str, _: &[String]) -> Option<Result<f64, String>> {
+            None
+        }
+        fn info(&self, _: &str, _: &str, _: &str) -> Result<bool, String> {
+            Ok(false)
+        }
+        fn fix_style(&self, _: &str) -> Option<&'static str> {
+            None
+        }
+        fn next(&self, _: &str) -> Result<f64, String> {
+            Err("no".into())
+        }
+        fn step(&self) -> i64 {
+            7
+        }
+        fn run(&self) -> Option<RunClock> {
+            None
+        }
+        fn random_equal(&self, _: f64, _: bool) -> Result<f64, String> {
+            Ok(0.5)
+        }
+        fn random_atom(&self, _: f64, _: bool) -> Result<f64, String> {
+            Ok(0.5)
+        }
+    }
+
+    fn ev(s: &str) -> Result<f64, String> {
+        Evaluator::new(&Bare).equal(s, None)
+    }
+
+    #[test]
+    fn precedence_and_associativity_as_lammps() {
+        let cases: &[(&str, f64)] = &[
+            ("-2^2", 4.0),
+            ("2^3^2", 64.0),
+            ("2^-2", 0.25),
+            ("2^-3^2", 0.015625),
+            ("2*-3^2", 18.0),
+            ("1+2*3", 7.0),
+            ("7%4", 3.0),
+            ("-7%4", -3.0),
+            ("1 < 2 && 3 >= 3", 1.0),
+            ("1 == 2 || !0", 1.0),
+            ("!0+1", 2.0),
+            ("!2*3", 0.0),
+            ("1 |^ 1", 0.0),
+            ("3>2>1", 0.0),
+            ("1-1-1", -1.0),
+            ("10/2/5", 1.0),
+            ("- - - -1", 1.0),
+            ("1 - 2 - 3 - -4", 0.0),
+            ("0^0", 1.0),
+            ("PI", std::f64::consts::PI),
+            ("version", 20210929.0),
+            ("yes+on+true-no-off-false", 3.0),
+            // Numbers are digits and dots, then an exponent; atof reads them.
+            ("1.2.3", 1.2),
+            ("1e", 1.0),
+            ("1e+", 1.0),
+            (".", 0.0),
+            ("sqrt( 4 )", 2.0),
+            ("round(-2.5)", -2.0),
+            ("round(2.5)", 3.0),
+            ("stagger(5,2)", 10.0),
+        ];
+        for (f, want) in cases {
+            assert_eq!(ev(f), Ok(*want), "{f}");
+        }
+        assert!(ev("1e308*10").unwrap().is_infinite());
+        assert!(ev("-0").unwrap().is_sign_negative());
+    }
+
+    #[test]
+    fn errors_in_lammps_order_and_words() {
+        let syntax = "Invalid syntax in variable formula";
+        let cases: &[(&str, &str)] = &[
+            ("1 2", syntax),
+            ("+1", syntax),
+            ("1-+2", syntax),
+            ("_a", syntax),
+            ("sqrt()", syntax),
+            ("sqrt(4,)", syntax),
+            ("(1", syntax),
+            ("1 = 2", syntax),
+            ("1 & 2", syntax),
+            // Evaluated as scanned: the division comes before the bad end.
+            ("1/0 + (", "Divide by 0 in variable formula"),
+            ("sqrt(-1) 2", "Sqrt of negative value in variable formula"),
+            ("0^-1", "Invalid power expression in variable formula"),
+            ("1%0", "Modulo 0 in variable formula"),
+            ("ln(0)", "Log of zero/negative value in variable formula"),
+            ("asin(2)", "Arcsin of invalid value in variable formula"),
+            // Arguments are evaluated before they are counted.
+            ("sqrt(1/0,2)", "Divide by 0 in variable formula"),
+            ("sqrt(1,2)", "Invalid math function in variable formula"),
+            ("min(1,2)", "Invalid special function in variable formula"),
+            (
+                "ternary(1,2,3)",
+                "Invalid math/group/special function 'ternary()'in variable formula",
+            ),
+            (
+                "PI(1)",
+                "Invalid math/group/special function 'PI()'in variable formula",
+            ),
+            (
+                "ramp(1,2)",
+                "Cannot use ramp in variable formula between runs",
+            ),
+            (
+                "swiggle(1,2,3)",
+                "Cannot use swiggle in variable formula between runs",
+            ),
+            // Without parentheses right after it, a word is a keyword.
+            (
+                "atan2 (1,1)",
+                "Variable evaluation before simulation box is defined",
+            ),
+            (
+                "x[1]",
+                "Variable evaluation before simulation box is defined",
+            ),
+            ("v_q", "Invalid variable reference v_q in variable formula"),
+            ("sqrt(1,2,3,4,5,6,7)", "Too many args in variable function"),
+        ];
+        for (f, want) in cases {
+            assert_eq!(ev(f), Err(want.to_string()), "{f}");
+        }
+        assert_eq!(
+            Evaluator::new(&Bare).equal("1/0", Some("k")),
+            Err("Variable k: Divide by 0 in variable formula".into())
+        );
+    }
+
+    #[test]
+    fn atom_style_trees_fold_with_their_own_checks() {
+        let mut t = Evaluator::new(&Bare).evaluate("2^0+1", true, None).unwrap();
+        assert_eq!(
+            collapse(&mut t, &Bare),
+            Err("Power by 0 in variable formula".into())
+        );
+        let mut t = Evaluator::new(&Bare).evaluate("2*3+1", true, None).unwrap();
+        collapse(&mut t, &Bare).unwrap();
+        assert_eq!(t, Node::Num(7.0));
+    }
+
+    #[test]
+    fn deep_nesting_is_an_error_not_a_crash() {
+        let deep = std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(|| {
+                ev(&format!(
+                    "{}1{}",
+                    "(".repeat(MAX_DEPTH + 1),
+                    ")".repeat(MAX_DEPTH + 1)
+                ))
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+        assert!(deep.unwrap_err().contains("nested more than"));
+    }
 }

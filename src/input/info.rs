@@ -11,7 +11,14 @@ const STYLES: [(&str, &[&str]); 6] = [
     ("pair", &["gran/hertz/history"]),
     (
         "fix",
-        &["gravity", "nve/sphere", "viscous", "balance", "halt", "wall/gran/region"],
+        &[
+            "gravity",
+            "nve/sphere",
+            "viscous",
+            "balance",
+            "halt",
+            "wall/gran/region",
+        ],
     ),
     ("region", &["block", "union"]),
     ("dump", &["custom"]),
@@ -57,9 +64,7 @@ pub(super) fn query(
                 "package" => {
                     return match name {
                         "gpu" | "intel" | "kokkos" | "omp" => Ok(false),
-                        _ => Err(format!(
-                            "Unknown name for info package category: {name}"
-                        )),
+                        _ => Err(format!("Unknown name for info package category: {name}")),
                     }
                 }
                 "newton" => {
@@ -92,11 +97,7 @@ pub(super) fn query(
                 }
                 "bond_style" | "angle_style" | "dihedral_style" | "improper_style"
                 | "kspace_style" => "none",
-                _ => {
-                    return Err(format!(
-                        "Unknown category for info is_active(): {category}"
-                    ))
-                }
+                _ => return Err(format!("Unknown category for info is_active(): {category}")),
             };
             Ok(style == name)
         }

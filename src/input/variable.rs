@@ -104,6 +104,44 @@ pub struct Variables {
     pub random_equal: RandomSlot,
     /// `randomatom`: the same for atom-style formulas (seed + rank 0).
     pub random_atom: RandomSlot,
+    /// Which of thermo's computes formulas may read, and when.
+    pub thermo: ThermoComputes,
+}
+
+/// Thermo's `temp`, `press` and `pe` computes as formulas see them: made
+/// (`init`) by a run for the keywords of the thermo style then in force,
+/// forgotten by a new `thermo_style`, current between runs only at the
+/// step where the last run's final thermo output invoked them.
+#[derive(Clone, Debug, Default)]
+pub struct ThermoComputes {
+    /// temp, press, pe.
+    pub init: [bool; 3],
+    pub invoked: Option<i64>,
+}
+
+impl ThermoComputes {
+    /// The computes thermo keywords `keys` make (`Thermo::parse_fields`).
+    pub fn of(keys: &[String]) -> [bool; 3] {
+        let mut c = [false; 3];
+        for k in keys {
+            match k.as_str() {
+                "temp" | "ke" => c[0] = true,
+                "press" | "pxx" | "pyy" | "pzz" | "pxy" | "pxz" | "pyz" => {
+                    c[0] = true;
+                    c[1] = true
+                }
+                "pe" | "evdwl" | "ecoul" | "epair" | "ebond" | "eangle" | "edihed" | "eimp"
+                | "emol" | "elong" | "etail" | "ecouple" => c[2] = true,
+                "etotal" | "econserve" => {
+                    c[0] = true;
+                    c[2] = true
+                }
+                "enthalpy" => c = [true; 3],
+                _ => {}
+            }
+        }
+        c
+    }
 }
 
 /// A Mutex (outputs read variables from pool threads) that clones.
@@ -446,8 +484,10 @@ impl EvalCtx<'_> {
                     Some(cformat::fmt_f64("%.15g", v))
                 }
                 Style::Format { var, fmt } => {
-                    if !matches!(self.vars.find(var), Some(Style::Equal(_) | Style::Internal(_)))
-                    {
+                    if !matches!(
+                        self.vars.find(var),
+                        Some(Style::Equal(_) | Style::Internal(_))
+                    ) {
                         return Ok(None);
                     }
                     Some(cformat::fmt_f64(fmt, self.compute_equal(var)?))
@@ -483,8 +523,43 @@ impl Context for EvalCtx<'_> {
     }
 
     fn thermo(&self, word: &str) -> Result<Option<f64>, String> {
-        if RUN_ONLY.contains(&word) && self.sys.work.run_bounds.is_none() {
+        let running = self.sys.work.run_bounds.is_some();
+        if RUN_ONLY.contains(&word) && !running {
             return Err("This variable thermo keyword cannot be used between runs".into());
+        }
+        let t = &self.vars.thermo;
+        let current = running || t.invoked == Some(self.sys.state.step);
+        // `Thermo::evaluate_keyword`'s checks, in its order.
+        let need = |k: usize, name: &str| -> Result<(), String> {
+            if !t.init[k] {
+                return Err(format!(
+                    "Thermo keyword in variable requires thermo to use/init {name}"
+                ));
+            }
+            if !current {
+                return Err(
+                    "Compute used in variable thermo keyword between runs is not current".into(),
+                );
+            }
+            Ok(())
+        };
+        match word {
+            "temp" | "ke" => need(0, "temp")?,
+            "press" => need(1, "press")?,
+            "pe" => need(2, "pe")?,
+            "etotal" => {
+                need(2, "pe")?;
+                need(0, "temp")?
+            }
+            "evdwl" | "ecoul" | "epair" | "emol" => {
+                if !current || !t.init[2] {
+                    if !current {
+                        return Err("Energy was not tallied on needed timestep".into());
+                    }
+                    need(2, "pe")?
+                }
+            }
+            _ => {}
         }
         Ok(keyword_value(self.sys, word))
     }
@@ -545,8 +620,13 @@ impl Context for EvalCtx<'_> {
         super::info::query(self.sys, self.vars, func, category, what)
     }
 
-    fn fix_exists(&self, id: &str) -> bool {
-        self.sys.scene.fixes.iter().any(|f| f.id() == id)
+    fn fix_style(&self, id: &str) -> Option<&'static str> {
+        self.sys
+            .scene
+            .fixes
+            .iter()
+            .find(|f| f.id() == id)
+            .map(|f| f.style())
     }
 
     fn next(&self, name: &str) -> Result<f64, String> {

@@ -241,6 +241,9 @@ impl Interpreter {
                 }
             }
         }
+        // The run's setup inits thermo's computes for its keywords.
+        self.vars.thermo.init = super::super::variable::ThermoComputes::of(&self.thermo.keywords);
+        self.vars.thermo.invoked = None;
         let Interpreter {
             sys,
             vars,
@@ -278,6 +281,8 @@ impl Interpreter {
             self.stopped = Some(*signal);
         }
         result.map_err(|e| e.to_string())?;
+        // The final thermo output invoked them at the last step.
+        self.vars.thermo.invoked = Some(self.sys.state.step);
         // On the screen only: the log stays the log a run never
         // checkpointed would write.
         if let Some(report) = self.checkpointer.as_mut().and_then(|c| c.report()) {
@@ -348,6 +353,7 @@ impl Interpreter {
         self.timed_out = false;
         self.restart_every = None;
         self.thermo = Thermo::default();
+        self.vars.thermo = Default::default();
         self.atom_style_set = false;
         self.pending_boundary = None;
         self.id_map = Default::default();

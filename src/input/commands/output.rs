@@ -57,6 +57,7 @@ impl Interpreter {
         }
         self.thermo_lost_reset_warned = false;
         let every = self.thermo.every;
+        self.vars.thermo = Default::default();
         self.thermo = Thermo::custom(keys);
         self.thermo.every = every;
         self.sys.scene.lost = LostPolicy::Error;
