@@ -843,7 +843,7 @@ impl<'a> Evaluator<'a> {
                 }
             }
             Fun::Asin | Fun::Acos => {
-                if !(-1.0..=1.0).contains(&a) {
+                if a < -1.0 || a > 1.0 {
                     let w = if fun == Fun::Asin { "Arcsin" } else { "Arccos" };
                     return Err(named(
                         ivar,
@@ -881,22 +881,24 @@ impl<'a> Evaluator<'a> {
                 }
                 timed(fun, &x, r)
             }
-            Fun::Stride | Fun::Stride2 => match step_function(fun, &x, step) {
+            Fun::Stride | Fun::Stride2 => match step_function(fun, &x, step, false) {
                 Some(v) => v,
                 None => return one(BAD_MATH),
             },
             Fun::Logfreq3 => {
-                let r = step_function(fun, &x, step);
+                let r = step_function(fun, &x, step, false);
                 let Some(v) = r else { return bad() };
                 if step > x[2] as i64 {
                     return one("Calls to variable exceeded limit");
                 }
                 v
             }
-            Fun::Stagger | Fun::Logfreq | Fun::Logfreq2 => match step_function(fun, &x, step) {
-                Some(v) => v,
-                None => return bad(),
-            },
+            Fun::Stagger | Fun::Logfreq | Fun::Logfreq2 => {
+                match step_function(fun, &x, step, false) {
+                    Some(v) => v,
+                    None => return bad(),
+                }
+            }
             _ => simple(fun, a, b),
         }))
     }
@@ -949,39 +951,69 @@ impl<'a> Evaluator<'a> {
                 if n != 1 {
                     return bad();
                 }
+                // From here LAMMPS's `ivar` is shadowed: no variable names
+                // these errors (but the vector variable looked up).
                 let a = &args[0];
-                if let Some(id) = a.strip_prefix("c_") {
-                    let id = id.split('[').next().unwrap_or("");
-                    return Err(named(
-                        ivar,
-                        &format!("Invalid compute ID '{id}' in variable formula"),
-                    ));
-                }
-                if let Some(id) = a.strip_prefix("f_") {
-                    let id = id.split('[').next().unwrap_or("");
-                    if ctx.fix_style(id).is_some() {
-                        return Err(format!(
+                let plain = "Invalid special function in variable formula";
+                let bracket = |s: &str, i: &mut usize| -> Result<(), String> {
+                    let b = s.as_bytes();
+                    let start = *i + 1;
+                    let mut p = start;
+                    while p < b.len() && b[p] != b']' {
+                        if !b[p].is_ascii_digit() {
+                            return Err("Non digit character between brackets in variable".into());
+                        }
+                        p += 1;
+                    }
+                    if p >= b.len() {
+                        return Err("Mismatched brackets in variable".into());
+                    }
+                    if p == start {
+                        return Err("Empty brackets in variable".into());
+                    }
+                    if s[start..p].parse::<i64>().unwrap_or(i64::MAX) == 0 {
+                        return Err("Index between variable brackets must be positive".into());
+                    }
+                    *i = p + 1;
+                    Ok(())
+                };
+                let (prefix, rest) = a.split_at(a.len().min(2));
+                let (id, index) = match rest.find('[') {
+                    Some(k) => {
+                        let mut i = k;
+                        bracket(rest, &mut i)?;
+                        (&rest[..k], true)
+                    }
+                    None => (rest, false),
+                };
+                match prefix {
+                    "c_" if matches!(id, "thermo_temp" | "thermo_press" | "thermo_pe") => Err(
+                        format!("Compute {id} in a variable formula is not supported by lmpgran"),
+                    ),
+                    "c_" => Err(format!("Invalid compute ID '{id}' in variable formula")),
+                    "f_" => match ctx.fix_style(id) {
+                        Some("nve/sphere" | "viscous" | "halt") => {
+                            Err("Mismatched fix in variable formula".into())
+                        }
+                        Some(_) => Err(format!(
                             "Fix {id} in a variable formula is not supported by lmpgran"
-                        ));
+                        )),
+                        None => Err(format!("Invalid fix ID '{id}' in variable formula")),
+                    },
+                    "v_" => {
+                        if index {
+                            return Err(plain.into());
+                        }
+                        if let VarKind::Missing = ctx.var_kind(id) {
+                            return Err(plain.into());
+                        }
+                        Err(named(
+                            Some(id),
+                            "Mis-matched special function variable in variable formula",
+                        ))
                     }
-                    return Err(named(
-                        ivar,
-                        &format!("Invalid fix ID '{id}' in variable formula"),
-                    ));
+                    _ => Err(plain.into()),
                 }
-                if let Some(v) = a.strip_prefix("v_") {
-                    if let VarKind::Missing = ctx.var_kind(v) {
-                        return Err(named(
-                            ivar,
-                            &format!("Invalid vector-style variable {v} in variable formula"),
-                        ));
-                    }
-                    return Err(named(
-                        ivar,
-                        &format!("Invalid vector-style variable {v} in variable formula"),
-                    ));
-                }
-                bad()
             }
             "gmask" | "rmask" | "grmask" => {
                 if !tree {
@@ -1127,10 +1159,11 @@ fn timed(fun: Fun, x: &[f64], r: RunClock) -> f64 {
 }
 
 /// `stagger logfreq logfreq2 logfreq3 stride stride2` on the integer
-/// (truncated) arguments at timestep `t`; None where LAMMPS finds the
+/// (truncated) arguments at timestep `t` (`tree`: as an atom-style tree
+/// computes it); None where LAMMPS finds the
 /// arguments invalid.
 #[inline(never)]
-fn step_function(fun: Fun, v: &[f64], t: i64) -> Option<f64> {
+fn step_function(fun: Fun, v: &[f64], t: i64, tree: bool) -> Option<f64> {
     let i: Vec<i64> = v.iter().map(|&x| x as i64).collect();
     Some(match fun {
         Fun::Stagger => {
@@ -1233,7 +1266,8 @@ fn step_function(fun: Fun, v: &[f64], t: i64) -> Option<f64> {
             } else if t < b {
                 if t < d || t > e {
                     let s = a + (t - a) / c * c + c;
-                    if t < d && s > d {
+                    // The tree's version stores the clamp where it is lost.
+                    if t < d && s > d && !tree {
                         d
                     } else {
                         s
@@ -1361,10 +1395,10 @@ fn tree_math(
         Fun::Ln | Fun::Log if a <= 0.0 => {
             return Err("Log of zero/negative value in variable formula".into())
         }
-        Fun::Asin if !(-1.0..=1.0).contains(&a) => {
+        Fun::Asin if a < -1.0 || a > 1.0 => {
             return Err("Arcsin of invalid value in variable formula".into())
         }
-        Fun::Acos if !(-1.0..=1.0).contains(&a) => {
+        Fun::Acos if a < -1.0 || a > 1.0 => {
             return Err("Arccos of invalid value in variable formula".into())
         }
         Fun::Random | Fun::Normal => {
@@ -1394,7 +1428,7 @@ fn tree_math(
         | Fun::Logfreq3
         | Fun::Stride
         | Fun::Stride2 => {
-            let v = step_function(fun, &x, step).ok_or(BAD_MATH)?;
+            let v = step_function(fun, &x, step, true).ok_or(BAD_MATH)?;
             if fun == Fun::Logfreq3 && step > x[2] as i64 {
                 return Err("Calls to variable exceeded limit".into());
             }
@@ -1431,6 +1465,18 @@ pub fn eval_tree(n: &Node, ctx: &dyn Context, i: usize) -> Result<f64, String> {
                 let x = eval_tree(a, ctx, i)?;
                 let y = eval_tree(b, ctx, i)?;
                 tree_bin(*op, x, y)?
+            }
+        }
+        // LAMMPS's MYROUND is a macro: its argument, evaluated three times
+        // (three random draws where it holds `random()`).
+        Node::Math(Fun::Round, args) => {
+            let a = eval_tree(&args[0], ctx, i)?;
+            let f = eval_tree(&args[0], ctx, i)?.floor();
+            let x = eval_tree(&args[0], ctx, i)?;
+            if a - f >= 0.5 {
+                x.ceil()
+            } else {
+                x.floor()
             }
         }
         Node::Math(fun, args) => tree_math(*fun, args, ctx, Some(i))?,

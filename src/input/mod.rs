@@ -190,7 +190,8 @@ impl Interpreter {
                     let mut fmt = "%.20g".to_string();
                     if let Some(c) = body.rfind(':') {
                         if body[c + 1..].starts_with('%') {
-                            fmt = body[c + 1..].to_string();
+                            // LAMMPS copies it into a 64-byte buffer.
+                            fmt = truncated(&body[c + 1..], 63).to_string();
                             body = &body[..c];
                         }
                     }
@@ -198,7 +199,9 @@ impl Interpreter {
                         return Err("Incorrect conversion in format string".into());
                     }
                     let v = self.vars.eval_formula(body, &self.sys)?;
-                    (crate::cformat::fmt_f64(&fmt, v), k + 1)
+                    // ... and prints the value into a 256-byte one.
+                    let text = crate::cformat::fmt_f64(&fmt, v);
+                    (truncated(&text, 255).to_string(), k + 1)
                 } else if let Some(c) = s[i + 1..].chars().next() {
                     let name = &s[i + 1..i + 1 + c.len_utf8()];
                     let v = self.vars.retrieve(name, &self.sys)?;
@@ -265,8 +268,23 @@ impl Interpreter {
     }
 }
 
-/// `%[0-9 ]*\.[0-9]+[efgEFG]`, the only formats `$(...:fmt)` accepts.
-fn valid_immediate_format(f: &str) -> bool {
+/// At most `n` bytes of `s` (on a character boundary).
+fn truncated(s: &str, n: usize) -> &str {
+    let mut k = n.min(s.len());
+    while !s.is_char_boundary(k) {
+        k -= 1;
+    }
+    &s[..k]
+}
+
+/// Does `%[0-9 ]*\.[0-9]+[efgEFG]` occur in the format `$(...:fmt)` gives
+/// (LAMMPS's `utils::strmatch` searches, it does not anchor)?
+pub(crate) fn valid_immediate_format(f: &str) -> bool {
+    f.match_indices('%').any(|(k, _)| format_at(&f[k..]))
+}
+
+/// `%[0-9 ]*\.[0-9]+[efgEFG]` at the start of `f`.
+fn format_at(f: &str) -> bool {
     let Some(r) = f.strip_prefix('%') else {
         return false;
     };
@@ -275,7 +293,7 @@ fn valid_immediate_format(f: &str) -> bool {
         return false;
     };
     let digits = r.len() - r.trim_start_matches(|c: char| c.is_ascii_digit()).len();
-    digits > 0 && r[digits..].len() == 1 && "efgEFG".contains(&r[digits..])
+    digits > 0 && r[digits..].starts_with(['e', 'f', 'g', 'E', 'F', 'G'])
 }
 
 /// The interpreter's variables, as the outputs evaluate them.

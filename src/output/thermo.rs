@@ -64,7 +64,15 @@ pub fn keyword_value(sys: &System, k: &str) -> Option<f64> {
     let box_val = |f: &dyn Fn(&crate::engine::domain::Domain) -> f64| d.map(f).unwrap_or(0.0);
     Some(match k {
         "step" => sys.state.step as f64,
-        "elapsed" | "elaplong" => (sys.state.step - sys.view().run_first_step()) as f64,
+        "elapsed" => (sys.state.step - sys.view().run_first_step()) as f64,
+        // From the run's `start` step (LAMMPS's beginstep).
+        "elaplong" => {
+            let begin = sys
+                .work
+                .run_bounds
+                .map_or(sys.view().run_first_step(), |b| b.0);
+            (sys.state.step - begin) as f64
+        }
         "dt" => sys.scene.dt,
         "time" => sys.view().time(),
         // 0 until the run's loop starts (its setup row), as LAMMPS's.

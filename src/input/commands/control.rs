@@ -78,6 +78,9 @@ impl Interpreter {
                 if a.len() != 4 {
                     return Err(illegal("variable"));
                 }
+                if !super::super::valid_immediate_format(a[3]) {
+                    return Err("Incorrect conversion in format string".into());
+                }
                 Style::Format {
                     var: a[2].into(),
                     fmt: a[3].into(),
