@@ -36,7 +36,7 @@ pub(super) fn query(
         "defined" => Ok(match category {
             // LAMMPS's thermo output makes these three computes at start.
             "compute" => matches!(name, "thermo_temp" | "thermo_press" | "thermo_pe"),
-            "dump" => false,
+            "dump" => vars.dump_ids.iter().any(|d| d == name),
             "fix" => sys.scene.fixes.iter().any(|f| f.id() == name),
             "group" => name == "all",
             "region" => sys.scene.regions.iter().any(|r| r.id == name),

@@ -106,6 +106,8 @@ pub struct Variables {
     pub random_atom: RandomSlot,
     /// Which of thermo's computes formulas may read, and when.
     pub thermo: ThermoComputes,
+    /// The dumps' IDs, for `is_defined(dump,ID)`.
+    pub dump_ids: Vec<String>,
 }
 
 /// Thermo's `temp`, `press` and `pe` computes as formulas see them: made

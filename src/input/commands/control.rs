@@ -350,6 +350,7 @@ impl Interpreter {
             d.close();
         }
         self.dumps.clear();
+        self.vars.dump_ids.clear();
         self.sys = crate::engine::System::new();
         // A new LAMMPS instance has a new timer (runs go on) and a new
         // Output (no periodic restart files).

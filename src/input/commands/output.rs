@@ -194,6 +194,7 @@ impl Interpreter {
             }
         }
         self.dumps.push(d);
+        self.vars.dump_ids = self.dumps.iter().map(|d| d.id.clone()).collect();
         Ok(())
     }
 
@@ -296,6 +297,7 @@ impl Interpreter {
             .position(|d| d.id == a[0])
             .ok_or("Could not find undump ID")?;
         let mut d = self.dumps.remove(pos);
+        self.vars.dump_ids = self.dumps.iter().map(|d| d.id.clone()).collect();
         d.close();
         Ok(())
     }

@@ -329,3 +329,123 @@ fn atof_reads_leading_numbers() {
     assert_eq!(c_atof("abc"), 0.0);
     assert_eq!(c_atof("0.123456789012345"), 0.123456789012345);
 }
+
+/// What `print` lines of `script` printed (the screen captured).
+fn printed(script: &str) -> Vec<String> {
+    #[derive(Clone, Default)]
+    struct Screen(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+    impl std::io::Write for Screen {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let screen = Screen::default();
+    let mut log = Log::new();
+    log.screen = Some(Box::new(screen.clone()));
+    log.echo_screen = false;
+    log.echo_log = false;
+    let mut it = Interpreter::new(log);
+    it.source("t.in", script).expect("script runs");
+    it.log.flush_all();
+    let text = String::from_utf8_lossy(&screen.0.lock().unwrap()).to_string();
+    text.lines()
+        .filter(|l| {
+            l.starts_with("P ")
+                || (!l.trim().is_empty() && l.split_whitespace().all(|w| w.parse::<f64>().is_ok()))
+        })
+        .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
+        .collect()
+}
+
+#[test]
+fn file_internal_and_world_variables() {
+    let dir = std::env::temp_dir().join(format!("lmpgran-filevar-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("v.txt");
+    std::fs::write(&path, "# head\n 1.5 words\n\n2e1 # c\n").unwrap();
+    let p = path.display();
+    // next() gives the current value and reads on; past the end the
+    // variable is gone, as LAMMPS deletes it.
+    let got = printed(&format!(
+        "variable f file {p}\nprint \"P ${{f}}\"\nprint \"P $(next(f)) ${{f}}\"\nprint \"P $(next(f)) $(is_defined(variable,f))\"\nvariable n internal 3\nvariable n internal 4\nvariable w world 7\nprint \"P $(v_n*2) ${{w}}\"\n"
+    ));
+    assert_eq!(got, ["P 1.5", "P 1.5 2e1", "P 20 0", "P 6 7"]);
+    check(&[
+        (
+            &format!("variable f file {p}\nprint \"$(next(f)+next(f)+next(f))\"\n"),
+            "Variable ID 'f' in variable formula does not exist",
+        ),
+        (
+            "variable f file /nonexistent/x\n",
+            "Cannot open file variable file /nonexistent/x: No such file or directory",
+        ),
+        ("variable t timer\n", "Illegal variable command"),
+        (
+            "variable w world 1 2\n",
+            "World variable count doesn't match # of partitions",
+        ),
+        (
+            "variable p python f\n",
+            "Variable style python is valid in LAMMPS but not supported by lmpgran",
+        ),
+        (
+            "variable a equal 1\nvariable a string 2\n",
+            "Cannot redefine variable as a different style",
+        ),
+        (
+            "variable x format a %d\n",
+            "Incorrect conversion in format string",
+        ),
+        (
+            "variable a index 1\nprint \"$(next(a))\"\n",
+            "Variable a: Invalid variable style in special function next",
+        ),
+    ]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn ramp_and_friends_follow_the_run() {
+    let base = format!(
+        "{PRELUDE}create_atoms 1 single 5 5 5\nset atom 1 diameter 1 density 1\ncomm_modify vel yes\npair_style gran/hertz/history 1000 NULL 0 NULL 0.5 0\npair_coeff * *\ntimestep 0.5\n"
+    );
+    // ramp from step 0 (start) to 20 (stop) at step 5: a quarter of the way.
+    let got = printed(&format!(
+        "{base}variable r equal ramp(0,8)\nvariable d equal vdisplace(1,2)\nvariable e equal elaplong\nthermo_style custom step v_r v_d v_e\nrun 5 start 0 stop 20\nprint \"P $(step)\"\n"
+    ));
+    assert_eq!(got, ["0 0 1 0", "5 2 6 5", "P 5"]);
+    check(&[
+        (
+            &format!("{base}print \"$(ramp(0,1))\"\n"),
+            "Cannot use ramp in variable formula between runs",
+        ),
+        (
+            &format!("{base}run 1 start 2\n"),
+            "Run command start value is after start of run",
+        ),
+        (
+            &format!("{base}run 5 stop 3\n"),
+            "Run command stop value is before end of run",
+        ),
+        (
+            &format!("{base}run 5 stop -3\n"),
+            "Invalid run command start/stop value",
+        ),
+        (
+            &format!("{base}print \"$(elapsed)\"\n"),
+            "This variable thermo keyword cannot be used between runs",
+        ),
+        (
+            &format!("{base}print \"$(temp)\"\n"),
+            "Thermo keyword in variable requires thermo to use/init temp",
+        ),
+        (
+            &format!("{base}run 0\nprint \"$(pe)\"\nthermo_style custom step\nprint \"$(pe)\"\n"),
+            "Thermo keyword in variable requires thermo to use/init pe",
+        ),
+    ]);
+}
