@@ -256,6 +256,12 @@ fn myround(a: f64) -> f64 {
     }
 }
 
+/// LAMMPS's range check of asin/acos: false for NaN (which goes through).
+#[allow(clippy::manual_range_contains)]
+fn outside_unit(a: f64) -> bool {
+    a < -1.0 || a > 1.0
+}
+
 fn truth(b: bool) -> f64 {
     if b {
         1.0
@@ -843,7 +849,7 @@ impl<'a> Evaluator<'a> {
                 }
             }
             Fun::Asin | Fun::Acos => {
-                if a < -1.0 || a > 1.0 {
+                if outside_unit(a) {
                     let w = if fun == Fun::Asin { "Arcsin" } else { "Arccos" };
                     return Err(named(
                         ivar,
@@ -1395,10 +1401,10 @@ fn tree_math(
         Fun::Ln | Fun::Log if a <= 0.0 => {
             return Err("Log of zero/negative value in variable formula".into())
         }
-        Fun::Asin if a < -1.0 || a > 1.0 => {
+        Fun::Asin if outside_unit(a) => {
             return Err("Arcsin of invalid value in variable formula".into())
         }
-        Fun::Acos if a < -1.0 || a > 1.0 => {
+        Fun::Acos if outside_unit(a) => {
             return Err("Arccos of invalid value in variable formula".into())
         }
         Fun::Random | Fun::Normal => {

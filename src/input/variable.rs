@@ -1,6 +1,6 @@
 //! The `variable` command's store and the evaluation of its styles.
 
-use super::expr::{self, Context, Evaluator, Node, RunClock, VarKind};
+use super::expr::{self, Context, Evaluator, RunClock, VarKind};
 use crate::cformat;
 use crate::engine::System;
 use crate::output::thermo::keyword_value;
@@ -553,14 +553,10 @@ impl Context for EvalCtx<'_> {
                 need(2, "pe")?;
                 need(0, "temp")?
             }
-            "evdwl" | "ecoul" | "epair" | "emol" => {
-                if !current || !t.init[2] {
-                    if !current {
-                        return Err("Energy was not tallied on needed timestep".into());
-                    }
-                    need(2, "pe")?
-                }
+            "evdwl" | "ecoul" | "epair" | "emol" if !current => {
+                return Err("Energy was not tallied on needed timestep".into())
             }
+            "evdwl" | "ecoul" | "epair" | "emol" => need(2, "pe")?,
             _ => {}
         }
         Ok(keyword_value(self.sys, word))
@@ -666,7 +662,3 @@ impl Context for EvalCtx<'_> {
         EvalCtx::random(&self.vars.random_atom, c_int(seed), gaussian)
     }
 }
-
-/// Nodes are only built here; keep the import used in every build.
-#[allow(dead_code)]
-fn _node(_: Node) {}
