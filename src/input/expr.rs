@@ -200,6 +200,8 @@ pub trait Context {
     fn random_equal(&self, seed: f64, gaussian: bool) -> Result<f64, String>;
     /// The same for the per-atom generator `randomatom`.
     fn random_atom(&self, seed: f64, gaussian: bool) -> Result<f64, String>;
+    /// Make `randomatom` with `seed` if it is not made yet.
+    fn seed_atom(&self, seed: f64) -> Result<(), String>;
 }
 
 /// `print_var_error`: the variable being evaluated names the error.
@@ -1329,7 +1331,8 @@ pub fn collapse(n: &mut Node, ctx: &dyn Context) -> Result<(), String> {
             }
             let fun = *fun;
             if matches!(fun, Fun::Random | Fun::Normal) {
-                // Never folded; the generator is made here if it is not yet.
+                // Never folded; the generator is made here if it is not yet
+                // (with the seed of the first such call folded).
                 if fun == Fun::Normal {
                     if let Node::Num(s) = args[1] {
                         if s < 0.0 {
@@ -1337,7 +1340,11 @@ pub fn collapse(n: &mut Node, ctx: &dyn Context) -> Result<(), String> {
                         }
                     }
                 }
-                return Ok(());
+                let seed = match args[2] {
+                    Node::Num(s) => s,
+                    _ => 0.0,
+                };
+                return ctx.seed_atom(seed);
             }
             if args.iter().all(|a| matches!(a, Node::Num(_))) {
                 let v = tree_math(fun, args, ctx, None)?;
@@ -1485,6 +1492,13 @@ pub fn eval_tree(n: &Node, ctx: &dyn Context, i: usize) -> Result<f64, String> {
                 x.floor()
             }
         }
+        // `atan2(eval_tree(first), eval_tree(second))`: GCC evaluates the
+        // call's arguments right to left (it matters for random draws).
+        Node::Math(Fun::Atan2, args) => {
+            let x = eval_tree(&args[1], ctx, i)?;
+            let y = eval_tree(&args[0], ctx, i)?;
+            y.atan2(x)
+        }
         Node::Math(fun, args) => tree_math(*fun, args, ctx, Some(i))?,
     })
 }
@@ -1555,6 +1569,9 @@ mod tests {
         }
         fn random_atom(&self, _: f64, _: bool) -> Result<f64, String> {
             Ok(0.5)
+        }
+        fn seed_atom(&self, _: f64) -> Result<(), String> {
+            Ok(())
         }
     }
 

@@ -661,4 +661,21 @@ impl Context for EvalCtx<'_> {
     fn random_atom(&self, seed: f64, gaussian: bool) -> Result<f64, String> {
         EvalCtx::random(&self.vars.random_atom, c_int(seed), gaussian)
     }
+
+    fn seed_atom(&self, seed: f64) -> Result<(), String> {
+        let mut g = self
+            .vars
+            .random_atom
+            .0
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if g.is_none() {
+            let seed = c_int(seed);
+            if seed <= 0 {
+                return Err("Invalid math function in variable formula".into());
+            }
+            *g = Some(RanMars::new(seed)?);
+        }
+        Ok(())
+    }
 }
