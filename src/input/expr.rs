@@ -1210,6 +1210,10 @@ fn step_function(fun: Fun, v: &[f64], t: i64, tree: bool) -> Option<f64> {
             let mut value = a as f64;
             if t >= a {
                 let mut delta = a as f64 * (c as f64 - 1.0) / b as f64;
+                // With a ratio of 1 LAMMPS loops forever here.
+                if delta <= 0.0 {
+                    return None;
+                }
                 let mut count = 0i64;
                 while t as f64 >= value {
                     value += delta;
@@ -1464,6 +1468,18 @@ pub fn eval_tree(n: &Node, ctx: &dyn Context, i: usize) -> Result<f64, String> {
             } else {
                 truth(x == 0.0)
             }
+        }
+        // C's `&&` and `||` in `eval_tree`: the right side only when
+        // needed, and `|^` reads its sides again (random draws follow).
+        Node::Bin(Op::And, a, b) => {
+            truth(eval_tree(a, ctx, i)? != 0.0 && eval_tree(b, ctx, i)? != 0.0)
+        }
+        Node::Bin(Op::Or, a, b) => {
+            truth(eval_tree(a, ctx, i)? != 0.0 || eval_tree(b, ctx, i)? != 0.0)
+        }
+        Node::Bin(Op::Xor, a, b) => {
+            let first = eval_tree(a, ctx, i)? == 0.0 && eval_tree(b, ctx, i)? != 0.0;
+            truth(first || eval_tree(a, ctx, i)? != 0.0 && eval_tree(b, ctx, i)? == 0.0)
         }
         Node::Bin(op, a, b) => {
             // `eval_tree` evaluates the right side of `/ % ^` first.
