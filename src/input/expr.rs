@@ -1523,8 +1523,10 @@ pub fn eval_tree(n: &Node, ctx: &dyn Context, i: usize) -> Result<f64, String> {
 mod tests {
     use super::*;
 
-    /// A world with no box, no atoms and no variables.
-    struct Bare;
+    /// A world with no box, no atoms and no variables; it counts the
+    /// per-atom random draws (each 0.5).
+    #[derive(Default)]
+    struct Bare(std::cell::Cell<usize>);
     impl Context for Bare {
         fn box_exists(&self) -> bool {
             false
@@ -1584,6 +1586,7 @@ mod tests {
             Ok(0.5)
         }
         fn random_atom(&self, _: f64, _: bool) -> Result<f64, String> {
+            self.0.set(self.0.get() + 1);
             Ok(0.5)
         }
         fn seed_atom(&self, _: f64) -> Result<(), String> {
@@ -1592,7 +1595,7 @@ mod tests {
     }
 
     fn ev(s: &str) -> Result<f64, String> {
-        Evaluator::new(&Bare).equal(s, None)
+        Evaluator::new(&Bare::default()).equal(s, None)
     }
 
     #[test]
@@ -1693,21 +1696,43 @@ mod tests {
             assert_eq!(ev(f), Err(want.to_string()), "{f}");
         }
         assert_eq!(
-            Evaluator::new(&Bare).equal("1/0", Some("k")),
+            Evaluator::new(&Bare::default()).equal("1/0", Some("k")),
             Err("Variable k: Divide by 0 in variable formula".into())
         );
     }
 
     #[test]
     fn atom_style_trees_fold_with_their_own_checks() {
-        let mut t = Evaluator::new(&Bare).evaluate("2^0+1", true, None).unwrap();
+        let mut t = Evaluator::new(&Bare::default())
+            .evaluate("2^0+1", true, None)
+            .unwrap();
         assert_eq!(
-            collapse(&mut t, &Bare),
+            collapse(&mut t, &Bare::default()),
             Err("Power by 0 in variable formula".into())
         );
-        let mut t = Evaluator::new(&Bare).evaluate("2*3+1", true, None).unwrap();
-        collapse(&mut t, &Bare).unwrap();
+        let mut t = Evaluator::new(&Bare::default())
+            .evaluate("2*3+1", true, None)
+            .unwrap();
+        collapse(&mut t, &Bare::default()).unwrap();
         assert_eq!(t, Node::Num(7.0));
+    }
+
+    #[test]
+    fn atom_style_draws_as_lammps_c_evaluates() {
+        let draws = |f: &str| {
+            let ctx = Bare::default();
+            let mut t = Evaluator::new(&ctx).evaluate(f, true, None).unwrap();
+            collapse(&mut t, &ctx).unwrap();
+            let v = eval_tree(&t, &ctx, 0).unwrap();
+            (v, ctx.0.get())
+        };
+        // && and || stop early; |^ reads its sides again; round() thrice.
+        assert_eq!(draws("random(0,1,5) > 2 && random(0,1,5)"), (0.0, 1));
+        assert_eq!(draws("random(0,1,5) || random(0,1,5)"), (1.0, 1));
+        assert_eq!(draws("0 |^ random(0,1,5)"), (1.0, 1));
+        assert_eq!(draws("random(0,1,5) |^ 0"), (1.0, 2));
+        assert_eq!(draws("random(0,1,5) |^ random(0,1,5)"), (0.0, 3));
+        assert_eq!(draws("round(random(0,4,5))"), (2.0, 3));
     }
 
     #[test]
