@@ -985,7 +985,8 @@ impl<'a> Evaluator<'a> {
                     *i = p + 1;
                     Ok(())
                 };
-                let (prefix, rest) = a.split_at(a.len().min(2));
+                let cut = if a.is_char_boundary(2) { 2 } else { 0 };
+                let (prefix, rest) = a.split_at(cut.min(a.len()));
                 let (id, index) = match rest.find('[') {
                     Some(k) => {
                         let mut i = k;
