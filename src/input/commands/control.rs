@@ -78,17 +78,51 @@ impl Interpreter {
                 if a.len() != 4 {
                     return Err(illegal("variable"));
                 }
+                if !super::super::valid_immediate_format(a[3]) {
+                    return Err("Incorrect conversion in format string".into());
+                }
                 Style::Format {
                     var: a[2].into(),
                     fmt: a[3].into(),
                 }
             }
-            "world" | "universe" | "uloop" | "file" | "atomfile" | "python" | "internal"
-            | "vector" | "timer" => {
+            "internal" => {
+                if a.len() != 3 {
+                    return Err(illegal("variable"));
+                }
+                Style::Internal(crate::args::numeric(a[2])?)
+            }
+            "file" => {
+                if a.len() != 3 {
+                    return Err(illegal("variable"));
+                }
+                if self.vars.find(name).is_some() {
+                    return Ok(());
+                }
+                let f = super::super::variable::FileVar::open(a[2])?;
+                Style::File(std::sync::Arc::new(std::sync::Mutex::new(f)))
+            }
+            // One partition: a world variable holds its one value.
+            "world" => {
+                if a.len() < 3 {
+                    return Err(illegal("variable"));
+                }
+                if a.len() != 3 {
+                    return Err("World variable count doesn't match # of partitions".into());
+                }
+                Style::Index {
+                    values: vec![a[2].to_string()],
+                    which: 0,
+                }
+            }
+            "universe" | "uloop" | "atomfile" | "python" | "vector" => {
+                if a.len() < 3 {
+                    return Err(illegal("variable"));
+                }
                 return Err(format!(
                     "Variable style {} is valid in LAMMPS but not supported by lmpgran",
                     a[1]
-                ))
+                ));
             }
             _ => return Err(illegal("variable")),
         };
@@ -109,6 +143,7 @@ impl Interpreter {
         }
         let n = inumeric(a[0])?;
         let mut upto = false;
+        let mut bounds = (None, None);
         let mut i = 1;
         while i < a.len() {
             match a[i] {
@@ -120,9 +155,17 @@ impl Interpreter {
                     Some(&"yes") | Some(&"no") => i += 2,
                     _ => return Err(illegal("run")),
                 },
-                // Valid in LAMMPS with their values; lmpgran lacks them.
-                "start" | "stop" if i + 2 <= a.len() => {
-                    return Err(format!("run keyword {} is not supported by lmpgran", a[i]))
+                "start" | "stop" => {
+                    let Some(v) = a.get(i + 1) else {
+                        return Err(illegal("run"));
+                    };
+                    let v = inumeric(v)?;
+                    if a[i] == "start" {
+                        bounds.0 = Some(v);
+                    } else {
+                        bounds.1 = Some(v);
+                    }
+                    i += 2;
                 }
                 "every" if i + 3 <= a.len() => {
                     return Err("run keyword every is not supported by lmpgran".into())
@@ -139,6 +182,18 @@ impl Interpreter {
             }
             .into());
         }
+        // `Run::command`'s checks of start and stop against the run.
+        let (first, last) = (self.sys.state.step, self.sys.state.step + nsteps);
+        if bounds.0.is_some_and(|s: i64| s < 0) || bounds.1.is_some_and(|s: i64| s < 0) {
+            return Err("Invalid run command start/stop value".into());
+        }
+        if bounds.0.is_some_and(|s| s > first) {
+            return Err("Run command start value is after start of run".into());
+        }
+        if bounds.1.is_some_and(|s| s < last) {
+            return Err("Run command stop value is before end of run".into());
+        }
+        self.sys.work.next_bounds = bounds;
         self.runs += 1;
         if self.plan_only {
             let text = crate::input::plan::describe(self, nsteps);
@@ -189,6 +244,9 @@ impl Interpreter {
                 }
             }
         }
+        // The run's setup inits thermo's computes for its keywords.
+        self.vars.thermo.init = super::super::variable::ThermoComputes::of(&self.thermo.keywords);
+        self.vars.thermo.invoked = None;
         let Interpreter {
             sys,
             vars,
@@ -226,6 +284,8 @@ impl Interpreter {
             self.stopped = Some(*signal);
         }
         result.map_err(|e| e.to_string())?;
+        // The final thermo output invoked them at the last step.
+        self.vars.thermo.invoked = Some(self.sys.state.step);
         // On the screen only: the log stays the log a run never
         // checkpointed would write.
         if let Some(report) = self.checkpointer.as_mut().and_then(|c| c.report()) {
@@ -290,12 +350,14 @@ impl Interpreter {
             d.close();
         }
         self.dumps.clear();
+        self.vars.dump_ids.clear();
         self.sys = crate::engine::System::new();
         // A new LAMMPS instance has a new timer (runs go on) and a new
         // Output (no periodic restart files).
         self.timed_out = false;
         self.restart_every = None;
         self.thermo = Thermo::default();
+        self.vars.thermo = Default::default();
         self.atom_style_set = false;
         self.pending_boundary = None;
         self.id_map = Default::default();

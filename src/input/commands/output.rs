@@ -57,6 +57,7 @@ impl Interpreter {
         }
         self.thermo_lost_reset_warned = false;
         let every = self.thermo.every;
+        self.vars.thermo = Default::default();
         self.thermo = Thermo::custom(keys);
         self.thermo.every = every;
         self.sys.scene.lost = LostPolicy::Error;
@@ -193,6 +194,7 @@ impl Interpreter {
             }
         }
         self.dumps.push(d);
+        self.vars.dump_ids = self.dumps.iter().map(|d| d.id.clone()).collect();
         Ok(())
     }
 
@@ -295,6 +297,7 @@ impl Interpreter {
             .position(|d| d.id == a[0])
             .ok_or("Could not find undump ID")?;
         let mut d = self.dumps.remove(pos);
+        self.vars.dump_ids = self.dumps.iter().map(|d| d.id.clone()).collect();
         d.close();
         Ok(())
     }
