@@ -154,7 +154,8 @@ pub fn steady_flow(series: &CountSeries, opts: &FlowOptions) -> Result<FlowResul
         return Err("the bin width must be positive".into());
     }
     let (t0, t1) = match opts.window {
-        Some(w) => w,
+        // A window given past the series' ends means its ends.
+        Some((a, b)) => (a.max(series.t[0]), b.min(series.t[series.t.len() - 1])),
         None => steady_window(series, opts)?,
     };
     if !(t1 > t0) {
