@@ -245,8 +245,9 @@ pub fn window_or_all(
     opts: &flow::FlowOptions,
     name: &str,
 ) -> (f64, f64) {
-    if let Some(w) = opts.window {
-        return w;
+    if let (Some(w), Some(&first), Some(&last)) = (opts.window, series.t.first(), series.t.last()) {
+        // A window given past the dump's ends means its ends.
+        return (w.0.max(first), w.1.min(last));
     }
     match flow::steady_window(series, opts) {
         Ok(w) => w,

@@ -108,7 +108,7 @@ pub fn temperature_of(path: &std::path::Path, a: &TemperatureArgs) -> Result<Tem
     };
     let opts = c.flow_options();
     let (t0, t1) = match opts.window {
-        Some(w) => w,
+        Some(_) => super::window_or_all(&series, &opts, &s.name),
         None => {
             let (t0, _) = super::window_or_all(&series, &opts, &s.name);
             // From the end of the transient while the pile stays taller
