@@ -373,8 +373,12 @@ fn run_flow(c: &Common) -> Result<String, String> {
         // Fig. 4.9 shows the discharge: the figure starts 5 bins before the
         // window (the CSV and JSON keep every bin, settling included).
         let from = r.window_s[0] - 5.0 * c.bin_s;
-        let (ts, ws): (Vec<f64>, Vec<f64>) =
-            r.w_t.iter().filter(|p| p[0] >= from).map(|p| (p[0], p[1])).unzip();
+        let (ts, ws): (Vec<f64>, Vec<f64>) = r
+            .w_t
+            .iter()
+            .filter(|p| p[0] >= from)
+            .map(|p| (p[0], p[1]))
+            .unzip();
         let plot = crate::plot::XYPlot {
             title: format!(
                 "{}: {:.1} ± {:.1} kg/s",

@@ -23,7 +23,7 @@ pub struct WavesArgs {
     #[arg(long, default_value_t = 100.0)]
     pub slice: f64,
     /// The second slice for the speed is this many diameters higher.
-    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     pub gap: f64,
     /// Colour scale of the spacetime diagram LO HI (m/s; default: up to the 99.5th percentile).
     #[arg(long, num_args = 2, value_names = ["LO", "HI"], allow_hyphen_values = true)]
@@ -322,6 +322,12 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         let speed = lag
             .filter(|l| l.abs() > 1e-9 * dtf)
             .map(|l| a.gap * s.d / l);
+        if let Some(l) = lag.filter(|l| l.abs() < 0.5 * dtf && l.abs() > 1e-9 * dtf) {
+            eprintln!(
+                "WARNING: {}: the waves cross the {} d gap in {:.3} s, under half a frame ({} s): the speed rests on interpolation; a larger --gap (below half a wavelength) measures it",
+                s.name, a.gap, l.abs(), dtf
+            );
+        }
         if lag.is_some() && speed.is_none() {
             eprintln!("WARNING: {}: the two slices peak in the same frame: the waves cross {} d in less than a frame; try a larger --gap", s.name, a.gap);
         }
