@@ -568,6 +568,16 @@ fn table_a3_refit_reproduces_its_w0_and_c() {
         .unwrap();
     assert!((a1.c_rows[6] - 0.588619727).abs() < 1e-6, "{:?}", a1.c_rows);
     assert!(a1.fit.c > 0.58 && a1.fit.c < 0.74, "{}", a1.fit.c);
+    // The mean of the table's seven C values of that run.
+    let mean = (0.739953727
+        + 0.730131518
+        + 0.704998511
+        + 0.656673169
+        + 0.621986724
+        + 0.611206348
+        + 0.588619727)
+        / 7.0;
+    assert!((a1.c_rows_mean - mean).abs() < 1e-6, "{}", a1.c_rows_mean);
     // Γ of A.1: 0.1 × 9.81 / 1e4.
     assert!((a1.gamma.unwrap() - 0.981e-4).abs() < 1e-12);
     // The empty D0 = 15 row of E = 1e5, 1 g is left out of its fit.

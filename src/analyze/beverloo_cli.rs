@@ -67,6 +67,9 @@ pub struct GroupFit {
     pub flow: Vec<f64>,
     /// W / W0 of every row (Table A.3's C column).
     pub c_rows: Vec<f64>,
+    /// Their mean: the thesis's C of a run ("fitting each simulation run
+    /// ... individually, then taking the average C").
+    pub c_rows_mean: f64,
 }
 
 /// Reads a flow table; rows with an empty flow are kept with `flow: None`.
@@ -168,7 +171,8 @@ pub fn fit_groups(
             .collect();
         let fit = beverloo::fit(&pts, g * G_TABLE, rho_b, d, fit_k)
             .map_err(|e2| format!("E = {e:?}, g = {g}: {e2}"))?;
-        let c_rows = pts.iter().zip(&fit.w0).map(|(p, w0)| p.1 / w0).collect();
+        let c_rows: Vec<f64> = pts.iter().zip(&fit.w0).map(|(p, w0)| p.1 / w0).collect();
+        let c_rows_mean = c_rows.iter().sum::<f64>() / c_rows.len() as f64;
         out.push(GroupFit {
             e,
             g,
@@ -177,6 +181,7 @@ pub fn fit_groups(
             d0: pts.iter().map(|p| p.0).collect(),
             flow: pts.iter().map(|p| p.1).collect(),
             c_rows,
+            c_rows_mean,
             fit,
         });
     }
@@ -261,7 +266,7 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
             );
         }
         text += &format!(
-            "E = {} Pa, g = {} g, rho_b = {}: C = {:.4} ± {:.4}, k = {:.3}{}{}\n",
+            "E = {} Pa, g = {} g, rho_b = {}: C = {:.4} ± {:.4}, k = {:.3}{}{}; mean of the rows' W/W0 {:.4}\n",
             if e.is_empty() { "?".into() } else { e.clone() },
             gf.g,
             gf.rho_b,
@@ -272,7 +277,8 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
                 .k_stderr
                 .map_or(String::new(), |s| format!(" ± {s:.3}")),
             gf.gamma
-                .map_or(String::new(), |g| format!(", Gamma = {g:.3e}"))
+                .map_or(String::new(), |g| format!(", Gamma = {g:.3e}")),
+            gf.c_rows_mean
         );
         let sg = (gf.g * G_TABLE).sqrt();
         let label = format!("E={e} g={}", gf.g);
