@@ -281,7 +281,8 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
             gf.c_rows_mean
         );
         let sg = (gf.g * G_TABLE).sqrt();
-        let label = format!("E={e} g={}", gf.g);
+        // One legend entry per run (the fit's line unlabelled).
+        let label = format!("E={e} g={} C={:.3}", gf.g, gf.fit.c);
         series.push(crate::plot::Series {
             label: label.clone(),
             x: gf.d0.clone(),
@@ -293,7 +294,7 @@ pub fn run(a: &BeverlooArgs) -> Result<String, String> {
             .map(|i| gf.d0[0].min(5.0) + i as f64 * 0.35)
             .collect();
         series.push(crate::plot::Series {
-            label: format!("fit C={:.3}", gf.fit.c),
+            label: String::new(),
             y: xs
                 .iter()
                 .map(|&x| gf.fit.c * beverloo::w0(x, gf.g * G_TABLE, gf.rho_b, a.d, gf.fit.k) / sg)
