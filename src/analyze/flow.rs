@@ -62,9 +62,9 @@ pub struct FlowResult {
     pub w_t: Vec<[f64; 2]>,
 }
 
-/// Per-bin flow (particles per second) of a count series: bins of `bin_s`
-/// starting at the first sample; a sample interval belongs to the bin that
-/// holds its end. Returns `(bin start times, atoms/s)`.
+/// Per-bin flow (particles per second) of a count series: whole bins of
+/// `bin_s` starting at the first sample; a sample interval belongs to the
+/// bin that holds its end. Returns `(bin start times, atoms/s)`.
 pub fn binned(series: &CountSeries, bin_s: f64) -> (Vec<f64>, Vec<f64>) {
     let n = series.t.len();
     if n < 2 || bin_s <= 0.0 {
@@ -75,7 +75,8 @@ pub fn binned(series: &CountSeries, bin_s: f64) -> (Vec<f64>, Vec<f64>) {
     // A tiny tolerance keeps a sample that lands on a bin edge (0.1 s frames
     // adding up to 1.0 s with rounding) in the bin it ends.
     let eps = 1e-9 * bin_s;
-    let nbins = ((span - eps) / bin_s).floor().max(0.0) as usize + 1;
+    // Whole bins only: a last bin the series stops inside would read low.
+    let nbins = ((span + eps) / bin_s).floor().max(0.0) as usize;
     let mut counts = vec![0.0; nbins];
     for i in 1..n {
         let k = (((series.t[i] - t_first - eps) / bin_s).floor().max(0.0)) as usize;
