@@ -663,16 +663,21 @@ fn peaks_lags_and_periodograms() {
 
 #[test]
 fn the_steady_window_skips_settling_losses_and_the_opening_ramp() {
-    // 0.1 s samples: 300 particles lost in the first second of settling
-    // (a burst at 6 times the running rate),
-    // the outlet opens at 60 s, the rate ramps linearly to 50/s over 2 s.
+    // 0.1 s samples of 3000 particles: 300 lost in the first second of
+    // settling (a burst at 6 times the running rate), then a trickle of
+    // 5/s from 10 to 59 s (more bins than the discharge will have); the
+    // outlet opens at 60 s and the rate ramps linearly to 50/s over 2 s.
     let mut s = flow::CountSeries::default();
-    let mut n = 10_000.0;
-    for i in 0..=4000 {
+    let mut n = 3000.0;
+    for i in 0..=1200 {
         let t = i as f64 * 0.1;
         if i > 0 {
             let rate = if t <= 1.0 + 1e-9 {
                 300.0
+            } else if t <= 10.0 + 1e-9 {
+                0.0
+            } else if t <= 59.0 + 1e-9 {
+                5.0
             } else if t <= 60.0 + 1e-9 {
                 0.0
             } else {
@@ -685,12 +690,8 @@ fn the_steady_window_skips_settling_losses_and_the_opening_ramp() {
     }
     let r = flow::steady_flow(&s, &flow::FlowOptions::default()).unwrap();
     assert!((r.window_s[0] - 62.0).abs() < 1e-9, "{:?}", r.window_s);
-    // 23 % of 10000 = 2300 left: 9700 - 2300 = 7400 particles after the
-    // opening, 50 of them in the ramp, then 50/s from 62 s.
-    assert!(
-        (r.window_s[1] - (62.0 + 7350.0 / 50.0)).abs() < 0.11,
-        "{:?}",
-        r.window_s
-    );
+    // 23 % of 3000 = 690 left: 3000 - 300 - 245 - 52.5 (the ramp's
+    // samples) = 2402.5 at 62 s, then 5 a sample: 343 samples later.
+    assert!((r.window_s[1] - 96.3).abs() < 1e-6, "{:?}", r.window_s);
     assert!((r.atoms_per_s - 50.0).abs() < 1e-6, "{r:?}");
 }

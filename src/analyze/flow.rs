@@ -96,8 +96,9 @@ pub const SUSTAIN_BINS: usize = 3;
 /// [`SUSTAIN_BINS`] bins in a row whose flow reaches `rise_fraction` of the
 /// running level, to the first time at
 /// which `end_fraction` of the initial particles (the first sample) is left.
-/// The running level is the median of the bins with any flow that end
-/// before the pile falls to `end_fraction`.
+/// The running level is the median of the bins that end before the pile
+/// falls to `end_fraction` and reach half the 90th percentile of those with
+/// any flow (so a long trickle of losses while settling does not count).
 pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f64), String> {
     let n0 = *series.remaining.first().ok_or("no samples")?;
     let target = opts.end_fraction * n0;
@@ -125,7 +126,15 @@ pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f
         return Err("no flow before the pile runs low".into());
     }
     flowing.sort_by(|a, b| a.total_cmp(b));
-    let level = flowing[flowing.len() / 2];
+    // The discharge's bins, not the trickle of particles lost while the
+    // pile settles: those above half the 90th percentile.
+    let p90 = flowing[(flowing.len() - 1) * 9 / 10];
+    let high: Vec<f64> = flowing
+        .iter()
+        .copied()
+        .filter(|&w| w >= 0.5 * p90)
+        .collect();
+    let level = high[high.len() / 2];
     // The first of SUSTAIN_BINS bins in a row at the level: losses while
     // the pile settles (particles thrown out of the box) come in bursts
     // that do not last.
