@@ -134,16 +134,28 @@ pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f
         .copied()
         .filter(|&w| w >= 0.5 * p90)
         .collect();
-    let level = high[high.len() / 2];
-    // The first of SUSTAIN_BINS bins in a row at the level: losses while
-    // the pile settles (particles thrown out of the box) come in bursts
-    // that do not last.
+    // The lower median: a silo that drains in a few bins has no plateau.
+    let level = high[(high.len() - 1) / 2];
+    // The first of SUSTAIN_BINS bins in a row at the level (or of all the
+    // bins left before the end): losses while the pile settles (particles
+    // thrown out of the box) come in bursts that do not last. Failing
+    // that, the first bin at the level.
     let at_level: Vec<bool> = rates
         .iter()
         .map(|&w| w >= opts.rise_fraction * level)
         .collect();
-    let t0 = (0..at_level.len())
-        .find(|&k| at_level[k..].iter().take(SUSTAIN_BINS).all(|&b| b))
+    let before_end = starts
+        .iter()
+        .take_while(|&&s| s + opts.bin_s <= t_end + 1e-9 * opts.bin_s)
+        .count();
+    let t0 = (0..before_end)
+        .find(|&k| {
+            at_level[k..before_end]
+                .iter()
+                .take(SUSTAIN_BINS)
+                .all(|&b| b)
+        })
+        .or_else(|| at_level.iter().position(|&b| b))
         .map(|k| starts[k])
         .ok_or("the flow never reaches its running level")?;
     if t0 >= t_end {
