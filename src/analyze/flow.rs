@@ -62,9 +62,9 @@ pub struct FlowResult {
     pub w_t: Vec<[f64; 2]>,
 }
 
-/// Per-bin flow (particles per second) of a count series: bins of `bin_s`
-/// starting at the first sample; a sample interval belongs to the bin that
-/// holds its end. Returns `(bin start times, atoms/s)`.
+/// Per-bin flow (particles per second) of a count series: whole bins of
+/// `bin_s` starting at the first sample; a sample interval belongs to the
+/// bin that holds its end. Returns `(bin start times, atoms/s)`.
 pub fn binned(series: &CountSeries, bin_s: f64) -> (Vec<f64>, Vec<f64>) {
     let n = series.t.len();
     if n < 2 || bin_s <= 0.0 {
@@ -75,7 +75,8 @@ pub fn binned(series: &CountSeries, bin_s: f64) -> (Vec<f64>, Vec<f64>) {
     // A tiny tolerance keeps a sample that lands on a bin edge (0.1 s frames
     // adding up to 1.0 s with rounding) in the bin it ends.
     let eps = 1e-9 * bin_s;
-    let nbins = ((span - eps) / bin_s).floor().max(0.0) as usize + 1;
+    // Whole bins only: a last bin the series stops inside would read low.
+    let nbins = ((span + eps) / bin_s).floor().max(0.0) as usize;
     let mut counts = vec![0.0; nbins];
     for i in 1..n {
         let k = (((series.t[i] - t_first - eps) / bin_s).floor().max(0.0)) as usize;
@@ -95,8 +96,9 @@ pub const SUSTAIN_BINS: usize = 3;
 /// [`SUSTAIN_BINS`] bins in a row whose flow reaches `rise_fraction` of the
 /// running level, to the first time at
 /// which `end_fraction` of the initial particles (the first sample) is left.
-/// The running level is the median of the bins with any flow that end
-/// before the pile falls to `end_fraction`.
+/// The running level is the median of the bins that end before the pile
+/// falls to `end_fraction` and reach half the 90th percentile of those with
+/// any flow (so a long trickle of losses while settling does not count).
 pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f64), String> {
     let n0 = *series.remaining.first().ok_or("no samples")?;
     let target = opts.end_fraction * n0;
@@ -124,16 +126,36 @@ pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f
         return Err("no flow before the pile runs low".into());
     }
     flowing.sort_by(|a, b| a.total_cmp(b));
-    let level = flowing[flowing.len() / 2];
-    // The first of SUSTAIN_BINS bins in a row at the level: losses while
-    // the pile settles (particles thrown out of the box) come in bursts
-    // that do not last.
+    // The discharge's bins, not the trickle of particles lost while the
+    // pile settles: those above half the 90th percentile.
+    let p90 = flowing[(flowing.len() - 1) * 9 / 10];
+    let high: Vec<f64> = flowing
+        .iter()
+        .copied()
+        .filter(|&w| w >= 0.5 * p90)
+        .collect();
+    // The lower median: a silo that drains in a few bins has no plateau.
+    let level = high[(high.len() - 1) / 2];
+    // The first of SUSTAIN_BINS bins in a row at the level (or of all the
+    // bins left before the end): losses while the pile settles (particles
+    // thrown out of the box) come in bursts that do not last. Failing
+    // that, the first bin at the level.
     let at_level: Vec<bool> = rates
         .iter()
         .map(|&w| w >= opts.rise_fraction * level)
         .collect();
-    let t0 = (0..at_level.len())
-        .find(|&k| at_level[k..].iter().take(SUSTAIN_BINS).all(|&b| b))
+    let before_end = starts
+        .iter()
+        .take_while(|&&s| s + opts.bin_s <= t_end + 1e-9 * opts.bin_s)
+        .count();
+    let t0 = (0..before_end)
+        .find(|&k| {
+            at_level[k..before_end]
+                .iter()
+                .take(SUSTAIN_BINS)
+                .all(|&b| b)
+        })
+        .or_else(|| at_level.iter().position(|&b| b))
         .map(|k| starts[k])
         .ok_or("the flow never reaches its running level")?;
     if t0 >= t_end {
@@ -154,7 +176,8 @@ pub fn steady_flow(series: &CountSeries, opts: &FlowOptions) -> Result<FlowResul
         return Err("the bin width must be positive".into());
     }
     let (t0, t1) = match opts.window {
-        Some(w) => w,
+        // A window given past the series' ends means its ends.
+        Some((a, b)) => (a.max(series.t[0]), b.min(series.t[series.t.len() - 1])),
         None => steady_window(series, opts)?,
     };
     if !(t1 > t0) {

@@ -245,8 +245,9 @@ pub fn window_or_all(
     opts: &flow::FlowOptions,
     name: &str,
 ) -> (f64, f64) {
-    if let Some(w) = opts.window {
-        return w;
+    if let (Some(w), Some(&first), Some(&last)) = (opts.window, series.t.first(), series.t.last()) {
+        // A window given past the dump's ends means its ends.
+        return (w.0.max(first), w.1.min(last));
     }
     match flow::steady_window(series, opts) {
         Ok(w) => w,
@@ -369,7 +370,15 @@ fn run_flow(c: &Common) -> Result<String, String> {
             body += &format!("{t},{w}\n");
         }
         std::fs::write(&csv, body).map_err(|e| format!("{}: {e}", csv.display()))?;
-        let (ts, ws): (Vec<f64>, Vec<f64>) = r.w_t.iter().map(|p| (p[0], p[1])).unzip();
+        // Fig. 4.9 shows the discharge: the figure starts 5 bins before the
+        // window (the CSV and JSON keep every bin, settling included).
+        let from = r.window_s[0] - 5.0 * c.bin_s;
+        let (ts, ws): (Vec<f64>, Vec<f64>) = r
+            .w_t
+            .iter()
+            .filter(|p| p[0] >= from)
+            .map(|p| (p[0], p[1]))
+            .unzip();
         let plot = crate::plot::XYPlot {
             title: format!(
                 "{}: {:.1} ± {:.1} kg/s",
