@@ -33,6 +33,10 @@ pub struct FlowOptions {
     /// The window starts with the first bin whose flow reaches this
     /// fraction of the running level (the median bin of the flowing part).
     pub rise_fraction: f64,
+    /// A run stopped before its pile fell to `end_fraction` (a drain
+    /// shorter than the thesis's): the window ends at the last sample
+    /// instead of being an error.
+    pub open_end: bool,
 }
 
 impl Default for FlowOptions {
@@ -44,6 +48,7 @@ impl Default for FlowOptions {
             bin_s: 1.0,
             end_fraction: 0.23,
             rise_fraction: 0.9,
+            open_end: false,
         }
     }
 }
@@ -108,9 +113,10 @@ pub fn steady_window(series: &CountSeries, opts: &FlowOptions) -> Result<(f64, f
         .zip(&series.remaining)
         .find(|(_, &r)| r <= target)
         .map(|(&t, _)| t)
+        .or_else(|| opts.open_end.then(|| series.t.last().copied()).flatten())
         .ok_or_else(|| {
             format!(
-                "the pile never falls to {:.0} % of its {n0} particles (the last sample has {}); the run may still be going: give --window T0 T1",
+                "the pile never falls to {:.0} % of its {n0} particles (the last sample has {}); the run may still be going: give --window T0 T1 or --to-end",
                 opts.end_fraction * 100.0,
                 series.remaining.last().copied().unwrap_or(0.0)
             )
@@ -263,4 +269,36 @@ pub fn count_series_from_log(path: &Path, dt: f64) -> Result<CountSeries, String
         ));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 1000 particles, none leaving for 5 s, then 10 per second until the
+    /// run stops at 20 s with 850 left: far above 23 %.
+    fn cut_short() -> CountSeries {
+        let t: Vec<f64> = (0..=200).map(|k| k as f64 * 0.1).collect();
+        let remaining = t
+            .iter()
+            .map(|&t| 1000.0 - (10.0 * (t - 5.0)).max(0.0).round())
+            .collect();
+        CountSeries { t, remaining }
+    }
+
+    #[test]
+    fn a_run_cut_short_has_a_window_only_when_asked_to_end_with_it() {
+        let s = cut_short();
+        let err = steady_flow(&s, &FlowOptions::default()).unwrap_err();
+        assert!(err.contains("never falls to 23 %"), "{err}");
+        let opts = FlowOptions {
+            open_end: true,
+            ..Default::default()
+        };
+        let f = steady_flow(&s, &opts).unwrap();
+        assert_eq!(f.window_s[0], 5.0);
+        assert!((f.window_s[1] - 20.0).abs() < 1e-9, "{:?}", f.window_s);
+        assert!((f.atoms_per_s - 10.0).abs() < 1e-9, "{}", f.atoms_per_s);
+        assert!(f.sigma_kg_per_s.abs() < 1e-9);
+    }
 }

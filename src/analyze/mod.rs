@@ -88,6 +88,9 @@ pub struct Common {
     /// Width of a W(t) bin (s): the thesis adds 10 frames of 0.1 s.
     #[arg(long = "bin", default_value_t = 1.0)]
     pub bin_s: f64,
+    /// A run stopped before its pile ran low: end the window at its last frame.
+    #[arg(long = "to-end")]
+    pub to_end: bool,
     /// Gravity in multiples of 9.80665 m/s² (default: from a directory named like E1e4_g0.1_D20, else 0.1).
     #[arg(long)]
     pub g: Option<f64>,
@@ -227,6 +230,7 @@ impl Common {
             true_mass: self.true_mass,
             bin_s: self.bin_s,
             end_fraction: self.end_fraction,
+            open_end: self.to_end,
             ..flow::FlowOptions::default()
         }
     }

@@ -103,8 +103,10 @@ fn fit(points: &[(f64, f64, f64)], g: f64, rho_b: f64) -> Option<beverloo::Bever
 fn flow_of(log: &Path, dt: f64, bin_s: f64) -> Result<super::run::Flow, String> {
     use crate::analyze::flow;
     let series = flow::count_series_from_log(log, dt)?;
+    // A cell's drain is as long as its grid asks: the window may end with it.
     let opts = flow::FlowOptions {
         bin_s,
+        open_end: true,
         ..Default::default()
     };
     let f = flow::steady_flow(&series, &opts)?;

@@ -478,7 +478,11 @@ fn measure(st: &mut Status, r: &Run, log: &Path) {
     if r.kind == Kind::Settle {
         return;
     }
-    match flow::steady_flow(&series, &flow::FlowOptions::default()) {
+    let opts = flow::FlowOptions {
+        open_end: true,
+        ..Default::default()
+    };
+    match flow::steady_flow(&series, &opts) {
         Ok(f) => {
             st.flow = Some(Flow {
                 atoms_per_s: f.atoms_per_s,
