@@ -25,6 +25,9 @@ pub fn main() -> i32 {
     if args.get(1).map(|s| s.as_str()) == Some("diff") {
         return crate::diff::cli(&args[1..]);
     }
+    if args.get(1).map(|s| s.as_str()) == Some("fuzz") {
+        return crate::fuzz::cli(&args[2..]);
+    }
     match run_script(&args[1..]) {
         Ok(()) => 0,
         Err(code) => code,

@@ -24,6 +24,8 @@ pub mod diff;
 pub mod engine;
 pub mod error;
 pub mod fix;
+#[doc(hidden)]
+pub mod fuzz;
 pub mod input;
 pub mod output;
 pub mod pair;

@@ -57,6 +57,9 @@ pub struct Interpreter {
     /// A soft fix halt ended a run: later runs are skipped (LAMMPS's
     /// forced timer timeout, until `clear`).
     pub timed_out: bool,
+    /// The fuzzing harness's caps on atoms and run steps (never set by
+    /// the command line).
+    pub fuzz_limits: Option<crate::fuzz::Limits>,
 }
 
 /// A script being resumed: until the checkpoint's run its commands rebuild
@@ -100,6 +103,7 @@ impl Interpreter {
             stop_at: None,
             restart_every: None,
             timed_out: false,
+            fuzz_limits: None,
         }
     }
 

@@ -206,6 +206,10 @@ impl Interpreter {
                 if n < 0 || seed <= 0 || seed > i32::MAX as i64 {
                     return Err(illegal("create_atoms"));
                 }
+                let n = match self.fuzz_limits {
+                    Some(l) => l.atoms(n, self.sys.state.atoms.len()),
+                    None => n,
+                };
                 let region = if a[4] == "NULL" {
                     None
                 } else {
@@ -233,7 +237,10 @@ impl Interpreter {
                 }
                 let p = [numeric(a[2])?, numeric(a[3])?, numeric(a[4])?];
                 let mut c = 0;
-                if (0..3).all(|d| p[d] >= domain.lo[d] && p[d] < domain.hi[d]) {
+                let room = self
+                    .fuzz_limits
+                    .is_none_or(|l| l.atoms(1, self.sys.state.atoms.len()) == 1);
+                if room && (0..3).all(|d| p[d] >= domain.lo[d] && p[d] < domain.hi[d]) {
                     let id = self.id_map.max_id(&self.sys.state.atoms) + 1;
                     self.sys.state.atoms.push_default(id, typ as i32, p);
                     self.id_map.appended(&self.sys.state.atoms);

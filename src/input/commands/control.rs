@@ -139,6 +139,10 @@ impl Interpreter {
             }
             .into());
         }
+        let nsteps = match self.fuzz_limits.as_mut() {
+            Some(l) => l.steps(nsteps),
+            None => nsteps,
+        };
         self.runs += 1;
         if self.plan_only {
             let text = crate::input::plan::describe(self, nsteps);

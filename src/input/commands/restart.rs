@@ -152,6 +152,12 @@ impl Interpreter {
         let t = std::time::Instant::now();
         self.log.msg("Reading restart file ...\n");
         crate::restart::read(&name, &mut self.sys)?;
+        if let Some(l) = self.fuzz_limits {
+            let n = self.sys.state.atoms.len();
+            if l.atoms(n as i64, 0) < n as i64 {
+                return Err(format!("fuzz harness: restart file has {n} atoms"));
+            }
+        }
         self.atom_style_set = true;
         let box_text = self.sys.scene.domain.as_ref().map(|d| d.box_text());
         let mut s = format!(
