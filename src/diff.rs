@@ -76,7 +76,9 @@ pub fn read_dump(path: &str) -> Result<Vec<Frame>, String> {
             }
         }
         let n = n.ok_or_else(|| bad("no NUMBER OF ATOMS"))?;
-        let mut rows = Vec::with_capacity(n);
+        // The count is the file's word: rows are reserved up to a bound
+        // and grow as they are read.
+        let mut rows = Vec::with_capacity(n.min(1 << 16));
         for _ in 0..n {
             let l = next(&mut lines)?.ok_or_else(|| bad("truncated atoms"))?;
             let row: Vec<f64> = l

@@ -7,6 +7,7 @@ pub mod create_atoms;
 pub mod domain;
 pub mod energy;
 pub mod error;
+pub mod integrity;
 pub mod neighbor;
 pub mod pool;
 pub mod random_park;

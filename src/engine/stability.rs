@@ -282,6 +282,11 @@ impl System {
         let scale = p.kinetic + p.rotational + p.elastic + p.gravitational.abs();
         let n = self.state.atoms.len();
         let step = self.state.step;
+        if n == 0 {
+            // Every atom is gone: nothing can gain energy, and there is no
+            // fastest atom to name.
+            return Ok(());
+        }
         match self.state.run.energy_ref {
             Some((emin, escale, s0, _)) => {
                 if e < emin {

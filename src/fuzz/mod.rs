@@ -614,6 +614,8 @@ struct Tally {
     findings: u64,
     distinct: Vec<String>,
     peak_kb: u64,
+    /// How clean inputs ended (the error's words without its numbers).
+    ends: std::collections::HashMap<String, u64>,
 }
 
 fn supervise(
@@ -656,7 +658,17 @@ fn supervise(
                 let (o, alive) = w.run(&input);
                 tally.execs += 1;
                 match o {
-                    Outcome::Clean(_) => {}
+                    Outcome::Clean(m) => {
+                        let words: String = m
+                            .split(" (")
+                            .next()
+                            .unwrap_or("")
+                            .chars()
+                            .filter(|c| !c.is_ascii_digit())
+                            .take(70)
+                            .collect();
+                        *tally.ends.entry(words).or_default() += 1;
+                    }
                     Outcome::Skipped => tally.skipped += 1,
                     Outcome::Crash(sig) => {
                         tally.findings += 1;
@@ -690,6 +702,14 @@ fn supervise(
             y.peak_kb >> 10
         );
         distinct += y.distinct.len();
+    }
+    for (t, y) in targets.iter().zip(&tallies) {
+        let mut ends: Vec<(&String, &u64)> = y.ends.iter().collect();
+        ends.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+        eprintln!("{}: most frequent ends", t.name());
+        for (m, c) in ends.iter().take(6) {
+            eprintln!("  {:>5.1}%  {m}", 100.0 * **c as f64 / y.execs.max(1) as f64);
+        }
     }
     Ok(distinct)
 }

@@ -15,6 +15,7 @@
 mod bins;
 mod build;
 mod candidates;
+mod check;
 mod history;
 #[cfg(test)]
 mod tests;

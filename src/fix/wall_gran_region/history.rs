@@ -169,6 +169,26 @@ impl WallHistory {
 
     /// Atoms created since the fix was defined start with no wall contacts.
     /// (A slot's place depends only on the atom index, so this only extends.)
+    /// Layout consistent for at most `n` atoms (a history read from a
+    /// file, before a run indexes it).
+    pub fn check(&self, n: usize) -> Result<(), String> {
+        let m = self.ncontact.len();
+        let ok = self.tmax <= MAX_SLOTS
+            && self.chunk > 0
+            && self.chunk <= crate::engine::MAX_CHUNK
+            && m <= n
+            && self.exit.len() == m
+            && self.inside.len() == m
+            && self.walls.len() == padded_slots(m, self.chunk, self.tmax)
+            && self.shear.len() == self.walls.len()
+            && self.ncontact.iter().all(|&c| c as usize <= self.tmax);
+        if ok {
+            Ok(())
+        } else {
+            Err("its wall contact history is inconsistent".into())
+        }
+    }
+
     pub fn grow(&mut self, n: usize) {
         self.ncontact.resize(n, 0);
         self.exit.resize(n, 0);

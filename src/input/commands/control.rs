@@ -321,6 +321,20 @@ impl Interpreter {
                 r.path, ck.run_index
             ));
         }
+        let corrupted = |m: String| format!("Checkpoint {} is corrupted: {m}", r.path);
+        let domain = self.sys.scene.domain.as_ref().ok_or("Run command before simulation box is defined")?;
+        crate::engine::integrity::check(&ck.state, domain, self.sys.scene.ntypes)
+            .map_err(corrupted)?;
+        let run = &ck.state.run;
+        if run.laststep - run.firststep != nsteps
+            || !(run.firststep..=run.laststep).contains(&ck.state.step)
+            || ck.state.fixes.len() != self.sys.scene.fixes.len()
+        {
+            return Err(corrupted(format!(
+                "its run does not match the script's run {}",
+                ck.run_index
+            )));
+        }
         let mut dumps = Vec::new();
         for d in &self.dumps {
             match ck.dumps.iter().find(|m| m.id == d.id && m.file == d.file) {
