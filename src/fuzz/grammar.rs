@@ -521,7 +521,27 @@ pub fn mutate_framed(r: &mut Rng, file: &[u8]) -> Vec<u8> {
     }
     let mut payload = file[HEADER..].to_vec();
     for _ in 0..1 + r.below(4) {
-        mutate_bytes(r, &mut payload);
+        // Mostly in place, so that what follows still decodes.
+        if r.chance(4) || payload.is_empty() {
+            mutate_bytes(r, &mut payload);
+        } else {
+            let i = r.below(payload.len());
+            match r.below(4) {
+                0 => payload[i] ^= 1 << r.below(8),
+                1 => payload[i] = r.next() as u8,
+                2 => {
+                    let w = [0u64, 1, u64::MAX, 1 << 32, f64::NAN.to_bits(), 1e300f64.to_bits()];
+                    let w = w[r.below(w.len())].to_le_bytes();
+                    let n = 8.min(payload.len() - i);
+                    payload[i..i + n].copy_from_slice(&w[..n]);
+                }
+                _ => {
+                    let n = 4.min(payload.len() - i);
+                    let w = (r.below(5000) as u32).to_le_bytes();
+                    payload[i..i + n].copy_from_slice(&w[..n]);
+                }
+            }
+        }
     }
     out.truncate(HEADER);
     out[12..20].copy_from_slice(&(payload.len() as u64).to_le_bytes());
