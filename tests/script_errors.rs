@@ -326,31 +326,45 @@ fn create_atoms_beyond_memory_is_an_error() {
     );
 }
 
-/// A cutoff far beyond the box, and a few atoms spread over a huge box,
-/// run with bounded bins (no capacity overflow). LAMMPS 29Sep2021 refuses
-/// both: `neighbor 1e9 bin` in a 10-wide periodic box fails allocating
-/// comm:sendproc for its 1e8 ghost swaps (with fixed walls: "ERROR: Cannot
-/// use neighbor bins - box size << cutoff"), the 1e9 box with "Too many
-/// atom sorting bins".
+/// Bin counts LAMMPS 29Sep2021 refuses are refused with its words and the
+/// `run` line (measured on Debian's build): a cutoff far beyond a box with
+/// fixed walls ("Cannot use neighbor bins - box size << cutoff"; periodic,
+/// LAMMPS fails allocating its 1e8 ghost swaps: refused here alike), and
+/// a few atoms in a 1e9 box ("Too many atom sorting bins", checked first).
+/// A huge box with a cutoff LAMMPS accepts (1e5 in a 1e6 box) runs, with
+/// bounded bins.
 #[test]
-fn huge_cutoffs_and_sparse_boxes_run_with_bounded_bins() {
+fn huge_cutoffs_and_sparse_boxes_as_lammps() {
     let body = "create_atoms 1 single 5 5 5\nset type 1 diameter 1 density 1\n\
                 pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
                 comm_modify vel yes\nfix 1 all nve/sphere\n";
     let far = format!("{PRELUDE}{body}neighbor 1e9 bin\nrun 1\n");
-    let sparse =
-        "units si\natom_style sphere\nboundary f f f\nregion box block 0 1e9 0 1e9 0 1e9\n\
-                  create_box 1 box\ncreate_atoms 1 single 1 1 1\n\
-                  create_atoms 1 single 999999999 999999999 999999999\n\
-                  create_atoms 1 single 1 999999999 1\nset type 1 diameter 1 density 1\n\
-                  pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
-                  comm_modify vel yes\nfix 1 all nve/sphere\nneighbor 0.3 bin\nrun 1\n";
-    for (name, script) in [("far_cutoff", far.as_str()), ("sparse_box", sparse)] {
+    let walls = far.replace("boundary p p f", "boundary f f f");
+    let sparse = |side: &str, skin: &str| {
+        format!(
+            "units si\natom_style sphere\nboundary f f f\nregion box block 0 {side} 0 {side} 0 {side}\n\
+             create_box 1 box\ncreate_atoms 1 single 1 1 1\n\
+             create_atoms 1 single 999999 999999 999999\n\
+             create_atoms 1 single 1 999999 1\nset type 1 diameter 1 density 1\n\
+             pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
+             comm_modify vel yes\nfix 1 all nve/sphere\nneighbor {skin} bin\nrun 1\n"
+        )
+    };
+    let cases = [
+        ("far_cutoff", far.clone(), "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)"),
+        ("far_cutoff_walls", walls, "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)"),
+        ("sparse_box", sparse("1e9", "0.3"), "ERROR: Too many atom sorting bins (in.test:15)"),
+    ];
+    for (name, script, want) in &cases {
         let (code, text, _) = run_script(name, script);
-        assert_eq!(code, 0, "{name}: {text}");
-        assert!(text.contains("Loop time"), "{name}: {text}");
+        assert_eq!(code, 1, "{name}: {text}");
+        assert!(text.contains(want), "{name}: {text}");
         assert!(!text.contains("panicked"), "{name}: {text}");
     }
+    let (code, text, _) = run_script("sparse_accepted", &sparse("1e6", "1e5"));
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("Loop time of"), "{text}");
+    assert!(text.contains("for 1 steps with 3 atoms"), "{text}");
 }
 
 /// Values as Debian's LAMMPS 29Sep2021 prints them for this script: its

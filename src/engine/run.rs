@@ -147,6 +147,27 @@ impl Step<'_> {
             .map(|k| d.lo[k].abs().max(d.hi[k].abs()) + d.prd(k))
             .fold(1.0, f64::max);
         self.state.neigh.move_slack = 8.0 * f64::EPSILON * xmax;
+        // LAMMPS's cutoff adds the skin only to a positive pair cutoff
+        // (none without atoms: then no sorting, one bin).
+        let lammps_cut = if self.scene.pair.is_some() && maxrad > 0.0 {
+            2.0 * maxrad + self.scene.neighbor.skin
+        } else {
+            0.0
+        };
+        let sort_binsize = if self.scene.sortfreq > 0 {
+            0.5 * lammps_cut
+        } else {
+            0.0
+        };
+        let refused = super::neighbor::lammps_refuses(
+            d,
+            lammps_cut,
+            self.scene.pair.is_some(),
+            sort_binsize,
+        );
+        if let Some(m) = refused {
+            return Err(RunError::NotReady(m.into()));
+        }
         self.reneighbor(true)?;
         self.work.stats.neighbor_builds = 0;
         self.compute_forces(false, false, false)?;

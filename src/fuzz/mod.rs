@@ -77,7 +77,8 @@ pub fn cli(args: &[String]) -> i32 {
                     eprintln!("ERROR: unknown fuzz target");
                     return 2;
                 };
-                return worker(t, args.get(i + 2).map(String::as_str));
+                let trusted = args.get(i + 3).is_some_and(|a| a == "--trusted");
+                return worker(t, args.get(i + 2).map(String::as_str), trusted);
             }
             "--replay" => {
                 let Some(t) = Target::parse(&value(i)) else {
@@ -197,7 +198,10 @@ static PANIC: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
 
 /// Read inputs (u32 length, bytes) from stdin; answer each with a status
 /// byte (0 clean, 1 panic, 2 skipped) and a message (u32 length, bytes).
-fn worker(t: Target, scratch: Option<&str>) -> i32 {
+///
+/// `trusted` (replayed files, which were read before they were kept):
+/// scripts run even where the worker cannot confine itself.
+fn worker(t: Target, scratch: Option<&str>, trusted: bool) -> i32 {
     let Some(scratch) = scratch else {
         eprintln!("ERROR: fuzz worker needs its scratch directory");
         return 2;
@@ -306,13 +310,19 @@ struct Worker {
 }
 
 impl Worker {
-    fn start(t: Target, scratch: &Path, stderr_path: &Path) -> Result<Worker, String> {
+    fn start(
+        t: Target,
+        scratch: &Path,
+        stderr_path: &Path,
+        trusted: bool,
+    ) -> Result<Worker, String> {
         std::fs::create_dir_all(scratch).map_err(|e| e.to_string())?;
         let err = std::fs::File::create(stderr_path).map_err(|e| e.to_string())?;
         let exe = std::env::current_exe().map_err(|e| e.to_string())?;
         let mut cmd = Command::new(exe);
         cmd.args(["fuzz", "--worker", t.name()])
             .arg(scratch)
+            .args(trusted.then_some("--trusted"))
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::from(err))
@@ -558,7 +568,7 @@ fn seeds(root: &Path, out: &Path) -> Result<Seeds, String> {
     }
     let scratch = out.join("seed-scratch");
     let _ = std::fs::remove_dir_all(&scratch);
-    let mut w = Worker::start(Target::Seed, &scratch, &out.join("seed.stderr"))?;
+    let mut w = Worker::start(Target::Seed, &scratch, &out.join("seed.stderr"), false)?;
     match w.run(b"") {
         (Outcome::Clean(m), _) if m == "seeds written" => {}
         (o, _) => return Err(format!("making the seeds failed: {o:?}")),
@@ -650,7 +660,7 @@ fn supervise(
                 let _ = std::fs::copy(out.join("seed-scratch").join(from), scratch.join(to));
             };
             let t_slice = Instant::now();
-            let mut w = Worker::start(t, &scratch, &stderr)?;
+            let mut w = Worker::start(t, &scratch, &stderr, false)?;
             copy("seed.restart", "seed.restart");
             let tally = &mut tallies[k];
             while t_slice.elapsed() < slice && start.elapsed() < total {
@@ -681,7 +691,7 @@ fn supervise(
                 }
                 if !alive {
                     tally.peak_kb = tally.peak_kb.max(w.peak_kb);
-                    w = Worker::start(t, &scratch, &stderr)?;
+                    w = Worker::start(t, &scratch, &stderr, false)?;
                 }
             }
             tally.peak_kb = tally.peak_kb.max(w.finish());
@@ -730,7 +740,7 @@ fn replay(t: Target, files: &[String]) -> i32 {
         };
         let scratch = base.join("scratch");
         let _ = std::fs::remove_dir_all(&scratch);
-        let mut w = match Worker::start(t, &scratch, &base.join("stderr")) {
+        let mut w = match Worker::start(t, &scratch, &base.join("stderr"), true) {
             Ok(w) => w,
             Err(e) => {
                 println!("{f}: cannot start a worker: {e}");

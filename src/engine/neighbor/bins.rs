@@ -140,3 +140,60 @@ impl LammpsBins {
         c
     }
 }
+
+/// The bin counts LAMMPS 29Sep2021 refuses at a run's setup, with its
+/// words, checked in its order: the atom sorting bins (`Atom::setup`,
+/// when sorting is on), then the neighbor bins (`NBinStandard::
+/// setup_bins`, when there is a pair style).
+pub fn lammps_refuses(
+    domain: &Domain,
+    cutneighmax: f64,
+    pair: bool,
+    sort_binsize: f64,
+) -> Option<&'static str> {
+    const MAXSMALLINT: f64 = i32::MAX as f64;
+    const CUT2BIN_RATIO: f64 = 100.0;
+    const SMALL: f64 = 1.0e-6;
+    let bbox: [f64; 3] = std::array::from_fn(|d| domain.hi[d] - domain.lo[d]);
+    if sort_binsize > 0.0 {
+        let inv = 1.0 / sort_binsize;
+        let n: [f64; 3] = std::array::from_fn(|d| ((bbox[d] * inv) as i32).max(1) as f64);
+        if n[0] * n[1] * n[2] > i32::MAX as f64 {
+            return Some("Too many atom sorting bins");
+        }
+    }
+    if pair {
+        let mut optimal = 0.5 * cutneighmax;
+        if optimal == 0.0 {
+            optimal = bbox[0];
+        }
+        let inv = 1.0 / optimal;
+        if bbox.iter().any(|b| b * inv > MAXSMALLINT) {
+            return Some("Domain too large for neighbor bins");
+        }
+        let nbin: [i64; 3] = std::array::from_fn(|d| ((bbox[d] * inv) as i64).max(1));
+        let bininv: [f64; 3] = std::array::from_fn(|d| 1.0 / (bbox[d] / nbin[d] as f64));
+        if (0..3).any(|d| optimal * bininv[d] > CUT2BIN_RATIO) {
+            return Some("Cannot use neighbor bins - box size << cutoff");
+        }
+        // The bins the ghost atoms of one process (here all) reach, one
+        // more each side; the product in 64-bit integers, wrapping as
+        // LAMMPS's would.
+        let mut bbin: i64 = 1;
+        for d in 0..3 {
+            let lo = domain.lo[d] - cutneighmax - SMALL * bbox[d];
+            let hi = domain.hi[d] + cutneighmax + SMALL * bbox[d];
+            let mut mlo = ((lo - domain.lo[d]) * bininv[d]) as i32 as i64;
+            if lo < domain.lo[d] {
+                mlo -= 1;
+            }
+            let mhi = ((hi - domain.lo[d]) * bininv[d]) as i32 as i64;
+            let m = (mhi + 1) - (mlo - 1) + 1;
+            bbin = bbin.wrapping_mul(m);
+        }
+        if bbin.wrapping_add(1) > i32::MAX as i64 {
+            return Some("Too many neighbor bins");
+        }
+    }
+    None
+}

@@ -20,6 +20,7 @@ mod history;
 #[cfg(test)]
 mod tests;
 
+pub use bins::lammps_refuses;
 pub use build::build;
 pub use candidates::max_d2;
 pub use history::PriorHistory;
