@@ -60,12 +60,12 @@ fn replay(target: &str, min_files: usize) {
 
 #[test]
 fn plan_inputs_end_cleanly() {
-    replay("plan", 5);
+    replay("plan", 7);
 }
 
 #[test]
 fn run_inputs_end_cleanly() {
-    replay("run", 2);
+    replay("run", 3);
 }
 
 #[test]

@@ -214,8 +214,13 @@ impl Interpreter {
                 };
                 out.push_str(&value);
                 i = beyond;
-                let progress = format!("{}{}", out, &s[i..]);
-                self.log.echo(&progress);
+                // LAMMPS echoes the line after each substitution (a long
+                // line with many costs as much to echo as LAMMPS's does;
+                // nothing is built when nothing is echoed).
+                if self.log.echoes() {
+                    let progress = format!("{}{}", out, &s[i..]);
+                    self.log.echo(&progress);
+                }
                 continue;
             }
             if q == 0 {

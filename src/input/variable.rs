@@ -255,6 +255,10 @@ impl Variables {
 /// Per-atom quantities a formula can name in atom-style context.
 fn atom_value(sys: &System, w: &str, i: usize) -> Option<f64> {
     let a = &sys.state.atoms;
+    if i >= a.len() {
+        // (No atoms: an equal-style formula naming one is refused by name.)
+        return None;
+    }
     Some(match w {
         "id" => a.id[i] as f64,
         "type" => a.typ[i] as f64,

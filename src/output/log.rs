@@ -246,6 +246,12 @@ impl Log {
         self.msg(&format!("WARNING: {s}\n"));
     }
 
+    /// Whether [`Log::echo`] writes anywhere (a caller can skip building
+    /// what it would echo).
+    pub fn echoes(&self) -> bool {
+        (self.echo_screen && self.screen.is_some()) || (self.echo_log && self.logfile.is_some())
+    }
+
     /// An input line echoed per `-echo` / `echo`.
     pub fn echo(&mut self, s: &str) {
         let line = format!("{s}\n");
