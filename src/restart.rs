@@ -72,7 +72,9 @@ pub fn read(path: &str, sys: &mut System) -> Result<(), String> {
     let r: Restart = crate::checkpoint::read_framed(path, MAGIC, "restart file")?;
     let corrupted = |m: String| format!("Restart file {path} is corrupted: {m}");
     if r.ntypes < 1 || r.ntypes > i32::MAX as usize || !(r.dt.is_finite() && r.dt > 0.0) {
-        return Err(corrupted("its atom type count or timestep is invalid".into()));
+        return Err(corrupted(
+            "its atom type count or timestep is invalid".into(),
+        ));
     }
     crate::engine::integrity::check(&r.state, &r.domain, r.ntypes).map_err(corrupted)?;
     let scene = &mut sys.scene;

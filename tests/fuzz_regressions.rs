@@ -46,7 +46,11 @@ fn replay(target: &str, min_files: usize) {
         String::from_utf8_lossy(&out.stderr)
     );
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines.len(), files.len(), "{target}: one line per file:\n{text}");
+    assert_eq!(
+        lines.len(),
+        files.len(),
+        "{target}: one line per file:\n{text}"
+    );
     for (f, l) in files.iter().zip(&lines) {
         let outcome = l
             .strip_prefix(&format!("{}: ", f.display()))

@@ -351,9 +351,21 @@ fn huge_cutoffs_and_sparse_boxes_as_lammps() {
         )
     };
     let cases = [
-        ("far_cutoff", far.clone(), "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)"),
-        ("far_cutoff_walls", walls, "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)"),
-        ("sparse_box", sparse("1e9", "0.3"), "ERROR: Too many atom sorting bins (in.test:15)"),
+        (
+            "far_cutoff",
+            far.clone(),
+            "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)",
+        ),
+        (
+            "far_cutoff_walls",
+            walls,
+            "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)",
+        ),
+        (
+            "sparse_box",
+            sparse("1e9", "0.3"),
+            "ERROR: Too many atom sorting bins (in.test:15)",
+        ),
     ];
     for (name, script, want) in &cases {
         let (code, text, _) = run_script(name, script);

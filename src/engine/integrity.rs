@@ -42,7 +42,9 @@ pub fn check(state: &State, domain: &Domain, ntypes: usize) -> Result<(), String
         || a.radius.iter().any(|r| !(r.is_finite() && *r >= 0.0))
         || a.rmass.iter().any(|m| !(m.is_finite() && *m > 0.0))
     {
-        return Err("an atom has a position, velocity, radius or mass that is not a finite number".into());
+        return Err(
+            "an atom has a position, velocity, radius or mass that is not a finite number".into(),
+        );
     }
     let box_ok = (0..3).all(|d| {
         domain.lo[d].is_finite() && domain.hi[d].is_finite() && domain.lo[d] < domain.hi[d]

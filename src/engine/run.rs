@@ -159,12 +159,8 @@ impl Step<'_> {
         } else {
             0.0
         };
-        let refused = super::neighbor::lammps_refuses(
-            d,
-            lammps_cut,
-            self.scene.pair.is_some(),
-            sort_binsize,
-        );
+        let refused =
+            super::neighbor::lammps_refuses(d, lammps_cut, self.scene.pair.is_some(), sort_binsize);
         if let Some(m) = refused {
             return Err(RunError::NotReady(m.into()));
         }

@@ -126,9 +126,33 @@ const GROUP_FUNCS: &[&str] = &[
     "bound(all)",
 ];
 const THERMO_WORDS: &[&str] = &[
-    "step", "atoms", "ke", "pe", "etotal", "temp", "press", "time", "dt", "cpu", "vol", "lx",
-    "ly", "lz", "xlo", "xhi", "zlo", "zhi", "elapsed", "elaplong", "PI", "version", "tpcpu",
-    "spcpu", "cpuremain", "part", "timeremain",
+    "step",
+    "atoms",
+    "ke",
+    "pe",
+    "etotal",
+    "temp",
+    "press",
+    "time",
+    "dt",
+    "cpu",
+    "vol",
+    "lx",
+    "ly",
+    "lz",
+    "xlo",
+    "xhi",
+    "zlo",
+    "zhi",
+    "elapsed",
+    "elaplong",
+    "PI",
+    "version",
+    "tpcpu",
+    "spcpu",
+    "cpuremain",
+    "part",
+    "timeremain",
 ];
 const BINOPS: &[&str] = &[
     "+", "-", "*", "/", "^", "%", "==", "!=", "<", "<=", ">", ">=", "&&", "||", "|^",
@@ -382,10 +406,7 @@ impl Grammar {
                 } else {
                     format!("{}1{}", "$(".repeat(d.min(5000)), ")".repeat(d.min(5000)))
                 };
-                lines.insert(
-                    i,
-                    format!("variable {} equal {e}", r.pick(&self.vars)),
-                );
+                lines.insert(i, format!("variable {} equal {e}", r.pick(&self.vars)));
             }
             12 => {
                 // A very long line.
@@ -423,7 +444,10 @@ pub fn mutate_bytes(r: &mut Rng, b: &mut Vec<u8>) {
     match r.below(8) {
         0 => b[i] ^= 1 << r.below(8),
         1 => b[i] = r.next() as u8,
-        2 => b.insert(i, *r.pick(&[0u8, 0xff, 0xc3, 0x80, b'\r', b'\n', b'&', b'$'])),
+        2 => b.insert(
+            i,
+            *r.pick(&[0u8, 0xff, 0xc3, 0x80, b'\r', b'\n', b'&', b'$']),
+        ),
         3 => {
             let n = r.below(16).min(b.len() - i);
             b.drain(i..i + n);
@@ -530,7 +554,14 @@ pub fn mutate_framed(r: &mut Rng, file: &[u8]) -> Vec<u8> {
                 0 => payload[i] ^= 1 << r.below(8),
                 1 => payload[i] = r.next() as u8,
                 2 => {
-                    let w = [0u64, 1, u64::MAX, 1 << 32, f64::NAN.to_bits(), 1e300f64.to_bits()];
+                    let w = [
+                        0u64,
+                        1,
+                        u64::MAX,
+                        1 << 32,
+                        f64::NAN.to_bits(),
+                        1e300f64.to_bits(),
+                    ];
                     let w = w[r.below(w.len())].to_le_bytes();
                     let n = 8.min(payload.len() - i);
                     payload[i..i + n].copy_from_slice(&w[..n]);

@@ -117,7 +117,13 @@ pub fn cli(args: &[String]) -> i32 {
         eprintln!("ERROR: the duration must be a positive number\n{USAGE}");
         return 2;
     }
-    match supervise(&targets, Duration::from_secs_f64(seconds), seed, &out, &root) {
+    match supervise(
+        &targets,
+        Duration::from_secs_f64(seconds),
+        seed,
+        &out,
+        &root,
+    ) {
         Ok(0) => 0,
         Ok(_) => 1,
         Err(e) => {
@@ -255,7 +261,10 @@ fn worker(t: Target, scratch: Option<&str>, trusted: bool) -> i32 {
         if stdin.read_exact(&mut input).is_err() {
             return 0;
         }
-        let (status, msg) = if !confined && matches!(t, Target::Plan | Target::Run) && input.contains(&b'/')
+        let (status, msg) = if !confined
+            && !trusted
+            && matches!(t, Target::Plan | Target::Run)
+            && input.contains(&b'/')
         {
             (2u8, "skipped: not confined and the input has '/'".into())
         } else {
@@ -421,7 +430,10 @@ impl Worker {
             }
             if t0.elapsed() > HANG {
                 self.stop();
-                return (Outcome::Crash(format!("hang over {} s", HANG.as_secs())), false);
+                return (
+                    Outcome::Crash(format!("hang over {} s", HANG.as_secs())),
+                    false,
+                );
             }
         }
         // The worker died on this input.
@@ -554,7 +566,11 @@ fn seeds(root: &Path, out: &Path) -> Result<Seeds, String> {
         &|_| true,
         &mut paths,
     );
-    files_under(&root.join("tests/fuzz_regressions/run"), &|_| true, &mut paths);
+    files_under(
+        &root.join("tests/fuzz_regressions/run"),
+        &|_| true,
+        &mut paths,
+    );
     for p in &paths {
         if let Ok(b) = std::fs::read(p) {
             scripts.push(String::from_utf8_lossy(&b).into_owned());
@@ -577,12 +593,20 @@ fn seeds(root: &Path, out: &Path) -> Result<Seeds, String> {
     let read = |n: &str| std::fs::read(scratch.join(n)).map_err(|e| format!("seed {n}: {e}"));
     let mut dumps = vec![read("seed.dump")?];
     let mut gz = Vec::new();
-    files_under(&root.join("golden/cases"), &|n| n.ends_with(".dump.gz"), &mut gz);
+    files_under(
+        &root.join("golden/cases"),
+        &|n| n.ends_with(".dump.gz"),
+        &mut gz,
+    );
     for p in gz.iter().take(4) {
         dumps.extend(read_gz_head(p));
     }
     let mut dump_seeds = Vec::new();
-    files_under(&root.join("tests/fuzz_regressions/dump"), &|_| true, &mut dump_seeds);
+    files_under(
+        &root.join("tests/fuzz_regressions/dump"),
+        &|_| true,
+        &mut dump_seeds,
+    );
     dumps.extend(dump_seeds.iter().filter_map(|p| std::fs::read(p).ok()));
     Ok(Seeds {
         grammar: grammar::Grammar::new(scripts),
@@ -645,7 +669,11 @@ fn supervise(
     let mut tallies: Vec<Tally> = targets.iter().map(|_| Tally::default()).collect();
     eprintln!(
         "fuzzing {} for {:.0} s (seed {seed}, out {})",
-        targets.iter().map(|t| t.name()).collect::<Vec<_>>().join(","),
+        targets
+            .iter()
+            .map(|t| t.name())
+            .collect::<Vec<_>>()
+            .join(","),
         total.as_secs_f64(),
         out.display()
     );
@@ -718,7 +746,10 @@ fn supervise(
         ends.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
         eprintln!("{}: most frequent ends", t.name());
         for (m, c) in ends.iter().take(6) {
-            eprintln!("  {:>5.1}%  {m}", 100.0 * **c as f64 / y.execs.max(1) as f64);
+            eprintln!(
+                "  {:>5.1}%  {m}",
+                100.0 * **c as f64 / y.execs.max(1) as f64
+            );
         }
     }
     Ok(distinct)
@@ -750,10 +781,7 @@ fn replay(t: Target, files: &[String]) -> i32 {
         };
         let t0 = Instant::now();
         match w.run(&input) {
-            (Outcome::Clean(m), _) => println!(
-                "{f}: {m} ({:.2} s)",
-                t0.elapsed().as_secs_f64()
-            ),
+            (Outcome::Clean(m), _) => println!("{f}: {m} ({:.2} s)", t0.elapsed().as_secs_f64()),
             (Outcome::Skipped, _) => println!("{f}: skipped (worker not confined)"),
             (Outcome::Crash(m), _) => {
                 println!("{f}: CRASH {m}");

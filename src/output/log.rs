@@ -35,6 +35,10 @@ pub struct Log {
     progress: Option<Progress>,
     /// The progress line is on the terminal (to be cleared before screen text).
     progress_shown: bool,
+    /// lmpgran's own warnings given while a thermo table is being written,
+    /// held until the run's summary: LAMMPS's log readers read the table's
+    /// lines as numbers, and LAMMPS prints nothing of this kind there.
+    held: Vec<String>,
 }
 
 impl Log {
@@ -51,6 +55,7 @@ impl Log {
             progress_every: Duration::from_millis(500),
             progress: None,
             progress_shown: false,
+            held: Vec::new(),
         }
     }
 
@@ -244,6 +249,24 @@ impl Log {
 
     pub fn warning(&mut self, s: &str) {
         self.msg(&format!("WARNING: {s}\n"));
+    }
+
+    /// A warning of lmpgran's own during a thermo table: written with the
+    /// run's summary ([`Log::release_warnings`]); at a terminal (where the
+    /// progress line goes) also shown at once on stderr.
+    pub fn hold_warning(&mut self, s: &str) {
+        self.clear_progress();
+        if let Some(w) = self.progress_out.as_mut() {
+            let _ = writeln!(w, "WARNING: {s}").and_then(|_| w.flush());
+        }
+        self.held.push(s.to_string());
+    }
+
+    /// The held warnings, once the table is over.
+    pub fn release_warnings(&mut self) {
+        for w in std::mem::take(&mut self.held) {
+            self.warning(&w);
+        }
     }
 
     /// Whether [`Log::echo`] writes anywhere (a caller can skip building

@@ -172,7 +172,13 @@ impl Observer for RunOutputs<'_> {
     }
 
     fn warning(&mut self, msg: &str) {
-        self.log.warning(msg);
+        // Before the header (setup warnings) at once, as LAMMPS's setup
+        // warnings; once the table has begun, after it.
+        if self.header.is_some() {
+            self.log.warning(msg);
+        } else {
+            self.log.hold_warning(msg);
+        }
     }
 
     fn write(&mut self, sys: &mut System) -> Result<(), RunError> {

@@ -38,7 +38,13 @@ impl PairList {
         let p = self.i.len();
         same_len(
             "pair",
-            &[p, self.j.len(), self.shift.len(), self.shear.len(), self.touch.len()],
+            &[
+                p,
+                self.j.len(),
+                self.shift.len(),
+                self.shear.len(),
+                self.touch.len(),
+            ],
         )?;
         if !self.kept.is_empty() && self.kept.len() != p {
             return Err("its pair list's filter flags differ in length".into());

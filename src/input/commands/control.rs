@@ -229,6 +229,9 @@ impl Interpreter {
         if let Err(crate::engine::error::RunError::Stopped { signal, .. }) = &result {
             self.stopped = Some(*signal);
         }
+        if result.is_err() {
+            self.log.release_warnings();
+        }
         result.map_err(|e| e.to_string())?;
         // On the screen only: the log stays the log a run never
         // checkpointed would write.
@@ -249,6 +252,7 @@ impl Interpreter {
             &self.sys, nsteps, elapsed,
         ));
         // After LAMMPS's own summary, so log parsers see the usual layout.
+        self.log.release_warnings();
         if let Some(r) = self.sys.view().lost_report() {
             self.log.msg(&r);
         }
@@ -322,7 +326,12 @@ impl Interpreter {
             ));
         }
         let corrupted = |m: String| format!("Checkpoint {} is corrupted: {m}", r.path);
-        let domain = self.sys.scene.domain.as_ref().ok_or("Run command before simulation box is defined")?;
+        let domain = self
+            .sys
+            .scene
+            .domain
+            .as_ref()
+            .ok_or("Run command before simulation box is defined")?;
         crate::engine::integrity::check(&ck.state, domain, self.sys.scene.ntypes)
             .map_err(corrupted)?;
         let run = &ck.state.run;
