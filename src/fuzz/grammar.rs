@@ -10,7 +10,7 @@ impl Rng {
     pub fn new(seed: u64) -> Self {
         Rng(seed ^ 0x9e37_79b9_7f4a_7c15)
     }
-    pub fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -19,7 +19,7 @@ impl Rng {
     }
     /// Uniform in 0..n (n > 0).
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
+        (self.next_u64() % n.max(1) as u64) as usize
     }
     pub fn chance(&mut self, one_in: usize) -> bool {
         self.below(one_in) == 0
@@ -253,7 +253,7 @@ impl Grammar {
     fn number(&self, r: &mut Rng) -> String {
         match r.below(4) {
             0 => format!("{}", r.below(100)),
-            1 => format!("{:e}", f64::from_bits(r.next())),
+            1 => format!("{:e}", f64::from_bits(r.next_u64())),
             _ => r.pick(NUMBERS).to_string(),
         }
     }
@@ -437,13 +437,13 @@ impl Grammar {
 /// deletions, truncation, duplication.
 pub fn mutate_bytes(r: &mut Rng, b: &mut Vec<u8>) {
     if b.is_empty() {
-        b.push(r.next() as u8);
+        b.push(r.next_u64() as u8);
         return;
     }
     let i = r.below(b.len());
     match r.below(8) {
         0 => b[i] ^= 1 << r.below(8),
-        1 => b[i] = r.next() as u8,
+        1 => b[i] = r.next_u64() as u8,
         2 => b.insert(
             i,
             *r.pick(&[0u8, 0xff, 0xc3, 0x80, b'\r', b'\n', b'&', b'$']),
@@ -461,7 +461,7 @@ pub fn mutate_bytes(r: &mut Rng, b: &mut Vec<u8>) {
         }
         6 => {
             // An interesting 8-byte word (lengths, counts, floats).
-            let any = r.next();
+            let any = r.next_u64();
             let w: u64 = *r.pick(&[
                 0,
                 1,
@@ -552,7 +552,7 @@ pub fn mutate_framed(r: &mut Rng, file: &[u8]) -> Vec<u8> {
             let i = r.below(payload.len());
             match r.below(4) {
                 0 => payload[i] ^= 1 << r.below(8),
-                1 => payload[i] = r.next() as u8,
+                1 => payload[i] = r.next_u64() as u8,
                 2 => {
                     let w = [
                         0u64,

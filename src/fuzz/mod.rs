@@ -113,7 +113,7 @@ pub fn cli(args: &[String]) -> i32 {
         }
         i += 2;
     }
-    if !(seconds > 0.0) {
+    if seconds.is_nan() || seconds <= 0.0 {
         eprintln!("ERROR: the duration must be a positive number\n{USAGE}");
         return 2;
     }

@@ -100,7 +100,7 @@ impl PairList {
             }
         }
         let chunk_ok = self.chunk == 0
-            || (self.chunk % 16 == 0
+            || (self.chunk.is_multiple_of(16)
                 && (crate::engine::MIN_CHUNK..=crate::engine::MAX_CHUNK).contains(&self.chunk));
         if !chunk_ok
             || !(self.sub_x.is_empty() || self.sub_x.len() == n)
