@@ -20,8 +20,9 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 
 const MAGIC: &[u8; 8] = b"LMPGCKPT";
-/// Bumped whenever the saved layout changes.
-pub const FORMAT_VERSION: u32 = 2;
+/// Bumped whenever the saved layout changes (3: the warnings held back
+/// during the run's thermo table).
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Where one dump stood.
@@ -56,6 +57,9 @@ pub struct Checkpoint<S = State> {
     pub dumps: Vec<DumpMark>,
     /// The log's length, when there is a log file.
     pub log_len: Option<u64>,
+    /// lmpgran's warnings given during the run, to be written after its
+    /// thermo table ([`crate::output::log::Log::hold_warning`]).
+    pub held_warnings: Vec<String>,
 }
 
 /// FNV-1a over the script and its variables: which script a checkpoint
@@ -89,14 +93,15 @@ fn crc(payload: &[u8]) -> u32 {
 /// Write `ck` to `path` atomically: a temporary file beside it, synced,
 /// renamed over it, the directory synced. Returns the bytes written.
 pub fn write<S: Serialize>(path: &str, ck: &Checkpoint<S>) -> Result<u64, String> {
-    write_framed(path, MAGIC, ck, "checkpoint")
+    write_framed(path, MAGIC, FORMAT_VERSION, ck, "checkpoint")
 }
 
-/// `value` in bincode behind a header (`magic`, format version, payload
+/// `value` in bincode behind a header (`magic`, format `version`, payload
 /// length, CRC-32), written atomically to `path`.
 pub fn write_framed<T: Serialize>(
     path: &str,
     magic: &[u8; 8],
+    version: u32,
     value: &T,
     kind: &str,
 ) -> Result<u64, String> {
@@ -104,7 +109,7 @@ pub fn write_framed<T: Serialize>(
         bincode::serialize(value).map_err(|e| format!("Cannot encode {kind} {path}: {e}"))?;
     let mut bytes = Vec::with_capacity(HEADER + payload.len());
     bytes.extend_from_slice(magic);
-    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&version.to_le_bytes());
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&crc(&payload).to_le_bytes());
     bytes.extend_from_slice(&payload);
@@ -133,13 +138,14 @@ pub fn write_framed<T: Serialize>(
 
 /// Read and check a checkpoint: its kind, format version and checksum.
 pub fn read(path: &str) -> Result<Checkpoint, String> {
-    read_framed(path, MAGIC, "checkpoint")
+    read_framed(path, MAGIC, FORMAT_VERSION, "checkpoint")
 }
 
 /// Read what [`write_framed`] wrote, checking its kind, version and checksum.
 pub fn read_framed<T: serde::de::DeserializeOwned>(
     path: &str,
     magic: &[u8; 8],
+    expected: u32,
     kind: &str,
 ) -> Result<T, String> {
     let bytes = std::fs::read(path)
@@ -162,9 +168,9 @@ pub fn read_framed<T: serde::de::DeserializeOwned>(
         u64::from_le_bytes(v)
     };
     let version = word(8, 4) as u32;
-    if version != FORMAT_VERSION {
+    if version != expected {
         return Err(format!(
-            "{} {path} has format version {version}; this lmpgran reads version {FORMAT_VERSION}",
+            "{} {path} has format version {version}; this lmpgran reads version {expected}",
             capital(kind)
         ));
     }
@@ -345,6 +351,7 @@ impl Checkpointer {
             thermo_next,
             dumps: marks,
             log_len: log.mark(),
+            held_warnings: log.held().to_vec(),
         };
         let bytes = write(&self.path, &ck)?;
         self.written.push((step, bytes, t.elapsed().as_secs_f64()));
@@ -374,6 +381,7 @@ mod tests {
             thermo_next: 1300,
             dumps: vec![],
             log_len: Some(99),
+            held_warnings: vec![],
         }
     }
 

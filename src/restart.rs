@@ -14,6 +14,8 @@ use crate::engine::system::{State, System};
 use serde::{Deserialize, Serialize};
 
 const MAGIC: &[u8; 8] = b"LMPGRSTR";
+/// Bumped whenever the restart layout changes.
+const VERSION: u32 = 2;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Restart<S = State> {
@@ -61,7 +63,7 @@ pub fn write(path: &str, sys: &System) -> Result<u64, String> {
             .collect(),
         state: &sys.state,
     };
-    crate::checkpoint::write_framed(path, MAGIC, &r, "restart file")
+    crate::checkpoint::write_framed(path, MAGIC, VERSION, &r, "restart file")
 }
 
 /// Read a restart file into a system whose box is not yet defined.
@@ -69,7 +71,7 @@ pub fn read(path: &str, sys: &mut System) -> Result<(), String> {
     if sys.scene.domain.is_some() {
         return Err("Cannot read_restart after simulation box is defined".into());
     }
-    let r: Restart = crate::checkpoint::read_framed(path, MAGIC, "restart file")?;
+    let r: Restart = crate::checkpoint::read_framed(path, MAGIC, VERSION, "restart file")?;
     let corrupted = |m: String| format!("Restart file {path} is corrupted: {m}");
     if r.ntypes < 1 || r.ntypes > i32::MAX as usize || !(r.dt.is_finite() && r.dt > 0.0) {
         return Err(corrupted(

@@ -262,6 +262,16 @@ impl Log {
         self.held.push(s.to_string());
     }
 
+    /// The warnings held now (a checkpoint keeps them).
+    pub fn held(&self) -> &[String] {
+        &self.held
+    }
+
+    /// Warnings held by the run a checkpoint was taken in.
+    pub fn set_held(&mut self, held: Vec<String>) {
+        self.held = held;
+    }
+
     /// The held warnings, once the table is over.
     pub fn release_warnings(&mut self) {
         for w in std::mem::take(&mut self.held) {

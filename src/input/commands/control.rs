@@ -360,6 +360,7 @@ impl Interpreter {
         for (d, m) in self.dumps.iter_mut().zip(&dumps) {
             d.resume_at(m.len, m.next, m.last_written)?;
         }
+        self.log.set_held(ck.held_warnings);
         self.sys.state = ck.state;
         self.sys.work.stats = Default::default();
         self.sys.work.stats.neighbor_builds = ck.neighbor_builds;
