@@ -69,7 +69,7 @@ fn plan_inputs_end_cleanly() {
 
 #[test]
 fn run_inputs_end_cleanly() {
-    replay("run", 3);
+    replay("run", 4);
 }
 
 #[test]

@@ -562,3 +562,29 @@ fn group_function_errors_as_lammps() {
         );
     }
 }
+
+/// More neighbors for one atom than `neigh_modify one` allows (default
+/// 2000) is LAMMPS's error at the run (its thresholds, measured on
+/// Debian's build: this scene's busiest atom has 9 with newton on), found
+/// before the list takes memory: a cutoff of 95 over 2000 atoms once
+/// built a list of several GB.
+#[test]
+fn neighbor_list_overflow_as_lammps() {
+    let script = |one: &str| {
+        format!(
+            "units si\natom_style sphere\nboundary f f f\nregion box block 0 4 0 4 0 4\n\
+             create_box 1 box\ncreate_atoms 1 random 10 123 NULL\n\
+             pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
+             comm_modify vel yes\nneighbor 5 bin\nneigh_modify one {one}\nfix 1 all nve/sphere\nrun 1\n"
+        )
+    };
+    let (code, text, _) = run_script("overflow", &script("8"));
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("ERROR: Neighbor list overflow, boost neigh_modify one (in.test:13)"),
+        "{text}"
+    );
+    let (code, text, _) = run_script("no_overflow", &script("9"));
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("for 1 steps with 10 atoms"), "{text}");
+}

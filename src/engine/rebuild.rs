@@ -172,8 +172,10 @@ impl Step<'_> {
                 (self.scene.neighbor.skin, self.state.neigh.cutneighmax),
                 &history,
                 self.scene.newton_pair,
+                self.scene.neighbor.one,
                 old,
-            );
+            )
+            .map_err(|m| RunError::NotReady(m.into()))?;
             self.work.stats.add("rebuild: pair list", tb);
             self.state.neigh.pairlist.chunk = self.state.neigh.chunk;
             self.state.neigh.pairlist.filter_candidates(

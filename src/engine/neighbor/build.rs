@@ -230,14 +230,18 @@ fn sort_few(v: &mut [u64]) {
 /// is laid out in the arrays of `recycled`, the list it replaces (their
 /// contents are not read; a rebuild every few dozen steps otherwise
 /// zeroes fresh megabytes each time); `PairList::default()` for none.
+/// `one`: the most neighbors an atom may have; more is LAMMPS's "Neighbor
+/// list overflow" (found before the list is laid out, so that a cutoff
+/// far beyond the atoms' spacing cannot take all memory first).
 pub fn build(
     atoms: &Atoms,
     domain: &Domain,
     (skin, cutneighmax): (f64, f64),
     history: &PriorHistory,
     newton: bool,
+    one: usize,
     mut recycled: PairList,
-) -> PairList {
+) -> Result<PairList, &'static str> {
     let n = atoms.len();
     let x = &atoms.x;
     let rad = &atoms.radius;
@@ -367,6 +371,7 @@ pub fn build(
     // first, else j's record of i negated (the j side of a pair inside the box).
     let old = history.old_indices(&atoms.id);
     const CHUNK: usize = 1024;
+    let overflow = std::sync::atomic::AtomicBool::new(false);
     let chunks: Vec<ChunkNeighbors> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
@@ -412,6 +417,12 @@ pub fn build(
                     newton,
                 };
                 sorted.scan(&runs[..nruns], &probe, &mut out);
+                if out.len() > one {
+                    overflow.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+                if overflow.load(std::sync::atomic::Ordering::Relaxed) {
+                    break;
+                }
                 let bi = lb.bin(&xi);
                 for key in out.iter_mut() {
                     // One integer key: stencil rank, then point index.
@@ -437,6 +448,9 @@ pub fn build(
             (nbrs, counts)
         })
         .collect();
+    if overflow.into_inner() {
+        return Err("Neighbor list overflow, boost neigh_modify one");
+    }
 
     // The chunks' lists laid end to end, each chunk copying its own share.
     let mut offsets = vec![0usize; chunks.len() + 1];
@@ -493,5 +507,5 @@ pub fn build(
             }
         });
 
-    list
+    Ok(list)
 }

@@ -32,6 +32,8 @@ pub struct NeighborSettings {
     pub delay: i64,
     pub check: bool,
     pub once: bool,
+    /// Most neighbors one atom may have in a build (`neigh_modify one`).
+    pub one: usize,
 }
 
 impl Default for NeighborSettings {
@@ -43,6 +45,7 @@ impl Default for NeighborSettings {
             delay: 10,
             check: true,
             once: false,
+            one: 2000,
         }
     }
 }

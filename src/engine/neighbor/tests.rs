@@ -14,8 +14,10 @@ fn fresh(a: &Atoms, history: &PriorHistory, newton: bool) -> PairList {
         (0.5, 1.5),
         history,
         newton,
+        2000,
         PairList::default(),
     )
+    .expect("within neigh_modify one")
 }
 
 fn domain() -> Domain {

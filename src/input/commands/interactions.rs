@@ -92,7 +92,14 @@ impl Interpreter {
                 }
                 "check" => nb.check = yes_no(v, "neigh_modify")?,
                 "once" => nb.once = yes_no(v, "neigh_modify")?,
-                "one" | "page" | "binsize" | "cluster" => {
+                "one" => {
+                    let one = inumeric(v)?;
+                    if one < 1 {
+                        return Err(illegal("neigh_modify"));
+                    }
+                    nb.one = one.min(i32::MAX as i64) as usize;
+                }
+                "page" | "binsize" | "cluster" => {
                     numeric(v)?;
                 }
                 k => return Err(format!("neigh_modify {k} is not supported by lmpgran")),
