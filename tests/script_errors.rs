@@ -588,3 +588,35 @@ fn neighbor_list_overflow_as_lammps() {
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("for 1 steps with 10 atoms"), "{text}");
 }
+
+/// Boxes LAMMPS 29Sep2021 refuses at create_box (measured on Debian's
+/// build), with its words, after its "Created orthogonal box" line: a
+/// face of zero thickness (`Domain::set_initial_box`), and face areas
+/// summing to infinity, where its processor grid search finds no grid.
+/// A box 1e-300 thick, or 1e150 by 1e150, is accepted by both.
+#[test]
+fn degenerate_boxes_as_lammps() {
+    let script =
+        |r: &str| format!("units si\natom_style sphere\nregion box block {r}\ncreate_box 1 box\n");
+    for (r, want) in [
+        ("0 0 0 10 0 10", Some("Box bounds are invalid or missing")),
+        ("0 10 0 10 5 5", Some("Box bounds are invalid or missing")),
+        ("-1e308 1e308 0 1 0 1", Some("Bad grid of processors")),
+        ("0 1e200 0 1e200 0 1", Some("Bad grid of processors")),
+        ("0 1e-300 0 10 0 10", None),
+        ("0 1e150 0 1e150 0 1", None),
+    ] {
+        let (code, text, _) = run_script("box", &script(r));
+        match want {
+            Some(w) => {
+                assert_eq!(code, 1, "{r}: {text}");
+                assert!(text.contains("Created orthogonal box = "), "{r}: {text}");
+                assert!(
+                    text.contains(&format!("ERROR: {w} (in.test:4)")),
+                    "{r}: {text}"
+                );
+            }
+            None => assert_eq!(code, 0, "{r}: {text}"),
+        }
+    }
+}

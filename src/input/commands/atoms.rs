@@ -172,10 +172,18 @@ impl Interpreter {
             .pending_boundary
             .unwrap_or([[Boundary::Periodic; 2]; 3]);
         let domain = Domain { lo, hi, boundary };
-        self.log.msg(&format!(
-            "Created {}\n  1 by 1 by 1 MPI processor grid\n",
-            domain.box_text()
-        ));
+        self.log.msg(&format!("Created {}\n", domain.box_text()));
+        // LAMMPS's checks after that line: `Domain::set_initial_box`, then
+        // the processor grid, whose search for the least surface finds
+        // none when the box's face areas sum to infinity.
+        if (0..3).any(|d| lo[d] >= hi[d]) {
+            return Err("Box bounds are invalid or missing".into());
+        }
+        let p = [domain.prd(0), domain.prd(1), domain.prd(2)];
+        if !(p[0] * p[1] + p[0] * p[2] + p[1] * p[2]).is_finite() {
+            return Err("Bad grid of processors".into());
+        }
+        self.log.msg("  1 by 1 by 1 MPI processor grid\n");
         self.sys.scene.domain = Some(domain);
         self.sys.scene.ntypes = n as usize;
         Ok(())
