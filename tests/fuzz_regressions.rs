@@ -64,7 +64,7 @@ fn replay(target: &str, min_files: usize) {
 
 #[test]
 fn plan_inputs_end_cleanly() {
-    replay("plan", 7);
+    replay("plan", 8);
 }
 
 #[test]
@@ -159,6 +159,13 @@ fn issue_scripts_give_errors_with_lines() {
         ("plan/nesting-200000.in", "nesting"),
         ("plan/create-atoms-1e11.in", "create_atoms would need"),
         ("plan/circular-variables.in", "circular dependency"),
+        // v0 = v_v1+1, ... 8000 deep: a stack overflow once; each
+        // reference counts as four formula levels (LAMMPS evaluates 12000,
+        // and crashes at 20000).
+        (
+            "plan/variable-chain-8000.in",
+            "Variable v500: Variable formula nested more than 2000 levels deep",
+        ),
     ];
     for (f, words) in cases {
         let p = root.join(f);

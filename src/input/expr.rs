@@ -59,6 +59,8 @@ struct Parser<'a> {
     s: &'a str,
     i: usize,
     depth: usize,
+    /// The deepest level reached.
+    deepest: usize,
 }
 
 fn prec(op: BinOp) -> u8 {
@@ -87,6 +89,7 @@ impl Parser<'_> {
     #[inline(never)]
     fn enter(&mut self) -> Result<(), String> {
         self.depth += 1;
+        self.deepest = self.deepest.max(self.depth);
         if self.depth > MAX_DEPTH {
             return Err(format!(
                 "Variable formula nested more than {MAX_DEPTH} levels deep"
@@ -273,18 +276,32 @@ impl Parser<'_> {
 
 /// Parse a whole formula; trailing text is an error, as in LAMMPS.
 pub fn parse(src: &str) -> Result<Expr, String> {
+    parse_within(src, 0).map(|(e, _)| e)
+}
+
+/// Parse a formula evaluated `outer` levels deep inside other formulas (a
+/// variable's, read by another's `v_name`): its levels and theirs count
+/// together toward [`MAX_DEPTH`], as they share one stack. Also returns
+/// the deepest level it reaches.
+pub fn parse_within(src: &str, outer: usize) -> Result<(Expr, usize), String> {
     let mut p = Parser {
         b: src.as_bytes(),
         s: src,
         i: 0,
-        depth: 0,
+        depth: outer,
+        deepest: outer,
     };
+    if outer > MAX_DEPTH {
+        return Err(format!(
+            "Variable formula nested more than {MAX_DEPTH} levels deep"
+        ));
+    }
     let e = p.binary(0)?;
     p.skip_ws();
     if p.i != p.b.len() {
         return Err(syntax());
     }
-    Ok(e)
+    Ok((e, p.deepest))
 }
 
 /// What a formula can ask of the world outside it.

@@ -212,6 +212,7 @@ impl Variables {
             sys,
             vars: self,
             active: RefCell::new(Vec::new()),
+            depth: Default::default(),
         };
         ctx.top(name)
     }
@@ -223,6 +224,7 @@ impl Variables {
             sys,
             vars: self,
             active: RefCell::new(Vec::new()),
+            depth: Default::default(),
         };
         expr::eval(&e, &ctx, None)
     }
@@ -233,6 +235,7 @@ impl Variables {
             sys,
             vars: self,
             active: RefCell::new(Vec::new()),
+            depth: Default::default(),
         };
         match self.find(name) {
             Some(Style::Atom(f)) => {
@@ -281,7 +284,15 @@ struct EvalCtx<'a> {
     sys: &'a System,
     vars: &'a Variables,
     active: RefCell<Vec<String>>,
+    /// Formula levels the variables being evaluated reach, counted toward
+    /// `expr::MAX_DEPTH` by the formula of a variable they refer to.
+    depth: std::cell::Cell<usize>,
 }
+
+/// Stack a variable reference costs, in formula levels (its frames
+/// between one formula and the next are about four levels' worth): a chain
+/// of `v_name` references 100000 long overflowed the stack.
+const VARIABLE_LEVELS: usize = 4;
 
 /// `print_var_error`: an error met while evaluating variable `name` is
 /// prefixed with it, once (the innermost variable names it).
@@ -359,10 +370,22 @@ impl EvalCtx<'_> {
             return Err(format!("Variable {name}: has a circular dependency"));
         }
         self.active.borrow_mut().push(name.to_string());
-        let r = expr::parse(f)
-            .and_then(|e| expr::eval(&e, self, None))
-            .map_err(|m| prefixed(name, m));
+        let r = self.nested(f, None).map_err(|m| prefixed(name, m));
         self.active.borrow_mut().pop();
+        r
+    }
+
+    /// Parse and evaluate a variable's formula inside those being evaluated.
+    fn nested(&self, f: &str, atom: Option<usize>) -> Result<f64, String> {
+        let before = self.depth.get();
+        let outer = match before {
+            0 => 0,
+            d => d + VARIABLE_LEVELS,
+        };
+        let (e, deepest) = expr::parse_within(f, outer)?;
+        self.depth.set(deepest.max(1));
+        let r = expr::eval(&e, self, atom);
+        self.depth.set(before);
         r
     }
 
@@ -395,9 +418,7 @@ impl EvalCtx<'_> {
                     return Err(format!("Variable {name}: has a circular dependency"));
                 }
                 self.active.borrow_mut().push(name.to_string());
-                let r = expr::parse(f)
-                    .and_then(|e| expr::eval(&e, self, atom))
-                    .map_err(|m| prefixed(name, m));
+                let r = self.nested(f, atom).map_err(|m| prefixed(name, m));
                 self.active.borrow_mut().pop();
                 r
             }
