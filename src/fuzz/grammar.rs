@@ -222,7 +222,13 @@ impl Grammar {
         let mut words = Vec::new();
         let mut vars = vec!["a".to_string(), "x".to_string()];
         for s in &scripts {
-            for l in crate::input::lines::logical_lines(s) {
+            let all = crate::input::lines::logical_lines(s);
+            // A generated seed (8000 chained variables) would crowd out
+            // the real scripts' words and names.
+            if all.len() > 1000 {
+                continue;
+            }
+            for l in all {
                 let w: Vec<&str> = l.text.split_whitespace().collect();
                 if w.is_empty() || w[0].starts_with('#') {
                     continue;
@@ -230,7 +236,9 @@ impl Grammar {
                 if w[0] == "variable" && w.len() > 1 {
                     vars.push(w[1].to_string());
                 }
-                words.extend(w.iter().map(|s| s.to_string()));
+                // (A seed's 400 kB formula is kept as a line, not as a word
+                // to repeat.)
+                words.extend(w.iter().filter(|s| s.len() <= 200).map(|s| s.to_string()));
                 lines.push(l.text);
             }
         }
@@ -331,6 +339,12 @@ impl Grammar {
         };
         for _ in 0..1 + r.below(8) {
             self.mutate_lines(r, &mut lines);
+            // Inputs stay within a few MB however the mutations compound.
+            let mut total = 0;
+            lines.retain(|l| {
+                total += l.len() + 1;
+                total <= 4 << 20
+            });
         }
         let mut text = lines.join(if r.chance(10) { "\r\n" } else { "\n" });
         text.push('\n');
@@ -410,8 +424,8 @@ impl Grammar {
             }
             12 => {
                 // A very long line.
-                let n = 100 + r.below(200_000);
                 let w = r.pick(&self.words).clone();
+                let n = (100 + r.below(200_000)).min((1 << 20) / (w.len() + 1));
                 lines[i] = format!("{} {}", lines[i], vec![w; n / 4 + 1].join(" "));
             }
             13 => {
