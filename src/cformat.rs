@@ -73,15 +73,26 @@ pub fn parse(fmt: &str) -> Result<Vec<Piece>, String> {
             }
             i += 1;
         }
+        // (A width or precision past what a C int holds is C's overflow;
+        // here it stops growing.)
         while i < b.len() && b[i].is_ascii_digit() {
-            s.width = s.width * 10 + b[i].to_digit(10).unwrap() as usize;
+            let d = b[i].to_digit(10).unwrap_or(0) as usize;
+            s.width = s
+                .width
+                .saturating_mul(10)
+                .saturating_add(d)
+                .min(i32::MAX as usize);
             i += 1;
         }
         if i < b.len() && b[i] == '.' {
             i += 1;
             let mut p = 0usize;
             while i < b.len() && b[i].is_ascii_digit() {
-                p = p * 10 + b[i].to_digit(10).unwrap() as usize;
+                let d = b[i].to_digit(10).unwrap_or(0) as usize;
+                p = p
+                    .saturating_mul(10)
+                    .saturating_add(d)
+                    .min(i32::MAX as usize);
                 i += 1;
             }
             s.precision = Some(p);
@@ -135,19 +146,34 @@ fn strip_zeros(s: &mut String) {
     }
 }
 
+/// Digits of a double's exact decimal expansion, at most: past them C
+/// prints zeros (and Rust's formatter refuses precisions over 65535).
+const EXACT_DIGITS: usize = 1100;
+
+/// `r` with `n` more zeros.
+fn zeros(mut r: String, n: usize) -> String {
+    r.extend(std::iter::repeat_n('0', n));
+    r
+}
+
 /// Format the magnitude of a finite float per conversion (no sign).
 fn float_body(a: f64, s: &Spec) -> String {
     let upper = s.conv.is_ascii_uppercase();
     match s.conv.to_ascii_lowercase() {
         'f' => {
-            let mut r = format!("{:.*}", s.precision.unwrap_or(6), a);
+            let p = s.precision.unwrap_or(6);
+            let q = p.min(EXACT_DIGITS);
+            let mut r = zeros(format!("{:.*}", q, a), p - q);
             if s.alt && !r.contains('.') {
                 r.push('.');
             }
             r
         }
         'e' => {
-            let (mut m, e) = exp_parts(a, s.precision.unwrap_or(6));
+            let p = s.precision.unwrap_or(6);
+            let q = p.min(EXACT_DIGITS);
+            let (m, e) = exp_parts(a, q);
+            let mut m = zeros(m, p - q);
             if s.alt && !m.contains('.') {
                 m.push('.');
             }
@@ -155,9 +181,11 @@ fn float_body(a: f64, s: &Spec) -> String {
         }
         _ => {
             // %g: precision P (0 means 1); style e if X < -4 or X >= P.
+            // (Past the exact digits only zeros follow, which %g removes;
+            // with `#` they are not written here.)
             let p = match s.precision {
                 Some(0) => 1,
-                Some(p) => p,
+                Some(p) => p.min(EXACT_DIGITS),
                 None => 6,
             };
             let (m, x) = exp_parts(a, p - 1);

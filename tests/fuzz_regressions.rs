@@ -64,7 +64,7 @@ fn replay(target: &str, min_files: usize) {
 
 #[test]
 fn plan_inputs_end_cleanly() {
-    replay("plan", 8);
+    replay("plan", 9);
 }
 
 #[test]

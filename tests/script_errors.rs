@@ -620,3 +620,30 @@ fn degenerate_boxes_as_lammps() {
         }
     }
 }
+
+/// `$(x:fmt)` as LAMMPS 29Sep2021 prints it (measured on Debian's build):
+/// at most 255 bytes (its 256-byte buffer), whatever the width or
+/// precision, C's digits past a double's exact expansion; a width or
+/// precision of 1e9 neither panics nor builds a gigabyte.
+#[test]
+fn immediate_formats_as_lammps() {
+    let script = "print \"[$(1:%300.5f)]\"\nprint \"[$(1:%.400f)]\"\nprint \"[$(-2.5:%010.3f)]\"\n\
+                  print \"[$(1e300:%.1000000000f)]\"\nprint \"[$(3:%1000000000.2e)]\"\n\
+                  print \"[$(PI:%.2000e)]\"\nprint \"[$(PI:% 8.3g)]\"\n";
+    let (code, text, _) = run_script("immediate_formats", script);
+    assert_eq!(code, 0, "{}", &text[..text.len().min(400)]);
+    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with('[')).collect();
+    assert_eq!(rows.len(), 7, "{text}");
+    assert_eq!(rows[0], format!("[{}]", " ".repeat(255)));
+    assert_eq!(rows[1], format!("[1.{}]", "0".repeat(253)));
+    assert_eq!(rows[2], "[-00002.500]");
+    assert_eq!(rows[3].len(), 257);
+    assert!(rows[3].starts_with(
+        "[100000000000000005250476025520442024870446858110815915491585411551180245798890819578637"
+    ));
+    assert_eq!(rows[4], format!("[{}]", " ".repeat(255)));
+    assert_eq!(rows[5].len(), 257);
+    assert!(rows[5].starts_with("[3.14159265358979311599796346854418516159057617187500000"));
+    assert!(rows[5].ends_with("000]"));
+    assert_eq!(rows[6], "[    3.14]");
+}

@@ -201,7 +201,7 @@ impl Interpreter {
                         return Err("Incorrect conversion in format string".into());
                     }
                     let v = self.vars.eval_formula(body, &self.sys)?;
-                    (crate::cformat::fmt_f64(&fmt, v), k + 1)
+                    (immediate_text(&fmt, v), k + 1)
                 } else if let Some(c) = s[i + 1..].chars().next() {
                     let name = &s[i + 1..i + 1 + c.len_utf8()];
                     let v = self.vars.retrieve(name, &self.sys)?;
@@ -271,6 +271,38 @@ impl Interpreter {
         ));
         self.log.flush_all();
     }
+}
+
+/// `$(...:fmt)`'s text: LAMMPS writes it into 256 bytes (`snprintf`),
+/// so at most 255 are kept. A width or precision far beyond is first cut
+/// to what leaves those 255 the same (the format is right-justified
+/// `%W.Pc`): a width of 1e9 no longer builds a gigabyte of spaces.
+fn immediate_text(fmt: &str, v: f64) -> String {
+    const KEEP: usize = 255;
+    let fmt = match fmt[1..].split_once('.') {
+        Some((w, rest)) => {
+            let conv = &rest[rest.len() - 1..];
+            let p = rest[..rest.len() - 1].parse::<usize>().unwrap_or(0);
+            // Flags (spaces, zero) first, then the width's digits.
+            let digits = w.trim_start_matches([' ', '0']);
+            let flags = &w[..w.len() - digits.len()];
+            let width = match digits.parse::<usize>() {
+                Ok(n) => n.min(KEEP + 1500).to_string(),
+                Err(_) => digits.to_string(),
+            };
+            format!("%{flags}{width}.{}{conv}", p.min(KEEP + 1100))
+        }
+        None => fmt.to_string(),
+    };
+    let mut t = crate::cformat::fmt_f64(&fmt, v);
+    if t.len() > KEEP {
+        let mut k = KEEP;
+        while !t.is_char_boundary(k) {
+            k -= 1;
+        }
+        t.truncate(k);
+    }
+    t
 }
 
 /// `%[0-9 ]*\.[0-9]+[efgEFG]`, the only formats `$(...:fmt)` accepts.
