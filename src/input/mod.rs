@@ -161,6 +161,8 @@ impl Interpreter {
     /// `$(expr:fmt)` outside quotes, once, left to right; each replacement
     /// is echoed like LAMMPS echoes it.
     pub fn substitute(&mut self, s: &str) -> Result<String, String> {
+        const ECHO_LIMIT: usize = 16 << 20;
+        let mut echoed = 0;
         let b = s.as_bytes();
         let mut out = String::new();
         let mut q = 0u8;
@@ -214,12 +216,19 @@ impl Interpreter {
                 };
                 out.push_str(&value);
                 i = beyond;
-                // LAMMPS echoes the line after each substitution (a long
-                // line with many costs as much to echo as LAMMPS's does;
-                // nothing is built when nothing is echoed).
-                if self.log.echoes() {
+                // LAMMPS echoes the line after each substitution: quadratic
+                // in a long line with many (a 1 MB line of 40000 wrote 40 GB
+                // of log). Here the echo of one line stops at 16 MB, and
+                // nothing is built when nothing is echoed.
+                if self.log.echoes() && echoed < ECHO_LIMIT {
                     let progress = format!("{}{}", out, &s[i..]);
-                    self.log.echo(&progress);
+                    echoed += progress.len() + 1;
+                    if echoed < ECHO_LIMIT {
+                        self.log.echo(&progress);
+                    } else {
+                        self.log
+                            .echo("lmpgran: substitution echo of this line stopped at 16 MB");
+                    }
                 }
                 continue;
             }
