@@ -18,6 +18,8 @@ Usage: lmpgran [-in FILE] [-var NAME VALUE ...] [-log FILE|none] [-screen FILE|n
                [-echo none|screen|log|both] [-sf S] [-pk ...] [-nocite] [--plan]
                [-checkpoint FILE [-checkpoint-every N|30s|10m]] [-resume FILE]
        lmpgran diff A.dump B.dump [--match-positions] [--json]
+       lmpgran sweep plan|run|collect GRID.csv --script FILE --out DIR ... (--help)
+       lmpgran analyze flow|beverloo|profile|temperature|waves|render ... (--help)
 Without -in the script is read from standard input.";
 
 pub fn main() -> i32 {
@@ -27,6 +29,12 @@ pub fn main() -> i32 {
     }
     if args.get(1).map(|s| s.as_str()) == Some("fuzz") {
         return crate::fuzz::cli(&args[2..]);
+    }
+    if args.get(1).map(|s| s.as_str()) == Some("sweep") {
+        return crate::sweep::cli(&args[1..]);
+    }
+    if args.get(1).map(|s| s.as_str()) == Some("analyze") {
+        return crate::analyze::cli(&args[1..]);
     }
     match run_script(&args[1..]) {
         Ok(()) => 0,
@@ -164,7 +172,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             ("stdin".to_string(), s)
         }
     };
-    let script_hash = crate::checkpoint::script_hash(&text, &vars);
+    let script_hash = crate::checkpoint::script_hash(&text);
     // A resumed script is checked against its checkpoint before anything
     // is written.
     let resumed = match &resume {
@@ -175,11 +183,15 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             })?;
             if ck.script_hash != script_hash {
                 say!(
-                    "ERROR: Checkpoint {path} was written for another script or other -var values (it was {}'s)",
+                    "ERROR: Checkpoint {path} was written for another script (it was {}'s)",
                     ck.script
                 );
                 return Err(1);
             }
+            crate::checkpoint::check_variables(&ck, path, &vars).map_err(|m| {
+                say!("ERROR: {m}");
+                1
+            })?;
             Some((path.clone(), ck))
         }
         None => None,
@@ -245,6 +257,7 @@ fn run_script(args: &[String]) -> Result<(), i32> {
             checkpoint_every,
             script_hash,
             script_name.clone(),
+            vars.clone(),
         ));
     }
     it.stop_at = std::env::var("LMPGRAN_STOP_AT_STEP")

@@ -489,7 +489,7 @@ impl Store {
     fn save(&self, t: Target, sig: &str, input: &[u8]) -> PathBuf {
         let dir = self.out.join("crashes").join(t.name());
         let _ = std::fs::create_dir_all(&dir);
-        let h = crate::checkpoint::script_hash(sig, &[]);
+        let h = crate::checkpoint::script_hash(sig);
         let p = dir.join(format!("{h:016x}"));
         if !p.exists() {
             let _ = std::fs::write(&p, input);

@@ -185,6 +185,7 @@ pub fn make_seeds() -> Result<(), String> {
         Some(crate::checkpoint::Every::parse("20")?),
         0,
         "seed.in".into(),
+        Vec::new(),
     ));
     it.source("seed.in", SEED_SCRIPT)
         .map_err(|e| e.to_string())?;

@@ -361,6 +361,10 @@ impl Interpreter {
             d.resume_at(m.len, m.next, m.last_written)?;
         }
         self.log.set_held(ck.held_warnings);
+        // What the checkpointed run had read is read by this one too.
+        for (name, _) in &ck.reads {
+            self.vars.reads.note(name);
+        }
         self.sys.state = ck.state;
         self.sys.work.stats = Default::default();
         self.sys.work.stats.neighbor_builds = ck.neighbor_builds;
