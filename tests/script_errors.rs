@@ -326,31 +326,57 @@ fn create_atoms_beyond_memory_is_an_error() {
     );
 }
 
-/// A cutoff far beyond the box, and a few atoms spread over a huge box,
-/// run with bounded bins (no capacity overflow). LAMMPS 29Sep2021 refuses
-/// both: `neighbor 1e9 bin` in a 10-wide periodic box fails allocating
-/// comm:sendproc for its 1e8 ghost swaps (with fixed walls: "ERROR: Cannot
-/// use neighbor bins - box size << cutoff"), the 1e9 box with "Too many
-/// atom sorting bins".
+/// Bin counts LAMMPS 29Sep2021 refuses are refused with its words and the
+/// `run` line (measured on Debian's build): a cutoff far beyond a box with
+/// fixed walls ("Cannot use neighbor bins - box size << cutoff"; periodic,
+/// LAMMPS fails allocating its 1e8 ghost swaps: refused here alike), and
+/// a few atoms in a 1e9 box ("Too many atom sorting bins", checked first).
+/// A huge box with a cutoff LAMMPS accepts (1e5 in a 1e6 box) runs, with
+/// bounded bins.
 #[test]
-fn huge_cutoffs_and_sparse_boxes_run_with_bounded_bins() {
+fn huge_cutoffs_and_sparse_boxes_as_lammps() {
     let body = "create_atoms 1 single 5 5 5\nset type 1 diameter 1 density 1\n\
                 pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
                 comm_modify vel yes\nfix 1 all nve/sphere\n";
     let far = format!("{PRELUDE}{body}neighbor 1e9 bin\nrun 1\n");
-    let sparse =
-        "units si\natom_style sphere\nboundary f f f\nregion box block 0 1e9 0 1e9 0 1e9\n\
-                  create_box 1 box\ncreate_atoms 1 single 1 1 1\n\
-                  create_atoms 1 single 999999999 999999999 999999999\n\
-                  create_atoms 1 single 1 999999999 1\nset type 1 diameter 1 density 1\n\
-                  pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
-                  comm_modify vel yes\nfix 1 all nve/sphere\nneighbor 0.3 bin\nrun 1\n";
-    for (name, script) in [("far_cutoff", far.as_str()), ("sparse_box", sparse)] {
+    let walls = far.replace("boundary p p f", "boundary f f f");
+    let sparse = |side: &str, skin: &str| {
+        format!(
+            "units si\natom_style sphere\nboundary f f f\nregion box block 0 {side} 0 {side} 0 {side}\n\
+             create_box 1 box\ncreate_atoms 1 single 1 1 1\n\
+             create_atoms 1 single 999999 999999 999999\n\
+             create_atoms 1 single 1 999999 1\nset type 1 diameter 1 density 1\n\
+             pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
+             comm_modify vel yes\nfix 1 all nve/sphere\nneighbor {skin} bin\nrun 1\n"
+        )
+    };
+    let cases = [
+        (
+            "far_cutoff",
+            far.clone(),
+            "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)",
+        ),
+        (
+            "far_cutoff_walls",
+            walls,
+            "ERROR: Cannot use neighbor bins - box size << cutoff (in.test:13)",
+        ),
+        (
+            "sparse_box",
+            sparse("1e9", "0.3"),
+            "ERROR: Too many atom sorting bins (in.test:15)",
+        ),
+    ];
+    for (name, script, want) in &cases {
         let (code, text, _) = run_script(name, script);
-        assert_eq!(code, 0, "{name}: {text}");
-        assert!(text.contains("Loop time"), "{name}: {text}");
+        assert_eq!(code, 1, "{name}: {text}");
+        assert!(text.contains(want), "{name}: {text}");
         assert!(!text.contains("panicked"), "{name}: {text}");
     }
+    let (code, text, _) = run_script("sparse_accepted", &sparse("1e6", "1e5"));
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("Loop time of"), "{text}");
+    assert!(text.contains("for 1 steps with 3 atoms"), "{text}");
 }
 
 /// Values as Debian's LAMMPS 29Sep2021 prints them for this script: its
@@ -535,4 +561,89 @@ fn group_function_errors_as_lammps() {
             "{f}: {text}"
         );
     }
+}
+
+/// More neighbors for one atom than `neigh_modify one` allows (default
+/// 2000) is LAMMPS's error at the run (its thresholds, measured on
+/// Debian's build: this scene's busiest atom has 9 with newton on), found
+/// before the list takes memory: a cutoff of 95 over 2000 atoms once
+/// built a list of several GB.
+#[test]
+fn neighbor_list_overflow_as_lammps() {
+    let script = |one: &str| {
+        format!(
+            "units si\natom_style sphere\nboundary f f f\nregion box block 0 4 0 4 0 4\n\
+             create_box 1 box\ncreate_atoms 1 random 10 123 NULL\n\
+             pair_style gran/hertz/history 1000 NULL 0 NULL 0.5 1\npair_coeff * *\n\
+             comm_modify vel yes\nneighbor 5 bin\nneigh_modify one {one}\nfix 1 all nve/sphere\nrun 1\n"
+        )
+    };
+    let (code, text, _) = run_script("overflow", &script("8"));
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("ERROR: Neighbor list overflow, boost neigh_modify one (in.test:13)"),
+        "{text}"
+    );
+    let (code, text, _) = run_script("no_overflow", &script("9"));
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("for 1 steps with 10 atoms"), "{text}");
+}
+
+/// Boxes LAMMPS 29Sep2021 refuses at create_box (measured on Debian's
+/// build), with its words, after its "Created orthogonal box" line: a
+/// face of zero thickness (`Domain::set_initial_box`), and face areas
+/// summing to infinity, where its processor grid search finds no grid.
+/// A box 1e-300 thick, or 1e150 by 1e150, is accepted by both.
+#[test]
+fn degenerate_boxes_as_lammps() {
+    let script =
+        |r: &str| format!("units si\natom_style sphere\nregion box block {r}\ncreate_box 1 box\n");
+    for (r, want) in [
+        ("0 0 0 10 0 10", Some("Box bounds are invalid or missing")),
+        ("0 10 0 10 5 5", Some("Box bounds are invalid or missing")),
+        ("-1e308 1e308 0 1 0 1", Some("Bad grid of processors")),
+        ("0 1e200 0 1e200 0 1", Some("Bad grid of processors")),
+        ("0 1e-300 0 10 0 10", None),
+        ("0 1e150 0 1e150 0 1", None),
+    ] {
+        let (code, text, _) = run_script("box", &script(r));
+        match want {
+            Some(w) => {
+                assert_eq!(code, 1, "{r}: {text}");
+                assert!(text.contains("Created orthogonal box = "), "{r}: {text}");
+                assert!(
+                    text.contains(&format!("ERROR: {w} (in.test:4)")),
+                    "{r}: {text}"
+                );
+            }
+            None => assert_eq!(code, 0, "{r}: {text}"),
+        }
+    }
+}
+
+/// `$(x:fmt)` as LAMMPS 29Sep2021 prints it (measured on Debian's build):
+/// at most 255 bytes (its 256-byte buffer), whatever the width or
+/// precision, C's digits past a double's exact expansion; a width or
+/// precision of 1e9 neither panics nor builds a gigabyte.
+#[test]
+fn immediate_formats_as_lammps() {
+    let script = "print \"[$(1:%300.5f)]\"\nprint \"[$(1:%.400f)]\"\nprint \"[$(-2.5:%010.3f)]\"\n\
+                  print \"[$(1e300:%.1000000000f)]\"\nprint \"[$(3:%1000000000.2e)]\"\n\
+                  print \"[$(PI:%.2000e)]\"\nprint \"[$(PI:% 8.3g)]\"\n";
+    let (code, text, _) = run_script("immediate_formats", script);
+    assert_eq!(code, 0, "{}", &text[..text.len().min(400)]);
+    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with('[')).collect();
+    assert_eq!(rows.len(), 7, "{text}");
+    assert_eq!(rows[0], format!("[{}]", " ".repeat(255)));
+    assert_eq!(rows[1], format!("[1.{}]", "0".repeat(253)));
+    assert_eq!(rows[2], "[-00002.500]");
+    assert_eq!(rows[3].len(), 257);
+    assert!(rows[3].starts_with(
+        "[100000000000000005250476025520442024870446858110815915491585411551180245798890819578637"
+    ));
+    assert_eq!(rows[4], format!("[{}]", " ".repeat(255)));
+    assert_eq!(rows[5].len(), 257);
+    assert!(rows[5].starts_with("[3.14159265358979311599796346854418516159057617187500000"));
+    assert!(rows[5].ends_with("000]"));
+    assert_eq!(rows[6], "[    3.14]");
 }

@@ -58,6 +58,9 @@ pub struct Interpreter {
     /// A soft fix halt ended a run: later runs are skipped (LAMMPS's
     /// forced timer timeout, until `clear`).
     pub timed_out: bool,
+    /// The fuzzing harness's caps on atoms and run steps (never set by
+    /// the command line).
+    pub fuzz_limits: Option<crate::fuzz::Limits>,
 }
 
 /// A script being resumed: until the checkpoint's run its commands rebuild
@@ -101,6 +104,7 @@ impl Interpreter {
             stop_at: None,
             restart_every: None,
             timed_out: false,
+            fuzz_limits: None,
         }
     }
 
@@ -158,6 +162,8 @@ impl Interpreter {
     /// `$(expr:fmt)` outside quotes, once, left to right; each replacement
     /// is echoed like LAMMPS echoes it.
     pub fn substitute(&mut self, s: &str) -> Result<String, String> {
+        const ECHO_LIMIT: usize = 16 << 20;
+        let mut echoed = 0;
         let b = s.as_bytes();
         let mut out = String::new();
         let mut q = 0u8;
@@ -199,9 +205,7 @@ impl Interpreter {
                         return Err("Incorrect conversion in format string".into());
                     }
                     let v = self.vars.eval_formula(body, &self.sys)?;
-                    // ... and prints the value into a 256-byte one.
-                    let text = crate::cformat::fmt_f64(&fmt, v);
-                    (truncated(&text, 255).to_string(), k + 1)
+                    (immediate_text(&fmt, v), k + 1)
                 } else if let Some(c) = s[i + 1..].chars().next() {
                     let name = &s[i + 1..i + 1 + c.len_utf8()];
                     let v = self.vars.retrieve(name, &self.sys)?;
@@ -214,8 +218,20 @@ impl Interpreter {
                 };
                 out.push_str(&value);
                 i = beyond;
-                let progress = format!("{}{}", out, &s[i..]);
-                self.log.echo(&progress);
+                // LAMMPS echoes the line after each substitution: quadratic
+                // in a long line with many (a 1 MB line of 40000 wrote 40 GB
+                // of log). Here the echo of one line stops at 16 MB, and
+                // nothing is built when nothing is echoed.
+                if self.log.echoes() && echoed < ECHO_LIMIT {
+                    let progress = format!("{}{}", out, &s[i..]);
+                    echoed += progress.len() + 1;
+                    if echoed < ECHO_LIMIT {
+                        self.log.echo(&progress);
+                    } else {
+                        self.log
+                            .echo("lmpgran: substitution echo of this line stopped at 16 MB");
+                    }
+                }
                 continue;
             }
             if q == 0 {
@@ -266,6 +282,49 @@ impl Interpreter {
         ));
         self.log.flush_all();
     }
+}
+
+/// `$(...:fmt)`'s text: LAMMPS writes it into 256 bytes (`snprintf`),
+/// so at most 255 are kept. Widths and precisions far beyond are first cut
+/// to what leaves those 255 bytes the same (a right-justified number whose
+/// width passes 255 + its longest digits starts with 255 spaces): a width
+/// of 1e9 no longer builds a gigabyte of spaces.
+fn immediate_text(fmt: &str, v: f64) -> String {
+    const KEEP: usize = 255;
+    let text = crate::cformat::fmt_f64(&clamped_format(fmt, KEEP + 1500, KEEP + 1100), v);
+    truncated(&text, KEEP).to_string()
+}
+
+/// `fmt` with every run of digits after a `%` (width, precision) capped.
+fn clamped_format(fmt: &str, max_width: usize, max_precision: usize) -> String {
+    let mut out = String::with_capacity(fmt.len());
+    let mut rest = fmt;
+    while let Some(k) = rest.find('%') {
+        out.push_str(&rest[..=k]);
+        rest = &rest[k + 1..];
+        let flags = rest.len() - rest.trim_start_matches([' ', '0', '-', '+', '#']).len();
+        out.push_str(&rest[..flags]);
+        rest = &rest[flags..];
+        let mut precision = false;
+        loop {
+            let n = rest.len() - rest.trim_start_matches(|c: char| c.is_ascii_digit()).len();
+            if n > 0 {
+                let cap = if precision { max_precision } else { max_width };
+                let value = rest[..n].parse::<usize>().map_or(cap, |x| x.min(cap));
+                out.push_str(&value.to_string());
+                rest = &rest[n..];
+            }
+            if !precision && rest.starts_with('.') {
+                out.push('.');
+                rest = &rest[1..];
+                precision = true;
+                continue;
+            }
+            break;
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// At most `n` bytes of `s` (on a character boundary).

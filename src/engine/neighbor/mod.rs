@@ -15,10 +15,12 @@
 mod bins;
 mod build;
 mod candidates;
+mod check;
 mod history;
 #[cfg(test)]
 mod tests;
 
+pub use bins::lammps_refuses;
 pub use build::build;
 pub use candidates::max_d2;
 pub use history::PriorHistory;
@@ -30,6 +32,8 @@ pub struct NeighborSettings {
     pub delay: i64,
     pub check: bool,
     pub once: bool,
+    /// Most neighbors one atom may have in a build (`neigh_modify one`).
+    pub one: usize,
 }
 
 impl Default for NeighborSettings {
@@ -41,6 +45,7 @@ impl Default for NeighborSettings {
             delay: 10,
             check: true,
             once: false,
+            one: 2000,
         }
     }
 }

@@ -172,10 +172,18 @@ impl Interpreter {
             .pending_boundary
             .unwrap_or([[Boundary::Periodic; 2]; 3]);
         let domain = Domain { lo, hi, boundary };
-        self.log.msg(&format!(
-            "Created {}\n  1 by 1 by 1 MPI processor grid\n",
-            domain.box_text()
-        ));
+        self.log.msg(&format!("Created {}\n", domain.box_text()));
+        // LAMMPS's checks after that line: `Domain::set_initial_box`, then
+        // the processor grid, whose search for the least surface finds
+        // none when the box's face areas sum to infinity.
+        if (0..3).any(|d| lo[d] >= hi[d]) {
+            return Err("Box bounds are invalid or missing".into());
+        }
+        let p = [domain.prd(0), domain.prd(1), domain.prd(2)];
+        if !(p[0] * p[1] + p[0] * p[2] + p[1] * p[2]).is_finite() {
+            return Err("Bad grid of processors".into());
+        }
+        self.log.msg("  1 by 1 by 1 MPI processor grid\n");
         self.sys.scene.domain = Some(domain);
         self.sys.scene.ntypes = n as usize;
         Ok(())
@@ -206,6 +214,10 @@ impl Interpreter {
                 if n < 0 || seed <= 0 || seed > i32::MAX as i64 {
                     return Err(illegal("create_atoms"));
                 }
+                let n = match self.fuzz_limits {
+                    Some(l) => l.atoms(n, self.sys.state.atoms.len()),
+                    None => n,
+                };
                 let region = if a[4] == "NULL" {
                     None
                 } else {
@@ -233,7 +245,10 @@ impl Interpreter {
                 }
                 let p = [numeric(a[2])?, numeric(a[3])?, numeric(a[4])?];
                 let mut c = 0;
-                if (0..3).all(|d| p[d] >= domain.lo[d] && p[d] < domain.hi[d]) {
+                let room = self
+                    .fuzz_limits
+                    .is_none_or(|l| l.atoms(1, self.sys.state.atoms.len()) == 1);
+                if room && (0..3).all(|d| p[d] >= domain.lo[d] && p[d] < domain.hi[d]) {
                     let id = self.id_map.max_id(&self.sys.state.atoms) + 1;
                     self.sys.state.atoms.push_default(id, typ as i32, p);
                     self.id_map.appended(&self.sys.state.atoms);

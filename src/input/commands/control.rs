@@ -182,6 +182,10 @@ impl Interpreter {
             }
             .into());
         }
+        let nsteps = match self.fuzz_limits.as_mut() {
+            Some(l) => l.steps(nsteps),
+            None => nsteps,
+        };
         // `Run::command`'s checks of start and stop against the run.
         let (first, last) = (self.sys.state.step, self.sys.state.step + nsteps);
         if bounds.0.is_some_and(|s: i64| s < 0) || bounds.1.is_some_and(|s: i64| s < 0) {
@@ -283,6 +287,9 @@ impl Interpreter {
         if let Err(crate::engine::error::RunError::Stopped { signal, .. }) = &result {
             self.stopped = Some(*signal);
         }
+        if result.is_err() {
+            self.log.release_warnings();
+        }
         result.map_err(|e| e.to_string())?;
         // The final thermo output invoked them at the last step.
         self.vars.thermo.invoked = Some(self.sys.state.step);
@@ -305,6 +312,7 @@ impl Interpreter {
             &self.sys, nsteps, elapsed,
         ));
         // After LAMMPS's own summary, so log parsers see the usual layout.
+        self.log.release_warnings();
         if let Some(r) = self.sys.view().lost_report() {
             self.log.msg(&r);
         }
@@ -379,6 +387,25 @@ impl Interpreter {
                 r.path, ck.run_index
             ));
         }
+        let corrupted = |m: String| format!("Checkpoint {} is corrupted: {m}", r.path);
+        let domain = self
+            .sys
+            .scene
+            .domain
+            .as_ref()
+            .ok_or("Run command before simulation box is defined")?;
+        crate::engine::integrity::check(&ck.state, domain, self.sys.scene.ntypes)
+            .map_err(corrupted)?;
+        let run = &ck.state.run;
+        if run.laststep - run.firststep != nsteps
+            || !(run.firststep..=run.laststep).contains(&ck.state.step)
+            || ck.state.fixes.len() != self.sys.scene.fixes.len()
+        {
+            return Err(corrupted(format!(
+                "its run does not match the script's run {}",
+                ck.run_index
+            )));
+        }
         let mut dumps = Vec::new();
         for d in &self.dumps {
             match ck.dumps.iter().find(|m| m.id == d.id && m.file == d.file) {
@@ -395,6 +422,7 @@ impl Interpreter {
         for (d, m) in self.dumps.iter_mut().zip(&dumps) {
             d.resume_at(m.len, m.next, m.last_written)?;
         }
+        self.log.set_held(ck.held_warnings);
         // What the checkpointed run had read is read by this one too.
         for (name, _) in &ck.reads {
             self.vars.reads.note(name);
