@@ -15,6 +15,11 @@ fn inputs(target: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fuzz_regressions")
         .join(target);
+    // A target with no crash found yet has no directory (git keeps no
+    // empty ones).
+    if !dir.exists() {
+        return Vec::new();
+    }
     let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
         .flatten()

@@ -442,10 +442,22 @@ struct EvalCtx<'a> {
     active: RefCell<Vec<String>>,
 }
 
+/// Stack one variable reference costs, in formula levels.
+const VARIABLE_LEVELS: usize = 4;
+
 impl EvalCtx<'_> {
     fn guarded<T>(&self, name: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
         if self.in_progress(name) {
             return Err(format!("Variable {name}: has a circular dependency"));
+        }
+        // Each reference costs the stack about VARIABLE_LEVELS formula
+        // levels: a chain of `v_name` references shares the nesting limit
+        // (8000 of them overflowed the stack; LAMMPS crashes past 12000).
+        if (self.active.borrow().len() + 1) * VARIABLE_LEVELS > expr::MAX_DEPTH {
+            return Err(format!(
+                "Variable {name}: Variable formula nested more than {} levels deep",
+                expr::MAX_DEPTH
+            ));
         }
         self.active.borrow_mut().push(name.to_string());
         let r = f();
