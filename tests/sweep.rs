@@ -413,3 +413,44 @@ fn a_signal_repeated_within_a_second_is_one_request() {
 fn lmpgran_checkpoint_is_whole(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.starts_with(b"LMPGCKPT") && b.len() > 1_000_000)
 }
+
+#[test]
+fn a_runner_signalled_while_it_waits_for_a_settle_run_starts_nothing() {
+    // Another live runner (this test) holds the settle run that task 2
+    // branches from; the waiting runner is signalled and the settle run
+    // freed at once: it must stop, not take the settle run over.
+    let dir = setup("sweep/signal_waiting");
+    let settle = dir.join("out/settle/E1e5_g10");
+    std::fs::create_dir_all(&settle).unwrap();
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+    let lock = settle.join("lock");
+    std::fs::write(&lock, format!("{} {}", std::process::id(), host.trim())).unwrap();
+    let mut a = vec!["run"];
+    a.extend(args("out", &["--task", "2"]));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+        .arg("sweep")
+        .args(&a)
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The runner is waiting once it has found the lock held (it polls
+    // every 2 s).
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    std::fs::remove_file(&lock).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(143), "{err}");
+    assert!(
+        err.contains("waiting for settle run settle/E1e5_g10"),
+        "{err}"
+    );
+    assert!(!err.contains("FAILED"), "{err}");
+    assert!(!settle.join("settle.json").exists(), "{err}");
+    assert!(!dir.join("out/E1e5_g10_D10/cell.json").exists(), "{err}");
+}
