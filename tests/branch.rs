@@ -57,18 +57,6 @@ fn log_text(dir: &Path) -> String {
         .collect()
 }
 
-/// The first line where two logs differ, if any.
-fn assert_same_lines(got: &str, want: &str, what: &str) {
-    for (k, (g, w)) in got.lines().zip(want.lines()).enumerate() {
-        assert_eq!(g, w, "{what}: log line {} differs", k + 1);
-    }
-    assert_eq!(
-        got.lines().count(),
-        want.lines().count(),
-        "{what}: log lengths differ"
-    );
-}
-
 const COMMON: &[&str] = &[
     "-var",
     "g",

@@ -43,18 +43,6 @@ fn log_without_timing(dir: &Path) -> String {
         .collect()
 }
 
-/// The first line where two logs differ, if any.
-fn assert_same_lines(got: &str, want: &str, what: &str) {
-    for (k, (g, w)) in got.lines().zip(want.lines()).enumerate() {
-        assert_eq!(g, w, "{what}: log line {} differs", k + 1);
-    }
-    assert_eq!(
-        got.lines().count(),
-        want.lines().count(),
-        "{what}: log lengths differ"
-    );
-}
-
 /// A file's bytes; a gzip file's decompressed stream (its members read as one).
 fn contents(path: &Path) -> Vec<u8> {
     let raw = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));

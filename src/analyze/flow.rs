@@ -15,6 +15,14 @@ pub struct CountSeries {
     pub remaining: Vec<f64>,
 }
 
+/// From `(time, particles remaining)` samples in time order.
+impl FromIterator<(f64, f64)> for CountSeries {
+    fn from_iter<I: IntoIterator<Item = (f64, f64)>>(samples: I) -> Self {
+        let (t, remaining) = samples.into_iter().unzip();
+        CountSeries { t, remaining }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct FlowOptions {
     /// Steady window `[t0, t1]` in seconds; `None`: found from the series

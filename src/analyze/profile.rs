@@ -79,10 +79,7 @@ pub fn profile_of(path: &std::path::Path, a: &ProfileArgs) -> Result<Profile, St
         },
         |p| per.push(p),
     )?;
-    let series = flow::CountSeries {
-        t: per.iter().map(|p| p.t).collect(),
-        remaining: per.iter().map(|p| p.remaining).collect(),
-    };
+    let series: flow::CountSeries = per.iter().map(|p| (p.t, p.remaining)).collect();
     let (t0, t1) = super::window_or_all(&series, &c.flow_options(), &s.name);
     let mut sum = vec![0.0; nb];
     let mut n = vec![0u64; nb];

@@ -102,10 +102,7 @@ pub fn temperature_of(path: &std::path::Path, a: &TemperatureArgs) -> Result<Tem
         },
         |p| per.push(p),
     )?;
-    let series = flow::CountSeries {
-        t: per.iter().map(|p| p.t).collect(),
-        remaining: per.iter().map(|p| p.remaining).collect(),
-    };
+    let series: flow::CountSeries = per.iter().map(|p| (p.t, p.remaining)).collect();
     let opts = c.flow_options();
     let (t0, t1) = match opts.window {
         Some(_) => super::window_or_all(&series, &opts, &s.name),

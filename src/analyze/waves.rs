@@ -233,10 +233,7 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             },
             |p| per.push(p),
         )?;
-        let series = flow::CountSeries {
-            t: per.iter().map(|p| p.t).collect(),
-            remaining: per.iter().map(|p| p.remaining).collect(),
-        };
+        let series: flow::CountSeries = per.iter().map(|p| (p.t, p.remaining)).collect();
         let (t0, t1) = super::window_or_all(&series, &c.flow_options(), &s.name);
         let nf = per.len();
         let dtf = if nf > 1 {

@@ -102,3 +102,15 @@ pub fn edited(script: &str, edits: &[(&str, &str)]) -> String {
     }
     s
 }
+
+/// Two logs are the same line for line (the first difference is named).
+pub fn assert_same_lines(got: &str, want: &str, what: &str) {
+    for (k, (g, w)) in got.lines().zip(want.lines()).enumerate() {
+        assert_eq!(g, w, "{what}: log line {} differs", k + 1);
+    }
+    assert_eq!(
+        got.lines().count(),
+        want.lines().count(),
+        "{what}: log lengths differ"
+    );
+}
