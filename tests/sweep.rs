@@ -427,7 +427,7 @@ fn a_runner_signalled_while_it_waits_for_a_settle_run_starts_nothing() {
     std::fs::write(&lock, format!("{} {}", std::process::id(), host.trim())).unwrap();
     let mut a = vec!["run"];
     a.extend(args("out", &["--task", "2"]));
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_lmpgran"))
         .arg("sweep")
         .args(&a)
         .current_dir(&dir)
