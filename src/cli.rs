@@ -42,6 +42,21 @@ pub fn main() -> i32 {
     }
 }
 
+/// A clap parse failure of a subcommand, written like every other error
+/// (`ERROR: analyze: unexpected argument ...`, usage and hint kept);
+/// `--help` and `--version` go to standard output as clap writes them.
+/// The exit status: `code` for an error, 0 for help.
+pub fn clap_failure(e: &clap::Error, what: &str, code: i32) -> i32 {
+    if !e.use_stderr() {
+        let _ = e.print();
+        return 0;
+    }
+    let text = e.render().to_string();
+    let text = text.strip_prefix("error: ").unwrap_or(&text);
+    let _ = write!(std::io::stderr(), "ERROR: {what}: {text}");
+    code
+}
+
 fn run_script(args: &[String]) -> Result<(), i32> {
     let mut input: Option<String> = None;
     let mut vars: Vec<(String, Vec<String>)> = Vec::new();

@@ -695,3 +695,140 @@ fn the_steady_window_skips_settling_losses_and_the_opening_ramp() {
     assert!((r.window_s[1] - 96.3).abs() < 1e-6, "{:?}", r.window_s);
     assert!((r.atoms_per_s - 50.0).abs() < 1e-6, "{r:?}");
 }
+
+/// `analyze SUB DUMP --json` with the run-independent fields only (the
+/// dump's path and figure names differ between the copies compared).
+fn answers(sub: &str, dump: &Path, out: &Path, threads: &str, extra: &[&str]) -> String {
+    let mut args = vec![
+        "analyze",
+        sub,
+        dump.to_str().unwrap(),
+        "--json",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+        .args(&args)
+        .env("RAYON_NUM_THREADS", threads)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{sub} {}: {err}", dump.display());
+    let mut v = json(&String::from_utf8_lossy(&o.stdout));
+    if let Some(m) = v.as_object_mut() {
+        m.retain(|k, _| {
+            ![
+                "source",
+                "figure",
+                "figures",
+                "run",
+                "spacetime",
+                "periodogram",
+            ]
+            .contains(&k.as_str())
+        });
+    }
+    v.to_string()
+}
+
+#[test]
+fn a_mapped_dump_reads_as_its_gzip_copy_on_any_thread_count() {
+    let d = tmp("chunks");
+    let plain = d.join("run/silo.dump");
+    let gz = d.join("run/silo.dump.gz");
+    // 90 frames of 12000 shrinking to 3000 atoms (about 55 MB, several of
+    // the reader's 32 MB chunks, frames crossing their edges), with %g-like
+    // numbers of every length.
+    let atoms = |t: f64| {
+        let n = 12_000 - (t * 1000.0) as usize;
+        (0..n)
+            .map(|i| {
+                let k = i as f64;
+                [
+                    10.0 + (k * 0.37) % 63.3,
+                    -19.5 + (k * 0.011) % 120.0 - t * 0.5,
+                    ((k * 1.7).sin() * 10f64.powi((i % 9) as i32 - 5) * 1e5).round() / 1e5,
+                    -(k * 0.3).cos() * 3.0,
+                ]
+            })
+            .collect::<Vec<_>>()
+    };
+    let steps: Vec<i64> = (0..90).map(|i| i * 1000).collect();
+    write_dump(&plain, &steps, 1e-4, atoms, false);
+    write_dump(&gz, &steps, 1e-4, atoms, true);
+    assert!(std::fs::metadata(&plain).unwrap().len() > 40 << 20);
+    for (sub, extra) in [
+        ("flow", vec!["--window", "0", "0.9", "--bin", "0.1"]),
+        (
+            "waves",
+            vec!["--window", "0", "0.9", "--slice", "20", "--gap", "10"],
+        ),
+        ("profile", vec!["--window", "0", "0.9"]),
+    ] {
+        let reference = answers(sub, &gz, &d, "1", &extra);
+        for threads in ["1", "2", "3"] {
+            assert_eq!(
+                answers(sub, &plain, &d, threads, &extra),
+                reference,
+                "{sub} on {threads} threads"
+            );
+        }
+    }
+    // A bad number in frame 61 (in a later chunk) is reported with its
+    // frame's index by both readers.
+    let text = std::fs::read_to_string(&plain).unwrap();
+    let at = text
+        .match_indices("ITEM: TIMESTEP\n61000\n")
+        .next()
+        .unwrap()
+        .0;
+    let line = at + text[at..].find("ITEM: ATOMS").unwrap();
+    let line = line + text[line..].find('\n').unwrap() + 1 + 500;
+    let line = line + text[line..].find('\n').unwrap() + 1;
+    let bad = format!(
+        "{}10.55 20 zz 0 0 0 0 0 7\n{}",
+        &text[..line],
+        &text[line + text[line..].find('\n').unwrap() + 1..]
+    );
+    std::fs::write(&plain, &bad).unwrap();
+    let f = std::fs::File::create(&gz).unwrap();
+    let mut e = flate2::write::GzEncoder::new(f, flate2::Compression::fast());
+    e.write_all(bad.as_bytes()).unwrap();
+    e.finish().unwrap();
+    for dump in [&plain, &gz] {
+        let (code, _, err) = lmpgran(&[
+            "analyze",
+            "flow",
+            dump.to_str().unwrap(),
+            "-o",
+            d.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 1, "{err}");
+        assert!(
+            err.contains(": frame 61: column `z` holds 'zz', not a number"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn argument_errors_are_written_like_every_other_error() {
+    let (code, out, err) = lmpgran(&["analyze", "flow", "--bogus", "x.dump"]);
+    assert_eq!(code, 1);
+    assert!(out.is_empty());
+    assert!(
+        err.starts_with("ERROR: analyze: unexpected argument '--bogus' found"),
+        "{err}"
+    );
+    assert!(err.contains("Usage: lmpgran analyze flow"), "{err}");
+    let (code, _, err) = lmpgran(&["sweep", "run"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.starts_with("ERROR: sweep: the following required arguments were not provided"),
+        "{err}"
+    );
+    let (code, out, _) = lmpgran(&["analyze", "--help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("flow"), "{out}");
+}

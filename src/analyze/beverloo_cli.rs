@@ -203,6 +203,7 @@ pub fn rho_b_from_dump(path: &Path, a: &BeverlooArgs) -> Result<f64, String> {
         &frames::Wanted {
             required: &["y", "z"],
             optional: &[],
+            ..Default::default()
         },
         |f| {
             let (y, z) = (&f.cols[0], &f.cols[1]);

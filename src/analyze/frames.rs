@@ -5,19 +5,22 @@
 //! (a count, a histogram) as soon as it is parsed; results come back in
 //! file order, so they do not depend on the number of threads.
 
+use super::scan;
 use rayon::prelude::*;
 use std::io::Read;
 use std::path::Path;
 use std::sync::mpsc;
 
 /// One parsed frame: the requested columns only, in the order asked.
+#[derive(Default)]
 pub struct Frame {
     pub step: i64,
-    /// Index of the frame in the dump, from 0.
-    pub index: usize,
     pub bounds: [[f64; 2]; 3],
     /// `cols[k][i]`: requested column `k` of atom `i`.
     pub cols: Vec<Vec<f64>>,
+    /// Atoms whose `Wanted::count_at_or_above` column is at or above its
+    /// threshold.
+    pub count: usize,
 }
 
 impl Frame {
@@ -27,9 +30,12 @@ impl Frame {
 }
 
 /// Columns a subcommand needs; `optional` ones come back empty when absent.
+#[derive(Default)]
 pub struct Wanted<'a> {
     pub required: &'a [&'a str],
     pub optional: &'a [&'a str],
+    /// A (required) column that is only counted, not kept: `Frame::count`.
+    pub count_at_or_above: Option<(&'a str, f64)>,
 }
 
 /// Bytes handed to the parsers at once: enough frames to keep every thread
@@ -41,7 +47,6 @@ struct Block {
     text: Vec<u8>,
     /// Start offsets of the frames in `text` (each frame runs to the next).
     starts: Vec<usize>,
-    first_index: usize,
 }
 
 fn open(path: &Path) -> Result<Box<dyn Read + Send>, String> {
@@ -137,7 +142,6 @@ fn cut_blocks(
         let block = Block {
             text: std::mem::replace(&mut buf, rest),
             starts,
-            first_index: index,
         };
         index += n;
         if tx.send(Ok(block)).is_err() {
@@ -149,196 +153,244 @@ fn cut_blocks(
     }
 }
 
-/// Column layout of a dump, from its first `ITEM: ATOMS` line.
-struct Layout {
-    /// Per dump column: the slot in `Frame::cols`, if wanted.
-    slot: Vec<Option<usize>>,
-    /// Parse no further than this column on a line.
-    last: usize,
+/// What the frames of one dump are read for: the first frame's columns
+/// (every frame must have them) and what to do with each.
+struct Plan {
+    names: Vec<String>,
+    fields: Vec<scan::Field>,
+    /// Per requested column (required, then optional): is it in the dump?
     present: Vec<bool>,
+    threshold: f64,
+    kernel: scan::Kernel,
 }
 
-fn layout(names: &[&str], wanted: &Wanted, file: &str, what: &str) -> Result<Layout, String> {
-    let all: Vec<&str> = wanted
-        .required
-        .iter()
-        .chain(wanted.optional)
-        .copied()
-        .collect();
-    let mut slot = vec![None; names.len()];
-    let mut present = vec![false; all.len()];
-    for (k, w) in all.iter().enumerate() {
-        if let Some(j) = names.iter().position(|n| n == w) {
-            slot[j] = Some(k);
-            present[k] = true;
-        } else if k < wanted.required.len() {
-            return Err(format!(
+impl Plan {
+    fn new(names: &[&str], wanted: &Wanted, file: &str, what: &str) -> Result<Plan, String> {
+        let all: Vec<&str> = wanted
+            .required
+            .iter()
+            .chain(wanted.optional)
+            .copied()
+            .collect();
+        let missing = |w: &str| {
+            format!(
                 "{file}: analyze {what} needs the dump column `{w}`, which this dump does not have (its columns: {})",
                 names.join(" ")
-            ));
+            )
+        };
+        let mut fields = vec![scan::Field::Skip; names.len()];
+        let mut present = vec![false; all.len()];
+        for (k, w) in all.iter().enumerate() {
+            if let Some(j) = names.iter().position(|n| n == w) {
+                fields[j] = scan::Field::Value(k);
+                present[k] = true;
+            } else if k < wanted.required.len() {
+                return Err(missing(w));
+            }
         }
+        let mut threshold = 0.0;
+        if let Some((w, t)) = wanted.count_at_or_above {
+            let j = names
+                .iter()
+                .position(|n| *n == w)
+                .ok_or_else(|| missing(w))?;
+            if fields[j] != scan::Field::Skip {
+                return Err(format!("analyze {what}: `{w}` is both read and counted"));
+            }
+            fields[j] = scan::Field::CountAtOrAbove;
+            threshold = t;
+        }
+        let last = fields
+            .iter()
+            .rposition(|f| *f != scan::Field::Skip)
+            .map_or(0, |j| j + 1);
+        fields.truncate(last);
+        Ok(Plan {
+            names: names.iter().map(|s| s.to_string()).collect(),
+            fields,
+            present,
+            threshold,
+            kernel: scan::Kernel::best(),
+        })
     }
-    let last = slot.iter().rposition(|s| s.is_some()).unwrap_or(0);
-    Ok(Layout {
-        slot,
-        last,
-        present,
-    })
-}
-
-fn line_end(text: &[u8], from: usize) -> usize {
-    memchr::memchr(b'\n', &text[from..]).map_or(text.len(), |p| from + p)
 }
 
 fn next_line<'t>(text: &'t [u8], pos: &mut usize) -> Option<&'t [u8]> {
     if *pos >= text.len() {
         return None;
     }
-    let e = line_end(text, *pos);
+    let e = memchr::memchr(b'\n', &text[*pos..]).map_or(text.len(), |p| *pos + p);
     let l = &text[*pos..e];
     *pos = (e + 1).min(text.len() + 1);
     Some(l)
 }
 
-enum Parsed {
-    Frame(Frame),
-    /// The dump ends inside this frame (it is still being written).
-    Truncated,
+/// A frame's header, up to its first atom line.
+struct Head<'t> {
+    step: i64,
+    natoms: usize,
+    bounds: [[f64; 2]; 3],
+    names: Vec<&'t str>,
+    atoms_at: usize,
 }
 
-fn parse_frame(
-    text: &[u8],
-    index: usize,
-    wanted: &Wanted,
-    file: &str,
-    what: &str,
-    header: &std::sync::OnceLock<Vec<String>>,
-) -> Result<Parsed, String> {
-    let bad = |m: &str| format!("{file}: frame {index}: {m}");
-    let mut pos = 0usize;
+/// The header of the frame at `pos`; None when the text ends inside it.
+/// Errors are the message alone (the caller names the file and frame).
+fn read_head(text: &[u8], mut pos: usize) -> Result<Option<Head<'_>>, String> {
     next_line(text, &mut pos); // ITEM: TIMESTEP
-    let step_line = next_line(text, &mut pos).ok_or_else(|| bad("truncated"))?;
+    let Some(step_line) = next_line(text, &mut pos) else {
+        return Ok(None);
+    };
     let step: i64 = match std::str::from_utf8(step_line)
         .ok()
         .and_then(|s| s.trim().parse().ok())
     {
         Some(s) => s,
-        None if pos >= text.len() => return Ok(Parsed::Truncated),
-        None => return Err(bad("bad step")),
+        None if pos >= text.len() => return Ok(None),
+        None => return Err("bad step".into()),
     };
     let mut natoms: Option<usize> = None;
     let mut bounds = [[0.0; 2]; 3];
-    let names: Vec<&str>;
     loop {
         let Some(l) = next_line(text, &mut pos) else {
-            return Ok(Parsed::Truncated);
+            return Ok(None);
         };
         let l = std::str::from_utf8(l)
-            .map_err(|_| bad("not text"))?
+            .map_err(|_| "not text".to_string())?
             .trim_end();
         if l.starts_with("ITEM: NUMBER OF ATOMS") {
             let Some(v) = next_line(text, &mut pos) else {
-                return Ok(Parsed::Truncated);
+                return Ok(None);
             };
             natoms = std::str::from_utf8(v)
                 .ok()
                 .and_then(|s| s.trim().parse().ok());
             if natoms.is_none() {
-                return Err(bad("bad NUMBER OF ATOMS"));
+                return Err("bad NUMBER OF ATOMS".into());
             }
         } else if l.starts_with("ITEM: BOX BOUNDS") {
             for b in bounds.iter_mut() {
                 let Some(v) = next_line(text, &mut pos) else {
-                    return Ok(Parsed::Truncated);
+                    return Ok(None);
                 };
-                let s = std::str::from_utf8(v).map_err(|_| bad("not text"))?;
+                let s = std::str::from_utf8(v).map_err(|_| "not text".to_string())?;
                 let mut w = s.split_whitespace().map(|x| x.parse::<f64>());
                 match (w.next(), w.next()) {
                     (Some(Ok(lo)), Some(Ok(hi))) => *b = [lo, hi],
-                    _ => return Err(bad("bad BOX BOUNDS")),
+                    _ => return Err("bad BOX BOUNDS".into()),
                 }
             }
         } else if let Some(rest) = l.strip_prefix("ITEM: ATOMS") {
-            names = rest.split_whitespace().collect();
-            break;
+            let natoms = natoms.ok_or_else(|| "no NUMBER OF ATOMS".to_string())?;
+            return Ok(Some(Head {
+                step,
+                natoms,
+                bounds,
+                names: rest.split_whitespace().collect(),
+                atoms_at: pos,
+            }));
         } else if l.starts_with("ITEM:") {
             // ITEM: TIME, ITEM: UNITS and the like: one value line.
             next_line(text, &mut pos);
         } else if !l.trim().is_empty() {
-            return Err(bad(&format!("unexpected line '{l}'")));
+            return Err(format!("unexpected line '{l}'"));
         }
     }
-    let n = natoms.ok_or_else(|| bad("no NUMBER OF ATOMS"))?;
-    let owned: Vec<String> = names.iter().map(|s| s.to_string()).collect();
-    let first = header.get_or_init(|| owned.clone());
-    if *first != owned {
-        return Err(bad(&format!(
+}
+
+/// Reads the frame at `pos` into `frame` (its buffers reused); the offset
+/// where its text ends, or None when the text ends inside it.
+fn read_frame(
+    text: &[u8],
+    pos: usize,
+    plan: &Plan,
+    frame: &mut Frame,
+) -> Result<Option<usize>, String> {
+    let Some(head) = read_head(text, pos)? else {
+        return Ok(None);
+    };
+    if head.names.len() != plan.names.len()
+        || head.names.iter().zip(&plan.names).any(|(a, b)| a != b)
+    {
+        return Err(format!(
             "its columns ({}) differ from the first frame's ({})",
-            owned.join(" "),
-            first.join(" ")
-        )));
+            head.names.join(" "),
+            plan.names.join(" ")
+        ));
     }
-    let lay = layout(&names, wanted, file, what)?;
-    let mut cols: Vec<Vec<f64>> = lay
-        .present
-        .iter()
-        .map(|&p| if p { Vec::with_capacity(n) } else { Vec::new() })
-        .collect();
-    for _ in 0..n {
-        if pos >= text.len() {
-            return Ok(Parsed::Truncated);
+    frame.step = head.step;
+    frame.bounds = head.bounds;
+    frame.count = 0;
+    frame.cols.resize_with(plan.present.len(), Vec::new);
+    for (c, &p) in frame.cols.iter_mut().zip(&plan.present) {
+        c.clear();
+        if p {
+            c.reserve(head.natoms);
         }
-        let mut p = pos;
-        let end = line_end(text, p);
-        let line = &text[..end];
-        for j in 0..=lay.last {
-            while p < end && (line[p] == b' ' || line[p] == b'\t') {
-                p += 1;
-            }
-            if p >= end {
-                return if end == text.len() {
-                    Ok(Parsed::Truncated)
-                } else {
-                    Err(bad("a short atom line"))
-                };
-            }
-            match lay.slot[j] {
-                Some(k) => {
-                    let (v, used) =
-                        fast_float2::parse_partial::<f64, _>(&line[p..end]).map_err(|_| {
-                            bad(&format!(
-                                "column `{}` holds '{}', not a number",
-                                names[j],
-                                String::from_utf8_lossy(&line[p..end])
-                                    .split_whitespace()
-                                    .next()
-                                    .unwrap_or("")
-                            ))
-                        })?;
-                    cols[k].push(v);
-                    p += used;
-                }
-                None => {
-                    while p < end && line[p] != b' ' && line[p] != b'\t' {
-                        p += 1;
-                    }
-                }
-            }
-        }
-        if end >= text.len() && n > 0 {
-            // The last atom line has no newline: the file may be cut here.
-            if !text.ends_with(b"\n") {
-                return Ok(Parsed::Truncated);
-            }
-        }
-        pos = end + 1;
     }
-    Ok(Parsed::Frame(Frame {
-        step,
-        index,
-        bounds,
-        cols,
-    }))
+    let lines = scan::LinePlan {
+        fields: &plan.fields,
+        threshold: plan.threshold,
+        names: &plan.names,
+    };
+    let mut out = scan::Out {
+        cols: &mut frame.cols,
+        count: 0,
+    };
+    let r = scan::atom_lines(
+        plan.kernel,
+        text,
+        head.atoms_at,
+        head.natoms,
+        &lines,
+        &mut out,
+    )?;
+    frame.count = out.count;
+    Ok(match r {
+        scan::Lines::Done(end) => Some(end),
+        scan::Lines::Truncated => None,
+    })
+}
+
+/// The first frame header at a line start at or after `from`, else the
+/// text's length.
+fn next_header(text: &[u8], from: usize) -> usize {
+    if from >= text.len() {
+        return text.len();
+    }
+    if text[from..].starts_with(HEADER) && (from == 0 || text[from - 1] == b'\n') {
+        return from;
+    }
+    let at = from.saturating_sub(1);
+    memchr::memmem::find(&text[at..], b"\nITEM: TIMESTEP").map_or(text.len(), |p| at + p + 1)
+}
+
+/// The frames whose headers start in [a, b), each reduced by `f`: Ok(None)
+/// for a frame the text ends inside. Stops at the first error.
+fn walk<R, F>(text: &[u8], a: usize, b: usize, plan: &Plan, f: &F) -> Vec<Result<Option<R>, String>>
+where
+    F: Fn(&Frame) -> R,
+{
+    let mut out = Vec::new();
+    let mut frame = Frame::default();
+    let mut pos = next_header(text, a);
+    while pos < b {
+        match read_frame(text, pos, plan, &mut frame) {
+            Ok(Some(end)) => {
+                out.push(Ok(Some(f(&frame))));
+                pos = next_header(text, end);
+            }
+            Ok(None) => {
+                out.push(Ok(None));
+                pos = next_header(text, pos + 1);
+            }
+            Err(e) => {
+                out.push(Err(e));
+                break;
+            }
+        }
+    }
+    out
 }
 
 /// Every frame of `path`, reduced by `f` (in parallel) and handed to `sink`
@@ -368,7 +420,7 @@ pub fn for_each_frame_while<R, F, S>(
     what: &str,
     wanted: &Wanted,
     f: F,
-    mut sink: S,
+    sink: S,
 ) -> Result<usize, String>
 where
     R: Send,
@@ -376,15 +428,220 @@ where
     S: FnMut(R) -> bool,
 {
     let file = path.display().to_string();
+    let mut order = InOrder {
+        file: &file,
+        sink,
+        index: 0,
+        count: 0,
+        truncated: false,
+        stopped: false,
+    };
+    match mapped(path)? {
+        Some(map) => read_mapped(&map, what, wanted, &f, &mut order)?,
+        None => read_stream(path, what, wanted, &f, &mut order)?,
+    }
+    if order.truncated {
+        eprintln!("WARNING: {file}: the last frame is cut short (is the dump still being written?); it is left out");
+    }
+    if order.count == 0 && !order.stopped {
+        return Err(format!("{file}: no complete frame"));
+    }
+    Ok(order.count)
+}
+
+/// Frame results handed to the sink in file order, with their index.
+struct InOrder<'a, S> {
+    file: &'a str,
+    sink: S,
+    index: usize,
+    count: usize,
+    truncated: bool,
+    stopped: bool,
+}
+
+impl<S> InOrder<'_, S> {
+    /// Ok(false): stop reading (the sink is done).
+    fn take<R>(&mut self, results: Vec<Result<Option<R>, String>>) -> Result<bool, String>
+    where
+        S: FnMut(R) -> bool,
+    {
+        for r in results {
+            let i = self.index;
+            self.index += 1;
+            match r {
+                Ok(Some(r)) => {
+                    if self.truncated {
+                        return Err(format!("{}: frame {} is cut short", self.file, i - 1));
+                    }
+                    self.count += 1;
+                    if !(self.sink)(r) {
+                        self.stopped = true;
+                        return Ok(false);
+                    }
+                }
+                Ok(None) => {
+                    if self.truncated {
+                        return Err(format!("{}: frame {} is cut short", self.file, i - 1));
+                    }
+                    self.truncated = true;
+                }
+                Err(e) => return Err(format!("{}: frame {i}: {e}", self.file)),
+            }
+        }
+        Ok(true)
+    }
+}
+
+/// A plain dump mapped into memory (no copy: the page cache is read in
+/// place); None for gzip, pipes and anything else that must be streamed.
+fn mapped(path: &Path) -> Result<Option<memmap2::Mmap>, String> {
+    let f = std::fs::File::open(path)
+        .map_err(|e| format!("cannot open dump {}: {e}", path.display()))?;
+    let meta = f
+        .metadata()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    if !meta.is_file() || meta.len() < 2 {
+        return Ok(None);
+    }
+    // SAFETY: the map is only read. A dump still being appended to is
+    // read up to its length now (its last frame may be cut short, which is
+    // handled); a dump truncated by another process while it is read
+    // would fault, as it would for any reader of a mapped file.
+    let Ok(map) = (unsafe { memmap2::Mmap::map(&f) }) else {
+        return Ok(None);
+    };
+    if map.starts_with(&[0x1f, 0x8b]) {
+        return Ok(None);
+    }
+    let _ = map.advise(memmap2::Advice::Sequential);
+    Ok(Some(map))
+}
+
+/// Bytes of a mapped dump one worker walks at a time.
+const CHUNK_BYTES: usize = 32 << 20;
+
+/// A mapped dump: workers take chunks of bytes in turn and walk the frames
+/// whose headers start in them; results are put back in file order.
+fn read_mapped<R, F, S>(
+    map: &memmap2::Mmap,
+    what: &str,
+    wanted: &Wanted,
+    f: &F,
+    order: &mut InOrder<S>,
+) -> Result<(), String>
+where
+    R: Send,
+    F: Fn(&Frame) -> R + Sync,
+    S: FnMut(R) -> bool,
+{
+    let file = order.file;
+    let text: &[u8] = map;
+    let first = text.iter().position(|b| !b.is_ascii_whitespace());
+    let Some(first) = first else {
+        return Ok(());
+    };
+    if !text[first..].starts_with(HEADER) {
+        return Err(format!(
+            "{file}: not a LAMMPS text dump (it does not begin with ITEM: TIMESTEP)"
+        ));
+    }
+    let plan = match read_head(text, first) {
+        Ok(Some(h)) => Plan::new(&h.names, wanted, file, what)?,
+        Ok(None) => {
+            order.truncated = true;
+            return Ok(());
+        }
+        Err(e) => return Err(format!("{file}: frame 0: {e}")),
+    };
+    let nchunks = text.len().div_ceil(CHUNK_BYTES);
+    let workers = rayon::current_num_threads().clamp(1, nchunks);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    use std::sync::atomic::Ordering::Relaxed;
+    std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::sync_channel::<(usize, Vec<Result<Option<R>, String>>)>(2 * workers);
+        for _ in 0..workers {
+            let tx = tx.clone();
+            let (next, stop, plan) = (&next, &stop, &plan);
+            scope.spawn(move || loop {
+                if stop.load(Relaxed) {
+                    return;
+                }
+                let c = next.fetch_add(1, Relaxed);
+                if c >= nchunks {
+                    return;
+                }
+                let a = c * CHUNK_BYTES;
+                let b = (a + CHUNK_BYTES).min(text.len());
+                // Pages are mapped in one call per chunk rather than a
+                // fault at a time, and let go once the chunk is read (a
+                // frame running into the next chunk maps them again), so
+                // the map holds about a chunk per worker.
+                let _ = map.advise_range(memmap2::Advice::PopulateRead, a, b - a);
+                let r = walk(text, if c == 0 { first } else { a }, b, plan, f);
+                // SAFETY: the map is read-only and file-backed: dropped
+                // pages read back the same bytes from the page cache.
+                let _ = unsafe {
+                    map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, a, b - a)
+                };
+                if tx.send((c, r)).is_err() {
+                    return;
+                }
+            });
+        }
+        drop(tx);
+        // Chunks finish out of order; hold the early ones.
+        let mut held = std::collections::BTreeMap::new();
+        let mut want = 0usize;
+        let mut result = Ok(());
+        for (c, r) in rx.iter() {
+            held.insert(c, r);
+            while let Some(r) = held.remove(&want) {
+                want += 1;
+                match order.take(r) {
+                    Ok(true) => {}
+                    Ok(false) => {
+                        stop.store(true, Relaxed);
+                        break;
+                    }
+                    Err(e) => {
+                        result = Err(e);
+                        stop.store(true, Relaxed);
+                        break;
+                    }
+                }
+            }
+            if stop.load(Relaxed) {
+                break;
+            }
+        }
+        // Dropping the receiver ends the workers at their next send.
+        drop(rx);
+        result
+    })
+}
+
+/// A gzip dump or a pipe: one thread cuts the stream into blocks of whole
+/// frames, whose frames are parsed in parallel.
+fn read_stream<R, F, S>(
+    path: &Path,
+    what: &str,
+    wanted: &Wanted,
+    f: &F,
+    order: &mut InOrder<S>,
+) -> Result<(), String>
+where
+    R: Send,
+    F: Fn(&Frame) -> R + Sync,
+    S: FnMut(R) -> bool,
+{
+    let file = order.file.to_string();
     let src = open(path)?;
     let (tx, rx) = mpsc::sync_channel::<Result<Block, String>>(1);
     let name = file.clone();
     let reader = std::thread::spawn(move || cut_blocks(src, tx, name));
-    let header = std::sync::OnceLock::new();
-    let mut count = 0usize;
+    let mut plan: Option<Plan> = None;
     let mut result = Ok(());
-    let mut truncated = false;
-    let mut stopped = false;
     for block in rx.iter() {
         let block = match block {
             Ok(b) => b,
@@ -392,6 +649,26 @@ where
                 result = Err(e);
                 break;
             }
+        };
+        if plan.is_none() {
+            match read_head(&block.text, block.starts[0]) {
+                Ok(Some(h)) => match Plan::new(&h.names, wanted, &file, what) {
+                    Ok(p) => plan = Some(p),
+                    Err(e) => {
+                        result = Err(e);
+                        break;
+                    }
+                },
+                Ok(None) => {}
+                Err(e) => {
+                    result = Err(format!("{file}: frame 0: {e}"));
+                    break;
+                }
+            }
+        }
+        let Some(plan) = plan.as_ref() else {
+            order.truncated = true;
+            break;
         };
         let ends: Vec<usize> = block
             .starts
@@ -404,61 +681,21 @@ where
             .starts
             .par_iter()
             .zip(ends.par_iter())
-            .enumerate()
-            .map(|(i, (&s, &e))| {
-                match parse_frame(
-                    &block.text[s..e],
-                    block.first_index + i,
-                    wanted,
-                    &file,
-                    what,
-                    &header,
-                )? {
-                    Parsed::Frame(fr) => Ok(Some(f(&fr))),
-                    Parsed::Truncated => Ok(None),
-                }
+            .map_init(Frame::default, |frame, (&s, &e)| {
+                read_frame(&block.text[s..e], 0, plan, frame).map(|end| end.map(|_| f(frame)))
             })
             .collect();
-        let nframes = parsed.len();
-        for (i, p) in parsed.into_iter().enumerate() {
-            match p {
-                Ok(Some(r)) => {
-                    count += 1;
-                    if !sink(r) {
-                        stopped = true;
-                        break;
-                    }
-                }
-                Ok(None) => {
-                    truncated = true;
-                    if i + 1 != nframes {
-                        result = Err(format!(
-                            "{file}: frame {} is cut short",
-                            block.first_index + i
-                        ));
-                    }
-                }
-                Err(e) => {
-                    result = Err(e);
-                }
-            }
-            if result.is_err() {
+        match order.take(parsed) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => {
+                result = Err(e);
                 break;
             }
-        }
-        if result.is_err() || stopped {
-            break;
         }
     }
     // The reader stops at its next send.
     drop(rx);
     let _ = reader.join();
-    result?;
-    if truncated {
-        eprintln!("WARNING: {file}: the last frame is cut short (is the dump still being written?); it is left out");
-    }
-    if count == 0 {
-        return Err(format!("{file}: no complete frame"));
-    }
-    Ok(count)
+    result
 }

@@ -9,6 +9,7 @@ pub mod flow;
 pub mod frames;
 pub mod profile;
 pub mod render;
+pub mod scan;
 pub mod temperature;
 pub mod waves;
 
@@ -271,11 +272,7 @@ pub fn cli(args: &[String]) -> i32 {
     let argv = std::iter::once("lmpgran analyze".to_string()).chain(args.iter().skip(1).cloned());
     let cli = match Cli::try_parse_from(argv) {
         Ok(c) => c,
-        Err(e) => {
-            let code = if e.use_stderr() { 1 } else { 0 };
-            let _ = e.print();
-            return code;
-        }
+        Err(e) => return crate::cli::clap_failure(&e, "analyze", 1),
     };
     let r = match &cli.cmd {
         Sub::Flow(c) => run_flow(c),
@@ -328,10 +325,10 @@ pub fn count_series_from_dump(path: &Path, scene: &Scene) -> Result<flow::CountS
         path,
         "flow",
         &frames::Wanted {
-            required: &["z"],
-            optional: &[],
+            count_at_or_above: Some(("z", z0)),
+            ..Default::default()
         },
-        |f| (f.step, f.cols[0].iter().filter(|&&z| z >= z0).count()),
+        |f| (f.step, f.count),
         |(step, n)| {
             s.t.push(step as f64 * scene.dt);
             s.remaining.push(n as f64);

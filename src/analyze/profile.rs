@@ -54,6 +54,7 @@ pub fn profile_of(path: &std::path::Path, a: &ProfileArgs) -> Result<Profile, St
         &frames::Wanted {
             required: &["y", "z", "vz"],
             optional: &[],
+            ..Default::default()
         },
         |f| {
             let (y, z, vz) = (&f.cols[0], &f.cols[1], &f.cols[2]);

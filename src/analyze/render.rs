@@ -70,14 +70,18 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
             "z" => (vec!["y", "z"], 1),
             _ => (vec!["y", "z", col], 2),
         };
-        let select = |index: usize, t: f64| -> bool {
-            match (a.every, a.frame, a.time) {
-                (Some(n), _, _) => index.is_multiple_of(n),
-                (None, Some(k), _) => index == k,
-                (None, None, Some(t0)) => t >= t0 - 1e-9 * s.dt,
-                _ => true,
-            }
+        // Frames are parsed in parallel, before their index is known: the
+        // time is checked there, the index in file order.
+        let by_time = |t: f64| match (a.every, a.frame, a.time) {
+            (None, None, Some(t0)) => t >= t0 - 1e-9 * s.dt,
+            _ => true,
         };
+        let by_index = |index: usize| match (a.every, a.frame) {
+            (Some(n), _) => index.is_multiple_of(n),
+            (None, Some(k)) => index == k,
+            _ => true,
+        };
+        let mut index = 0usize;
         let mut last: Option<Picked> = None;
         let mut err: Option<String> = None;
         let mut n_written = 0usize;
@@ -113,10 +117,11 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
             &frames::Wanted {
                 required: &required,
                 optional: &["radius", "diameter"],
+                ..Default::default()
             },
             |f| {
                 let t = f.step as f64 * s.dt;
-                if !select(f.index, t) {
+                if !by_time(t) {
                     return None;
                 }
                 let (y, z) = (&f.cols[0], &f.cols[1]);
@@ -129,7 +134,7 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
                     vec![0.5 * s.d; y.len()]
                 };
                 Some(Picked {
-                    index: f.index,
+                    index: 0,
                     t,
                     centres: y.iter().copied().zip(z.iter().copied()).collect(),
                     radii,
@@ -137,7 +142,12 @@ pub fn run(a: &RenderArgs) -> Result<String, String> {
                 })
             },
             |p| {
-                let Some(p) = p else { return true };
+                index += 1;
+                let Some(mut p) = p else { return true };
+                if !by_index(index - 1) {
+                    return true;
+                }
+                p.index = index - 1;
                 if a.every.is_some() {
                     match draw(&p) {
                         Ok(png) => {

@@ -69,6 +69,7 @@ pub fn temperature_of(path: &std::path::Path, a: &TemperatureArgs) -> Result<Tem
         &frames::Wanted {
             required: &["y", "z", "vy"],
             optional: &[],
+            ..Default::default()
         },
         |f| {
             let (y, z, vy) = (&f.cols[0], &f.cols[1], &f.cols[2]);

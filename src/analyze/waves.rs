@@ -195,6 +195,7 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             &frames::Wanted {
                 required: &["y", "z", "vy", "vz"],
                 optional: &["vx"],
+                ..Default::default()
             },
             |f| {
                 let (y, z, vy, vz, vx) =

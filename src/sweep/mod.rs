@@ -158,10 +158,7 @@ pub fn cli(args: &[String]) -> i32 {
     };
     let cli = match Cli::try_parse_from(std::iter::once("lmpgran sweep".to_string()).chain(rest)) {
         Ok(c) => c,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() { 2 } else { 0 };
-        }
+        Err(e) => return crate::cli::clap_failure(&e, "sweep", 2),
     };
     let r = match cli.cmd {
         Cmd::Plan { grid, ms_per_step } => load(&grid, &vars).and_then(|p| {

@@ -1,0 +1,933 @@
+//! The atom lines of a dump frame, read fast. A frame's text is mostly
+//! atom lines of a few numbers each; reading them is the whole cost of an
+//! analysis. Two kernels give the same answers on every input:
+//!
+//! - the scalar kernel (every machine): each line is split at spaces and
+//!   tabs, and the wanted fields are parsed with `fast-float2`. It defines
+//!   what a line means, errors included.
+//! - the AVX2 kernel (x86-64 with AVX2, BMI1/2, SSE4.1): newlines are found
+//!   64 bytes at a time into an index of line ends, the fields of a line
+//!   from a bit mask of its separators, and each number by a branch-free
+//!   parser that takes the forms `%g` writes ([-]digits[.digits][e±digits],
+//!   at most 16 digits, exactly rounded like `fast-float2`). Any line it
+//!   is not sure of (a header line, a long field, a number of another
+//!   form, a short line) goes to the scalar kernel, so both agree exactly.
+//!
+//! A field may also be *counted* instead of stored: how many lines hold a
+//! value at or above a threshold (`analyze flow`'s particles above the
+//! outlet), which needs no value kept.
+
+/// What to do with each dump column of a line, up to the last one needed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Field {
+    Skip,
+    /// Parse and push into `cols[k]`.
+    Value(usize),
+    /// Count the lines whose value is at or above the plan's threshold.
+    CountAtOrAbove,
+}
+
+pub struct LinePlan<'a> {
+    pub fields: &'a [Field],
+    pub threshold: f64,
+    /// Column names, for error messages.
+    pub names: &'a [String],
+}
+
+/// Where the atom lines of a frame left the reader.
+#[derive(Debug, PartialEq)]
+pub enum Lines {
+    /// All lines read; the frame's text goes on at this offset.
+    Done(usize),
+    /// The text ends (or the next frame begins) before the last line.
+    Truncated,
+}
+
+/// What the lines fill: the wanted columns and the count.
+pub struct Out<'a> {
+    pub cols: &'a mut [Vec<f64>],
+    pub count: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kernel {
+    Scalar,
+    Avx2,
+}
+
+impl Kernel {
+    /// The fastest kernel this machine runs.
+    pub fn best() -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if avx2::available() {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Scalar
+    }
+}
+
+const FRAME_HEADER: &[u8] = b"ITEM: TIMESTEP";
+
+/// Reads `n` atom lines of `text` from offset `pos`.
+pub fn atom_lines(
+    kernel: Kernel,
+    text: &[u8],
+    pos: usize,
+    n: usize,
+    plan: &LinePlan,
+    out: &mut Out,
+) -> Result<Lines, String> {
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 if avx2::available() && avx2::plan_fits(plan) => {
+            // SAFETY: the CPU has the features the kernel is compiled for.
+            unsafe { avx2::atom_lines(text, pos, n, plan, out) }
+        }
+        _ => {
+            let mut pos = pos;
+            for _ in 0..n {
+                match scalar_line(text, pos, plan, out)? {
+                    Line::Next(p) => pos = p,
+                    Line::Truncated => return Ok(Lines::Truncated),
+                }
+            }
+            Ok(Lines::Done(pos))
+        }
+    }
+}
+
+enum Line {
+    Next(usize),
+    Truncated,
+}
+
+fn line_end(text: &[u8], from: usize) -> usize {
+    memchr::memchr(b'\n', &text[from..]).map_or(text.len(), |p| from + p)
+}
+
+/// One atom line by the reference rules: fields are runs of bytes other
+/// than space and tab; wanted fields must begin with a number
+/// (`fast-float2`'s longest prefix).
+fn scalar_line(text: &[u8], pos: usize, plan: &LinePlan, out: &mut Out) -> Result<Line, String> {
+    if pos >= text.len() || text[pos..].starts_with(FRAME_HEADER) {
+        return Ok(Line::Truncated);
+    }
+    let end = line_end(text, pos);
+    let line = &text[..end];
+    let mut p = pos;
+    for (j, field) in plan.fields.iter().enumerate() {
+        while p < end && (line[p] == b' ' || line[p] == b'\t') {
+            p += 1;
+        }
+        if p >= end {
+            return if end == text.len() {
+                Ok(Line::Truncated)
+            } else {
+                Err("a short atom line".into())
+            };
+        }
+        match field {
+            Field::Skip => {
+                while p < end && line[p] != b' ' && line[p] != b'\t' {
+                    p += 1;
+                }
+            }
+            Field::Value(_) | Field::CountAtOrAbove => {
+                let (v, used) =
+                    fast_float2::parse_partial::<f64, _>(&line[p..end]).map_err(|_| {
+                        format!(
+                            "column `{}` holds '{}', not a number",
+                            plan.names.get(j).map_or("?", |s| s.as_str()),
+                            String::from_utf8_lossy(&line[p..end])
+                                .split_whitespace()
+                                .next()
+                                .unwrap_or("")
+                        )
+                    })?;
+                match field {
+                    Field::Value(k) => out.cols[*k].push(v),
+                    _ => out.count += (v >= plan.threshold) as usize,
+                }
+                p += used;
+            }
+        }
+    }
+    // A last line without its newline: the file may be cut here.
+    if end >= text.len() && !text.ends_with(b"\n") {
+        return Ok(Line::Truncated);
+    }
+    Ok(Line::Next(end + 1))
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Field, Line, LinePlan, Lines, Out};
+    use std::arch::x86_64::*;
+    use std::sync::OnceLock;
+
+    pub fn available() -> bool {
+        static HAS: OnceLock<bool> = OnceLock::new();
+        *HAS.get_or_init(|| {
+            is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("bmi1")
+                && is_x86_feature_detected!("bmi2")
+                && is_x86_feature_detected!("popcnt")
+                && is_x86_feature_detected!("sse4.1")
+                && is_x86_feature_detected!("ssse3")
+        })
+    }
+
+    /// Values of one line are held here until the whole line has parsed.
+    const MAX_FIELDS: usize = 64;
+    const MAX_VALUES: usize = 16;
+
+    pub fn plan_fits(plan: &LinePlan) -> bool {
+        plan.fields.len() <= MAX_FIELDS
+            && plan
+                .fields
+                .iter()
+                .filter(|f| matches!(f, Field::Value(_)))
+                .count()
+                <= MAX_VALUES
+    }
+
+    #[cfg(test)]
+    thread_local! {
+        /// Lines the AVX2 kernel handed to the scalar one (tests).
+        pub static SLOW_LINES: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    }
+
+    fn scalar_line(
+        text: &[u8],
+        pos: usize,
+        plan: &LinePlan,
+        out: &mut Out,
+    ) -> Result<Line, String> {
+        #[cfg(test)]
+        SLOW_LINES.with(|c| c.set(c.get() + 1));
+        super::scalar_line(text, pos, plan, out)
+    }
+
+    /// Bytes indexed at once: the line ends of a span stay in L1.
+    const SPAN: usize = 16 << 10;
+    /// Readable bytes kept past a line start: its 64-byte window and a
+    /// 16-byte number load at the window's last byte.
+    const MARGIN: usize = 128;
+
+    #[target_feature(enable = "avx2,bmi1,bmi2,popcnt,sse4.1,ssse3")]
+    pub unsafe fn atom_lines(
+        text: &[u8],
+        mut pos: usize,
+        n: usize,
+        plan: &LinePlan,
+        out: &mut Out,
+    ) -> Result<Lines, String> {
+        let len = text.len();
+        let ptr = text.as_ptr();
+        let nl = _mm256_set1_epi8(b'\n' as i8);
+        let mut ends: Vec<u32> = vec![0; SPAN + 8];
+        // A plan that only counts one column (analyze flow) has a shorter line.
+        let count_only = match plan.fields.split_last() {
+            Some((Field::CountAtOrAbove, rest)) if rest.iter().all(|f| *f == Field::Skip) => {
+                Some(rest.len())
+            }
+            _ => None,
+        };
+        let mut done = 0usize;
+        while done < n {
+            let room = len.saturating_sub(pos + MARGIN) & !63;
+            let span = room.min(SPAN);
+            if span == 0 {
+                break;
+            }
+            // Offsets (from pos) of every newline in [pos, pos + span).
+            let mut k = 0usize;
+            let mut q = 0usize;
+            while q < span {
+                let a = _mm256_loadu_si256(ptr.add(pos + q) as *const __m256i);
+                let b = _mm256_loadu_si256(ptr.add(pos + q + 32) as *const __m256i);
+                let lo = _mm256_movemask_epi8(_mm256_cmpeq_epi8(a, nl)) as u32 as u64;
+                let hi = _mm256_movemask_epi8(_mm256_cmpeq_epi8(b, nl)) as u32 as u64;
+                let mut m = lo | (hi << 32);
+                let c = m.count_ones() as usize;
+                // Four writes whatever the count: no branch for lines
+                // longer than 16 bytes.
+                for j in 0..4 {
+                    *ends.get_unchecked_mut(k + j) = q as u32 + m.trailing_zeros();
+                    m &= m.wrapping_sub(1);
+                }
+                let mut j = 4;
+                while m != 0 {
+                    *ends.get_unchecked_mut(k + j) = q as u32 + m.trailing_zeros();
+                    m &= m.wrapping_sub(1);
+                    j += 1;
+                }
+                k += c;
+                q += 64;
+            }
+            let mut start = pos;
+            for &e in &ends[..k] {
+                if done == n {
+                    break;
+                }
+                let e = pos + e as usize;
+                let fast = match count_only {
+                    Some(j) => count_line(ptr, start, e, j, plan.threshold, out),
+                    None => fast_line(ptr, start, e, plan, out),
+                };
+                if !fast {
+                    match scalar_line(text, start, plan, out)? {
+                        Line::Next(p) => debug_assert_eq!(p, e + 1),
+                        Line::Truncated => return Ok(Lines::Truncated),
+                    }
+                }
+                done += 1;
+                start = e + 1;
+            }
+            if start == pos {
+                // A line longer than the span.
+                match scalar_line(text, start, plan, out)? {
+                    Line::Next(p) => start = p,
+                    Line::Truncated => return Ok(Lines::Truncated),
+                }
+                done += 1;
+            }
+            pos = start;
+        }
+        // The last lines of the text, by the reference rules.
+        while done < n {
+            match scalar_line(text, pos, plan, out)? {
+                Line::Next(p) => pos = p,
+                Line::Truncated => return Ok(Lines::Truncated),
+            }
+            done += 1;
+        }
+        Ok(Lines::Done(pos))
+    }
+
+    /// The line [s, e) (e its newline) when every needed field is in its
+    /// first 64 bytes and is a number of the simple form; false leaves
+    /// `out` untouched.
+    #[inline(always)]
+    unsafe fn fast_line(
+        ptr: *const u8,
+        s: usize,
+        e: usize,
+        plan: &LinePlan,
+        out: &mut Out,
+    ) -> bool {
+        if *ptr.add(s) == b'I' {
+            return false; // a header: the frame is cut short
+        }
+        let a = _mm256_loadu_si256(ptr.add(s) as *const __m256i);
+        let b = _mm256_loadu_si256(ptr.add(s + 32) as *const __m256i);
+        let sp = _mm256_set1_epi8(b' ' as i8);
+        let tab = _mm256_set1_epi8(b'\t' as i8);
+        let wa = _mm256_or_si256(_mm256_cmpeq_epi8(a, sp), _mm256_cmpeq_epi8(a, tab));
+        let wb = _mm256_or_si256(_mm256_cmpeq_epi8(b, sp), _mm256_cmpeq_epi8(b, tab));
+        let ws = (_mm256_movemask_epi8(wa) as u32 as u64)
+            | ((_mm256_movemask_epi8(wb) as u32 as u64) << 32);
+        let len = e - s;
+        let in_line = if len >= 64 {
+            !0u64
+        } else {
+            _bzhi_u64(!0, len as u32)
+        };
+        let mut starts = !ws & ((ws << 1) | 1) & in_line;
+        let mut vals = [0f64; MAX_VALUES];
+        let mut nv = 0usize;
+        let mut count = 0usize;
+        for f in plan.fields {
+            if starts == 0 {
+                return false;
+            }
+            let off = starts.trailing_zeros() as usize;
+            starts &= starts.wrapping_sub(1);
+            if *f == Field::Skip {
+                continue;
+            }
+            let p = ptr.add(s + off);
+            let used = if *f == Field::CountAtOrAbove {
+                let Some((above, used)) = at_or_above(p, plan.threshold) else {
+                    return false;
+                };
+                count += above as usize;
+                used
+            } else {
+                let Some((v, used)) = number(p) else {
+                    return false;
+                };
+                *vals.get_unchecked_mut(nv) = v;
+                nv += 1;
+                used
+            };
+            // The number must be the whole field.
+            let t = *p.add(used as usize);
+            if t != b' ' && t != b'\t' && t != b'\n' {
+                return false;
+            }
+        }
+        let mut i = 0;
+        for f in plan.fields {
+            if let Field::Value(k) = f {
+                out.cols.get_unchecked_mut(*k).push(*vals.get_unchecked(i));
+                i += 1;
+            }
+        }
+        out.count += count;
+        true
+    }
+
+    /// [`fast_line`] for a plan that only counts column `j` (in the first
+    /// 32 bytes of the line).
+    #[inline(always)]
+    unsafe fn count_line(
+        ptr: *const u8,
+        s: usize,
+        e: usize,
+        j: usize,
+        threshold: f64,
+        out: &mut Out,
+    ) -> bool {
+        if *ptr.add(s) == b'I' {
+            return false;
+        }
+        let a = _mm256_loadu_si256(ptr.add(s) as *const __m256i);
+        let w = _mm256_or_si256(
+            _mm256_cmpeq_epi8(a, _mm256_set1_epi8(b' ' as i8)),
+            _mm256_cmpeq_epi8(a, _mm256_set1_epi8(b'\t' as i8)),
+        );
+        let ws = _mm256_movemask_epi8(w) as u32;
+        let len = e - s;
+        let in_line = if len >= 32 {
+            !0u32
+        } else {
+            _bzhi_u32(!0, len as u32)
+        };
+        let mut starts = !ws & ((ws << 1) | 1) & in_line;
+        for _ in 0..j {
+            starts &= starts.wrapping_sub(1);
+        }
+        if starts == 0 {
+            return false;
+        }
+        let p = ptr.add(s + starts.trailing_zeros() as usize);
+        let Some((above, used)) = at_or_above(p, threshold) else {
+            return false;
+        };
+        let t = *p.add(used as usize);
+        if t != b' ' && t != b'\t' && t != b'\n' {
+            return false;
+        }
+        out.count += above as usize;
+        true
+    }
+
+    const P10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+
+    /// A token of the simple form, as [`number`] takes it.
+    struct Token {
+        /// Its length.
+        end: u32,
+        neg: bool,
+        /// Digits before the dot, and in all.
+        nint: u32,
+        nd: u32,
+        has_dot: bool,
+        /// Where the exponent's letter is (end when there is none).
+        mend: u32,
+        /// The bytes minus '0'.
+        digits: __m128i,
+    }
+
+    /// The token at `p` (16 readable bytes) when it has the form
+    /// [-]D+[.D*][(e|E)...] within 15 bytes with at most 16 digits D.
+    #[inline(always)]
+    unsafe fn token(p: *const u8) -> Option<Token> {
+        let v = _mm_loadu_si128(p as *const __m128i);
+        // Token end: the first byte at or below ' ' (or at or above 0x80).
+        let term = _mm_movemask_epi8(_mm_cmplt_epi8(v, _mm_set1_epi8(0x21))) as u32;
+        let end = (term | 0x10000).trailing_zeros();
+        let digits = _mm_sub_epi8(v, _mm_set1_epi8(b'0' as i8));
+        let is_digit = _mm_movemask_epi8(_mm_cmpeq_epi8(
+            _mm_min_epu8(digits, _mm_set1_epi8(9)),
+            digits,
+        )) as u32;
+        let dot = _mm_movemask_epi8(_mm_cmpeq_epi8(v, _mm_set1_epi8(b'.' as i8))) as u32;
+        let exp = _mm_movemask_epi8(_mm_cmpeq_epi8(
+            _mm_or_si128(v, _mm_set1_epi8(0x20)),
+            _mm_set1_epi8(b'e' as i8),
+        )) as u32;
+        let neg = (_mm_cvtsi128_si32(v) as u8 == b'-') as u32;
+        let token = (1u32 << end) - 1;
+        let mend = ((exp & token) | (1 << end)).trailing_zeros();
+        let below = (1u32 << mend) - 1;
+        let dots = dot & below;
+        let dpos = (dots | (1 << mend)).trailing_zeros();
+        let has_dot = (dpos < mend) as u32;
+        let mantissa = below & !((1u32 << neg) - 1);
+        let first_dot = dots & dots.wrapping_neg();
+        let nint = dpos - neg;
+        let nd = mend - neg - has_dot;
+        let ok = (((is_digit | first_dot) & mantissa) == mantissa)
+            & (nint >= 1)
+            & (nd <= 16)
+            & (end < 16);
+        ok.then_some(Token {
+            end,
+            neg: neg == 1,
+            nint,
+            nd,
+            has_dot: has_dot == 1,
+            mend,
+            digits,
+        })
+    }
+
+    /// The number at `p` (16 readable bytes) and its length, when it has
+    /// the form [-]D+[.D*][(e|E)[+-]D{1,4}] within 15 bytes, at most 16
+    /// digits D, mantissa below 2^53 and a power of ten within ±22: then
+    /// m × 10^e or m / 10^-e is one correctly rounded operation, the value
+    /// `fast-float2` gives. Anything else is None (the caller falls back).
+    #[inline(always)]
+    pub unsafe fn number(p: *const u8) -> Option<(f64, u32)> {
+        let t = token(p)?;
+        let (nd, nint, neg) = (t.nd, t.nint, t.neg as u32);
+        // Gather the nd digits, dot removed, right-aligned in 16 lanes
+        // (zeros before them), then sum them in pairs, fours and eights.
+        let iota = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let j = _mm_sub_epi8(iota, _mm_set1_epi8((16 - nd) as i8));
+        let gap = _mm_and_si128(
+            _mm_cmpgt_epi8(j, _mm_set1_epi8(nint as i8 - 1)),
+            _mm_set1_epi8(t.has_dot as i8),
+        );
+        let src = _mm_add_epi8(_mm_add_epi8(j, _mm_set1_epi8(neg as i8)), gap);
+        let ctrl = _mm_or_si128(src, _mm_cmpgt_epi8(_mm_setzero_si128(), j));
+        let d = _mm_shuffle_epi8(t.digits, ctrl);
+        let d2 = _mm_maddubs_epi16(
+            d,
+            _mm_setr_epi8(10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1),
+        );
+        let d4 = _mm_madd_epi16(d2, _mm_setr_epi16(100, 1, 100, 1, 100, 1, 100, 1));
+        let d4 = _mm_packus_epi32(d4, d4);
+        let d8 = _mm_madd_epi16(d4, _mm_setr_epi16(10000, 1, 10000, 1, 10000, 1, 10000, 1));
+        let hi = _mm_cvtsi128_si32(d8) as u32 as u64;
+        let lo = _mm_extract_epi32::<1>(d8) as u32 as u64;
+        let m = hi * 100_000_000 + lo;
+        let mut e10 = -((nd - nint) as i32);
+        if t.mend < t.end {
+            e10 += exponent(p, t.mend + 1, t.end)?;
+        }
+        if m > (1u64 << 53) || !(-22..=22).contains(&e10) {
+            return None;
+        }
+        let m = m as i64 as f64;
+        let x = if e10 < 0 {
+            m / P10[(-e10) as usize]
+        } else {
+            m * P10[e10 as usize]
+        };
+        Some((if t.neg { -x } else { x }, t.end))
+    }
+
+    /// Whether the number at `p` is at or above `threshold`, and its
+    /// length. Without an exponent the integer part bounds the value: a
+    /// positive one lies in [I, I + 1), a negative one in (-(I + 1), -I];
+    /// only a value whose bounds straddle the threshold is parsed.
+    #[inline(always)]
+    pub unsafe fn at_or_above(p: *const u8, threshold: f64) -> Option<(bool, u32)> {
+        let t = token(p)?;
+        if t.mend == t.end && t.nint <= 8 {
+            // The integer digits, as the last nint of 8 '0'-padded bytes.
+            let x = std::ptr::read_unaligned(p.add(t.neg as usize) as *const u64);
+            let keep = x << (64 - 8 * t.nint);
+            let fill = 0x3030_3030_3030_3030u64
+                .checked_shr(8 * t.nint)
+                .unwrap_or(0);
+            let i = eight_digits(keep | fill) as f64;
+            let (lo, hi) = if t.neg {
+                (-(i + 1.0), -i)
+            } else {
+                (i, i + 1.0)
+            };
+            if threshold <= lo {
+                return Some((true, t.end));
+            }
+            if threshold > hi || (!t.neg && threshold == hi) {
+                return Some((false, t.end));
+            }
+        }
+        number(p).map(|(v, n)| (v >= threshold, n))
+    }
+
+    /// 8 ASCII digits (the first in the lowest byte) as a number.
+    #[inline(always)]
+    fn eight_digits(x: u64) -> u64 {
+        let x = x.wrapping_sub(0x3030_3030_3030_3030);
+        let x = (x & 0x0F0F_0F0F_0F0F_0F0F).wrapping_mul(2561) >> 8;
+        let x = (x & 0x00FF_00FF_00FF_00FF).wrapping_mul(6553601) >> 16;
+        (x & 0x0000_FFFF_0000_FFFF).wrapping_mul(42949672960001) >> 32
+    }
+
+    /// [+-]D{1,4} in bytes [i, end) of p.
+    #[inline(always)]
+    unsafe fn exponent(p: *const u8, mut i: u32, end: u32) -> Option<i32> {
+        let c = *p.add(i as usize);
+        let minus = c == b'-';
+        if minus || c == b'+' {
+            i += 1;
+        }
+        if i >= end || end - i > 4 {
+            return None;
+        }
+        let mut x = 0i32;
+        while i < end {
+            let d = (*p.add(i as usize)).wrapping_sub(b'0');
+            if d > 9 {
+                return None;
+            }
+            x = x * 10 + d as i32;
+            i += 1;
+        }
+        Some(if minus { -x } else { x })
+    }
+
+    /// [`number`] on a byte string (tests): None when it is not taken.
+    #[cfg(test)]
+    pub fn number_of(s: &[u8]) -> Option<(f64, u32)> {
+        if !available() {
+            return None;
+        }
+        let mut b = [b' '; 32];
+        b[..s.len().min(31)].copy_from_slice(&s[..s.len().min(31)]);
+        // SAFETY: 32 readable bytes; the CPU has the features.
+        unsafe { number_t(b.as_ptr()) }
+    }
+
+    #[cfg(test)]
+    #[target_feature(enable = "avx2,bmi1,bmi2,popcnt,sse4.1,ssse3")]
+    unsafe fn number_t(p: *const u8) -> Option<(f64, u32)> {
+        number(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan<'a>(names: &'a [String], fields: &'a [Field], threshold: f64) -> LinePlan<'a> {
+        LinePlan {
+            fields,
+            threshold,
+            names,
+        }
+    }
+
+    fn strings(s: &[&str]) -> Vec<String> {
+        s.iter().map(|s| s.to_string()).collect()
+    }
+
+    /// Both kernels on the same text: identical values, counts, ends and errors.
+    fn both(
+        text: &[u8],
+        n: usize,
+        p: &LinePlan,
+        ncols: usize,
+    ) -> (Result<Lines, String>, Vec<Vec<f64>>, usize) {
+        let run = |k: Kernel| {
+            let mut cols = vec![Vec::new(); ncols];
+            let mut out = Out {
+                cols: &mut cols,
+                count: 0,
+            };
+            let r = atom_lines(k, text, 0, n, p, &mut out);
+            let c = out.count;
+            (r, cols, c)
+        };
+        let s = run(Kernel::Scalar);
+        let f = run(Kernel::Avx2);
+        assert_eq!(s.0, f.0, "result");
+        assert_eq!(s.2, f.2, "count");
+        for (a, b) in s.1.iter().zip(&f.1) {
+            assert_eq!(a.len(), b.len());
+            for (x, y) in a.iter().zip(b) {
+                assert_eq!(x.to_bits(), y.to_bits(), "{x} vs {y}");
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn the_avx2_kernel_runs_here_or_says_why_not() {
+        if Kernel::best() != Kernel::Avx2 {
+            let msg = "this CPU lacks AVX2/BMI2/SSE4.1: only the scalar dump kernel is tested";
+            if std::env::var_os("LMPGRAN_REQUIRE_AVX2").is_some() {
+                panic!("{msg}");
+            }
+            eprintln!("WARNING: {msg}");
+        }
+    }
+
+    /// A small deterministic generator (no dependency for tests).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            self.0 >> 11
+        }
+        fn below(&mut self, n: u64) -> u64 {
+            self.next() % n
+        }
+    }
+
+    fn token(r: &mut Lcg) -> String {
+        let mag = 10f64.powi(r.below(30) as i32 - 15);
+        let x = (r.next() as f64 / (1u64 << 53) as f64 - 0.5) * mag;
+        match r.below(14) {
+            0 => format!("{x}"),
+            1 => format!("{x:e}"),
+            2 => format!("{x:.17e}"),
+            3 => format!("{:.*}", r.below(12) as usize, x),
+            4 => format!("{}", (x * 1e6) as i64),
+            5 => [
+                "0",
+                "-0",
+                "5.",
+                ".5",
+                "-.5",
+                "1e5",
+                "1E+05",
+                "1e",
+                "1e+",
+                "-",
+                ".",
+                "+1",
+                "inf",
+                "nan",
+                "-inf",
+                "1.5.2",
+                "1e99999",
+                "0x10",
+                "1,5",
+                "1.5e-300",
+                "9007199254740993",
+                "9007199254740992",
+                "123456789012345678",
+                "00012",
+                "1.e3",
+                "1e-0004",
+                "1e00004",
+            ][r.below(27) as usize]
+                .to_string(),
+            6 => format!("{}e{}", r.below(1000), r.below(60) as i32 - 30),
+            7 => format!("{x:.5}x"),
+            _ => {
+                // %g-like: 6 significant digits
+                let s = format!("{x:.5e}");
+                let (m, e) = s.split_once('e').unwrap();
+                let e: i32 = e.parse().unwrap();
+                if (-5..6).contains(&e) {
+                    format!("{:.*}", (5 - e).max(0) as usize, x)
+                } else {
+                    format!("{m}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_fast_number_parser_agrees_with_fast_float_on_a_million_tokens() {
+        if Kernel::best() != Kernel::Avx2 {
+            return; // reported by the test above
+        }
+        let mut r = Lcg(33);
+        let mut taken = 0;
+        for _ in 0..1_000_000 {
+            let t = token(&mut r);
+            let reference = fast_float2::parse_partial::<f64, _>(t.as_bytes());
+            if let Some((v, used)) = avx2::number_of(t.as_bytes()) {
+                taken += 1;
+                let (w, wused) = reference.unwrap_or_else(|_| panic!("fast parser took '{t}'"));
+                assert_eq!(v.to_bits(), w.to_bits(), "'{t}': {v} vs {w}");
+                assert_eq!(used as usize, wused, "'{t}'");
+            }
+        }
+        // Most tokens are of the simple form.
+        assert!(taken > 600_000, "only {taken} taken");
+    }
+
+    fn random_dump_lines(r: &mut Lcg, lines: usize, odd: bool) -> String {
+        let mut s = String::new();
+        for _ in 0..lines {
+            let ncol = if odd && r.below(50) == 0 {
+                r.below(12) as usize
+            } else {
+                9
+            };
+            for c in 0..ncol {
+                if c > 0 {
+                    s.push_str(if odd && r.below(40) == 0 { " \t " } else { " " });
+                }
+                if odd && r.below(200) == 0 {
+                    s.push_str(["abc", "1.5x", "\r", "ITEM:", "1e5\r", "é"][r.below(6) as usize]);
+                } else {
+                    let t = token(r).replace('x', "");
+                    let whole = matches!(fast_float2::parse_partial::<f64, _>(t.as_bytes()), Ok((_, n)) if n == t.len());
+                    s.push_str(if whole || odd { &t } else { "0" });
+                }
+            }
+            if odd && r.below(100) == 0 {
+                s.push_str(&"7".repeat(r.below(200) as usize));
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    #[test]
+    fn both_kernels_read_the_same_lines() {
+        let names = strings(&["x", "y", "z", "vy", "vz", "fy", "fz", "v_timecopy", "id"]);
+        let mut r = Lcg(7);
+        let plans = [
+            vec![Field::Skip, Field::Skip, Field::CountAtOrAbove],
+            vec![
+                Field::Skip,
+                Field::Value(0),
+                Field::Value(1),
+                Field::Value(2),
+                Field::Value(3),
+            ],
+            vec![
+                Field::Value(1),
+                Field::Skip,
+                Field::Skip,
+                Field::Skip,
+                Field::Skip,
+                Field::Skip,
+                Field::Skip,
+                Field::Skip,
+                Field::Value(0),
+            ],
+        ];
+        for round in 0..60 {
+            let odd = round % 3 == 2;
+            let text = random_dump_lines(&mut r, 3000, odd);
+            for fields in &plans {
+                let p = plan(&names, fields, r.below(3) as f64 - 1e-3);
+                let (res, cols, _) = both(text.as_bytes(), 3000, &p, 4);
+                if !odd {
+                    assert_eq!(res, Ok(Lines::Done(text.len())));
+                    assert!(cols.iter().take(1).all(|c| c.len() == 3000 || c.is_empty()));
+                }
+                // Cut anywhere: still the same answers.
+                let cut = r.below(text.len() as u64) as usize;
+                let _ = both(&text.as_bytes()[..cut], 3000, &p, 4);
+            }
+        }
+    }
+
+    #[test]
+    fn lines_as_lammps_writes_them_take_the_fast_path() {
+        if Kernel::best() != Kernel::Avx2 {
+            return;
+        }
+        let names = strings(&["x", "y", "z", "vy", "vz", "fy", "fz", "v_timecopy", "id"]);
+        let mut r = Lcg(11);
+        let mut text = String::new();
+        let g = |r: &mut Lcg| {
+            // C's %g of a value of magnitude 1e-6 .. 1e4, and plain zeros.
+            let x =
+                (r.next() as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi(r.below(11) as i32 - 6);
+            let s = format!("{x:.5e}");
+            let (m, e) = s.split_once('e').unwrap();
+            let e: i32 = e.parse().unwrap();
+            let t = if (-5..6).contains(&e) {
+                format!("{:.*}", (5 - e).max(0) as usize, x)
+            } else {
+                format!("{m}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
+            };
+            // %g drops trailing zeros
+            if t.contains('.') && !t.contains('e') {
+                t.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                t
+            }
+        };
+        for i in 0..5000 {
+            let cols: Vec<String> = (0..8).map(|_| g(&mut r)).collect();
+            text.push_str(&format!("{} {}\n", cols.join(" "), i + 1));
+        }
+        let plans: [&[Field]; 2] = [
+            &[Field::Skip, Field::Skip, Field::CountAtOrAbove],
+            &[
+                Field::Skip,
+                Field::Value(0),
+                Field::Value(1),
+                Field::Value(2),
+                Field::Value(3),
+            ],
+        ];
+        for fields in plans {
+            avx2::SLOW_LINES.with(|c| c.set(0));
+            let p = plan(&names, fields, 0.0);
+            let (res, _, _) = both(text.as_bytes(), 5000, &p, 4);
+            assert_eq!(res, Ok(Lines::Done(text.len())));
+            let slow = avx2::SLOW_LINES.with(|c| c.get());
+            // Only the last lines (within 128 bytes of the end) are read by the scalar kernel.
+            assert!(
+                slow <= 4,
+                "{slow} of 5000 lines were not read by the AVX2 kernel"
+            );
+        }
+    }
+
+    #[test]
+    fn a_header_inside_the_atom_lines_cuts_the_frame_short() {
+        let names = strings(&["x", "y", "z"]);
+        let mut text = String::new();
+        for i in 0..500 {
+            text.push_str(&format!("{i}.5 2 {}\n", i as f64 - 250.0));
+        }
+        text.push_str("ITEM: TIMESTEP\n100\n");
+        text.push_str(&" ".repeat(300));
+        let p = plan(
+            &names,
+            &[Field::Skip, Field::Skip, Field::CountAtOrAbove],
+            0.0,
+        );
+        let (res, _, count) = both(text.as_bytes(), 600, &p, 0);
+        assert_eq!(res, Ok(Lines::Truncated));
+        assert_eq!(count, 250);
+        let (res, _, count) = both(text.as_bytes(), 500, &p, 0);
+        assert_eq!(res, Ok(Lines::Done(text.find("ITEM").unwrap())));
+        assert_eq!(count, 250);
+    }
+
+    #[test]
+    fn errors_name_the_column_and_the_short_line() {
+        let names = strings(&["x", "y", "z"]);
+        let p = plan(
+            &names,
+            &[Field::Value(0), Field::Skip, Field::Value(1)],
+            0.0,
+        );
+        let mut text = "1 2 3\n".repeat(400);
+        text.push_str("1 2 zz\n");
+        text.push_str(&"1 2 3\n".repeat(400));
+        let (res, _, _) = both(text.as_bytes(), 801, &p, 2);
+        assert_eq!(res, Err("column `z` holds 'zz', not a number".into()));
+        let mut text = "1 2 3\n".repeat(400);
+        text.push_str("1 2\n");
+        text.push_str(&"1 2 3\n".repeat(400));
+        let (res, _, _) = both(text.as_bytes(), 801, &p, 2);
+        assert_eq!(res, Err("a short atom line".into()));
+    }
+}
