@@ -235,6 +235,7 @@ mod avx2 {
             }
             _ => None,
         };
+        let sides = Sides::new(plan.threshold);
         let mut done = 0usize;
         while done < n {
             let room = len.saturating_sub(pos + MARGIN) & !63;
@@ -274,7 +275,11 @@ mod avx2 {
                 }
                 let e = pos + e as usize;
                 let fast = match count_only {
-                    Some(j) => count_line(ptr, start, e, j, plan.threshold, out),
+                    // Other forms (an exponent, a long line) by the general line.
+                    Some(j) => {
+                        count_line(ptr, start, e, j, &sides, out)
+                            || fast_line(ptr, start, e, plan, out)
+                    }
                     None => fast_line(ptr, start, e, plan, out),
                 };
                 if !fast {
@@ -380,15 +385,54 @@ mod avx2 {
         true
     }
 
-    /// [`fast_line`] for a plan that only counts column `j` (in the first
-    /// 32 bytes of the line).
+    /// For [`count_line`]: whether a number with `nint` integer digits
+    /// (the first not 0 when there are more than one) and no exponent is
+    /// at or above the threshold whatever its other digits: 1 yes, 0 no,
+    /// 2 it depends. A positive one lies in [10^(nint-1), 10^nint) (from 0
+    /// for one digit), a negative one in (-10^nint, -10^(nint-1)]. With at
+    /// most 15 digits no value rounds onto 10^nint, so the bounds hold for
+    /// the parsed value too.
+    pub struct Sides {
+        table: [[u8; 16]; 2],
+        threshold: f64,
+    }
+
+    impl Sides {
+        pub fn new(threshold: f64) -> Sides {
+            let mut table = [[2u8; 16]; 2];
+            for n in 1..16 {
+                let hi = 10f64.powi(n as i32);
+                let lo = if n == 1 { 0.0 } else { hi / 10.0 };
+                table[0][n] = if threshold <= lo {
+                    1
+                } else if threshold >= hi {
+                    0
+                } else {
+                    2
+                };
+                table[1][n] = if threshold <= -hi {
+                    1
+                } else if threshold > -lo {
+                    0
+                } else {
+                    2
+                };
+            }
+            Sides { table, threshold }
+        }
+    }
+
+    /// [`fast_line`] for a plan that only counts column `j`, in the first 32
+    /// bytes of the line: the line's own masks say where the field is and
+    /// whether it is [-]D+[.D*]; most values are then on one side of the
+    /// threshold by their sign and number of integer digits alone.
     #[inline(always)]
     unsafe fn count_line(
         ptr: *const u8,
         s: usize,
         e: usize,
         j: usize,
-        threshold: f64,
+        sides: &Sides,
         out: &mut Out,
     ) -> bool {
         if *ptr.add(s) == b'I' {
@@ -400,6 +444,12 @@ mod avx2 {
             _mm256_cmpeq_epi8(a, _mm256_set1_epi8(b'\t' as i8)),
         );
         let ws = _mm256_movemask_epi8(w) as u32;
+        let d = _mm256_sub_epi8(a, _mm256_set1_epi8(b'0' as i8));
+        let digit = _mm256_movemask_epi8(_mm256_cmpeq_epi8(
+            _mm256_min_epu8(d, _mm256_set1_epi8(9)),
+            d,
+        )) as u32;
+        let dot = _mm256_movemask_epi8(_mm256_cmpeq_epi8(a, _mm256_set1_epi8(b'.' as i8))) as u32;
         let len = e - s;
         let in_line = if len >= 32 {
             !0u32
@@ -413,16 +463,44 @@ mod avx2 {
         if starts == 0 {
             return false;
         }
-        let p = ptr.add(s + starts.trailing_zeros() as usize);
-        let Some((above, used)) = at_or_above(p, threshold) else {
-            return false;
-        };
-        let t = *p.add(used as usize);
-        if t != b' ' && t != b'\t' && t != b'\n' {
+        let zs = starts.trailing_zeros();
+        // The field ends at the next separator or at the line's end.
+        let ze = zs + ((ws | !in_line) >> zs).trailing_zeros();
+        if ze >= 32 {
             return false;
         }
-        out.count += above as usize;
-        true
+        let neg = (*ptr.add(s + zs as usize) == b'-') as u32;
+        let ds = zs + neg;
+        let range = _bzhi_u32(!0, ze) & !_bzhi_u32(!0, ds);
+        let dots = dot & range;
+        let ok = range != 0
+            && ((digit | dots) & range) == range
+            && (dots & dots.wrapping_sub(1)) == 0
+            && range.count_ones() <= 16;
+        if !ok {
+            return false;
+        }
+        let nint = (dots | (1 << ze)).trailing_zeros() - ds;
+        let lead_zero = nint > 1 && *ptr.add(s + ds as usize) == b'0';
+        let side = if nint == 0 || lead_zero {
+            return false;
+        } else {
+            *sides
+                .table
+                .get_unchecked(neg as usize)
+                .get_unchecked(nint as usize)
+        };
+        if side < 2 {
+            out.count += side as usize;
+            return true;
+        }
+        match at_or_above(ptr.add(s + zs as usize), sides.threshold) {
+            Some((above, used)) if zs + used == ze => {
+                out.count += above as usize;
+                true
+            }
+            _ => false,
+        }
     }
 
     const P10: [f64; 23] = [
@@ -821,7 +899,8 @@ mod tests {
             let odd = round % 3 == 2;
             let text = random_dump_lines(&mut r, 3000, odd);
             for fields in &plans {
-                let p = plan(&names, fields, r.below(3) as f64 - 1e-3);
+                let t = [-20.0, 0.0, -0.0, 1.0, 99.5, -1e-3, 1e5, -100.0][r.below(8) as usize];
+                let p = plan(&names, fields, t);
                 let (res, cols, _) = both(text.as_bytes(), 3000, &p, 4);
                 if !odd {
                     assert_eq!(res, Ok(Lines::Done(text.len())));
