@@ -185,6 +185,8 @@ pub fn run(a: &TemperatureArgs) -> Result<String, String> {
         y: all.iter().map(|t| t.gamma).collect(),
         values: all.iter().map(|t| t.t_gx_over_g).collect(),
         log_y: true,
+        // Fig. 4.8 is a filled contour of the sweep's runs.
+        contour_levels: 10,
     };
     super::figure(crate::plot::coloured_points_png(&pts, &png, 800, 600), &png);
     text += &format!("  figure {}\n", png.display());

@@ -11,6 +11,7 @@
 mod axes;
 mod canvas;
 mod colour;
+mod contour;
 mod discs;
 mod font;
 mod heatmap;

@@ -281,6 +281,7 @@ fn coloured_points_png_colours_each_point_by_value() {
         y: vec![0.01, 1.0, 100.0, 10.0],
         values: vec![2.0, 4.0, 6.0, 3.0],
         log_y: true,
+        contour_levels: 8,
     };
     let path = out("points.png");
     coloured_points_png(&p, &path, 700, 500).expect("coloured_points_png");
@@ -293,6 +294,55 @@ fn coloured_points_png_colours_each_point_by_value() {
         assert_eq!(pixel(w, &rgb, at), viridis(t), "point {k} at {at:?}");
     }
     assert!(colours(&rgb) > 20);
+}
+
+#[test]
+fn a_grid_of_points_gets_a_filled_contour_map_beneath_them() {
+    // D0 in {6, 10, 20} x Gamma in {1e-3, 1e-2, 1e-1}, the value rising
+    // with D0: bands run up the plot, the points sit on them.
+    let (mut x, mut y, mut v) = (vec![], vec![], vec![]);
+    for &g in &[1e-3, 1e-2, 1e-1] {
+        for &d in &[6.0, 10.0, 20.0] {
+            x.push(d);
+            y.push(g);
+            v.push(d);
+        }
+    }
+    let p = ColouredPoints {
+        title: "T".into(),
+        x_label: "D0".into(),
+        y_label: "Gamma".into(),
+        colour_label: "T/g".into(),
+        x,
+        y,
+        values: v,
+        log_y: true,
+        contour_levels: 7,
+    };
+    let path = out("contour.png");
+    coloured_points_png(&p, &path, 700, 500).expect("contour");
+    let (w, _, rgb) = decode(&path);
+    let (_, frame) = points::render(&p, 700, 500).expect("render");
+    // Between the points: the band of the interpolated value, the same at
+    // two heights (the value does not depend on Gamma).
+    for d0 in [7.0, 13.0, 17.5] {
+        let t = ((((d0 - 6.0) / 14.0) * 7.0f64).floor() + 0.5) / 7.0;
+        for g in [2e-3, 5e-2] {
+            let at = frame.pixel(d0, g);
+            assert_eq!(
+                pixel(w, &rgb, at),
+                viridis(t),
+                "D0 {d0}, Gamma {g} at {at:?}"
+            );
+        }
+    }
+    // A dark band edge where D0 = 8 (the band 1 | 2 boundary).
+    let (cx, cy) = frame.pixel(8.0, 1e-2);
+    let dark = (cx - 2..=cx + 2).any(|x| pixel(w, &rgb, (x, cy)) == [40, 40, 40]);
+    assert!(dark, "no band edge near D0 = 8");
+    // The points drawn on top in their own colour.
+    let at = frame.pixel(20.0, 1e-2);
+    assert_eq!(pixel(w, &rgb, at), viridis(1.0));
 }
 
 fn silo_discs(n: usize) -> Discs {
@@ -455,6 +505,7 @@ fn bad_input_is_an_error_not_a_panic() {
         y,
         values: v,
         log_y: false,
+        contour_levels: 0,
     };
     let cp = |p: &ColouredPoints| coloured_points_png(p, &out("bad.png"), 400, 300);
     ok(cp(&pts(vec![], vec![], vec![])), "no points");

@@ -37,7 +37,6 @@ pub struct XYPlot {
 
 /// Where data lands in the image: the plotting area and its axis ranges.
 #[derive(Clone, Copy, Debug)]
-#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) struct Frame {
     pub rect: PixelRect,
     pub x: (f64, f64),
@@ -48,7 +47,6 @@ pub(crate) struct Frame {
 
 impl Frame {
     /// The pixel of data point (x, y), as plotters maps it (within a pixel).
-    #[cfg(test)]
     pub fn pixel(&self, x: f64, y: f64) -> (i32, i32) {
         let t = |v: f64, (lo, hi): (f64, f64), log: bool| {
             if log {
