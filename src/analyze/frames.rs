@@ -367,7 +367,14 @@ fn next_header(text: &[u8], from: usize) -> usize {
 
 /// The frames whose headers start in [a, b), each reduced by `f`: Ok(None)
 /// for a frame the text ends inside. Stops at the first error.
-fn walk<R, F>(text: &[u8], a: usize, b: usize, plan: &Plan, f: &F) -> Vec<Result<Option<R>, String>>
+fn walk<R, F>(
+    text: &[u8],
+    a: usize,
+    b: usize,
+    plan: &Plan,
+    f: &F,
+    pages: &mut Pages,
+) -> Vec<Result<Option<R>, String>>
 where
     F: Fn(&Frame) -> R,
 {
@@ -375,6 +382,7 @@ where
     let mut frame = Frame::default();
     let mut pos = next_header(text, a);
     while pos < b {
+        pages.reading(pos);
         match read_frame(text, pos, plan, &mut frame) {
             Ok(Some(end)) => {
                 out.push(Ok(Some(f(&frame))));
@@ -390,7 +398,69 @@ where
             }
         }
     }
+    pages.done();
     out
+}
+
+/// The pages of a worker's stretch of a mapped dump: mapped a few MB ahead
+/// of the frame being read, in one call rather than a fault at a time, and
+/// let go behind it, so that a worker holds a few frames' worth of the map
+/// whatever the dump's length.
+struct Pages<'m> {
+    map: Option<&'m memmap2::Mmap>,
+    ready: usize,
+    kept: usize,
+}
+
+impl<'m> Pages<'m> {
+    const STEP: usize = 4 << 20;
+    const PAGE: usize = 4096;
+
+    fn new(map: Option<&'m memmap2::Mmap>, from: usize) -> Self {
+        let from = from / Self::PAGE * Self::PAGE;
+        Pages {
+            map,
+            ready: from,
+            kept: from,
+        }
+    }
+
+    /// A frame is read from `pos` on.
+    fn reading(&mut self, pos: usize) {
+        let Some(map) = self.map else { return };
+        let len = map.len();
+        while self.ready < (pos + Self::STEP).min(len) {
+            let n = Self::STEP.min(len - self.ready);
+            let _ = map.advise_range(memmap2::Advice::PopulateRead, self.ready, n);
+            self.ready += n;
+        }
+        let behind = pos / Self::PAGE * Self::PAGE;
+        if behind >= self.kept + Self::STEP {
+            self.release(behind);
+        }
+    }
+
+    fn release(&mut self, to: usize) {
+        let Some(map) = self.map else { return };
+        if to > self.kept {
+            // SAFETY: the map is read-only and file-backed: a page let go
+            // reads back the same bytes from the page cache if touched
+            // again (by the worker of the next stretch, say).
+            let _ = unsafe {
+                map.unchecked_advise_range(
+                    memmap2::UncheckedAdvice::DontNeed,
+                    self.kept,
+                    to - self.kept,
+                )
+            };
+            self.kept = to;
+        }
+    }
+
+    fn done(&mut self) {
+        let to = self.ready.max(self.kept);
+        self.release(to);
+    }
 }
 
 /// Every frame of `path`, reduced by `f` (in parallel) and handed to `sink`
@@ -573,17 +643,8 @@ where
                 }
                 let a = c * CHUNK_BYTES;
                 let b = (a + CHUNK_BYTES).min(text.len());
-                // Pages are mapped in one call per chunk rather than a
-                // fault at a time, and let go once the chunk is read (a
-                // frame running into the next chunk maps them again), so
-                // the map holds about a chunk per worker.
-                let _ = map.advise_range(memmap2::Advice::PopulateRead, a, b - a);
-                let r = walk(text, if c == 0 { first } else { a }, b, plan, f);
-                // SAFETY: the map is read-only and file-backed: dropped
-                // pages read back the same bytes from the page cache.
-                let _ = unsafe {
-                    map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, a, b - a)
-                };
+                let from = if c == 0 { first } else { a };
+                let r = walk(text, from, b, plan, f, &mut Pages::new(Some(map), from));
                 if tx.send((c, r)).is_err() {
                     return;
                 }
