@@ -253,13 +253,13 @@ mod avx2 {
                 let hi = _mm256_movemask_epi8(_mm256_cmpeq_epi8(b, nl)) as u32 as u64;
                 let mut m = lo | (hi << 32);
                 let c = m.count_ones() as usize;
-                // Four writes whatever the count: no branch for lines
-                // longer than 16 bytes.
-                for j in 0..4 {
+                // Two writes whatever the count: no branch for lines
+                // longer than 32 bytes (a dump's are 40 to 100).
+                for j in 0..2 {
                     *ends.get_unchecked_mut(k + j) = q as u32 + m.trailing_zeros();
                     m &= m.wrapping_sub(1);
                 }
-                let mut j = 4;
+                let mut j = 2;
                 while m != 0 {
                     *ends.get_unchecked_mut(k + j) = q as u32 + m.trailing_zeros();
                     m &= m.wrapping_sub(1);
@@ -334,12 +334,27 @@ mod avx2 {
         let wb = _mm256_or_si256(_mm256_cmpeq_epi8(b, sp), _mm256_cmpeq_epi8(b, tab));
         let ws = (_mm256_movemask_epi8(wa) as u32 as u64)
             | ((_mm256_movemask_epi8(wb) as u32 as u64) << 32);
+        let zero = _mm256_set1_epi8(b'0' as i8);
+        let nine = _mm256_set1_epi8(9);
+        let is_digit = |v: __m256i| {
+            let d = _mm256_sub_epi8(v, zero);
+            _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_min_epu8(d, nine), d)) as u32 as u64
+        };
+        let is = |v: __m256i, c: u8| {
+            _mm256_movemask_epi8(_mm256_cmpeq_epi8(v, _mm256_set1_epi8(c as i8))) as u32 as u64
+        };
+        let lower = |v: __m256i| _mm256_or_si256(v, _mm256_set1_epi8(0x20));
+        let digit = is_digit(a) | (is_digit(b) << 32);
+        let dot = is(a, b'.') | (is(b, b'.') << 32);
+        let exp = is(lower(a), b'e') | (is(lower(b), b'e') << 32);
         let len = e - s;
         let in_line = if len >= 64 {
             !0u64
         } else {
             _bzhi_u64(!0, len as u32)
         };
+        // Field ends: separators, and everything from the line's end on.
+        let ends = ws | !in_line;
         let mut starts = !ws & ((ws << 1) | 1) & in_line;
         let mut vals = [0f64; MAX_VALUES];
         let mut nv = 0usize;
@@ -361,8 +376,21 @@ mod avx2 {
                 count += above as usize;
                 used
             } else {
-                let Some((v, used)) = number(p) else {
-                    return false;
+                let ze = off as u32 + (ends >> off).trailing_zeros();
+                let quick = if ze < 64 {
+                    window_token(*p, off as u32, ze, digit, dot, exp)
+                } else {
+                    None
+                };
+                let (v, used) = match quick {
+                    Some(t) => match value_of(p, &t) {
+                        Some(v) => (v, t.end),
+                        None => return false,
+                    },
+                    None => match number(p) {
+                        Some(r) => r,
+                        None => return false,
+                    },
                 };
                 *vals.get_unchecked_mut(nv) = v;
                 nv += 1;
@@ -519,8 +547,6 @@ mod avx2 {
         has_dot: bool,
         /// Where the exponent's letter is (end when there is none).
         mend: u32,
-        /// The bytes minus '0'.
-        digits: __m128i,
     }
 
     /// The token at `p` (16 readable bytes) when it has the form
@@ -563,7 +589,6 @@ mod avx2 {
             nd,
             has_dot: has_dot == 1,
             mend,
-            digits,
         })
     }
 
@@ -575,6 +600,16 @@ mod avx2 {
     #[inline(always)]
     pub unsafe fn number(p: *const u8) -> Option<(f64, u32)> {
         let t = token(p)?;
+        Some((value_of(p, &t)?, t.end))
+    }
+
+    /// The value of the token `t` at `p` (16 readable bytes).
+    #[inline(always)]
+    unsafe fn value_of(p: *const u8, t: &Token) -> Option<f64> {
+        let digits = _mm_sub_epi8(
+            _mm_loadu_si128(p as *const __m128i),
+            _mm_set1_epi8(b'0' as i8),
+        );
         let (nd, nint, neg) = (t.nd, t.nint, t.neg as u32);
         // Gather the nd digits, dot removed, right-aligned in 16 lanes
         // (zeros before them), then sum them in pairs, fours and eights.
@@ -586,7 +621,7 @@ mod avx2 {
         );
         let src = _mm_add_epi8(_mm_add_epi8(j, _mm_set1_epi8(neg as i8)), gap);
         let ctrl = _mm_or_si128(src, _mm_cmpgt_epi8(_mm_setzero_si128(), j));
-        let d = _mm_shuffle_epi8(t.digits, ctrl);
+        let d = _mm_shuffle_epi8(digits, ctrl);
         let d2 = _mm_maddubs_epi16(
             d,
             _mm_setr_epi8(10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1),
@@ -610,7 +645,46 @@ mod avx2 {
         } else {
             m * P10[e10 as usize]
         };
-        Some((if t.neg { -x } else { x }, t.end))
+        Some(if t.neg { -x } else { x })
+    }
+
+    /// The token of the field [zs, ze) of a line whose first 64 bytes have
+    /// the digit, dot and exponent-letter masks given, when it is
+    /// [-]D+[.D*] in at most 15 bytes with at most 16 digits; None sends
+    /// the field to [`number`].
+    #[inline(always)]
+    unsafe fn window_token(
+        first: u8,
+        zs: u32,
+        ze: u32,
+        digit: u64,
+        dot: u64,
+        exp: u64,
+    ) -> Option<Token> {
+        let neg = (first == b'-') as u32;
+        let ds = zs + neg;
+        let range = _bzhi_u64(!0, ze) & !_bzhi_u64(!0, ds);
+        let dots = dot & range;
+        let ok = range != 0
+            && exp & range == 0
+            && ((digit | dots) & range) == range
+            && (dots & dots.wrapping_sub(1)) == 0
+            && ze - zs < 16;
+        if !ok {
+            return None;
+        }
+        let has_dot = dots != 0;
+        let dpos = if has_dot { dots.trailing_zeros() } else { ze };
+        let nint = dpos - ds;
+        let nd = range.count_ones() - has_dot as u32;
+        (nint >= 1 && nd <= 16).then_some(Token {
+            end: ze - zs,
+            neg: neg == 1,
+            nint,
+            nd,
+            has_dot,
+            mend: ze - zs,
+        })
     }
 
     /// Whether the number at `p` is at or above `threshold`, and its
