@@ -53,13 +53,17 @@ fn write_dump(path: &Path, steps: &[i64], dt: f64, atoms: impl Fn(f64) -> Vec<[f
         }
     }
     if gz {
-        let f = std::fs::File::create(path).unwrap();
-        let mut e = flate2::write::GzEncoder::new(f, flate2::Compression::fast());
-        e.write_all(text.as_bytes()).unwrap();
-        e.finish().unwrap();
+        write_gz(path, &text);
     } else {
         std::fs::write(path, text).unwrap();
     }
+}
+
+fn write_gz(path: &Path, text: &str) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut e = flate2::write::GzEncoder::new(f, flate2::Compression::fast());
+    e.write_all(text.as_bytes()).unwrap();
+    e.finish().unwrap();
 }
 
 /// 4 columns × 100 rows falling at 5 d/s through the outlet: 20 particles
@@ -792,10 +796,7 @@ fn a_mapped_dump_reads_as_its_gzip_copy_on_any_thread_count() {
         &text[line + text[line..].find('\n').unwrap() + 1..]
     );
     std::fs::write(&plain, &bad).unwrap();
-    let f = std::fs::File::create(&gz).unwrap();
-    let mut e = flate2::write::GzEncoder::new(f, flate2::Compression::fast());
-    e.write_all(bad.as_bytes()).unwrap();
-    e.finish().unwrap();
+    write_gz(&gz, &bad);
     for dump in [&plain, &gz] {
         let (code, _, err) = lmpgran(&[
             "analyze",
