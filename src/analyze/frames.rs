@@ -36,6 +36,9 @@ pub struct Wanted<'a> {
     pub optional: &'a [&'a str],
     /// A (required) column that is only counted, not kept: `Frame::count`.
     pub count_at_or_above: Option<(&'a str, f64)>,
+    /// The line kernel (default: the fastest this machine runs; the fuzz
+    /// harness reads each dump with both and compares).
+    pub kernel: Option<scan::Kernel>,
 }
 
 /// Bytes handed to the parsers at once: enough frames to keep every thread
@@ -210,7 +213,7 @@ impl Plan {
             fields,
             present,
             threshold,
-            kernel: scan::Kernel::best(),
+            kernel: wanted.kernel.unwrap_or_else(scan::Kernel::best),
         })
     }
 }
@@ -322,10 +325,12 @@ fn read_frame(
     frame.bounds = head.bounds;
     frame.count = 0;
     frame.cols.resize_with(plan.present.len(), Vec::new);
+    // An atom line takes at least 2 bytes: no more can follow than that.
+    let room = (text.len() - head.atoms_at.min(text.len())) / 2 + 1;
     for (c, &p) in frame.cols.iter_mut().zip(&plan.present) {
         c.clear();
         if p {
-            c.reserve(head.natoms);
+            c.reserve(head.natoms.min(room));
         }
     }
     let lines = scan::LinePlan {

@@ -121,6 +121,57 @@ fn text(input: &[u8]) -> String {
     String::from_utf8_lossy(input).into_owned()
 }
 
+/// The dump read by `lmpgran analyze`'s reader with each line kernel and
+/// three plans (a counted column alone, stored columns alone, both): the
+/// kernels must give the same values, counts and errors bit for bit, or
+/// the harness reports the input (by the panic).
+fn analyze_kernels_agree(path: &str) -> String {
+    use crate::analyze::frames::{for_each_frame, Wanted};
+    use crate::analyze::scan::Kernel;
+    type Read = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
+    let read = |kernel: Kernel, required: &[&str], count: bool| -> Read {
+        let mut frames = Vec::new();
+        for_each_frame(
+            std::path::Path::new(path),
+            "fuzz",
+            &Wanted {
+                required,
+                optional: &["vx"],
+                count_at_or_above: count.then_some(("z", -20.0)),
+                kernel: Some(kernel),
+            },
+            |f| {
+                let bits = f
+                    .cols
+                    .iter()
+                    .map(|c| c.iter().map(|v| v.to_bits()).collect())
+                    .collect();
+                (f.step, f.count, bits)
+            },
+            |r| frames.push(r),
+        )?;
+        Ok(frames)
+    };
+    let mut said = Vec::new();
+    for (required, count) in [
+        (&[][..], true),
+        (&["y", "z", "vy", "vz"][..], false),
+        (&["y", "vz"][..], true),
+    ] {
+        let scalar = read(Kernel::Scalar, required, count);
+        let best = read(Kernel::best(), required, count);
+        assert_eq!(
+            scalar, best,
+            "the line kernels disagree on {path} ({required:?}, count {count})"
+        );
+        said.push(match scalar {
+            Ok(f) => format!("{} frames", f.len()),
+            Err(e) => e,
+        });
+    }
+    said.join("; ")
+}
+
 /// Run one input; the outcome in words (a clean error or exit).
 pub fn run(target: Target, input: &[u8]) -> String {
     match target {
@@ -132,9 +183,10 @@ pub fn run(target: Target, input: &[u8]) -> String {
             if let Err(e) = std::fs::write(path, input) {
                 return format!("harness: cannot write {path}: {e}");
             }
+            let analyzed = analyze_kernels_agree(path);
             let frames = match crate::diff::read_dump(path) {
                 Ok(f) => f,
-                Err(e) => return format!("ERROR: {e}"),
+                Err(e) => return format!("ERROR: {e}; analyze: {analyzed}"),
             };
             let by_id = crate::diff::compare(&frames, &frames, false, 1.0);
             let by_pos = crate::diff::compare(&frames, &frames, true, 1.0);
