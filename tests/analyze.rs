@@ -833,3 +833,80 @@ fn argument_errors_are_written_like_every_other_error() {
     assert_eq!(code, 0);
     assert!(out.contains("flow"), "{out}");
 }
+
+/// One frame of `n` atoms in the thesis's columns, z = 5 (above the outlet).
+fn frame(step: i64, n: usize) -> String {
+    let mut t = format!("ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp ff\n0 21.1\n0 80\n-50 650\nITEM: ATOMS x y z vy vz fy fz v_timecopy id\n");
+    for i in 0..n {
+        t += &format!("10.5 {} 5 0 -1 0 0 0 {}\n", 10 + i % 60, i + 1);
+    }
+    t
+}
+
+/// `analyze flow` of `text` as a plain and as a gzip dump: (exit code,
+/// stdout, stderr with the file's name taken out), which must be equal.
+fn flow_both_ways(d: &Path, text: &str) -> (i32, String, String) {
+    let plain = d.join("run/silo.dump");
+    let gz = d.join("run/silo.dump.gz");
+    std::fs::write(&plain, text).unwrap();
+    write_gz(&gz, text);
+    let run = |p: &Path| {
+        let (code, out, err) = lmpgran(&[
+            "analyze",
+            "flow",
+            p.to_str().unwrap(),
+            "--window",
+            "0",
+            "0.1",
+            "--bin",
+            "0.1",
+            "--json",
+            "-o",
+            d.to_str().unwrap(),
+        ]);
+        let clean = |s: String| s.replace(p.to_str().unwrap(), "DUMP").replace(".png", "");
+        (code, clean(out), clean(err))
+    };
+    let a = run(&plain);
+    assert_eq!(a, run(&gz), "a plain and a gzip dump read differently");
+    a
+}
+
+#[test]
+fn a_frame_cut_inside_its_header_is_cut_short_in_both_readers() {
+    let d = tmp("cut-header");
+    // A frame cut after its step (as a restarted run can leave one), then two whole frames.
+    let text = frame(0, 50) + "ITEM: TIMESTEP\n100\n" + &frame(1000, 50) + &frame(2000, 50);
+    let (code, _, err) = flow_both_ways(&d, &text);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("frame 1 is cut short"), "{err}");
+    // The same with the cut frame just before the reader's 32 MB stretch
+    // boundary, so that the next frame begins past it: read once, the
+    // same error.
+    let line = "10.5 10 5 0 -1 0 0 0 1\n";
+    let n = ((32usize << 20) - frame(0, 0).len() - 20) / line.len();
+    let mut text = frame(0, 0).replace("ATOMS\n0\n", &format!("ATOMS\n{n}\n"));
+    text += &line.repeat(n);
+    let pad = (32usize << 20) - 10 - text.len();
+    text += &"\n".repeat(pad);
+    let cut_at = text.len();
+    text += "ITEM: TIMESTEP\n100\n";
+    assert!(cut_at < 32 << 20 && text.len() > 32 << 20);
+    text += &frame(1000, 50);
+    text += &frame(2000, 50);
+    let (code, _, err) = flow_both_ways(&d, &text);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("frame 1 is cut short"), "{err}");
+}
+
+#[test]
+fn whitespace_before_the_first_frame_is_read_alike() {
+    let d = tmp("lead");
+    for lead in ["", "\n\n", " ", "  \t"] {
+        let text = format!("{lead}{}{}", frame(0, 20), frame(1000, 20));
+        let (code, out, err) = flow_both_ways(&d, &text);
+        assert_eq!(code, 0, "{lead:?}: {err}");
+        // Both frames read: one whole bin between them.
+        assert_eq!(json(&out)["bins"].as_u64(), Some(1), "{lead:?}: {out}");
+    }
+}

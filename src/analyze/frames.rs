@@ -99,7 +99,15 @@ fn cut_blocks(
                 }
             }
         }
-        let starts: Vec<usize> = finder.find_iter(&buf).collect();
+        // Frames begin at line starts (the first may follow whitespace).
+        let starts: Vec<usize> = finder
+            .find_iter(&buf)
+            .filter(|&p| {
+                p == 0
+                    || buf[p - 1] == b'\n'
+                    || (index == 0 && buf[..p].iter().all(|b| b.is_ascii_whitespace()))
+            })
+            .collect();
         if starts.is_empty() {
             if !buf.iter().all(|b| b.is_ascii_whitespace()) {
                 let _ = tx.send(Err(format!(
@@ -237,11 +245,27 @@ struct Head<'t> {
     atoms_at: usize,
 }
 
-/// The header of the frame at `pos`; None when the text ends inside it.
-/// Errors are the message alone (the caller names the file and frame).
+/// Whether a frame's text ends at `pos`: the end of the text, or the next
+/// frame's header (at a line start: `pos` is one).
+fn frame_ends(text: &[u8], pos: usize) -> bool {
+    pos >= text.len() || text[pos..].starts_with(HEADER)
+}
+
+/// The next line of a frame's header, None where the frame's text ends.
+fn head_line<'t>(text: &'t [u8], pos: &mut usize) -> Option<&'t [u8]> {
+    if frame_ends(text, *pos) {
+        return None;
+    }
+    next_line(text, pos)
+}
+
+/// The header of the frame at `pos`; None when the frame's text ends
+/// inside it (the text's end or the next frame's header: a mapped dump
+/// and a stream cut at headers read alike). Errors are the message alone
+/// (the caller names the file and frame).
 fn read_head(text: &[u8], mut pos: usize) -> Result<Option<Head<'_>>, String> {
     next_line(text, &mut pos); // ITEM: TIMESTEP
-    let Some(step_line) = next_line(text, &mut pos) else {
+    let Some(step_line) = head_line(text, &mut pos) else {
         return Ok(None);
     };
     let step: i64 = match std::str::from_utf8(step_line)
@@ -249,20 +273,20 @@ fn read_head(text: &[u8], mut pos: usize) -> Result<Option<Head<'_>>, String> {
         .and_then(|s| s.trim().parse().ok())
     {
         Some(s) => s,
-        None if pos >= text.len() => return Ok(None),
+        None if frame_ends(text, pos) => return Ok(None),
         None => return Err("bad step".into()),
     };
     let mut natoms: Option<usize> = None;
     let mut bounds = [[0.0; 2]; 3];
     loop {
-        let Some(l) = next_line(text, &mut pos) else {
+        let Some(l) = head_line(text, &mut pos) else {
             return Ok(None);
         };
         let l = std::str::from_utf8(l)
             .map_err(|_| "not text".to_string())?
             .trim_end();
         if l.starts_with("ITEM: NUMBER OF ATOMS") {
-            let Some(v) = next_line(text, &mut pos) else {
+            let Some(v) = head_line(text, &mut pos) else {
                 return Ok(None);
             };
             natoms = std::str::from_utf8(v)
@@ -273,7 +297,7 @@ fn read_head(text: &[u8], mut pos: usize) -> Result<Option<Head<'_>>, String> {
             }
         } else if l.starts_with("ITEM: BOX BOUNDS") {
             for b in bounds.iter_mut() {
-                let Some(v) = next_line(text, &mut pos) else {
+                let Some(v) = head_line(text, &mut pos) else {
                     return Ok(None);
                 };
                 let s = std::str::from_utf8(v).map_err(|_| "not text".to_string())?;
@@ -294,7 +318,7 @@ fn read_head(text: &[u8], mut pos: usize) -> Result<Option<Head<'_>>, String> {
             }));
         } else if l.starts_with("ITEM:") {
             // ITEM: TIME, ITEM: UNITS and the like: one value line.
-            next_line(text, &mut pos);
+            head_line(text, &mut pos);
         } else if !l.trim().is_empty() {
             return Err(format!("unexpected line '{l}'"));
         }
@@ -375,6 +399,7 @@ fn next_header(text: &[u8], from: usize) -> usize {
 fn walk<R, F>(
     text: &[u8],
     a: usize,
+    a_is_header: bool,
     b: usize,
     plan: &Plan,
     f: &F,
@@ -385,7 +410,7 @@ where
 {
     let mut out = Vec::new();
     let mut frame = Frame::default();
-    let mut pos = next_header(text, a);
+    let mut pos = if a_is_header { a } else { next_header(text, a) };
     while pos < b {
         pages.reading(pos);
         match read_frame(text, pos, plan, &mut frame) {
@@ -616,9 +641,12 @@ where
         return Ok(());
     };
     if !text[first..].starts_with(HEADER) {
-        return Err(format!(
-            "{file}: not a LAMMPS text dump (it does not begin with ITEM: TIMESTEP)"
-        ));
+        let why = if next_header(text, first) < text.len() {
+            "it does not begin with ITEM: TIMESTEP"
+        } else {
+            "no ITEM: TIMESTEP"
+        };
+        return Err(format!("{file}: not a LAMMPS text dump ({why})"));
     }
     let plan = match read_head(text, first) {
         Ok(Some(h)) => Plan::new(&h.names, wanted, file, what)?,
@@ -649,7 +677,15 @@ where
                 let a = c * CHUNK_BYTES;
                 let b = (a + CHUNK_BYTES).min(text.len());
                 let from = if c == 0 { first } else { a };
-                let r = walk(text, from, b, plan, f, &mut Pages::new(Some(map), from));
+                let r = walk(
+                    text,
+                    from,
+                    c == 0,
+                    b,
+                    plan,
+                    f,
+                    &mut Pages::new(Some(map), from),
+                );
                 if tx.send((c, r)).is_err() {
                     return;
                 }

@@ -341,11 +341,12 @@ fn is_dump(path: &Path) -> Result<bool, String> {
     use std::io::Read;
     let mut f =
         std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
-    let mut head = [0u8; 16];
+    let mut head = [0u8; 4096];
     let n = f
         .read(&mut head)
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(head[..n].starts_with(&[0x1f, 0x8b]) || head[..n].starts_with(b"ITEM:"))
+    // A dump may begin with blank lines (the dump readers allow it).
+    Ok(head[..n].starts_with(&[0x1f, 0x8b]) || head[..n].trim_ascii_start().starts_with(b"ITEM:"))
 }
 
 fn run_flow(c: &Common) -> Result<String, String> {

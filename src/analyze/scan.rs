@@ -504,7 +504,7 @@ mod avx2 {
         let ok = range != 0
             && ((digit | dots) & range) == range
             && (dots & dots.wrapping_sub(1)) == 0
-            && range.count_ones() <= 16;
+            && range.count_ones() <= 15;
         if !ok {
             return false;
         }
@@ -1039,6 +1039,29 @@ mod tests {
                 slow <= 4,
                 "{slow} of 5000 lines were not read by the AVX2 kernel"
             );
+        }
+    }
+
+    #[test]
+    fn long_integers_in_a_counted_column_are_parsed_not_bounded() {
+        // 16 digits: -9999999999999999 rounds onto -1e16, outside the
+        // bounds of 16-digit integers; such fields are parsed.
+        let names = strings(&["x", "y", "z"]);
+        let p_fields = [Field::Skip, Field::Skip, Field::CountAtOrAbove];
+        for z in [
+            "-1234567890123456",
+            "-9999999999999999",
+            "-1000000000000000",
+            "999999999999999",
+            "-999999999999999",
+        ] {
+            let text = format!("1 2 {z}\n").repeat(100);
+            for t in [-1e16, -1e15, 1e15, -1e15 + 1.0] {
+                let (res, _, count) = both(text.as_bytes(), 100, &plan(&names, &p_fields, t), 0);
+                assert_eq!(res, Ok(Lines::Done(text.len())));
+                let v: f64 = z.parse().unwrap();
+                assert_eq!(count, if v >= t { 100 } else { 0 }, "{z} vs {t}");
+            }
         }
     }
 

@@ -122,14 +122,15 @@ fn text(input: &[u8]) -> String {
 }
 
 /// The dump read by `lmpgran analyze`'s reader with each line kernel and
-/// three plans (a counted column alone, stored columns alone, both): the
-/// kernels must give the same values, counts and errors bit for bit, or
-/// the harness reports the input (by the panic).
+/// three plans (a counted column alone, stored columns alone, both), and
+/// both as a plain file (mapped) and gzipped (streamed): all must give the
+/// same values, counts and errors bit for bit, or the harness reports the
+/// input (by the panic).
 fn analyze_kernels_agree(path: &str) -> String {
     use crate::analyze::frames::{for_each_frame, Wanted};
     use crate::analyze::scan::Kernel;
     type Read = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
-    let read = |kernel: Kernel, required: &[&str], count: bool| -> Read {
+    let read = |kernel: Kernel, path: &str, required: &[&str], count: bool| -> Read {
         let mut frames = Vec::new();
         for_each_frame(
             std::path::Path::new(path),
@@ -158,8 +159,8 @@ fn analyze_kernels_agree(path: &str) -> String {
         (&["y", "z", "vy", "vz"][..], false),
         (&["y", "vz"][..], true),
     ] {
-        let scalar = read(Kernel::Scalar, required, count);
-        let best = read(Kernel::best(), required, count);
+        let scalar = read(Kernel::Scalar, path, required, count);
+        let best = read(Kernel::best(), path, required, count);
         assert_eq!(
             scalar, best,
             "the line kernels disagree on {path} ({required:?}, count {count})"
@@ -168,6 +169,45 @@ fn analyze_kernels_agree(path: &str) -> String {
             Ok(f) => format!("{} frames", f.len()),
             Err(e) => e,
         });
+    }
+    // The same bytes the other way: a plain input gzipped, a gzip one
+    // unpacked (up to 64 MB).
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => return format!("harness: {e}"),
+    };
+    let (plain, packed) = if bytes.starts_with(&[0x1f, 0x8b]) {
+        let mut out = Vec::new();
+        use std::io::Read;
+        let ok = flate2::read::MultiGzDecoder::new(&bytes[..])
+            .take(64 << 20)
+            .read_to_end(&mut out)
+            .is_ok();
+        // (A gzip inside a gzip is no plain dump to compare with.)
+        if !ok || out.starts_with(&[0x1f, 0x8b]) {
+            return said.join("; ");
+        }
+        (out, bytes)
+    } else {
+        use std::io::Write;
+        let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        let _ = e.write_all(&bytes);
+        (bytes, e.finish().unwrap_or_default())
+    };
+    if std::fs::write("b.dump", &plain).is_err() || std::fs::write("b.dump.gz", &packed).is_err() {
+        return "harness: cannot write b.dump".into();
+    }
+    for (required, count) in [(&[][..], true), (&["y", "z", "vy", "vz"][..], false)] {
+        let name = |r: Read, file: &str| r.map_err(|e| e.replace(file, "FILE"));
+        let mapped = name(read(Kernel::best(), "b.dump", required, count), "b.dump");
+        let streamed = name(
+            read(Kernel::best(), "b.dump.gz", required, count),
+            "b.dump.gz",
+        );
+        assert_eq!(
+            mapped, streamed,
+            "a plain and a gzip dump read differently ({required:?}, count {count})"
+        );
     }
     said.join("; ")
 }
