@@ -428,17 +428,17 @@ where
             }
         }
     }
-    pages.done();
+    pages.done(pos.min(text.len()));
     out
 }
 
-/// The pages of a worker's stretch of a mapped dump: mapped a few MB ahead
-/// of the frame being read, in one call rather than a fault at a time, and
-/// let go behind it, so that a worker holds a few frames' worth of the map
-/// whatever the dump's length.
+/// The pages of a worker's stretch of a mapped dump, let go behind the
+/// frame being read, so that a worker holds a few frames' worth of the map
+/// whatever the dump's length. (Mapping pages ahead in one call,
+/// MADV_POPULATE_READ, was measured slower than faulting them in: much
+/// slower on a dump just written, whose page cache is in small folios.)
 struct Pages<'m> {
     map: Option<&'m memmap2::Mmap>,
-    ready: usize,
     kept: usize,
 }
 
@@ -447,23 +447,14 @@ impl<'m> Pages<'m> {
     const PAGE: usize = 4096;
 
     fn new(map: Option<&'m memmap2::Mmap>, from: usize) -> Self {
-        let from = from / Self::PAGE * Self::PAGE;
         Pages {
             map,
-            ready: from,
-            kept: from,
+            kept: from / Self::PAGE * Self::PAGE,
         }
     }
 
     /// A frame is read from `pos` on.
     fn reading(&mut self, pos: usize) {
-        let Some(map) = self.map else { return };
-        let len = map.len();
-        while self.ready < (pos + Self::STEP).min(len) {
-            let n = Self::STEP.min(len - self.ready);
-            let _ = map.advise_range(memmap2::Advice::PopulateRead, self.ready, n);
-            self.ready += n;
-        }
         let behind = pos / Self::PAGE * Self::PAGE;
         if behind >= self.kept + Self::STEP {
             self.release(behind);
@@ -472,6 +463,7 @@ impl<'m> Pages<'m> {
 
     fn release(&mut self, to: usize) {
         let Some(map) = self.map else { return };
+        let to = to.min(map.len());
         if to > self.kept {
             // SAFETY: the map is read-only and file-backed: a page let go
             // reads back the same bytes from the page cache if touched
@@ -487,9 +479,9 @@ impl<'m> Pages<'m> {
         }
     }
 
-    fn done(&mut self) {
-        let to = self.ready.max(self.kept);
-        self.release(to);
+    /// The stretch is read up to `end`.
+    fn done(&mut self, end: usize) {
+        self.release(end.div_ceil(Self::PAGE) * Self::PAGE);
     }
 }
 
