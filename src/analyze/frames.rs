@@ -438,7 +438,7 @@ where
 /// MADV_POPULATE_READ, was measured slower than faulting them in: much
 /// slower on a dump just written, whose page cache is in small folios.)
 struct Pages<'m> {
-    map: Option<&'m memmap2::Mmap>,
+    map: &'m memmap2::Mmap,
     kept: usize,
 }
 
@@ -446,7 +446,7 @@ impl<'m> Pages<'m> {
     const STEP: usize = 4 << 20;
     const PAGE: usize = 4096;
 
-    fn new(map: Option<&'m memmap2::Mmap>, from: usize) -> Self {
+    fn new(map: &'m memmap2::Mmap, from: usize) -> Self {
         Pages {
             map,
             kept: from / Self::PAGE * Self::PAGE,
@@ -462,7 +462,7 @@ impl<'m> Pages<'m> {
     }
 
     fn release(&mut self, to: usize) {
-        let Some(map) = self.map else { return };
+        let map = self.map;
         let to = to.min(map.len());
         if to > self.kept {
             // SAFETY: the map is read-only and file-backed: a page let go
@@ -669,15 +669,7 @@ where
                 let a = c * CHUNK_BYTES;
                 let b = (a + CHUNK_BYTES).min(text.len());
                 let from = if c == 0 { first } else { a };
-                let r = walk(
-                    text,
-                    from,
-                    c == 0,
-                    b,
-                    plan,
-                    f,
-                    &mut Pages::new(Some(map), from),
-                );
+                let r = walk(text, from, c == 0, b, plan, f, &mut Pages::new(map, from));
                 if tx.send((c, r)).is_err() {
                     return;
                 }

@@ -687,43 +687,10 @@ mod avx2 {
         })
     }
 
-    /// Whether the number at `p` is at or above `threshold`, and its
-    /// length. Without an exponent the integer part bounds the value: a
-    /// positive one lies in [I, I + 1), a negative one in (-(I + 1), -I];
-    /// only a value whose bounds straddle the threshold is parsed.
+    /// Whether the number at `p` is at or above `threshold`, and its length.
     #[inline(always)]
     pub unsafe fn at_or_above(p: *const u8, threshold: f64) -> Option<(bool, u32)> {
-        let t = token(p)?;
-        if t.mend == t.end && t.nint <= 8 {
-            // The integer digits, as the last nint of 8 '0'-padded bytes.
-            let x = std::ptr::read_unaligned(p.add(t.neg as usize) as *const u64);
-            let keep = x << (64 - 8 * t.nint);
-            let fill = 0x3030_3030_3030_3030u64
-                .checked_shr(8 * t.nint)
-                .unwrap_or(0);
-            let i = eight_digits(keep | fill) as f64;
-            let (lo, hi) = if t.neg {
-                (-(i + 1.0), -i)
-            } else {
-                (i, i + 1.0)
-            };
-            if threshold <= lo {
-                return Some((true, t.end));
-            }
-            if threshold > hi || (!t.neg && threshold == hi) {
-                return Some((false, t.end));
-            }
-        }
         number(p).map(|(v, n)| (v >= threshold, n))
-    }
-
-    /// 8 ASCII digits (the first in the lowest byte) as a number.
-    #[inline(always)]
-    fn eight_digits(x: u64) -> u64 {
-        let x = x.wrapping_sub(0x3030_3030_3030_3030);
-        let x = (x & 0x0F0F_0F0F_0F0F_0F0F).wrapping_mul(2561) >> 8;
-        let x = (x & 0x00FF_00FF_00FF_00FF).wrapping_mul(6553601) >> 16;
-        (x & 0x0000_FFFF_0000_FFFF).wrapping_mul(42949672960001) >> 32
     }
 
     /// [+-]D{1,4} in bytes [i, end) of p.

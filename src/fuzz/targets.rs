@@ -126,7 +126,7 @@ fn text(input: &[u8]) -> String {
 /// both as a plain file (mapped) and gzipped (streamed): all must give the
 /// same values, counts and errors bit for bit, or the harness reports the
 /// input (by the panic).
-fn analyze_kernels_agree(path: &str) -> String {
+fn analyze_readers_agree(path: &str) -> String {
     use crate::analyze::frames::{for_each_frame, Wanted};
     use crate::analyze::scan::Kernel;
     type Read = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
@@ -223,7 +223,7 @@ pub fn run(target: Target, input: &[u8]) -> String {
             if let Err(e) = std::fs::write(path, input) {
                 return format!("harness: cannot write {path}: {e}");
             }
-            let analyzed = analyze_kernels_agree(path);
+            let analyzed = analyze_readers_agree(path);
             let frames = match crate::diff::read_dump(path) {
                 Ok(f) => f,
                 Err(e) => return format!("ERROR: {e}; analyze: {analyzed}"),
