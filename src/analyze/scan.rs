@@ -53,18 +53,29 @@ pub struct Out<'a> {
 pub enum Kernel {
     Scalar,
     Avx2,
+    /// The AVX2 kernel with lines of stored values read by AVX-512.
+    Avx512,
 }
 
 impl Kernel {
     /// The fastest kernel this machine runs.
     pub fn best() -> Kernel {
+        *Kernel::here().last().unwrap_or(&Kernel::Scalar)
+    }
+
+    /// Every kernel this machine runs, slowest first.
+    pub fn here() -> Vec<Kernel> {
+        let mut k = vec![Kernel::Scalar];
         #[cfg(target_arch = "x86_64")]
         {
             if avx2::available() {
-                return Kernel::Avx2;
+                k.push(Kernel::Avx2);
+            }
+            if avx512::available() {
+                k.push(Kernel::Avx512);
             }
         }
-        Kernel::Scalar
+        k
     }
 }
 
@@ -81,9 +92,13 @@ pub fn atom_lines(
 ) -> Result<Lines, String> {
     match kernel {
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2 if avx2::available() && avx2::plan_fits(plan) => {
-            // SAFETY: the CPU has the features the kernel is compiled for.
-            unsafe { avx2::atom_lines(text, pos, n, plan, out) }
+        Kernel::Avx2 | Kernel::Avx512 if avx2::available() && avx2::plan_fits(plan) => {
+            let wide = match kernel {
+                Kernel::Avx512 if avx512::available() => avx512::Wide::new(plan),
+                _ => None,
+            };
+            // SAFETY: the CPU has the features the kernels are compiled for.
+            unsafe { avx2::atom_lines(text, pos, n, plan, wide.as_ref(), out) }
         }
         _ => {
             let mut pos = pos;
@@ -162,8 +177,11 @@ fn scalar_line(text: &[u8], pos: usize, plan: &LinePlan, out: &mut Out) -> Resul
 }
 
 #[cfg(target_arch = "x86_64")]
+mod avx512;
+
+#[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Field, Line, LinePlan, Lines, Out};
+    use super::{avx512, Field, Line, LinePlan, Lines, Out};
     use std::arch::x86_64::*;
     use std::sync::OnceLock;
 
@@ -222,6 +240,7 @@ mod avx2 {
         mut pos: usize,
         n: usize,
         plan: &LinePlan,
+        wide: Option<&avx512::Wide>,
         out: &mut Out,
     ) -> Result<Lines, String> {
         let len = text.len();
@@ -236,6 +255,8 @@ mod avx2 {
             _ => None,
         };
         let sides = Sides::new(plan.threshold);
+        let mut batch = wide.map(|_| avx512::Batch::new());
+        let mut at = [0usize; avx512::BATCH];
         let mut done = 0usize;
         while done < n {
             let room = len.saturating_sub(pos + MARGIN) & !63;
@@ -269,27 +290,51 @@ mod avx2 {
                 q += 64;
             }
             let mut start = pos;
-            for &e in &ends[..k] {
-                if done == n {
-                    break;
-                }
-                let e = pos + e as usize;
-                let fast = match count_only {
-                    // Other forms (an exponent, a long line) by the general line.
-                    Some(j) => {
-                        count_line(ptr, start, e, j, &sides, out)
-                            || fast_line(ptr, start, e, plan, out)
+            let mut l = 0;
+            while l < k && done < n {
+                // Lines of stored values go to the AVX-512 kernel a batch at a time.
+                let m = match (&mut batch, wide) {
+                    (Some(b), Some(w)) => {
+                        let m = (k - l).min(avx512::BATCH).min(n - done);
+                        for (a, &e) in at[..m].iter_mut().zip(&ends[l..l + m]) {
+                            *a = pos + e as usize;
+                        }
+                        avx512::read_batch(w, ptr, start, &at[..m], b);
+                        m
                     }
-                    None => fast_line(ptr, start, e, plan, out),
+                    _ => {
+                        at[0] = pos + ends[l] as usize;
+                        1
+                    }
                 };
-                if !fast {
-                    match scalar_line(text, start, plan, out)? {
-                        Line::Next(p) => debug_assert_eq!(p, e + 1),
-                        Line::Truncated => return Ok(Lines::Truncated),
+                for j in 0..m {
+                    let e = at[j];
+                    // Other forms (an exponent, a long line) by the general line.
+                    let fast = match (count_only, &batch, wide) {
+                        (Some(j), _, _) => {
+                            count_line(ptr, start, e, j, &sides, out)
+                                || fast_line(ptr, start, e, plan, out)
+                        }
+                        (None, Some(b), Some(w)) if b.taken[j] => {
+                            for i in 0..w.values() {
+                                out.cols
+                                    .get_unchecked_mut(w.column(i))
+                                    .push(*b.values[j].get_unchecked(i));
+                            }
+                            true
+                        }
+                        _ => fast_line(ptr, start, e, plan, out),
+                    };
+                    if !fast {
+                        match scalar_line(text, start, plan, out)? {
+                            Line::Next(p) => debug_assert_eq!(p, e + 1),
+                            Line::Truncated => return Ok(Lines::Truncated),
+                        }
                     }
+                    done += 1;
+                    start = e + 1;
                 }
-                done += 1;
-                start = e + 1;
+                l += m;
             }
             if start == pos {
                 // A line longer than the span.
@@ -695,7 +740,7 @@ mod avx2 {
 
     /// [+-]D{1,4} in bytes [i, end) of p.
     #[inline(always)]
-    unsafe fn exponent(p: *const u8, mut i: u32, end: u32) -> Option<i32> {
+    pub(super) unsafe fn exponent(p: *const u8, mut i: u32, end: u32) -> Option<i32> {
         let c = *p.add(i as usize);
         let minus = c == b'-';
         if minus || c == b'+' {
@@ -769,13 +814,15 @@ mod tests {
             (r, cols, c)
         };
         let s = run(Kernel::Scalar);
-        let f = run(Kernel::Avx2);
-        assert_eq!(s.0, f.0, "result");
-        assert_eq!(s.2, f.2, "count");
-        for (a, b) in s.1.iter().zip(&f.1) {
-            assert_eq!(a.len(), b.len());
-            for (x, y) in a.iter().zip(b) {
-                assert_eq!(x.to_bits(), y.to_bits(), "{x} vs {y}");
+        for k in [Kernel::Avx2, Kernel::Avx512] {
+            let f = run(k);
+            assert_eq!(s.0, f.0, "result, {k:?}");
+            assert_eq!(s.2, f.2, "count, {k:?}");
+            for (a, b) in s.1.iter().zip(&f.1) {
+                assert_eq!(a.len(), b.len(), "{k:?}");
+                for (x, y) in a.iter().zip(b) {
+                    assert_eq!(x.to_bits(), y.to_bits(), "{x} vs {y}, {k:?}");
+                }
             }
         }
         s

@@ -1,0 +1,459 @@
+//! The AVX-512 line kernel (AVX-512 F, BW, DQ, VL and VBMI): the stored
+//! values of a line parsed four at a time. The scalar work per value is
+//! mask arithmetic on the line's first 64 bytes (where the field is, its
+//! sign, dot and exponent); one byte permutation then gathers the digits
+//! of four numbers, dots dropped and right-aligned in 16-byte lanes, three
+//! multiply-adds make their integers, and one division by an exact power
+//! of ten rounds each value as `fast-float2` does. A line is taken only
+//! when every stored field ends in its first 64 bytes and is
+//! [-]D+[.D*][(e|E)[+-]D{1,4}] in at most 15 bytes with a power of ten
+//! from 1e-22 to 1; any other line goes to the AVX2 line kernel.
+
+use super::avx2::exponent;
+use super::{Field, LinePlan};
+use std::arch::x86_64::*;
+use std::sync::OnceLock;
+
+pub fn available() -> bool {
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| {
+        super::avx2::available()
+            && is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx512bw")
+            && is_x86_feature_detected!("avx512dq")
+            && is_x86_feature_detected!("avx512vl")
+            && is_x86_feature_detected!("avx512vbmi")
+            && is_x86_feature_detected!("avx512bitalg")
+    })
+}
+
+const MAX_VALUES: usize = 8;
+
+/// The stored fields of a plan: which field each is, which column it fills.
+pub struct Wide {
+    field: [u32; MAX_VALUES],
+    col: [usize; MAX_VALUES],
+    n: usize,
+}
+
+impl Wide {
+    /// For a plan of skipped and stored fields only, one to eight stored,
+    /// all in the first 64 fields.
+    pub fn new(plan: &LinePlan) -> Option<Wide> {
+        let mut w = Wide {
+            field: [0; MAX_VALUES],
+            col: [0; MAX_VALUES],
+            n: 0,
+        };
+        if plan.fields.len() > 64 {
+            return None;
+        }
+        for (j, f) in plan.fields.iter().enumerate() {
+            match f {
+                Field::Skip => {}
+                Field::Value(k) if w.n < MAX_VALUES => {
+                    w.field[w.n] = j as u32;
+                    w.col[w.n] = *k;
+                    w.n += 1;
+                }
+                _ => return None,
+            }
+        }
+        (w.n > 0).then_some(w)
+    }
+}
+
+/// Shuffle control of a token by `neg << 8 | nint << 4 | nfrac` (sign,
+/// integer and fraction digits): lane byte j takes the token byte holding
+/// the digit that belongs there once the digits are right-aligned and the
+/// dot dropped; 0x80 (zero) before the first digit. Key 0 zeroes a lane.
+static CONTROL: [[u8; 16]; 512] = control_table();
+
+const fn control_table() -> [[u8; 16]; 512] {
+    let mut t = [[0x80u8; 16]; 512];
+    let mut key = 0;
+    while key < 512 {
+        let neg = key >> 8;
+        let nint = (key >> 4) & 15;
+        let nd = nint + (key & 15);
+        if nd <= 16 {
+            let mut j = 16 - nd;
+            while j < 16 {
+                let digit = j - (16 - nd);
+                t[key][j] = (neg + digit + (digit >= nint) as usize) as u8;
+                j += 1;
+            }
+        }
+        key += 1;
+    }
+    t
+}
+
+/// Signed divisors: -10^k for negative numbers, so that -0 stays -0.
+static DIVISOR: [[f64; 23]; 2] = [
+    [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ],
+    [
+        -1e0, -1e1, -1e2, -1e3, -1e4, -1e5, -1e6, -1e7, -1e8, -1e9, -1e10, -1e11, -1e12, -1e13,
+        -1e14, -1e15, -1e16, -1e17, -1e18, -1e19, -1e20, -1e21, -1e22,
+    ],
+];
+
+/// Lines read at once: each stage's lines are independent, so the core
+/// overlaps many of them instead of waiting on one line's long chain.
+pub const BATCH: usize = 32;
+
+/// The values of a batch of lines, and which lines were taken.
+pub struct Batch {
+    pub taken: [bool; BATCH],
+    pub values: [[f64; MAX_VALUES]; BATCH],
+    keys: [[u16; MAX_VALUES]; BATCH],
+    starts: [[u32; 2]; BATCH],
+    divisors: [[f64; MAX_VALUES]; BATCH],
+}
+
+impl Batch {
+    pub fn new() -> Box<Batch> {
+        Box::new(Batch {
+            taken: [false; BATCH],
+            values: [[0.0; MAX_VALUES]; BATCH],
+            keys: [[0; MAX_VALUES]; BATCH],
+            starts: [[0; 2]; BATCH],
+            divisors: [[1.0; MAX_VALUES]; BATCH],
+        })
+    }
+}
+
+impl Wide {
+    pub fn values(&self) -> usize {
+        self.n
+    }
+
+    pub fn column(&self, i: usize) -> usize {
+        self.col[i]
+    }
+}
+
+/// Reads the lines starting at `first` and ending at the newlines `ends`
+/// (at most [`BATCH`]; 64 bytes readable from each start) into `b`:
+/// `b.taken[l]` says whether line l was, and then `b.values[l]` holds its
+/// values in field order.
+#[target_feature(
+    enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512bitalg,bmi1,bmi2,popcnt"
+)]
+pub unsafe fn read_batch(w: &Wide, ptr: *const u8, first: usize, ends: &[usize], b: &mut Batch) {
+    // A fixed count keeps each value's scalars in registers.
+    match w.n {
+        1 => batch_of::<1>(w, ptr, first, ends, b),
+        2 => batch_of::<2>(w, ptr, first, ends, b),
+        3 => batch_of::<3>(w, ptr, first, ends, b),
+        4 => batch_of::<4>(w, ptr, first, ends, b),
+        5 => batch_of::<5>(w, ptr, first, ends, b),
+        6 => batch_of::<6>(w, ptr, first, ends, b),
+        7 => batch_of::<7>(w, ptr, first, ends, b),
+        _ => batch_of::<8>(w, ptr, first, ends, b),
+    }
+}
+
+#[inline]
+#[target_feature(
+    enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512bitalg,bmi1,bmi2,popcnt"
+)]
+unsafe fn batch_of<const N: usize>(
+    w: &Wide,
+    ptr: *const u8,
+    first: usize,
+    ends: &[usize],
+    b: &mut Batch,
+) {
+    let mut s = first;
+    if N <= 4 {
+        for (l, &e) in ends.iter().enumerate().take(BATCH) {
+            let p = ptr.add(s);
+            b.taken[l] = match quick::<N>(w, p, e - s, b.values[l].as_mut_ptr()) {
+                Some(taken) => taken,
+                None => {
+                    describe::<N>(w, p, e - s, l, b) && {
+                        parse::<N>(p, l, b);
+                        true
+                    }
+                }
+            };
+            s = e + 1;
+        }
+        return;
+    }
+    for (l, &e) in ends.iter().enumerate().take(BATCH) {
+        b.taken[l] = describe::<N>(w, ptr.add(s), e - s, l, b);
+        s = e + 1;
+    }
+    let mut s = first;
+    for (l, &e) in ends.iter().enumerate().take(BATCH) {
+        if b.taken[l] {
+            parse::<N>(ptr.add(s), l, b);
+        }
+        s = e + 1;
+    }
+}
+
+/// Where each stored field of the line at `p` (`len` bytes before its
+/// newline) is and what form it has, into line `l` of `b`; false when a
+/// field is not of the form this kernel takes.
+#[inline(always)]
+unsafe fn describe<const N: usize>(
+    w: &Wide,
+    p: *const u8,
+    len: usize,
+    l: usize,
+    b: &mut Batch,
+) -> bool {
+    if *p == b'I' {
+        return false; // a header: the frame is cut short
+    }
+    let v = _mm512_loadu_si512(p as *const _);
+    let byte = |c: u8| _mm512_set1_epi8(c as i8);
+    let ws = _mm512_cmpeq_epi8_mask(v, byte(b' ')) | _mm512_cmpeq_epi8_mask(v, byte(b'\t'));
+    let digit = _mm512_cmplt_epu8_mask(_mm512_sub_epi8(v, byte(b'0')), byte(10));
+    let dot = _mm512_cmpeq_epi8_mask(v, byte(b'.'));
+    let exp = _mm512_cmpeq_epi8_mask(_mm512_or_si512(v, byte(0x20)), byte(b'e'));
+    let minus = _mm512_cmpeq_epi8_mask(v, byte(b'-'));
+    let in_line = _bzhi_u64(!0, len.min(64) as u32);
+    let ends = ws | !in_line;
+    let starts = !ws & ((ws << 1) | 1) & in_line;
+
+    let mut mantissas = 0u64;
+    let mut dots = 0u32;
+    let mut bad = false;
+    let mut packed = [0u32; 2];
+    for i in 0..N {
+        // A missing field gives zs = 64, which the checks below refuse.
+        let zs = _tzcnt_u64(_pdep_u64(1 << w.field[i], starts)) as u32;
+        let ze = _tzcnt_u64(ends & !_bzhi_u64(!0, zs)) as u32;
+        let neg = _bextr_u64(minus, zs, 1) as u32;
+        let ds = zs + neg;
+        let field = _bzhi_u64(!0, ze) & !_bzhi_u64(!0, ds);
+        let mend = (_tzcnt_u64(exp & field) as u32).min(ze);
+        let mantissa = _bzhi_u64(field, mend);
+        let dpos = (_tzcnt_u64(dot & mantissa) as u32).min(mend);
+        let has_dot = (dpos < mend) as u32;
+        let nint = dpos.wrapping_sub(ds);
+        let nfrac = mend.wrapping_sub(dpos + has_dot);
+        let mut e10 = -(nfrac as i32);
+        if mend < ze {
+            match exponent(p, mend + 1, ze) {
+                Some(x) => e10 += x,
+                None => return false,
+            }
+        }
+        bad |=
+            (ze >= 64) | (nint.wrapping_sub(1) >= 15) | (ze - zs > 15) | !(-22..=0).contains(&e10);
+        mantissas |= mantissa;
+        dots += has_dot;
+        *b.keys.get_unchecked_mut(l).get_unchecked_mut(i) =
+            ((neg << 8) | ((nint & 15) << 4) | (nfrac & 15)) as u16;
+        *b.divisors.get_unchecked_mut(l).get_unchecked_mut(i) = *DIVISOR
+            .get_unchecked(neg as usize)
+            .get_unchecked(((-e10) as usize).min(22));
+        packed[i / 4] |= (zs & 63) << (8 * (i % 4));
+    }
+    *b.starts.get_unchecked_mut(l) = packed;
+    !(bad || mantissas & !(digit | dot) != 0 || (dot & mantissas).count_ones() != dots)
+}
+
+/// The values of line `l` of `b`, described, from its text at `p`.
+#[inline(always)]
+unsafe fn parse<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
+    let v = _mm512_loadu_si512(p as *const _);
+    let lane_of = _mm512_set_epi64(
+        0x0303030303030303,
+        0x0303030303030303,
+        0x0202020202020202,
+        0x0202020202020202,
+        0x0101010101010101,
+        0x0101010101010101,
+        0,
+        0,
+    );
+    let keys = b.keys.get_unchecked(l);
+    for g in 0..N.div_ceil(4) {
+        // Lanes past the last value take key 0 (zero) and divide by 1.
+        let row = |i: usize| {
+            let key = if g * 4 + i < N { keys[g * 4 + i] } else { 0 };
+            _mm_loadu_si128(CONTROL.get_unchecked(key as usize).as_ptr() as *const __m128i)
+        };
+        let mut ctrl = _mm512_castsi128_si512(row(0));
+        ctrl = _mm512_inserti32x4::<1>(ctrl, row(1));
+        ctrl = _mm512_inserti32x4::<2>(ctrl, row(2));
+        ctrl = _mm512_inserti32x4::<3>(ctrl, row(3));
+        // Lane i reads from its token's start on; 0x80 bytes stay zero.
+        let from = _mm512_shuffle_epi8(_mm512_set1_epi32(b.starts[l][g] as i32), lane_of);
+        let take = !_mm512_movepi8_mask(ctrl);
+        let digits = _mm512_subs_epu8(
+            _mm512_maskz_permutexvar_epi8(take, _mm512_add_epi8(ctrl, from), v),
+            _mm512_set1_epi8(b'0' as i8),
+        );
+        let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
+        let d4 = _mm512_madd_epi16(d2, _mm512_set1_epi32(0x0001_0064));
+        let d4 = _mm512_packus_epi32(d4, d4);
+        // Per lane: dword 0 the eight high digits, dword 1 the eight low.
+        let d8 = _mm512_madd_epi16(d4, _mm512_set1_epi32(0x0001_2710));
+        let m = _mm512_add_epi64(
+            _mm512_mul_epu32(d8, _mm512_set1_epi64(100_000_000)),
+            _mm512_srli_epi64::<32>(d8),
+        );
+        let m = _mm512_castsi512_si256(_mm512_permutexvar_epi64(
+            _mm512_setr_epi64(0, 2, 4, 6, 0, 0, 0, 0),
+            m,
+        ));
+        let x = _mm256_div_pd(
+            _mm256_cvtepi64_pd(m),
+            _mm256_loadu_pd(b.divisors.get_unchecked(l).as_ptr().add(g * 4)),
+        );
+        _mm256_storeu_pd(b.values.get_unchecked_mut(l).as_mut_ptr().add(g * 4), x);
+    }
+}
+
+static P10: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// Up to four stored values of the line at `p` (`len` bytes before its
+/// newline), all at once, into `out`: Some(true) taken, Some(false) not of
+/// the form taken, None: an exponent (for the per-field path).
+#[inline(always)]
+unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f64) -> Option<bool> {
+    const L: u64 = 0x0001_0001_0001_0001;
+    const H: u64 = 0x8000_8000_8000_8000;
+    // The lanes past the N values.
+    let unused: u64 = !_bzhi_u64(!0, 16 * N as u32);
+    let lowest = |x: u64| {
+        let n = !x;
+        x & (((n & !H).wrapping_add(L)) ^ (n & H))
+    };
+    let has_zero = |x: u64| (x.wrapping_sub(L) & !x & H) != 0;
+    if *p == b'I' {
+        return Some(false);
+    }
+    let v = _mm512_loadu_si512(p as *const _);
+    let byte = |c: u8| _mm512_set1_epi8(c as i8);
+    let ws = _mm512_cmpeq_epi8_mask(v, byte(b' ')) | _mm512_cmpeq_epi8_mask(v, byte(b'\t'));
+    let in_line = _bzhi_u64(!0, len.min(64) as u32);
+    let ends = ws | !in_line;
+    let starts = !ws & ((ws << 1) | 1) & in_line;
+    let mut packed = 0u32;
+    let mut last = 0u32;
+    for i in 0..N {
+        let zs = _tzcnt_u64(_pdep_u64(1 << w.field[i], starts)) as u32;
+        packed |= (zs & 63) << (8 * i);
+        last = zs;
+    }
+    // Every field present and ending in the window (the last ends last).
+    if _tzcnt_u64(ends & !_bzhi_u64(!0, last)) >= 64 {
+        return Some(false);
+    }
+    let lane_of = _mm512_set_epi64(
+        0x0303030303030303,
+        0x0303030303030303,
+        0x0202020202020202,
+        0x0202020202020202,
+        0x0101010101010101,
+        0x0101010101010101,
+        0,
+        0,
+    );
+    let iota = _mm512_broadcast_i32x4(_mm_setr_epi8(
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+    ));
+    let from = _mm512_shuffle_epi8(_mm512_set1_epi32(packed as i32), lane_of);
+    let idx = _mm512_add_epi8(from, iota);
+    // Lane i: the 16 bytes from field i's start.
+    let g = _mm512_permutexvar_epi8(idx, v);
+    let term = _mm512_movepi8_mask(_mm512_permutexvar_epi8(idx, _mm512_movm_epi8(ends)));
+    let digit = _mm512_cmplt_epu8_mask(_mm512_sub_epi8(g, byte(b'0')), byte(10));
+    let dot = _mm512_cmpeq_epi8_mask(g, byte(b'.'));
+    let exp = _mm512_cmpeq_epi8_mask(_mm512_or_si512(g, byte(0x20)), byte(b'e'));
+    let minus = _mm512_cmpeq_epi8_mask(g, byte(b'-'));
+    // Per 16-bit lane: bits before the field's end.
+    let t1 = lowest(term) | (unused & L);
+    if has_zero(t1) {
+        return Some(false); // a field of 16 bytes or more
+    }
+    let tok = t1.wrapping_sub(L) & !unused;
+    let neg = minus & L & tok;
+    let m = tok & !neg;
+    if exp & m != 0 {
+        return None;
+    }
+    let dots = dot & m;
+    let before = (lowest(dots | t1)).wrapping_sub(L);
+    let int = m & before;
+    let frac = m & !before & !dots;
+    if dots != lowest(dots) || m & !(digit | dots) != 0 || has_zero(int | (unused & L)) {
+        return Some(false);
+    }
+    // Per lane counts: integer digits (u16 0..3), fraction digits (4..7).
+    let counts = _mm_popcnt_epi16(_mm_set_epi64x(frac as i64, int as i64));
+    let negs = _mm_set_epi64x(0, neg as i64);
+    // Bytes 0..3 nint, 4..7 nfrac, 8..11 neg (0 or 1), broadcast per lane.
+    let small = _mm512_broadcast_i32x4(_mm_packus_epi16(counts, negs));
+    let pick = |k: i64| {
+        _mm512_add_epi8(
+            _mm512_set1_epi8(k as i8),
+            _mm512_set_epi64(
+                0x0303030303030303,
+                0x0303030303030303,
+                0x0202020202020202,
+                0x0202020202020202,
+                0x0101010101010101,
+                0x0101010101010101,
+                0,
+                0,
+            ),
+        )
+    };
+    let nint = _mm512_shuffle_epi8(small, pick(0));
+    let nfrac = _mm512_shuffle_epi8(small, pick(4));
+    let negb = _mm512_shuffle_epi8(small, pick(8));
+    // Digit number t of lane byte j once right-aligned: j - (16 - nd).
+    let t = _mm512_sub_epi8(
+        _mm512_add_epi8(iota, _mm512_add_epi8(nint, nfrac)),
+        byte(16),
+    );
+    let take = _mm512_cmpge_epi8_mask(t, _mm512_setzero_si512());
+    let past_dot = _mm512_cmpge_epi8_mask(t, nint);
+    let src = _mm512_mask_add_epi8(
+        _mm512_add_epi8(t, negb),
+        past_dot,
+        _mm512_add_epi8(t, negb),
+        byte(1),
+    );
+    let digits = _mm512_subs_epu8(
+        _mm512_maskz_permutexvar_epi8(take, _mm512_add_epi8(src, from), v),
+        byte(b'0'),
+    );
+    let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
+    let d4 = _mm512_madd_epi16(d2, _mm512_set1_epi32(0x0001_0064));
+    let d4 = _mm512_packus_epi32(d4, d4);
+    let d8 = _mm512_madd_epi16(d4, _mm512_set1_epi32(0x0001_2710));
+    let mm = _mm512_add_epi64(
+        _mm512_mul_epu32(d8, _mm512_set1_epi64(100_000_000)),
+        _mm512_srli_epi64::<32>(d8),
+    );
+    let mm = _mm512_castsi512_si256(_mm512_permutexvar_epi64(
+        _mm512_setr_epi64(0, 2, 4, 6, 0, 0, 0, 0),
+        mm,
+    ));
+    let div_idx = _mm512_cvtepu16_epi64(_mm_srli_si128::<8>(counts));
+    let div = _mm512_castpd512_pd256(_mm512_permutex2var_pd(
+        _mm512_loadu_pd(P10.as_ptr()),
+        div_idx,
+        _mm512_loadu_pd(P10.as_ptr().add(8)),
+    ));
+    let x = _mm256_div_pd(_mm256_cvtepi64_pd(mm), div);
+    let kneg = _pext_u64(neg, L) as u8;
+    let x = _mm256_mask_xor_pd(x, kneg, x, _mm256_set1_pd(-0.0));
+    _mm256_storeu_pd(out, x);
+    Some(true)
+}
