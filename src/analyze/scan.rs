@@ -292,38 +292,39 @@ mod avx2 {
             let mut start = pos;
             let mut l = 0;
             while l < k && done < n {
+                let m = (k - l).min(avx512::BATCH).min(n - done);
+                for (a, &e) in at[..m].iter_mut().zip(&ends[l..l + m]) {
+                    *a = pos + e as usize;
+                }
+                l += m;
                 // Lines of stored values go to the AVX-512 kernel a batch at a time.
-                let m = match (&mut batch, wide) {
+                let taken = match (&mut batch, wide) {
                     (Some(b), Some(w)) => {
-                        let m = (k - l).min(avx512::BATCH).min(n - done);
-                        for (a, &e) in at[..m].iter_mut().zip(&ends[l..l + m]) {
-                            *a = pos + e as usize;
-                        }
                         avx512::read_batch(w, ptr, start, &at[..m], b);
-                        m
+                        Some((&**b, w))
                     }
-                    _ => {
-                        at[0] = pos + ends[l] as usize;
-                        1
-                    }
+                    _ => None,
                 };
-                for j in 0..m {
+                let mut j = 0;
+                while j < m {
+                    if let Some((b, w)) = taken {
+                        let run = b.taken[j..m].iter().take_while(|&&t| t).count();
+                        if run > 0 {
+                            avx512::append(w, b, j..j + run, out);
+                            done += run;
+                            j += run;
+                            start = at[j - 1] + 1;
+                            continue;
+                        }
+                    }
                     let e = at[j];
                     // Other forms (an exponent, a long line) by the general line.
-                    let fast = match (count_only, &batch, wide) {
-                        (Some(j), _, _) => {
-                            count_line(ptr, start, e, j, &sides, out)
+                    let fast = match count_only {
+                        Some(f) => {
+                            count_line(ptr, start, e, f, &sides, out)
                                 || fast_line(ptr, start, e, plan, out)
                         }
-                        (None, Some(b), Some(w)) if b.taken[j] => {
-                            for i in 0..w.values() {
-                                out.cols
-                                    .get_unchecked_mut(w.column(i))
-                                    .push(*b.values[j].get_unchecked(i));
-                            }
-                            true
-                        }
-                        _ => fast_line(ptr, start, e, plan, out),
+                        None => fast_line(ptr, start, e, plan, out),
                     };
                     if !fast {
                         match scalar_line(text, start, plan, out)? {
@@ -333,8 +334,8 @@ mod avx2 {
                     }
                     done += 1;
                     start = e + 1;
+                    j += 1;
                 }
-                l += m;
             }
             if start == pos {
                 // A line longer than the span.

@@ -10,7 +10,7 @@
 //! from 1e-22 to 1; any other line goes to the AVX2 line kernel.
 
 use super::avx2::exponent;
-use super::{Field, LinePlan};
+use super::{Field, LinePlan, Out};
 use std::arch::x86_64::*;
 use std::sync::OnceLock;
 
@@ -23,6 +23,7 @@ pub fn available() -> bool {
             && is_x86_feature_detected!("avx512dq")
             && is_x86_feature_detected!("avx512vl")
             && is_x86_feature_detected!("avx512vbmi")
+            && is_x86_feature_detected!("avx512vbmi2")
             && is_x86_feature_detected!("avx512bitalg")
     })
 }
@@ -34,6 +35,9 @@ pub struct Wide {
     field: [u32; MAX_VALUES],
     col: [usize; MAX_VALUES],
     n: usize,
+    /// Byte permutation: lane i (16 bytes) takes the start of value i's
+    /// field from the compressed list of field starts.
+    lane_field: [u8; 64],
 }
 
 impl Wide {
@@ -44,6 +48,7 @@ impl Wide {
             field: [0; MAX_VALUES],
             col: [0; MAX_VALUES],
             n: 0,
+            lane_field: [0; 64],
         };
         if plan.fields.len() > 64 {
             return None;
@@ -58,6 +63,9 @@ impl Wide {
                 }
                 _ => return None,
             }
+        }
+        for (j, b) in w.lane_field.iter_mut().enumerate() {
+            *b = w.field[if j / 16 < w.n { j / 16 } else { 0 }] as u8;
         }
         (w.n > 0).then_some(w)
     }
@@ -126,13 +134,11 @@ impl Batch {
     }
 }
 
-impl Wide {
-    pub fn values(&self) -> usize {
-        self.n
-    }
-
-    pub fn column(&self, i: usize) -> usize {
-        self.col[i]
+/// Appends the values of the taken lines `lines` of `b` to their columns.
+pub fn append(w: &Wide, b: &Batch, lines: std::ops::Range<usize>, out: &mut Out) {
+    for i in 0..w.n {
+        let col = &mut out.cols[w.col[i]];
+        col.extend(b.values[lines.clone()].iter().map(|v| v[i]));
     }
 }
 
@@ -141,7 +147,7 @@ impl Wide {
 /// `b.taken[l]` says whether line l was, and then `b.values[l]` holds its
 /// values in field order.
 #[target_feature(
-    enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512bitalg,bmi1,bmi2,popcnt"
+    enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512vbmi2,avx512bitalg,bmi1,bmi2,popcnt"
 )]
 pub unsafe fn read_batch(w: &Wide, ptr: *const u8, first: usize, ends: &[usize], b: &mut Batch) {
     // A fixed count keeps each value's scalars in registers.
@@ -159,7 +165,7 @@ pub unsafe fn read_batch(w: &Wide, ptr: *const u8, first: usize, ends: &[usize],
 
 #[inline]
 #[target_feature(
-    enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512bitalg,bmi1,bmi2,popcnt"
+    enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512vbmi2,avx512bitalg,bmi1,bmi2,popcnt"
 )]
 unsafe fn batch_of<const N: usize>(
     w: &Wide,
@@ -172,15 +178,7 @@ unsafe fn batch_of<const N: usize>(
     if N <= 4 {
         for (l, &e) in ends.iter().enumerate().take(BATCH) {
             let p = ptr.add(s);
-            b.taken[l] = match quick::<N>(w, p, e - s, b.values[l].as_mut_ptr()) {
-                Some(taken) => taken,
-                None => {
-                    describe::<N>(w, p, e - s, l, b) && {
-                        parse::<N>(p, l, b);
-                        true
-                    }
-                }
-            };
+            b.taken[l] = quick::<N>(w, p, e - s, b.values[l].as_mut_ptr());
             s = e + 1;
         }
         return;
@@ -320,10 +318,10 @@ static P10: [f64; 16] = [
 ];
 
 /// Up to four stored values of the line at `p` (`len` bytes before its
-/// newline), all at once, into `out`: Some(true) taken, Some(false) not of
-/// the form taken, None: an exponent (for the per-field path).
+/// newline), all at once, into `out`; false when a field is not of the
+/// form taken.
 #[inline(always)]
-unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f64) -> Option<bool> {
+unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f64) -> bool {
     const L: u64 = 0x0001_0001_0001_0001;
     const H: u64 = 0x8000_8000_8000_8000;
     // The lanes past the N values.
@@ -334,7 +332,7 @@ unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f6
     };
     let has_zero = |x: u64| (x.wrapping_sub(L) & !x & H) != 0;
     if *p == b'I' {
-        return Some(false);
+        return false;
     }
     let v = _mm512_loadu_si512(p as *const _);
     let byte = |c: u8| _mm512_set1_epi8(c as i8);
@@ -342,31 +340,30 @@ unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f6
     let in_line = _bzhi_u64(!0, len.min(64) as u32);
     let ends = ws | !in_line;
     let starts = !ws & ((ws << 1) | 1) & in_line;
-    let mut packed = 0u32;
-    let mut last = 0u32;
-    for i in 0..N {
-        let zs = _tzcnt_u64(_pdep_u64(1 << w.field[i], starts)) as u32;
-        packed |= (zs & 63) << (8 * i);
-        last = zs;
+    // Every field present and ending in the window: another field starts
+    // after the last one, or the line ends in it.
+    let fields = starts.count_ones();
+    let last = w.field[N - 1];
+    if fields <= last || (len >= 64 && fields <= last + 1) {
+        return false;
     }
-    // Every field present and ending in the window (the last ends last).
-    if _tzcnt_u64(ends & !_bzhi_u64(!0, last)) >= 64 {
-        return Some(false);
-    }
-    let lane_of = _mm512_set_epi64(
-        0x0303030303030303,
-        0x0303030303030303,
-        0x0202020202020202,
-        0x0202020202020202,
-        0x0101010101010101,
-        0x0101010101010101,
-        0,
-        0,
-    );
     let iota = _mm512_broadcast_i32x4(_mm_setr_epi8(
         0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
     ));
-    let from = _mm512_shuffle_epi8(_mm512_set1_epi32(packed as i32), lane_of);
+    let at = _mm512_set_epi64(
+        0x3f3e3d3c3b3a3938,
+        0x3736353433323130,
+        0x2f2e2d2c2b2a2928,
+        0x2726252423222120,
+        0x1f1e1d1c1b1a1918,
+        0x1716151413121110,
+        0x0f0e0d0c0b0a0908,
+        0x0706050403020100,
+    );
+    let from = _mm512_permutexvar_epi8(
+        _mm512_loadu_si512(w.lane_field.as_ptr() as *const _),
+        _mm512_maskz_compress_epi8(starts, at),
+    );
     let idx = _mm512_add_epi8(from, iota);
     // Lane i: the 16 bytes from field i's start.
     let g = _mm512_permutexvar_epi8(idx, v);
@@ -378,20 +375,22 @@ unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f6
     // Per 16-bit lane: bits before the field's end.
     let t1 = lowest(term) | (unused & L);
     if has_zero(t1) {
-        return Some(false); // a field of 16 bytes or more
+        return false; // a field of 16 bytes or more
     }
     let tok = t1.wrapping_sub(L) & !unused;
     let neg = minus & L & tok;
-    let m = tok & !neg;
-    if exp & m != 0 {
-        return None;
+    let mut m = tok & !neg;
+    // An exponent's letter ends the mantissa; its digits are read below.
+    let letters = exp & m;
+    if letters != 0 {
+        m &= lowest(letters | t1).wrapping_sub(L);
     }
     let dots = dot & m;
     let before = (lowest(dots | t1)).wrapping_sub(L);
     let int = m & before;
     let frac = m & !before & !dots;
     if dots != lowest(dots) || m & !(digit | dots) != 0 || has_zero(int | (unused & L)) {
-        return Some(false);
+        return false;
     }
     // Per lane counts: integer digits (u16 0..3), fraction digits (4..7).
     let counts = _mm_popcnt_epi16(_mm_set_epi64x(frac as i64, int as i64));
@@ -445,15 +444,42 @@ unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f6
         _mm512_setr_epi64(0, 2, 4, 6, 0, 0, 0, 0),
         mm,
     ));
-    let div_idx = _mm512_cvtepu16_epi64(_mm_srli_si128::<8>(counts));
-    let div = _mm512_castpd512_pd256(_mm512_permutex2var_pd(
-        _mm512_loadu_pd(P10.as_ptr()),
-        div_idx,
-        _mm512_loadu_pd(P10.as_ptr().add(8)),
-    ));
+    let div = if letters == 0 {
+        let frac_digits = _mm512_cvtepu16_epi64(_mm_srli_si128::<8>(counts));
+        _mm512_castpd512_pd256(_mm512_permutex2var_pd(
+            _mm512_loadu_pd(P10.as_ptr()),
+            frac_digits,
+            _mm512_loadu_pd(P10.as_ptr().add(8)),
+        ))
+    } else {
+        // Lanes with an exponent: 10^(its value - fraction digits) must be
+        // 1e-22 .. 1 for one exact division.
+        let mut lanes = [0u8; 64];
+        _mm512_storeu_si512(lanes.as_mut_ptr() as *mut _, g);
+        let mut nfrac = [0u16; 8];
+        _mm_storeu_si128(nfrac.as_mut_ptr() as *mut __m128i, counts);
+        let first = lowest(letters);
+        let mut d = [1f64; 4];
+        for i in 0..N {
+            let mut e10 = -(nfrac[4 + i] as i32);
+            let letter = (first >> (16 * i)) as u16;
+            if letter != 0 {
+                let end = ((t1 >> (16 * i)) as u16).trailing_zeros();
+                match exponent(lanes.as_ptr().add(16 * i), letter.trailing_zeros() + 1, end) {
+                    Some(x) => e10 += x,
+                    None => return false,
+                }
+            }
+            if !(-22..=0).contains(&e10) {
+                return false;
+            }
+            d[i] = DIVISOR[0][(-e10) as usize];
+        }
+        _mm256_loadu_pd(d.as_ptr())
+    };
     let x = _mm256_div_pd(_mm256_cvtepi64_pd(mm), div);
     let kneg = _pext_u64(neg, L) as u8;
     let x = _mm256_mask_xor_pd(x, kneg, x, _mm256_set1_pd(-0.0));
     _mm256_storeu_pd(out, x);
-    Some(true)
+    true
 }
