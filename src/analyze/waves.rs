@@ -203,17 +203,32 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
                 let mut sum = vec![0.0f64; nb];
                 let mut n = vec![0u32; nb];
                 let mut rem = 0usize;
+                // Particles come in runs of one height bin (LAMMPS sorts atoms
+                // in space): the running bin's sum and count stay in registers
+                // (the same additions, in the same order).
+                let (mut bin, mut acc, mut cnt) = (usize::MAX, 0.0f64, 0u32);
                 for i in 0..y.len() {
                     let h = z[i] - s.outlet_z;
                     if h >= 0.0 {
                         rem += 1;
                         let k = (h / bh) as usize;
                         if k < nb && y[i] >= ylo && y[i] < yhi {
+                            if k != bin {
+                                if bin != usize::MAX {
+                                    sum[bin] = acc;
+                                    n[bin] = cnt;
+                                }
+                                (bin, acc, cnt) = (k, sum[k], n[k]);
+                            }
                             let vx2 = vx.get(i).map_or(0.0, |v| v * v);
-                            sum[k] += (vx2 + vy[i] * vy[i] + vz[i] * vz[i]).sqrt();
-                            n[k] += 1;
+                            acc += (vx2 + vy[i] * vy[i] + vz[i] * vz[i]).sqrt();
+                            cnt += 1;
                         }
                     }
+                }
+                if bin != usize::MAX {
+                    sum[bin] = acc;
+                    n[bin] = cnt;
                 }
                 let speed = sum
                     .iter()

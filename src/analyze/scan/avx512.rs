@@ -120,6 +120,19 @@ pub struct Batch {
     keys: [[u16; MAX_VALUES]; BATCH],
     starts: [[u32; 2]; BATCH],
     divisors: [[f64; MAX_VALUES]; BATCH],
+    shapes: [Shape; BATCH],
+}
+
+/// How to read four values of a line with one permutation: the byte
+/// indices of their digits, right-aligned in 16-byte lanes (where `take`
+/// is set), their divisors and which are negative.
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct Shape {
+    index: [u8; 64],
+    take: u64,
+    divisor: [f64; 4],
+    neg: u8,
 }
 
 impl Batch {
@@ -130,6 +143,12 @@ impl Batch {
             keys: [[0; MAX_VALUES]; BATCH],
             starts: [[0; 2]; BATCH],
             divisors: [[1.0; MAX_VALUES]; BATCH],
+            shapes: [Shape {
+                index: [0; 64],
+                take: 0,
+                divisor: [1.0; 4],
+                neg: 0,
+            }; BATCH],
         })
     }
 }
@@ -177,8 +196,14 @@ unsafe fn batch_of<const N: usize>(
     let mut s = first;
     if N <= 4 {
         for (l, &e) in ends.iter().enumerate().take(BATCH) {
-            let p = ptr.add(s);
-            b.taken[l] = quick::<N>(w, p, e - s, b.values[l].as_mut_ptr());
+            b.taken[l] = shape::<N>(w, ptr.add(s), e - s, l, b);
+            s = e + 1;
+        }
+        let mut s = first;
+        for (l, &e) in ends.iter().enumerate().take(BATCH) {
+            if b.taken[l] {
+                values::<N>(ptr.add(s), l, b);
+            }
             s = e + 1;
         }
         return;
@@ -317,11 +342,17 @@ static P10: [f64; 16] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
 ];
 
-/// Up to four stored values of the line at `p` (`len` bytes before its
-/// newline), all at once, into `out`; false when a field is not of the
-/// form taken.
+/// How to read up to four stored values of the line at `p` (`len` bytes
+/// before its newline) at once, into line `l` of `b`; false when a field is
+/// not of the form taken.
 #[inline(always)]
-unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f64) -> bool {
+unsafe fn shape<const N: usize>(
+    w: &Wide,
+    p: *const u8,
+    len: usize,
+    l: usize,
+    b: &mut Batch,
+) -> bool {
     const L: u64 = 0x0001_0001_0001_0001;
     const H: u64 = 0x8000_8000_8000_8000;
     // The lanes past the N values.
@@ -428,22 +459,6 @@ unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f6
         _mm512_add_epi8(t, negb),
         byte(1),
     );
-    let digits = _mm512_subs_epu8(
-        _mm512_maskz_permutexvar_epi8(take, _mm512_add_epi8(src, from), v),
-        byte(b'0'),
-    );
-    let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
-    let d4 = _mm512_madd_epi16(d2, _mm512_set1_epi32(0x0001_0064));
-    let d4 = _mm512_packus_epi32(d4, d4);
-    let d8 = _mm512_madd_epi16(d4, _mm512_set1_epi32(0x0001_2710));
-    let mm = _mm512_add_epi64(
-        _mm512_mul_epu32(d8, _mm512_set1_epi64(100_000_000)),
-        _mm512_srli_epi64::<32>(d8),
-    );
-    let mm = _mm512_castsi512_si256(_mm512_permutexvar_epi64(
-        _mm512_setr_epi64(0, 2, 4, 6, 0, 0, 0, 0),
-        mm,
-    ));
     let div = if letters == 0 {
         let frac_digits = _mm512_cvtepu16_epi64(_mm_srli_si128::<8>(counts));
         _mm512_castpd512_pd256(_mm512_permutex2var_pd(
@@ -477,9 +492,43 @@ unsafe fn quick<const N: usize>(w: &Wide, p: *const u8, len: usize, out: *mut f6
         }
         _mm256_loadu_pd(d.as_ptr())
     };
-    let x = _mm256_div_pd(_mm256_cvtepi64_pd(mm), div);
-    let kneg = _pext_u64(neg, L) as u8;
-    let x = _mm256_mask_xor_pd(x, kneg, x, _mm256_set1_pd(-0.0));
-    _mm256_storeu_pd(out, x);
+    let shape = b.shapes.get_unchecked_mut(l);
+    _mm512_storeu_si512(
+        shape.index.as_mut_ptr() as *mut _,
+        _mm512_add_epi8(src, from),
+    );
+    shape.take = take;
+    _mm256_storeu_pd(shape.divisor.as_mut_ptr(), div);
+    shape.neg = _pext_u64(neg, L) as u8;
     true
+}
+
+/// The values of line `l` of `b`, shaped by [`shape`], from its text at `p`.
+#[inline(always)]
+unsafe fn values<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
+    let v = _mm512_loadu_si512(p as *const _);
+    let shape = b.shapes.get_unchecked(l);
+    let index = _mm512_loadu_si512(shape.index.as_ptr() as *const _);
+    let digits = _mm512_subs_epu8(
+        _mm512_maskz_permutexvar_epi8(shape.take, index, v),
+        _mm512_set1_epi8(b'0' as i8),
+    );
+    let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
+    let d4 = _mm512_madd_epi16(d2, _mm512_set1_epi32(0x0001_0064));
+    let d4 = _mm512_packus_epi32(d4, d4);
+    let d8 = _mm512_madd_epi16(d4, _mm512_set1_epi32(0x0001_2710));
+    let mm = _mm512_add_epi64(
+        _mm512_mul_epu32(d8, _mm512_set1_epi64(100_000_000)),
+        _mm512_srli_epi64::<32>(d8),
+    );
+    let mm = _mm512_castsi512_si256(_mm512_permutexvar_epi64(
+        _mm512_setr_epi64(0, 2, 4, 6, 0, 0, 0, 0),
+        mm,
+    ));
+    let x = _mm256_div_pd(
+        _mm256_cvtepi64_pd(mm),
+        _mm256_loadu_pd(shape.divisor.as_ptr()),
+    );
+    let x = _mm256_mask_xor_pd(x, shape.neg, x, _mm256_set1_pd(-0.0));
+    _mm256_storeu_pd(b.values.get_unchecked_mut(l).as_mut_ptr(), x);
 }
