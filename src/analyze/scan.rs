@@ -830,6 +830,17 @@ mod tests {
     }
 
     #[test]
+    fn the_avx512_kernel_runs_here_or_says_why_not() {
+        if !Kernel::here().contains(&Kernel::Avx512) {
+            let msg = "this CPU lacks AVX-512 F/BW/DQ/VL/VBMI/VBMI2/BITALG: the AVX-512 dump kernel is not tested";
+            if std::env::var_os("LMPGRAN_REQUIRE_AVX512").is_some() {
+                panic!("{msg}");
+            }
+            eprintln!("WARNING: {msg}");
+        }
+    }
+
+    #[test]
     fn the_avx2_kernel_runs_here_or_says_why_not() {
         if Kernel::best() != Kernel::Avx2 {
             let msg = "this CPU lacks AVX2/BMI2/SSE4.1: only the scalar dump kernel is tested";
@@ -983,6 +994,22 @@ mod tests {
                 Field::Skip,
                 Field::Value(0),
             ],
+            vec![
+                Field::Value(2),
+                Field::Skip,
+                Field::Value(0),
+                Field::Value(1),
+            ],
+            // More than four stored: the AVX-512 kernel's per-field path.
+            vec![
+                Field::Value(0),
+                Field::Value(1),
+                Field::Value(2),
+                Field::Value(3),
+                Field::Skip,
+                Field::Value(4),
+                Field::Value(5),
+            ],
         ];
         for round in 0..60 {
             let odd = round % 3 == 2;
@@ -990,14 +1017,14 @@ mod tests {
             for fields in &plans {
                 let t = [-20.0, 0.0, -0.0, 1.0, 99.5, -1e-3, 1e5, -100.0][r.below(8) as usize];
                 let p = plan(&names, fields, t);
-                let (res, cols, _) = both(text.as_bytes(), 3000, &p, 4);
+                let (res, cols, _) = both(text.as_bytes(), 3000, &p, 6);
                 if !odd {
                     assert_eq!(res, Ok(Lines::Done(text.len())));
                     assert!(cols.iter().take(1).all(|c| c.len() == 3000 || c.is_empty()));
                 }
                 // Cut anywhere: still the same answers.
                 let cut = r.below(text.len() as u64) as usize;
-                let _ = both(&text.as_bytes()[..cut], 3000, &p, 4);
+                let _ = both(&text.as_bytes()[..cut], 3000, &p, 6);
             }
         }
     }
@@ -1045,9 +1072,21 @@ mod tests {
         ];
         for fields in plans {
             avx2::SLOW_LINES.with(|c| c.set(0));
+            avx512::HANDED_ON.with(|c| c.set(0));
+            avx512::TAKEN.with(|c| c.set(0));
             let p = plan(&names, fields, 0.0);
             let (res, _, _) = both(text.as_bytes(), 5000, &p, 4);
             assert_eq!(res, Ok(Lines::Done(text.len())));
+            // The AVX-512 kernel takes every line of the four stored values.
+            let handed_on = avx512::HANDED_ON.with(|c| c.get());
+            assert_eq!(
+                handed_on, 0,
+                "the AVX-512 kernel handed on {handed_on} lines"
+            );
+            if fields.len() == 5 && Kernel::here().contains(&Kernel::Avx512) {
+                let taken = avx512::TAKEN.with(|c| c.get());
+                assert!(taken >= 4990, "the AVX-512 kernel read only {taken} lines");
+            }
             let slow = avx2::SLOW_LINES.with(|c| c.get());
             // Only the last lines (within 128 bytes of the end) are read by the scalar kernel.
             assert!(

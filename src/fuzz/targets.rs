@@ -158,13 +158,16 @@ fn analyze_readers_agree(path: &str) -> String {
         (&[][..], true),
         (&["y", "z", "vy", "vz"][..], false),
         (&["y", "vz"][..], true),
+        (&["x", "y", "z", "vy", "vz", "fy"][..], false),
     ] {
         let scalar = read(Kernel::Scalar, path, required, count);
-        let best = read(Kernel::best(), path, required, count);
-        assert_eq!(
-            scalar, best,
-            "the line kernels disagree on {path} ({required:?}, count {count})"
-        );
+        for k in Kernel::here().into_iter().skip(1) {
+            assert_eq!(
+                scalar,
+                read(k, path, required, count),
+                "the line kernels disagree on {path} ({required:?}, count {count}, {k:?})"
+            );
+        }
         said.push(match scalar {
             Ok(f) => format!("{} frames", f.len()),
             Err(e) => e,

@@ -30,6 +30,13 @@ pub fn available() -> bool {
 
 const MAX_VALUES: usize = 8;
 
+#[cfg(test)]
+thread_local! {
+    /// Lines the AVX-512 kernel read, and handed to the AVX2 one (tests).
+    pub static TAKEN: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    pub static HANDED_ON: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// The stored fields of a plan: which field each is, which column it fills.
 pub struct Wide {
     field: [u32; MAX_VALUES],
@@ -116,7 +123,8 @@ pub const BATCH: usize = 32;
 /// The values of a batch of lines, and which lines were taken.
 pub struct Batch {
     pub taken: [bool; BATCH],
-    pub values: [[f64; MAX_VALUES]; BATCH],
+    /// By value, then line: a column's values of a batch lie together.
+    pub values: [[f64; BATCH]; MAX_VALUES],
     keys: [[u16; MAX_VALUES]; BATCH],
     starts: [[u32; 2]; BATCH],
     divisors: [[f64; MAX_VALUES]; BATCH],
@@ -139,7 +147,7 @@ impl Batch {
     pub fn new() -> Box<Batch> {
         Box::new(Batch {
             taken: [false; BATCH],
-            values: [[0.0; MAX_VALUES]; BATCH],
+            values: [[0.0; BATCH]; MAX_VALUES],
             keys: [[0; MAX_VALUES]; BATCH],
             starts: [[0; 2]; BATCH],
             divisors: [[1.0; MAX_VALUES]; BATCH],
@@ -157,13 +165,13 @@ impl Batch {
 pub fn append(w: &Wide, b: &Batch, lines: std::ops::Range<usize>, out: &mut Out) {
     for i in 0..w.n {
         let col = &mut out.cols[w.col[i]];
-        col.extend(b.values[lines.clone()].iter().map(|v| v[i]));
+        col.extend_from_slice(&b.values[i][lines.clone()]);
     }
 }
 
 /// Reads the lines starting at `first` and ending at the newlines `ends`
 /// (at most [`BATCH`]; 64 bytes readable from each start) into `b`:
-/// `b.taken[l]` says whether line l was, and then `b.values[l]` holds its
+/// `b.taken[l]` says whether line l was, and then `b.values[..][l]` holds its
 /// values in field order.
 #[target_feature(
     enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512vbmi2,avx512bitalg,bmi1,bmi2,popcnt"
@@ -193,10 +201,34 @@ unsafe fn batch_of<const N: usize>(
     ends: &[usize],
     b: &mut Batch,
 ) {
+    fill::<N>(w, ptr, first, ends, b);
+    #[cfg(test)]
+    {
+        let taken = b.taken[..ends.len()].iter().filter(|t| **t).count();
+        TAKEN.with(|c| c.set(c.get() + taken));
+        HANDED_ON.with(|c| c.set(c.get() + ends.len() - taken));
+    }
+}
+
+#[inline(always)]
+unsafe fn fill<const N: usize>(
+    w: &Wide,
+    ptr: *const u8,
+    first: usize,
+    ends: &[usize],
+    b: &mut Batch,
+) {
     let mut s = first;
     if N <= 4 {
         for (l, &e) in ends.iter().enumerate().take(BATCH) {
-            b.taken[l] = shape::<N>(w, ptr.add(s), e - s, l, b);
+            b.taken[l] = starts::<N>(w, ptr.add(s), e - s, l, b);
+            s = e + 1;
+        }
+        let mut s = first;
+        for (l, &e) in ends.iter().enumerate().take(BATCH) {
+            if b.taken[l] {
+                b.taken[l] = shape::<N>(ptr.add(s), l, b);
+            }
             s = e + 1;
         }
         let mut s = first;
@@ -299,7 +331,7 @@ unsafe fn parse<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
         0,
         0,
     );
-    let keys = b.keys.get_unchecked(l);
+    let keys = *b.keys.get_unchecked(l);
     for g in 0..N.div_ceil(4) {
         // Lanes past the last value take key 0 (zero) and divide by 1.
         let row = |i: usize| {
@@ -334,7 +366,7 @@ unsafe fn parse<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
             _mm256_cvtepi64_pd(m),
             _mm256_loadu_pd(b.divisors.get_unchecked(l).as_ptr().add(g * 4)),
         );
-        _mm256_storeu_pd(b.values.get_unchecked_mut(l).as_mut_ptr().add(g * 4), x);
+        store_column(b, g * 4, l, x);
     }
 }
 
@@ -342,26 +374,17 @@ static P10: [f64; 16] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
 ];
 
-/// How to read up to four stored values of the line at `p` (`len` bytes
-/// before its newline) at once, into line `l` of `b`; false when a field is
-/// not of the form taken.
+/// Where the stored fields of the line at `p` (`len` bytes before its
+/// newline) start, as a byte permutation of 16-byte lanes, into line `l` of
+/// `b`; false when one is missing or may end past the line's first 64 bytes.
 #[inline(always)]
-unsafe fn shape<const N: usize>(
+unsafe fn starts<const N: usize>(
     w: &Wide,
     p: *const u8,
     len: usize,
     l: usize,
     b: &mut Batch,
 ) -> bool {
-    const L: u64 = 0x0001_0001_0001_0001;
-    const H: u64 = 0x8000_8000_8000_8000;
-    // The lanes past the N values.
-    let unused: u64 = !_bzhi_u64(!0, 16 * N as u32);
-    let lowest = |x: u64| {
-        let n = !x;
-        x & (((n & !H).wrapping_add(L)) ^ (n & H))
-    };
-    let has_zero = |x: u64| (x.wrapping_sub(L) & !x & H) != 0;
     if *p == b'I' {
         return false;
     }
@@ -369,7 +392,6 @@ unsafe fn shape<const N: usize>(
     let byte = |c: u8| _mm512_set1_epi8(c as i8);
     let ws = _mm512_cmpeq_epi8_mask(v, byte(b' ')) | _mm512_cmpeq_epi8_mask(v, byte(b'\t'));
     let in_line = _bzhi_u64(!0, len.min(64) as u32);
-    let ends = ws | !in_line;
     let starts = !ws & ((ws << 1) | 1) & in_line;
     // Every field present and ending in the window: another field starts
     // after the last one, or the line ends in it.
@@ -378,9 +400,6 @@ unsafe fn shape<const N: usize>(
     if fields <= last || (len >= 64 && fields <= last + 1) {
         return false;
     }
-    let iota = _mm512_broadcast_i32x4(_mm_setr_epi8(
-        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
-    ));
     let at = _mm512_set_epi64(
         0x3f3e3d3c3b3a3938,
         0x3736353433323130,
@@ -395,10 +414,41 @@ unsafe fn shape<const N: usize>(
         _mm512_loadu_si512(w.lane_field.as_ptr() as *const _),
         _mm512_maskz_compress_epi8(starts, at),
     );
+    _mm512_storeu_si512(
+        b.shapes.get_unchecked_mut(l).index.as_mut_ptr() as *mut _,
+        from,
+    );
+    true
+}
+
+/// How to read the four values of line `l` of `b` (its field starts
+/// found) at once, from its text at `p`; false when a field is not of the
+/// form taken.
+#[inline(always)]
+unsafe fn shape<const N: usize>(p: *const u8, l: usize, b: &mut Batch) -> bool {
+    const L: u64 = 0x0001_0001_0001_0001;
+    const H: u64 = 0x8000_8000_8000_8000;
+    // The lanes past the N values.
+    let unused: u64 = !_bzhi_u64(!0, 16 * N as u32);
+    let lowest = |x: u64| {
+        let n = !x;
+        x & (((n & !H).wrapping_add(L)) ^ (n & H))
+    };
+    let has_zero = |x: u64| (x.wrapping_sub(L) & !x & H) != 0;
+    let v = _mm512_loadu_si512(p as *const _);
+    let byte = |c: u8| _mm512_set1_epi8(c as i8);
+    let iota = _mm512_broadcast_i32x4(_mm_setr_epi8(
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+    ));
+    let from = _mm512_loadu_si512(b.shapes.get_unchecked(l).index.as_ptr() as *const _);
     let idx = _mm512_add_epi8(from, iota);
     // Lane i: the 16 bytes from field i's start.
     let g = _mm512_permutexvar_epi8(idx, v);
-    let term = _mm512_movepi8_mask(_mm512_permutexvar_epi8(idx, _mm512_movm_epi8(ends)));
+    // A field ends at a separator or at the newline (the first one is the
+    // line's own: the fields end in the window).
+    let term = _mm512_cmpeq_epi8_mask(g, byte(b' '))
+        | _mm512_cmpeq_epi8_mask(g, byte(b'\t'))
+        | _mm512_cmpeq_epi8_mask(g, byte(b'\n'));
     let digit = _mm512_cmplt_epu8_mask(_mm512_sub_epi8(g, byte(b'0')), byte(10));
     let dot = _mm512_cmpeq_epi8_mask(g, byte(b'.'));
     let exp = _mm512_cmpeq_epi8_mask(_mm512_or_si512(g, byte(0x20)), byte(b'e'));
@@ -530,5 +580,18 @@ unsafe fn values<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
         _mm256_loadu_pd(shape.divisor.as_ptr()),
     );
     let x = _mm256_mask_xor_pd(x, shape.neg, x, _mm256_set1_pd(-0.0));
-    _mm256_storeu_pd(b.values.get_unchecked_mut(l).as_mut_ptr(), x);
+    store_column(b, 0, l, x);
+}
+
+/// Values i..i+4 of line l.
+#[inline(always)]
+unsafe fn store_column(b: &mut Batch, i: usize, l: usize, x: __m256d) {
+    let lo = _mm256_castpd256_pd128(x);
+    let hi = _mm256_extractf128_pd::<1>(x);
+    *b.values.get_unchecked_mut(i).get_unchecked_mut(l) = _mm_cvtsd_f64(lo);
+    *b.values.get_unchecked_mut(i + 1).get_unchecked_mut(l) =
+        _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo));
+    *b.values.get_unchecked_mut(i + 2).get_unchecked_mut(l) = _mm_cvtsd_f64(hi);
+    *b.values.get_unchecked_mut(i + 3).get_unchecked_mut(l) =
+        _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi));
 }
