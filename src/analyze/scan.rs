@@ -1,6 +1,6 @@
 //! The atom lines of a dump frame, read fast. A frame's text is mostly
 //! atom lines of a few numbers each; reading them is the whole cost of an
-//! analysis. Two kernels give the same answers on every input:
+//! analysis. Its kernels give the same answers on every input:
 //!
 //! - the scalar kernel (every machine): each line is split at spaces and
 //!   tabs, and the wanted fields are parsed with `fast-float2`. It defines
@@ -12,6 +12,9 @@
 //!   at most 16 digits, exactly rounded like `fast-float2`). Any line it
 //!   is not sure of (a header line, a long field, a number of another
 //!   form, a short line) goes to the scalar kernel, so both agree exactly.
+//! - the AVX-512 kernel (with VBMI2 and BITALG; `scan/avx512.rs`): the
+//!   AVX2 kernel with lines of stored values read four values at a time;
+//!   lines it does not take go to the AVX2 line kernel.
 //!
 //! A field may also be *counted* instead of stored: how many lines hold a
 //! value at or above a threshold (`analyze flow`'s particles above the

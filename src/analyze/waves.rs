@@ -202,28 +202,36 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
                     (&f.cols[0], &f.cols[1], &f.cols[2], &f.cols[3], &f.cols[4]);
                 let mut sum = vec![0.0f64; nb];
                 let mut n = vec![0u32; nb];
-                let mut rem = 0usize;
+                // Each particle's height in bins (negative: not counted) and
+                // speed, in a loop without branches the compiler makes a
+                // vector loop (the divisions and roots are most of the work).
+                let m = y.len();
+                let (mut bins, mut speeds) = (vec![0f64; m], vec![0f64; m]);
+                let vx = if vx.len() == m { &vx[..] } else { &[][..] };
+                for i in 0..m {
+                    let h = z[i] - s.outlet_z;
+                    let inside = h >= 0.0 && y[i] >= ylo && y[i] < yhi;
+                    bins[i] = if inside { h / bh } else { -1.0 };
+                    let vx2 = if vx.is_empty() { 0.0 } else { vx[i] * vx[i] };
+                    speeds[i] = (vx2 + vy[i] * vy[i] + vz[i] * vz[i]).sqrt();
+                }
+                let rem = z.iter().filter(|&&z| z - s.outlet_z >= 0.0).count();
                 // Particles come in runs of one height bin (LAMMPS sorts atoms
                 // in space): the running bin's sum and count stay in registers
                 // (the same additions, in the same order).
                 let (mut bin, mut acc, mut cnt) = (usize::MAX, 0.0f64, 0u32);
-                for i in 0..y.len() {
-                    let h = z[i] - s.outlet_z;
-                    if h >= 0.0 {
-                        rem += 1;
-                        let k = (h / bh) as usize;
-                        if k < nb && y[i] >= ylo && y[i] < yhi {
-                            if k != bin {
-                                if bin != usize::MAX {
-                                    sum[bin] = acc;
-                                    n[bin] = cnt;
-                                }
-                                (bin, acc, cnt) = (k, sum[k], n[k]);
+                for (&q, &v) in bins.iter().zip(&speeds) {
+                    let k = q as usize;
+                    if q >= 0.0 && k < nb {
+                        if k != bin {
+                            if bin != usize::MAX {
+                                sum[bin] = acc;
+                                n[bin] = cnt;
                             }
-                            let vx2 = vx.get(i).map_or(0.0, |v| v * v);
-                            acc += (vx2 + vy[i] * vy[i] + vz[i] * vz[i]).sqrt();
-                            cnt += 1;
+                            (bin, acc, cnt) = (k, sum[k], n[k]);
                         }
+                        acc += v;
+                        cnt += 1;
                     }
                 }
                 if bin != usize::MAX {

@@ -1,13 +1,24 @@
-//! The AVX-512 line kernel (AVX-512 F, BW, DQ, VL and VBMI): the stored
-//! values of a line parsed four at a time. The scalar work per value is
-//! mask arithmetic on the line's first 64 bytes (where the field is, its
-//! sign, dot and exponent); one byte permutation then gathers the digits
-//! of four numbers, dots dropped and right-aligned in 16-byte lanes, three
-//! multiply-adds make their integers, and one division by an exact power
-//! of ten rounds each value as `fast-float2` does. A line is taken only
-//! when every stored field ends in its first 64 bytes and is
-//! [-]D+[.D*][(e|E)[+-]D{1,4}] in at most 15 bytes with a power of ten
-//! from 1e-22 to 1; any other line goes to the AVX2 line kernel.
+//! The AVX-512 line kernel (AVX-512 F, BW, DQ, VL, VBMI, VBMI2 and
+//! BITALG): the stored values of a line, four at a time. A batch of lines
+//! goes through three stages, each a loop of independent lines, so the core
+//! overlaps many lines instead of waiting on one line's long chain:
+//!
+//! 1. field starts: from the line's first 64 bytes, a mask of field starts,
+//!    compressed into a list and permuted so that 16-byte lane i begins at
+//!    the start of stored field i;
+//! 2. shape: one byte permutation gathers the four fields into the lanes;
+//!    mask arithmetic on 16-bit lanes finds each field's end, sign, dot and
+//!    exponent letter and checks its form; vpopcntw counts its integer and
+//!    fraction digits, from which the byte indices that right-align its
+//!    digits (dot and sign dropped) and its power of ten follow;
+//! 3. values: one permutation right-aligns the digits, three multiply-adds
+//!    make the integers, one division by an exact power of ten rounds each
+//!    value as `fast-float2` does.
+//!
+//! A line is taken when every stored field ends in its first 64 bytes and
+//! is [-]D+[.D*][(e|E)[+-]D{1,4}] in at most 15 bytes, scaled by 1e-22 to 1;
+//! any other line goes to the AVX2 line kernel. More than four stored
+//! values (up to eight) are described field by field instead of stage 2.
 
 use super::avx2::exponent;
 use super::{Field, LinePlan, Out};
