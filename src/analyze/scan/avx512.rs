@@ -17,8 +17,8 @@
 //!
 //! A line is taken when every stored field ends in its first 64 bytes and
 //! is [-]D+[.D*][(e|E)[+-]D{1,4}] in at most 15 bytes, scaled by 1e-22 to 1;
-//! any other line goes to the AVX2 line kernel. More than four stored
-//! values (up to eight) are described field by field instead of stage 2.
+//! any other line goes to the AVX2 line kernel. Five to eight stored values
+//! are two groups of four lanes.
 
 use super::avx2::exponent;
 use super::{Field, LinePlan, Out};
@@ -39,7 +39,9 @@ pub fn available() -> bool {
     })
 }
 
+/// Values a line may store: two groups of four lanes.
 const MAX_VALUES: usize = 8;
+const GROUPS: usize = 2;
 
 #[cfg(test)]
 thread_local! {
@@ -48,83 +50,59 @@ thread_local! {
     pub static HANDED_ON: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
-/// The stored fields of a plan: which field each is, which column it fills.
+/// The stored fields of a plan: which column each fills, and the byte
+/// permutations that start 16-byte lane i of group g at the start of
+/// stored field 4g + i, from the compressed list of a line's field starts.
 pub struct Wide {
-    field: [u32; MAX_VALUES],
     col: [usize; MAX_VALUES],
     n: usize,
-    /// Byte permutation: lane i (16 bytes) takes the start of value i's
-    /// field from the compressed list of field starts.
-    lane_field: [u8; 64],
+    /// The last stored field (every stored field must end in the window).
+    last: u32,
+    lane_field: [[u8; 64]; GROUPS],
 }
 
 impl Wide {
     /// For a plan of skipped and stored fields only, one to eight stored,
     /// all in the first 64 fields.
     pub fn new(plan: &LinePlan) -> Option<Wide> {
-        let mut w = Wide {
-            field: [0; MAX_VALUES],
-            col: [0; MAX_VALUES],
-            n: 0,
-            lane_field: [0; 64],
-        };
         if plan.fields.len() > 64 {
             return None;
         }
+        let mut field = Vec::new();
+        let mut col = [0; MAX_VALUES];
         for (j, f) in plan.fields.iter().enumerate() {
             match f {
                 Field::Skip => {}
-                Field::Value(k) if w.n < MAX_VALUES => {
-                    w.field[w.n] = j as u32;
-                    w.col[w.n] = *k;
-                    w.n += 1;
+                Field::Value(k) if field.len() < MAX_VALUES => {
+                    col[field.len()] = *k;
+                    field.push(j as u8);
                 }
                 _ => return None,
             }
         }
-        for (j, b) in w.lane_field.iter_mut().enumerate() {
-            *b = w.field[if j / 16 < w.n { j / 16 } else { 0 }] as u8;
-        }
-        (w.n > 0).then_some(w)
-    }
-}
-
-/// Shuffle control of a token by `neg << 8 | nint << 4 | nfrac` (sign,
-/// integer and fraction digits): lane byte j takes the token byte holding
-/// the digit that belongs there once the digits are right-aligned and the
-/// dot dropped; 0x80 (zero) before the first digit. Key 0 zeroes a lane.
-static CONTROL: [[u8; 16]; 512] = control_table();
-
-const fn control_table() -> [[u8; 16]; 512] {
-    let mut t = [[0x80u8; 16]; 512];
-    let mut key = 0;
-    while key < 512 {
-        let neg = key >> 8;
-        let nint = (key >> 4) & 15;
-        let nd = nint + (key & 15);
-        if nd <= 16 {
-            let mut j = 16 - nd;
-            while j < 16 {
-                let digit = j - (16 - nd);
-                t[key][j] = (neg + digit + (digit >= nint) as usize) as u8;
-                j += 1;
+        let (&last, n) = (field.last()?, field.len());
+        let mut lane_field = [[0u8; 64]; GROUPS];
+        for (g, lanes) in lane_field.iter_mut().enumerate() {
+            for (j, b) in lanes.iter_mut().enumerate() {
+                // Lanes past the last value read the group's first field (or
+                // any): their bytes are not used.
+                let i = 4 * g + j / 16;
+                *b = field[if i < n { i } else { (4 * g).min(n - 1) }];
             }
         }
-        key += 1;
+        Some(Wide {
+            col,
+            n,
+            last: last as u32,
+            lane_field,
+        })
     }
-    t
 }
 
-/// Signed divisors: -10^k for negative numbers, so that -0 stays -0.
-static DIVISOR: [[f64; 23]; 2] = [
-    [
-        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-    ],
-    [
-        -1e0, -1e1, -1e2, -1e3, -1e4, -1e5, -1e6, -1e7, -1e8, -1e9, -1e10, -1e11, -1e12, -1e13,
-        -1e14, -1e15, -1e16, -1e17, -1e18, -1e19, -1e20, -1e21, -1e22,
-    ],
+/// 10^k, exact.
+static POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
 /// Lines read at once: each stage's lines are independent, so the core
@@ -136,15 +114,13 @@ pub struct Batch {
     pub taken: [bool; BATCH],
     /// By value, then line: a column's values of a batch lie together.
     pub values: [[f64; BATCH]; MAX_VALUES],
-    keys: [[u16; MAX_VALUES]; BATCH],
-    starts: [[u32; 2]; BATCH],
-    divisors: [[f64; MAX_VALUES]; BATCH],
-    shapes: [Shape; BATCH],
+    shapes: [[Shape; GROUPS]; BATCH],
 }
 
 /// How to read four values of a line with one permutation: the byte
 /// indices of their digits, right-aligned in 16-byte lanes (where `take`
-/// is set), their divisors and which are negative.
+/// is set), their divisors and which are negative. (Stage 1 leaves the
+/// lanes' field starts in `index`.)
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct Shape {
@@ -156,18 +132,16 @@ struct Shape {
 
 impl Batch {
     pub fn new() -> Box<Batch> {
+        let shape = Shape {
+            index: [0; 64],
+            take: 0,
+            divisor: [1.0; 4],
+            neg: 0,
+        };
         Box::new(Batch {
             taken: [false; BATCH],
             values: [[0.0; BATCH]; MAX_VALUES],
-            keys: [[0; MAX_VALUES]; BATCH],
-            starts: [[0; 2]; BATCH],
-            divisors: [[1.0; MAX_VALUES]; BATCH],
-            shapes: [Shape {
-                index: [0; 64],
-                take: 0,
-                divisor: [1.0; 4],
-                neg: 0,
-            }; BATCH],
+            shapes: [[shape; GROUPS]; BATCH],
         })
     }
 }
@@ -182,37 +156,19 @@ pub fn append(w: &Wide, b: &Batch, lines: std::ops::Range<usize>, out: &mut Out)
 
 /// Reads the lines starting at `first` and ending at the newlines `ends`
 /// (at most [`BATCH`]; 64 bytes readable from each start) into `b`:
-/// `b.taken[l]` says whether line l was, and then `b.values[..][l]` holds its
-/// values in field order.
+/// `b.taken[l]` says whether line l was, and then `b.values[..][l]` holds
+/// its values in field order.
 #[target_feature(
     enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512vbmi2,avx512bitalg,bmi1,bmi2,popcnt"
 )]
 pub unsafe fn read_batch(w: &Wide, ptr: *const u8, first: usize, ends: &[usize], b: &mut Batch) {
-    // A fixed count keeps each value's scalars in registers.
-    match w.n {
-        1 => batch_of::<1>(w, ptr, first, ends, b),
-        2 => batch_of::<2>(w, ptr, first, ends, b),
-        3 => batch_of::<3>(w, ptr, first, ends, b),
-        4 => batch_of::<4>(w, ptr, first, ends, b),
-        5 => batch_of::<5>(w, ptr, first, ends, b),
-        6 => batch_of::<6>(w, ptr, first, ends, b),
-        7 => batch_of::<7>(w, ptr, first, ends, b),
-        _ => batch_of::<8>(w, ptr, first, ends, b),
+    let ends = &ends[..ends.len().min(BATCH)];
+    // A fixed group count keeps the stages' loops simple.
+    if w.n <= 4 {
+        stages::<1>(w, ptr, first, ends, b);
+    } else {
+        stages::<2>(w, ptr, first, ends, b);
     }
-}
-
-#[inline]
-#[target_feature(
-    enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512vbmi2,avx512bitalg,bmi1,bmi2,popcnt"
-)]
-unsafe fn batch_of<const N: usize>(
-    w: &Wide,
-    ptr: *const u8,
-    first: usize,
-    ends: &[usize],
-    b: &mut Batch,
-) {
-    fill::<N>(w, ptr, first, ends, b);
     #[cfg(test)]
     {
         let taken = b.taken[..ends.len()].iter().filter(|t| **t).count();
@@ -222,53 +178,44 @@ unsafe fn batch_of<const N: usize>(
 }
 
 #[inline(always)]
-unsafe fn fill<const N: usize>(
+unsafe fn stages<const G: usize>(
     w: &Wide,
     ptr: *const u8,
     first: usize,
     ends: &[usize],
     b: &mut Batch,
 ) {
+    let lanes = |g: usize| (w.n - 4 * g).min(4) as u32;
     let mut s = first;
-    if N <= 4 {
-        for (l, &e) in ends.iter().enumerate().take(BATCH) {
-            b.taken[l] = starts::<N>(w, ptr.add(s), e - s, l, b);
-            s = e + 1;
-        }
-        let mut s = first;
-        for (l, &e) in ends.iter().enumerate().take(BATCH) {
-            if b.taken[l] {
-                b.taken[l] = shape::<N>(ptr.add(s), l, b);
-            }
-            s = e + 1;
-        }
-        let mut s = first;
-        for (l, &e) in ends.iter().enumerate().take(BATCH) {
-            if b.taken[l] {
-                values::<N>(ptr.add(s), l, b);
-            }
-            s = e + 1;
-        }
-        return;
-    }
-    for (l, &e) in ends.iter().enumerate().take(BATCH) {
-        b.taken[l] = describe::<N>(w, ptr.add(s), e - s, l, b);
+    for (l, &e) in ends.iter().enumerate() {
+        b.taken[l] = starts::<G>(w, ptr.add(s), e - s, l, b);
         s = e + 1;
     }
     let mut s = first;
-    for (l, &e) in ends.iter().enumerate().take(BATCH) {
+    for (l, &e) in ends.iter().enumerate() {
         if b.taken[l] {
-            parse::<N>(ptr.add(s), l, b);
+            for g in 0..G {
+                b.taken[l] &= shape(ptr.add(s), l, g, lanes(g), b);
+            }
+        }
+        s = e + 1;
+    }
+    let mut s = first;
+    for (l, &e) in ends.iter().enumerate() {
+        if b.taken[l] {
+            for g in 0..G {
+                values(ptr.add(s), l, g, b);
+            }
         }
         s = e + 1;
     }
 }
 
-/// Where each stored field of the line at `p` (`len` bytes before its
-/// newline) is and what form it has, into line `l` of `b`; false when a
-/// field is not of the form this kernel takes.
+/// Where the stored fields of the line at `p` (`len` bytes before its
+/// newline) start, as byte permutations of 16-byte lanes, into line `l` of
+/// `b`; false when one is missing or may end past the line's first 64 bytes.
 #[inline(always)]
-unsafe fn describe<const N: usize>(
+unsafe fn starts<const G: usize>(
     w: &Wide,
     p: *const u8,
     len: usize,
@@ -281,134 +228,12 @@ unsafe fn describe<const N: usize>(
     let v = _mm512_loadu_si512(p as *const _);
     let byte = |c: u8| _mm512_set1_epi8(c as i8);
     let ws = _mm512_cmpeq_epi8_mask(v, byte(b' ')) | _mm512_cmpeq_epi8_mask(v, byte(b'\t'));
-    let digit = _mm512_cmplt_epu8_mask(_mm512_sub_epi8(v, byte(b'0')), byte(10));
-    let dot = _mm512_cmpeq_epi8_mask(v, byte(b'.'));
-    let exp = _mm512_cmpeq_epi8_mask(_mm512_or_si512(v, byte(0x20)), byte(b'e'));
-    let minus = _mm512_cmpeq_epi8_mask(v, byte(b'-'));
-    let in_line = _bzhi_u64(!0, len.min(64) as u32);
-    let ends = ws | !in_line;
-    let starts = !ws & ((ws << 1) | 1) & in_line;
-
-    let mut mantissas = 0u64;
-    let mut dots = 0u32;
-    let mut bad = false;
-    let mut packed = [0u32; 2];
-    for i in 0..N {
-        // A missing field gives zs = 64, which the checks below refuse.
-        let zs = _tzcnt_u64(_pdep_u64(1 << w.field[i], starts)) as u32;
-        let ze = _tzcnt_u64(ends & !_bzhi_u64(!0, zs)) as u32;
-        let neg = _bextr_u64(minus, zs, 1) as u32;
-        let ds = zs + neg;
-        let field = _bzhi_u64(!0, ze) & !_bzhi_u64(!0, ds);
-        let mend = (_tzcnt_u64(exp & field) as u32).min(ze);
-        let mantissa = _bzhi_u64(field, mend);
-        let dpos = (_tzcnt_u64(dot & mantissa) as u32).min(mend);
-        let has_dot = (dpos < mend) as u32;
-        let nint = dpos.wrapping_sub(ds);
-        let nfrac = mend.wrapping_sub(dpos + has_dot);
-        let mut e10 = -(nfrac as i32);
-        if mend < ze {
-            match exponent(p, mend + 1, ze) {
-                Some(x) => e10 += x,
-                None => return false,
-            }
-        }
-        bad |=
-            (ze >= 64) | (nint.wrapping_sub(1) >= 15) | (ze - zs > 15) | !(-22..=0).contains(&e10);
-        mantissas |= mantissa;
-        dots += has_dot;
-        *b.keys.get_unchecked_mut(l).get_unchecked_mut(i) =
-            ((neg << 8) | ((nint & 15) << 4) | (nfrac & 15)) as u16;
-        *b.divisors.get_unchecked_mut(l).get_unchecked_mut(i) = *DIVISOR
-            .get_unchecked(neg as usize)
-            .get_unchecked(((-e10) as usize).min(22));
-        packed[i / 4] |= (zs & 63) << (8 * (i % 4));
-    }
-    *b.starts.get_unchecked_mut(l) = packed;
-    !(bad || mantissas & !(digit | dot) != 0 || (dot & mantissas).count_ones() != dots)
-}
-
-/// The values of line `l` of `b`, described, from its text at `p`.
-#[inline(always)]
-unsafe fn parse<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
-    let v = _mm512_loadu_si512(p as *const _);
-    let lane_of = _mm512_set_epi64(
-        0x0303030303030303,
-        0x0303030303030303,
-        0x0202020202020202,
-        0x0202020202020202,
-        0x0101010101010101,
-        0x0101010101010101,
-        0,
-        0,
-    );
-    let keys = *b.keys.get_unchecked(l);
-    for g in 0..N.div_ceil(4) {
-        // Lanes past the last value take key 0 (zero) and divide by 1.
-        let row = |i: usize| {
-            let key = if g * 4 + i < N { keys[g * 4 + i] } else { 0 };
-            _mm_loadu_si128(CONTROL.get_unchecked(key as usize).as_ptr() as *const __m128i)
-        };
-        let mut ctrl = _mm512_castsi128_si512(row(0));
-        ctrl = _mm512_inserti32x4::<1>(ctrl, row(1));
-        ctrl = _mm512_inserti32x4::<2>(ctrl, row(2));
-        ctrl = _mm512_inserti32x4::<3>(ctrl, row(3));
-        // Lane i reads from its token's start on; 0x80 bytes stay zero.
-        let from = _mm512_shuffle_epi8(_mm512_set1_epi32(b.starts[l][g] as i32), lane_of);
-        let take = !_mm512_movepi8_mask(ctrl);
-        let digits = _mm512_subs_epu8(
-            _mm512_maskz_permutexvar_epi8(take, _mm512_add_epi8(ctrl, from), v),
-            _mm512_set1_epi8(b'0' as i8),
-        );
-        let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
-        let d4 = _mm512_madd_epi16(d2, _mm512_set1_epi32(0x0001_0064));
-        let d4 = _mm512_packus_epi32(d4, d4);
-        // Per lane: dword 0 the eight high digits, dword 1 the eight low.
-        let d8 = _mm512_madd_epi16(d4, _mm512_set1_epi32(0x0001_2710));
-        let m = _mm512_add_epi64(
-            _mm512_mul_epu32(d8, _mm512_set1_epi64(100_000_000)),
-            _mm512_srli_epi64::<32>(d8),
-        );
-        let m = _mm512_castsi512_si256(_mm512_permutexvar_epi64(
-            _mm512_setr_epi64(0, 2, 4, 6, 0, 0, 0, 0),
-            m,
-        ));
-        let x = _mm256_div_pd(
-            _mm256_cvtepi64_pd(m),
-            _mm256_loadu_pd(b.divisors.get_unchecked(l).as_ptr().add(g * 4)),
-        );
-        store_column(b, g * 4, l, x);
-    }
-}
-
-static P10: [f64; 16] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
-];
-
-/// Where the stored fields of the line at `p` (`len` bytes before its
-/// newline) start, as a byte permutation of 16-byte lanes, into line `l` of
-/// `b`; false when one is missing or may end past the line's first 64 bytes.
-#[inline(always)]
-unsafe fn starts<const N: usize>(
-    w: &Wide,
-    p: *const u8,
-    len: usize,
-    l: usize,
-    b: &mut Batch,
-) -> bool {
-    if *p == b'I' {
-        return false;
-    }
-    let v = _mm512_loadu_si512(p as *const _);
-    let byte = |c: u8| _mm512_set1_epi8(c as i8);
-    let ws = _mm512_cmpeq_epi8_mask(v, byte(b' ')) | _mm512_cmpeq_epi8_mask(v, byte(b'\t'));
     let in_line = _bzhi_u64(!0, len.min(64) as u32);
     let starts = !ws & ((ws << 1) | 1) & in_line;
     // Every field present and ending in the window: another field starts
     // after the last one, or the line ends in it.
     let fields = starts.count_ones();
-    let last = w.field[N - 1];
-    if fields <= last || (len >= 64 && fields <= last + 1) {
+    if fields <= w.last || (len >= 64 && fields <= w.last + 1) {
         return false;
     }
     let at = _mm512_set_epi64(
@@ -421,26 +246,33 @@ unsafe fn starts<const N: usize>(
         0x0f0e0d0c0b0a0908,
         0x0706050403020100,
     );
-    let from = _mm512_permutexvar_epi8(
-        _mm512_loadu_si512(w.lane_field.as_ptr() as *const _),
-        _mm512_maskz_compress_epi8(starts, at),
-    );
-    _mm512_storeu_si512(
-        b.shapes.get_unchecked_mut(l).index.as_mut_ptr() as *mut _,
-        from,
-    );
+    let listed = _mm512_maskz_compress_epi8(starts, at);
+    for g in 0..G {
+        let from = _mm512_permutexvar_epi8(
+            _mm512_loadu_si512(w.lane_field.get_unchecked(g).as_ptr() as *const _),
+            listed,
+        );
+        _mm512_storeu_si512(
+            b.shapes
+                .get_unchecked_mut(l)
+                .get_unchecked_mut(g)
+                .index
+                .as_mut_ptr() as *mut _,
+            from,
+        );
+    }
     true
 }
 
-/// How to read the four values of line `l` of `b` (its field starts
-/// found) at once, from its text at `p`; false when a field is not of the
-/// form taken.
+/// How to read the `used` values of group `group` of line `l` of `b` (its
+/// field starts found) at once, from its text at `p`; false when a field is
+/// not of the form taken.
 #[inline(always)]
-unsafe fn shape<const N: usize>(p: *const u8, l: usize, b: &mut Batch) -> bool {
+unsafe fn shape(p: *const u8, l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
     const L: u64 = 0x0001_0001_0001_0001;
     const H: u64 = 0x8000_8000_8000_8000;
-    // The lanes past the N values.
-    let unused: u64 = !_bzhi_u64(!0, 16 * N as u32);
+    // The lanes past the group's values.
+    let unused: u64 = !_bzhi_u64(!0, 16 * used);
     let lowest = |x: u64| {
         let n = !x;
         x & (((n & !H).wrapping_add(L)) ^ (n & H))
@@ -451,7 +283,13 @@ unsafe fn shape<const N: usize>(p: *const u8, l: usize, b: &mut Batch) -> bool {
     let iota = _mm512_broadcast_i32x4(_mm_setr_epi8(
         0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
     ));
-    let from = _mm512_loadu_si512(b.shapes.get_unchecked(l).index.as_ptr() as *const _);
+    let from = _mm512_loadu_si512(
+        b.shapes
+            .get_unchecked(l)
+            .get_unchecked(group)
+            .index
+            .as_ptr() as *const _,
+    );
     let idx = _mm512_add_epi8(from, iota);
     // Lane i: the 16 bytes from field i's start.
     let g = _mm512_permutexvar_epi8(idx, v);
@@ -523,9 +361,9 @@ unsafe fn shape<const N: usize>(p: *const u8, l: usize, b: &mut Batch) -> bool {
     let div = if letters == 0 {
         let frac_digits = _mm512_cvtepu16_epi64(_mm_srli_si128::<8>(counts));
         _mm512_castpd512_pd256(_mm512_permutex2var_pd(
-            _mm512_loadu_pd(P10.as_ptr()),
+            _mm512_loadu_pd(POW10.as_ptr()),
             frac_digits,
-            _mm512_loadu_pd(P10.as_ptr().add(8)),
+            _mm512_loadu_pd(POW10.as_ptr().add(8)),
         ))
     } else {
         // Lanes with an exponent: 10^(its value - fraction digits) must be
@@ -536,7 +374,7 @@ unsafe fn shape<const N: usize>(p: *const u8, l: usize, b: &mut Batch) -> bool {
         _mm_storeu_si128(nfrac.as_mut_ptr() as *mut __m128i, counts);
         let first = lowest(letters);
         let mut d = [1f64; 4];
-        for i in 0..N {
+        for i in 0..used as usize {
             let mut e10 = -(nfrac[4 + i] as i32);
             let letter = (first >> (16 * i)) as u16;
             if letter != 0 {
@@ -549,11 +387,11 @@ unsafe fn shape<const N: usize>(p: *const u8, l: usize, b: &mut Batch) -> bool {
             if !(-22..=0).contains(&e10) {
                 return false;
             }
-            d[i] = DIVISOR[0][(-e10) as usize];
+            d[i] = POW10[(-e10) as usize];
         }
         _mm256_loadu_pd(d.as_ptr())
     };
-    let shape = b.shapes.get_unchecked_mut(l);
+    let shape = b.shapes.get_unchecked_mut(l).get_unchecked_mut(group);
     _mm512_storeu_si512(
         shape.index.as_mut_ptr() as *mut _,
         _mm512_add_epi8(src, from),
@@ -564,11 +402,12 @@ unsafe fn shape<const N: usize>(p: *const u8, l: usize, b: &mut Batch) -> bool {
     true
 }
 
-/// The values of line `l` of `b`, shaped by [`shape`], from its text at `p`.
+/// The values of group `g` of line `l` of `b`, shaped by [`shape`], from
+/// its text at `p`.
 #[inline(always)]
-unsafe fn values<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
+unsafe fn values(p: *const u8, l: usize, g: usize, b: &mut Batch) {
     let v = _mm512_loadu_si512(p as *const _);
-    let shape = b.shapes.get_unchecked(l);
+    let shape = b.shapes.get_unchecked(l).get_unchecked(g);
     let index = _mm512_loadu_si512(shape.index.as_ptr() as *const _);
     let digits = _mm512_subs_epu8(
         _mm512_maskz_permutexvar_epi8(shape.take, index, v),
@@ -591,7 +430,7 @@ unsafe fn values<const N: usize>(p: *const u8, l: usize, b: &mut Batch) {
         _mm256_loadu_pd(shape.divisor.as_ptr()),
     );
     let x = _mm256_mask_xor_pd(x, shape.neg, x, _mm256_set1_pd(-0.0));
-    store_column(b, 0, l, x);
+    store_column(b, 4 * g, l, x);
 }
 
 /// Values i..i+4 of line l.
