@@ -1,7 +1,9 @@
-//! The dump line kernels alone, on atom lines in memory, one thread:
-//! `cargo bench --bench scan [DUMP]`. Lines are the 9-column atom lines of
-//! the first 64 MB of DUMP from byte DUMP_OFFSET on (env; default 3e9, the
-//! middle of the A.1 run), or generated %g lines when no dump is given.
+//! The dump line kernels alone, on atom lines in memory, one thread, frame
+//! by frame as `lmpgran analyze` reads them: `cargo bench --bench scan --
+//! [DUMP]`. Lines are the 9-column atom lines of SCAN_MB megabytes (env;
+//! default 64) of DUMP from byte DUMP_OFFSET on (default 3e9, the middle of
+//! the A.1 run), or generated %g lines when no dump is given. SCAN_ONLY=TEXT
+//! keeps the rows whose plan and kernel name contain TEXT.
 
 use lmpgran::analyze::scan::{atom_lines, Field, Kernel, LinePlan, Out};
 use std::time::Instant;
