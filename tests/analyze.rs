@@ -515,6 +515,45 @@ fn a_missing_column_is_named() {
 }
 
 #[test]
+fn bins_too_many_or_too_wide_are_refused_not_allocated() {
+    let d = tmp("bins");
+    let dump = d.join("silo.dump");
+    write_dump(&dump, &[0, 100], 1e-4, falling_lattice, false);
+    for (sub, opt, value, what) in [
+        (
+            "waves",
+            "--bin-height",
+            "1e-300",
+            "--height / --bin-height: 450.0 / 1e-300",
+        ),
+        (
+            "waves",
+            "--bin-height",
+            "inf",
+            "--height / --bin-height: 450.0 / inf",
+        ),
+        ("profile", "--bin-y", "1e-300", "--silo-y / --bin-y: 63.3"),
+    ] {
+        let (code, _, err) = lmpgran(&[
+            "analyze",
+            sub,
+            dump.to_str().unwrap(),
+            opt,
+            value,
+            "-o",
+            d.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 1, "{sub} {opt} {value}: {err}");
+        assert!(
+            err.starts_with("ERROR: analyze: ")
+                && err.contains(what)
+                && err.contains("is not a number of bins from 1 to 1000000"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
 fn table_a3_refit_reproduces_its_w0_and_c() {
     let table = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden/thesis/table_a3.csv");
     let rows = beverloo_cli::read_table(&table, None, 1.0).unwrap();

@@ -163,6 +163,18 @@ pub fn params_from_name(name: &str) -> (Option<f64>, Option<f64>, Option<f64>) {
     (e, g, d0)
 }
 
+/// How many bins of `width` cover `extent` (at least one), or why the
+/// options that gave them cannot make a figure.
+pub fn bin_count(extent: f64, width: f64, what: &str) -> Result<usize, String> {
+    let n = (extent / width).round();
+    if !(width > 0.0 && width.is_finite() && n.is_finite() && n <= 1e6) {
+        return Err(format!(
+            "{what}: {extent:?} / {width:?} is not a number of bins from 1 to 1000000"
+        ));
+    }
+    Ok((n as usize).max(1))
+}
+
 impl Common {
     pub fn check(&self) -> Result<(), String> {
         let pos = |v: f64, what: &str| {

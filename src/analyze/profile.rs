@@ -44,7 +44,7 @@ pub fn profile_of(path: &std::path::Path, a: &ProfileArgs) -> Result<Profile, St
     let c = &a.common;
     let s = c.scene(path);
     let (ylo, yhi) = s.silo_y;
-    let nb = (((yhi - ylo) / (a.bin_y * s.d)).round() as usize).max(1);
+    let nb = super::bin_count(yhi - ylo, a.bin_y * s.d, "--silo-y / --bin-y")?;
     let w = (yhi - ylo) / nb as f64;
     let (zlo, zhi) = (s.outlet_z + a.box_z[0] * s.d, s.outlet_z + a.box_z[1] * s.d);
     let mut per: Vec<PerFrame> = Vec::new();

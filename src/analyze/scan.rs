@@ -845,7 +845,7 @@ mod tests {
 
     #[test]
     fn the_avx2_kernel_runs_here_or_says_why_not() {
-        if Kernel::best() != Kernel::Avx2 {
+        if !Kernel::here().contains(&Kernel::Avx2) {
             let msg = "this CPU lacks AVX2/BMI2/SSE4.1: only the scalar dump kernel is tested";
             if std::env::var_os("LMPGRAN_REQUIRE_AVX2").is_some() {
                 panic!("{msg}");
@@ -926,7 +926,7 @@ mod tests {
 
     #[test]
     fn the_fast_number_parser_agrees_with_fast_float_on_a_million_tokens() {
-        if Kernel::best() != Kernel::Avx2 {
+        if !Kernel::here().contains(&Kernel::Avx2) {
             return; // reported by the test above
         }
         let mut r = Lcg(33);
@@ -1034,7 +1034,7 @@ mod tests {
 
     #[test]
     fn lines_as_lammps_writes_them_take_the_fast_path() {
-        if Kernel::best() != Kernel::Avx2 {
+        if !Kernel::here().contains(&Kernel::Avx2) {
             return;
         }
         let names = strings(&["x", "y", "z", "vy", "vz", "fy", "fz", "v_timecopy", "id"]);
@@ -1047,16 +1047,19 @@ mod tests {
             let s = format!("{x:.5e}");
             let (m, e) = s.split_once('e').unwrap();
             let e: i32 = e.parse().unwrap();
-            let t = if (-5..6).contains(&e) {
-                format!("{:.*}", (5 - e).max(0) as usize, x)
-            } else {
-                format!("{m}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
+            // %g drops trailing zeros, in the exponent form too.
+            let trim = |t: String| {
+                if t.contains('.') {
+                    t.trim_end_matches('0').trim_end_matches('.').to_string()
+                } else {
+                    t
+                }
             };
-            // %g drops trailing zeros
-            if t.contains('.') && !t.contains('e') {
-                t.trim_end_matches('0').trim_end_matches('.').to_string()
+            if (-4..6).contains(&e) {
+                trim(format!("{:.*}", (5 - e).max(0) as usize, x))
             } else {
-                t
+                let m = trim(m.to_string());
+                format!("{m}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
             }
         };
         for i in 0..5000 {
@@ -1080,15 +1083,13 @@ mod tests {
             let p = plan(&names, fields, 0.0);
             let (res, _, _) = both(text.as_bytes(), 5000, &p, 4);
             assert_eq!(res, Ok(Lines::Done(text.len())));
-            // The AVX-512 kernel takes every line of the four stored values.
-            let handed_on = avx512::HANDED_ON.with(|c| c.get());
-            assert_eq!(
-                handed_on, 0,
-                "the AVX-512 kernel handed on {handed_on} lines"
-            );
+            // The AVX-512 kernel takes the lines of four stored values, but
+            // for the few whose fourth field ends past their 64th byte.
             if fields.len() == 5 && Kernel::here().contains(&Kernel::Avx512) {
                 let taken = avx512::TAKEN.with(|c| c.get());
-                assert!(taken >= 4990, "the AVX-512 kernel read only {taken} lines");
+                let handed_on = avx512::HANDED_ON.with(|c| c.get());
+                eprintln!("AVX-512 kernel: {taken} lines taken, {handed_on} handed on");
+                assert!(taken >= 4950, "the AVX-512 kernel read only {taken} lines");
             }
             let slow = avx2::SLOW_LINES.with(|c| c.get());
             // Only the last lines (within 128 bytes of the end) are read by the scalar kernel.
@@ -1097,6 +1098,25 @@ mod tests {
                 "{slow} of 5000 lines were not read by the AVX2 kernel"
             );
         }
+    }
+
+    #[test]
+    fn plans_ending_in_skipped_fields_or_storing_a_column_twice_read_alike() {
+        // A line short of a trailing skipped field is a short line; two
+        // fields into one column interleave line by line.
+        let names = strings(&["x", "y", "z"]);
+        let mut text = "1.5 2\n".repeat(100);
+        text.push_str(&"1 2 3\n".repeat(40));
+        let p = plan(&names, &[Field::Value(0), Field::Skip, Field::Skip], 0.0);
+        let (res, cols, _) = both(text.as_bytes(), 140, &p, 1);
+        assert_eq!(res, Err("a short atom line".into()));
+        assert_eq!(cols[0].len(), 1);
+        let mut text = "1 2 3\n".repeat(50);
+        text.push_str(&"1.5 2\n".repeat(50));
+        let p = plan(&names, &[Field::Value(0), Field::Value(0)], 0.0);
+        let (res, cols, _) = both(text.as_bytes(), 100, &p, 1);
+        assert_eq!(res, Ok(Lines::Done(text.len())));
+        assert_eq!(&cols[0][..4], &[1.0, 2.0, 1.0, 2.0]);
     }
 
     #[test]

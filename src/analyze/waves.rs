@@ -185,7 +185,7 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
     let mut runs = Vec::new();
     for path in &c.dumps {
         let s = c.scene(path);
-        let nb = ((a.height / a.bin_height).round() as usize).max(1);
+        let nb = super::bin_count(a.height, a.bin_height, "--height / --bin-height")?;
         let bh = a.bin_height * s.d;
         let (ylo, yhi) = s.silo_y;
         let mut per: Vec<PerFrame> = Vec::new();
@@ -202,16 +202,20 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
                     (&f.cols[0], &f.cols[1], &f.cols[2], &f.cols[3], &f.cols[4]);
                 let mut sum = vec![0.0f64; nb];
                 let mut n = vec![0u32; nb];
-                // Each particle's height in bins (negative: not counted) and
+                // Each particle's height bin (usize::MAX: not counted) and
                 // speed, in a loop without branches the compiler makes a
                 // vector loop (the divisions and roots are most of the work).
                 let m = y.len();
-                let (mut bins, mut speeds) = (vec![0f64; m], vec![0f64; m]);
+                let (mut bins, mut speeds) = (vec![0usize; m], vec![0f64; m]);
                 let vx = if vx.len() == m { &vx[..] } else { &[][..] };
                 for i in 0..m {
                     let h = z[i] - s.outlet_z;
                     let inside = h >= 0.0 && y[i] >= ylo && y[i] < yhi;
-                    bins[i] = if inside { h / bh } else { -1.0 };
+                    bins[i] = if inside {
+                        (h / bh) as usize
+                    } else {
+                        usize::MAX
+                    };
                     let vx2 = if vx.is_empty() { 0.0 } else { vx[i] * vx[i] };
                     speeds[i] = (vx2 + vy[i] * vy[i] + vz[i] * vz[i]).sqrt();
                 }
@@ -220,9 +224,8 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
                 // in space): the running bin's sum and count stay in registers
                 // (the same additions, in the same order).
                 let (mut bin, mut acc, mut cnt) = (usize::MAX, 0.0f64, 0u32);
-                for (&q, &v) in bins.iter().zip(&speeds) {
-                    let k = q as usize;
-                    if q >= 0.0 && k < nb {
+                for (&k, &v) in bins.iter().zip(&speeds) {
+                    if k < nb {
                         if k != bin {
                             if bin != usize::MAX {
                                 sum[bin] = acc;

@@ -62,10 +62,11 @@ pub struct Wide {
 }
 
 impl Wide {
-    /// For a plan of skipped and stored fields only, one to eight stored,
-    /// all in the first 64 fields.
+    /// For a plan of skipped and stored fields only, ending in a stored
+    /// one, one to eight stored in distinct columns, all in the first 64
+    /// fields (a line is taken when it has the plan's fields).
     pub fn new(plan: &LinePlan) -> Option<Wide> {
-        if plan.fields.len() > 64 {
+        if plan.fields.len() > 64 || plan.fields.last() == Some(&Field::Skip) {
             return None;
         }
         let mut field = Vec::new();
@@ -73,7 +74,7 @@ impl Wide {
         for (j, f) in plan.fields.iter().enumerate() {
             match f {
                 Field::Skip => {}
-                Field::Value(k) if field.len() < MAX_VALUES => {
+                Field::Value(k) if field.len() < MAX_VALUES && !col[..field.len()].contains(k) => {
                     col[field.len()] = *k;
                     field.push(j as u8);
                 }
