@@ -295,50 +295,35 @@ mod avx2 {
             let mut start = pos;
             let mut l = 0;
             while l < k && done < n {
-                let m = (k - l).min(avx512::BATCH).min(n - done);
-                for (a, &e) in at[..m].iter_mut().zip(&ends[l..l + m]) {
-                    *a = pos + e as usize;
-                }
-                l += m;
                 // Lines of stored values go to the AVX-512 kernel a batch at a time.
-                let taken = match (&mut batch, wide) {
-                    (Some(b), Some(w)) => {
-                        avx512::read_batch(w, ptr, start, &at[..m], b);
-                        Some((&**b, w))
+                if let (Some(b), Some(w)) = (&mut batch, wide) {
+                    let m = (k - l).min(avx512::BATCH).min(n - done);
+                    for (a, &e) in at[..m].iter_mut().zip(&ends[l..l + m]) {
+                        *a = pos + e as usize;
                     }
-                    _ => None,
-                };
-                let mut j = 0;
-                while j < m {
-                    if let Some((b, w)) = taken {
+                    l += m;
+                    avx512::read_batch(w, ptr, start, &at[..m], b);
+                    let mut j = 0;
+                    while j < m {
                         let run = b.taken[j..m].iter().take_while(|&&t| t).count();
                         if run > 0 {
                             avx512::append(w, b, j..j + run, out);
-                            done += run;
-                            j += run;
-                            start = at[j - 1] + 1;
-                            continue;
+                        } else if !other_line(text, start, at[j], plan, count_only, &sides, out)? {
+                            return Ok(Lines::Truncated);
                         }
+                        j += run.max(1);
+                        done += run.max(1);
+                        start = at[j - 1] + 1;
                     }
-                    let e = at[j];
-                    // Other forms (an exponent, a long line) by the general line.
-                    let fast = match count_only {
-                        Some(f) => {
-                            count_line(ptr, start, e, f, &sides, out)
-                                || fast_line(ptr, start, e, plan, out)
-                        }
-                        None => fast_line(ptr, start, e, plan, out),
-                    };
-                    if !fast {
-                        match scalar_line(text, start, plan, out)? {
-                            Line::Next(p) => debug_assert_eq!(p, e + 1),
-                            Line::Truncated => return Ok(Lines::Truncated),
-                        }
-                    }
-                    done += 1;
-                    start = e + 1;
-                    j += 1;
+                    continue;
                 }
+                let e = pos + ends[l] as usize;
+                l += 1;
+                if !other_line(text, start, e, plan, count_only, &sides, out)? {
+                    return Ok(Lines::Truncated);
+                }
+                done += 1;
+                start = e + 1;
             }
             if start == pos {
                 // A line longer than the span.
@@ -359,6 +344,33 @@ mod avx2 {
             done += 1;
         }
         Ok(Lines::Done(pos))
+    }
+
+    /// The line [s, e) (e its newline) by the AVX2 line kernels, else by
+    /// the scalar one; false when the text ends (or a frame begins) in it.
+    #[inline(always)]
+    unsafe fn other_line(
+        text: &[u8],
+        s: usize,
+        e: usize,
+        plan: &LinePlan,
+        count_only: Option<usize>,
+        sides: &Sides,
+        out: &mut Out,
+    ) -> Result<bool, String> {
+        let ptr = text.as_ptr();
+        // Other forms (an exponent, a long line) by the general line.
+        let fast = match count_only {
+            Some(f) => count_line(ptr, s, e, f, sides, out) || fast_line(ptr, s, e, plan, out),
+            None => fast_line(ptr, s, e, plan, out),
+        };
+        if !fast {
+            match scalar_line(text, s, plan, out)? {
+                Line::Next(p) => debug_assert_eq!(p, e + 1),
+                Line::Truncated => return Ok(false),
+            }
+        }
+        Ok(true)
     }
 
     /// The line [s, e) (e its newline) when every needed field is in its
