@@ -848,7 +848,7 @@ mod tests {
     fn the_avx512_kernel_runs_here_or_says_why_not() {
         if !Kernel::here().contains(&Kernel::Avx512) {
             let msg = "this CPU lacks AVX-512 F/BW/DQ/VL/VBMI/VBMI2/BITALG: the AVX-512 dump kernel is not tested";
-            if std::env::var_os("LMPGRAN_REQUIRE_AVX512").is_some() {
+            if std::env::var_os("LMPGRAN_REQUIRE_AVX512_VBMI").is_some() {
                 panic!("{msg}");
             }
             eprintln!("WARNING: {msg}");
