@@ -20,7 +20,7 @@
 //! any other line goes to the AVX2 line kernel. Five to eight stored values
 //! are two groups of four lanes.
 
-use super::avx2::exponent;
+use super::avx2::{exponent, P10};
 use super::{Field, LinePlan, Out};
 use std::arch::x86_64::*;
 use std::sync::OnceLock;
@@ -99,12 +99,6 @@ impl Wide {
         })
     }
 }
-
-/// 10^k, exact.
-static POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-];
 
 /// Lines read at once: each stage's lines are independent, so the core
 /// overlaps many of them instead of waiting on one line's long chain.
@@ -362,9 +356,9 @@ unsafe fn shape(p: *const u8, l: usize, group: usize, used: u32, b: &mut Batch) 
     let div = if letters == 0 {
         let frac_digits = _mm512_cvtepu16_epi64(_mm_srli_si128::<8>(counts));
         _mm512_castpd512_pd256(_mm512_permutex2var_pd(
-            _mm512_loadu_pd(POW10.as_ptr()),
+            _mm512_loadu_pd(P10.as_ptr()),
             frac_digits,
-            _mm512_loadu_pd(POW10.as_ptr().add(8)),
+            _mm512_loadu_pd(P10.as_ptr().add(8)),
         ))
     } else {
         // Lanes with an exponent: 10^(its value - fraction digits) must be
@@ -388,7 +382,7 @@ unsafe fn shape(p: *const u8, l: usize, group: usize, used: u32, b: &mut Batch) 
             if !(-22..=0).contains(&e10) {
                 return false;
             }
-            d[i] = POW10[(-e10) as usize];
+            d[i] = P10[(-e10) as usize];
         }
         _mm256_loadu_pd(d.as_ptr())
     };
