@@ -9,6 +9,10 @@ use super::{flow, frames, Common};
 use clap::Args;
 use rustfft::{num_complex::Complex, FftPlanner};
 
+/// Particles binned at a time (their bins and speeds stay in L1).
+const CHUNK: usize = 512;
+static ZEROS: [f64; CHUNK] = [0.0; CHUNK];
+
 #[derive(Args, Clone, Debug)]
 pub struct WavesArgs {
     #[command(flatten)]
@@ -157,6 +161,96 @@ pub fn periodogram(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
     (f, p)
 }
 
+/// The height bins of the spacetime diagram: `count` bins of `height`
+/// from the outlet plane up, across the silo.
+pub struct Bins {
+    pub outlet_z: f64,
+    pub height: f64,
+    pub count: usize,
+    pub silo_y: (f64, f64),
+}
+
+impl Bins {
+    /// Mean speed per bin (NaN where none is counted; vx absent counts as
+    /// 0), summed in particle order, and the number of particles at or
+    /// above the outlet plane.
+    pub fn mean_speeds(
+        &self,
+        y: &[f64],
+        z: &[f64],
+        vy: &[f64],
+        vz: &[f64],
+        vx: Option<&[f64]>,
+    ) -> (Vec<f32>, usize) {
+        let (nb, bh, (ylo, yhi)) = (self.count, self.height, self.silo_y);
+        let m = y.len().min(z.len()).min(vy.len()).min(vz.len());
+        let vx = vx.filter(|v| v.len() >= m);
+        // Slot nb: the running bin before the first counted particle.
+        let mut sum = vec![0.0f64; nb + 1];
+        let mut n = vec![0u32; nb + 1];
+        let nbf = nb as f64;
+        let mut rem = 0usize;
+        // Particles come in runs of one height bin (LAMMPS sorts atoms
+        // in space), a third of them starting a new run: the running
+        // bin's sum and count stay in registers, chosen without a
+        // branch (the additions in particle order).
+        let (mut bin, mut acc, mut cnt) = (nb, 0.0f64, 0u32);
+        let (mut bins, mut speeds) = ([0f64; CHUNK], [0f64; CHUNK]);
+        for c0 in (0..m).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(m);
+            let vxs = vx.map_or(&ZEROS[..c1 - c0], |v| &v[c0..c1]);
+            // Each particle's height in bins (-1: not counted) and speed, a
+            // chunk at a time in a vector loop that stays in L1.
+            for (((b, sp), (&y, &z)), ((&vy, &vz), &vx)) in bins
+                .iter_mut()
+                .zip(speeds.iter_mut())
+                .zip(y[c0..c1].iter().zip(&z[c0..c1]))
+                .zip(vy[c0..c1].iter().zip(&vz[c0..c1]).zip(vxs))
+            {
+                let h = z - self.outlet_z;
+                let q = h / bh;
+                rem += (h >= 0.0) as usize;
+                // `&`, not `&&`: no branch, no masked loads.
+                let inside = (h >= 0.0) & (y >= ylo) & (y < yhi) & (q < nbf);
+                *b = if inside { q } else { -1.0 };
+                // vx absent: 0 + vy² + vz² is vy² + vz² exactly.
+                *sp = (vx * vx + vy * vy + vz * vz).sqrt();
+            }
+            for (&k, &v) in bins[..c1 - c0].iter().zip(&speeds) {
+                use std::hint::select_unpredictable as pick;
+                let counted = k >= 0.0;
+                let k = pick(counted, k as usize, bin);
+                let new = k != bin;
+                // A run ends: its sums go back (else into slot nb).
+                let to = pick(new, bin, nb);
+                sum[to] = acc;
+                n[to] = cnt;
+                let (s0, n0) = (sum[k], n[k]);
+                bin = k;
+                // Speeds are >= 0 (or NaN): acc + 0 is acc.
+                acc = pick(new, s0, acc) + pick(counted, v, 0.0);
+                cnt = pick(new, n0, cnt) + counted as u32;
+            }
+        }
+        sum[bin] = acc;
+        n[bin] = cnt;
+        sum.truncate(nb);
+        n.truncate(nb);
+        let speed = sum
+            .iter()
+            .zip(&n)
+            .map(|(s, &n)| {
+                if n > 0 {
+                    (s / n as f64) as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect::<Vec<f32>>();
+        (speed, rem)
+    }
+}
+
 struct PerFrame {
     t: f64,
     remaining: f64,
@@ -187,7 +281,6 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         let s = c.scene(path);
         let nb = super::bin_count(a.height, a.bin_height, "--height / --bin-height")?;
         let bh = a.bin_height * s.d;
-        let (ylo, yhi) = s.silo_y;
         let mut per: Vec<PerFrame> = Vec::new();
         frames::for_each_frame(
             path,
@@ -200,58 +293,18 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             |f| {
                 let (y, z, vy, vz, vx) =
                     (&f.cols[0], &f.cols[1], &f.cols[2], &f.cols[3], &f.cols[4]);
-                let mut sum = vec![0.0f64; nb];
-                let mut n = vec![0u32; nb];
-                // Each particle's height bin (usize::MAX: not counted) and
-                // speed, in a loop without branches the compiler makes a
-                // vector loop (the divisions and roots are most of the work).
-                let m = y.len();
-                let (mut bins, mut speeds) = (vec![0usize; m], vec![0f64; m]);
-                let vx = if vx.len() == m { &vx[..] } else { &[][..] };
-                for i in 0..m {
-                    let h = z[i] - s.outlet_z;
-                    let inside = h >= 0.0 && y[i] >= ylo && y[i] < yhi;
-                    bins[i] = if inside {
-                        (h / bh) as usize
-                    } else {
-                        usize::MAX
-                    };
-                    let vx2 = if vx.is_empty() { 0.0 } else { vx[i] * vx[i] };
-                    speeds[i] = (vx2 + vy[i] * vy[i] + vz[i] * vz[i]).sqrt();
-                }
-                let rem = z.iter().filter(|&&z| z - s.outlet_z >= 0.0).count();
-                // Particles come in runs of one height bin (LAMMPS sorts atoms
-                // in space): the running bin's sum and count stay in registers
-                // (the same additions, in the same order).
-                let (mut bin, mut acc, mut cnt) = (usize::MAX, 0.0f64, 0u32);
-                for (&k, &v) in bins.iter().zip(&speeds) {
-                    if k < nb {
-                        if k != bin {
-                            if bin != usize::MAX {
-                                sum[bin] = acc;
-                                n[bin] = cnt;
-                            }
-                            (bin, acc, cnt) = (k, sum[k], n[k]);
-                        }
-                        acc += v;
-                        cnt += 1;
-                    }
-                }
-                if bin != usize::MAX {
-                    sum[bin] = acc;
-                    n[bin] = cnt;
-                }
-                let speed = sum
-                    .iter()
-                    .zip(&n)
-                    .map(|(s, &n)| {
-                        if n > 0 {
-                            (s / n as f64) as f32
-                        } else {
-                            f32::NAN
-                        }
-                    })
-                    .collect();
+                let vx = if vx.len() == y.len() {
+                    Some(&vx[..])
+                } else {
+                    None
+                };
+                let bins = Bins {
+                    outlet_z: s.outlet_z,
+                    height: bh,
+                    count: nb,
+                    silo_y: s.silo_y,
+                };
+                let (speed, rem) = bins.mean_speeds(y, z, vy, vz, vx);
                 PerFrame {
                     t: f.step as f64 * s.dt,
                     remaining: rem as f64,
@@ -468,4 +521,98 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         runs.push(serde_json::to_value(&w).unwrap_or_default());
     }
     Ok(if c.json { super::json_runs(runs) } else { text })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Bins;
+
+    /// The bins as plainly as they can be written: `sum[k] += speed`.
+    fn plain(b: &Bins, c: &[Vec<f64>; 5], with_vx: bool) -> (Vec<f32>, usize) {
+        let (mut sum, mut n, mut rem) = (vec![0.0f64; b.count], vec![0u32; b.count], 0);
+        for i in 0..c[0].len() {
+            let (y, h) = (c[0][i], c[1][i] - b.outlet_z);
+            let vx = if with_vx { c[4][i] } else { 0.0 };
+            let speed = (vx * vx + c[2][i] * c[2][i] + c[3][i] * c[3][i]).sqrt();
+            rem += (h >= 0.0) as usize;
+            if h >= 0.0 && y >= b.silo_y.0 && y < b.silo_y.1 {
+                let k = (h / b.height) as usize;
+                if k < b.count {
+                    sum[k] += speed;
+                    n[k] += 1;
+                }
+            }
+        }
+        let mean = sum
+            .iter()
+            .zip(&n)
+            .map(|(s, &n)| {
+                if n > 0 {
+                    (s / n as f64) as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        (mean, rem)
+    }
+
+    #[test]
+    fn mean_speeds_are_the_plain_sums_bit_for_bit() {
+        let mut r = 99u64;
+        let mut next = || {
+            r = r
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (r >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let b = Bins {
+            outlet_z: -20.0,
+            height: 0.7,
+            count: 60,
+            silo_y: (10.0, 73.3),
+        };
+        for m in [0, 1, 511, 512, 513, 3001] {
+            let mut c: [Vec<f64>; 5] = Default::default();
+            let mut z = 0.0;
+            for i in 0..m {
+                // Runs of nearby heights, some below the outlet or above
+                // the top, some beside the silo, a few NaN.
+                if next() < 0.3 {
+                    z = -25.0 + 75.0 * next();
+                }
+                let y = if next() < 0.1 {
+                    80.0 * next()
+                } else {
+                    10.0 + 63.3 * next()
+                };
+                let nan = i % 97 == 5;
+                c[0].push(if nan && i % 2 == 0 { f64::NAN } else { y });
+                c[1].push(if nan && i % 2 == 1 {
+                    f64::NAN
+                } else {
+                    z + 0.01 * next()
+                });
+                c[2].push(next() - 0.5);
+                c[3].push(if i % 211 == 7 {
+                    f64::NAN
+                } else {
+                    -3.0 * next()
+                });
+                c[4].push(0.1 * next());
+            }
+            for with_vx in [false, true] {
+                let vx = with_vx.then_some(&c[4][..]);
+                let (got, rem) = b.mean_speeds(&c[0], &c[1], &c[2], &c[3], vx);
+                let (want, want_rem) = plain(&b, &c, with_vx);
+                assert_eq!(rem, want_rem, "m = {m}");
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "m = {m}, vx {with_vx}");
+                if m > 3000 {
+                    assert!(got.iter().filter(|v| v.is_finite()).count() > 40);
+                    assert!(got.iter().any(|v| v.is_nan()));
+                }
+            }
+        }
+    }
 }
