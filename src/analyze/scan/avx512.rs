@@ -3,14 +3,14 @@
 //! goes through three stages, each a loop of independent lines, so the core
 //! overlaps many lines instead of waiting on one line's long chain:
 //!
-//! 1. field starts: from the line's first 64 bytes, a mask of field starts,
-//!    compressed into a list and permuted so that 16-byte lane i begins at
-//!    the start of stored field i;
-//! 2. shape: one byte permutation gathers the four fields into the lanes;
-//!    mask arithmetic on 16-bit lanes finds each field's end, sign, dot and
-//!    exponent letter and checks its form; vpopcntw counts its integer and
-//!    fraction digits, from which the byte indices that right-align its
-//!    digits (dot and sign dropped) and its power of ten follow;
+//! 1. fields: from the line's first 64 bytes, a mask of field starts,
+//!    compressed into a list and permuted into the byte indices with which
+//!    one more permutation gathers stored field i into 16-byte lane i;
+//! 2. shape: mask arithmetic on 16-bit lanes finds each field's end, sign,
+//!    dot and exponent letter and checks its form; vpopcntw counts its
+//!    integer and fraction digits, from which the byte indices that
+//!    right-align its digits (dot and sign dropped) and its power of ten
+//!    follow;
 //! 3. values: one permutation right-aligns the digits, three multiply-adds
 //!    make the integers, one division by an exact power of ten rounds each
 //!    value as `fast-float2` does.
@@ -112,13 +112,15 @@ pub struct Batch {
     shapes: [[Shape; GROUPS]; BATCH],
 }
 
-/// How to read four values of a line with one permutation: the byte
-/// indices of their digits, right-aligned in 16-byte lanes (where `take`
-/// is set), their divisors and which are negative. (Stage 1 leaves the
-/// lanes' field starts in `index`.)
+/// Four fields of a line, gathered: 16-byte lane i holds the bytes from
+/// field i's start (stage 1). How to read their values with one
+/// permutation of `lanes`: the byte indices of their digits, right-aligned
+/// in the lanes (where `take` is set), their divisors and which are
+/// negative (stage 2).
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct Shape {
+    lanes: [u8; 64],
     index: [u8; 64],
     take: u64,
     divisor: [f64; 4],
@@ -128,6 +130,7 @@ struct Shape {
 impl Batch {
     pub fn new() -> Box<Batch> {
         let shape = Shape {
+            lanes: [0; 64],
             index: [0; 64],
             take: 0,
             divisor: [1.0; 4],
@@ -186,29 +189,25 @@ unsafe fn stages<const G: usize>(
         b.taken[l] = starts::<G>(w, ptr.add(s), e - s, l, b);
         s = e + 1;
     }
-    let mut s = first;
-    for (l, &e) in ends.iter().enumerate() {
+    for l in 0..ends.len() {
         if b.taken[l] {
             for g in 0..G {
-                b.taken[l] &= shape(ptr.add(s), l, g, lanes(g), b);
+                b.taken[l] &= shape(l, g, lanes(g), b);
             }
         }
-        s = e + 1;
     }
-    let mut s = first;
-    for (l, &e) in ends.iter().enumerate() {
+    for l in 0..ends.len() {
         if b.taken[l] {
             for g in 0..G {
-                values(ptr.add(s), l, g, b);
+                values(l, g, b);
             }
         }
-        s = e + 1;
     }
 }
 
-/// Where the stored fields of the line at `p` (`len` bytes before its
-/// newline) start, as byte permutations of 16-byte lanes, into line `l` of
-/// `b`; false when one is missing or may end past the line's first 64 bytes.
+/// The stored fields of the line at `p` (`len` bytes before its newline),
+/// gathered into the 16-byte lanes of line `l` of `b`; false when one is
+/// missing or may end past the line's first 64 bytes.
 #[inline(always)]
 unsafe fn starts<const G: usize>(
     w: &Wide,
@@ -247,23 +246,32 @@ unsafe fn starts<const G: usize>(
             _mm512_loadu_si512(w.lane_field.get_unchecked(g).as_ptr() as *const _),
             listed,
         );
+        // Lane i: the 16 bytes from field i's start.
+        let lanes = _mm512_permutexvar_epi8(_mm512_add_epi8(from, iota()), v);
         _mm512_storeu_si512(
             b.shapes
                 .get_unchecked_mut(l)
                 .get_unchecked_mut(g)
-                .index
+                .lanes
                 .as_mut_ptr() as *mut _,
-            from,
+            lanes,
         );
     }
     true
 }
 
-/// How to read the `used` values of group `group` of line `l` of `b` (its
-/// field starts found) at once, from its text at `p`; false when a field is
-/// not of the form taken.
+/// Bytes 0..15 in each 16-byte lane.
 #[inline(always)]
-unsafe fn shape(p: *const u8, l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
+unsafe fn iota() -> __m512i {
+    _mm512_broadcast_i32x4(_mm_setr_epi8(
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+    ))
+}
+
+/// How to read the `used` values of group `group` of line `l` of `b` (its
+/// fields gathered) at once; false when a field is not of the form taken.
+#[inline(always)]
+unsafe fn shape(l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
     const L: u64 = 0x0001_0001_0001_0001;
     const H: u64 = 0x8000_8000_8000_8000;
     // The lanes past the group's values.
@@ -273,21 +281,15 @@ unsafe fn shape(p: *const u8, l: usize, group: usize, used: u32, b: &mut Batch) 
         x & (((n & !H).wrapping_add(L)) ^ (n & H))
     };
     let has_zero = |x: u64| (x.wrapping_sub(L) & !x & H) != 0;
-    let v = _mm512_loadu_si512(p as *const _);
     let byte = |c: u8| _mm512_set1_epi8(c as i8);
-    let iota = _mm512_broadcast_i32x4(_mm_setr_epi8(
-        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
-    ));
-    let from = _mm512_loadu_si512(
+    let iota = iota();
+    let g = _mm512_loadu_si512(
         b.shapes
             .get_unchecked(l)
             .get_unchecked(group)
-            .index
+            .lanes
             .as_ptr() as *const _,
     );
-    let idx = _mm512_add_epi8(from, iota);
-    // Lane i: the 16 bytes from field i's start.
-    let g = _mm512_permutexvar_epi8(idx, v);
     // A field ends at a separator or at the newline (the first one is the
     // line's own: the fields end in the window).
     let term = _mm512_cmpeq_epi8_mask(g, byte(b' '))
@@ -387,9 +389,20 @@ unsafe fn shape(p: *const u8, l: usize, group: usize, used: u32, b: &mut Batch) 
         _mm256_loadu_pd(d.as_ptr())
     };
     let shape = b.shapes.get_unchecked_mut(l).get_unchecked_mut(group);
+    // Byte indices into the gathered lanes: lane i's bytes are 16i.. 16i+15.
+    let lane_base = _mm512_set_epi64(
+        0x3030303030303030,
+        0x3030303030303030,
+        0x2020202020202020,
+        0x2020202020202020,
+        0x1010101010101010,
+        0x1010101010101010,
+        0,
+        0,
+    );
     _mm512_storeu_si512(
         shape.index.as_mut_ptr() as *mut _,
-        _mm512_add_epi8(src, from),
+        _mm512_add_epi8(src, lane_base),
     );
     shape.take = take;
     _mm256_storeu_pd(shape.divisor.as_mut_ptr(), div);
@@ -397,12 +410,11 @@ unsafe fn shape(p: *const u8, l: usize, group: usize, used: u32, b: &mut Batch) 
     true
 }
 
-/// The values of group `g` of line `l` of `b`, shaped by [`shape`], from
-/// its text at `p`.
+/// The values of group `g` of line `l` of `b`, shaped by [`shape`].
 #[inline(always)]
-unsafe fn values(p: *const u8, l: usize, g: usize, b: &mut Batch) {
-    let v = _mm512_loadu_si512(p as *const _);
+unsafe fn values(l: usize, g: usize, b: &mut Batch) {
     let shape = b.shapes.get_unchecked(l).get_unchecked(g);
+    let v = _mm512_loadu_si512(shape.lanes.as_ptr() as *const _);
     let index = _mm512_loadu_si512(shape.index.as_ptr() as *const _);
     let digits = _mm512_subs_epu8(
         _mm512_maskz_permutexvar_epi8(shape.take, index, v),
