@@ -444,18 +444,27 @@ struct Pages<'m> {
 
 impl<'m> Pages<'m> {
     const STEP: usize = 4 << 20;
-    const PAGE: usize = 4096;
+    /// Pages are let go 2 MB at a time, on 2 MB boundaries: a page cache
+    /// in huge pages is mapped 2 MB to an entry, and letting part of one
+    /// go splits it first (at a cost measured in a profile of `waves`).
+    const PAGE: usize = 2 << 20;
 
     fn new(map: &'m memmap2::Mmap, from: usize) -> Self {
-        Pages {
-            map,
-            kept: from / Self::PAGE * Self::PAGE,
-        }
+        let mut p = Pages { map, kept: 0 };
+        p.kept = p.boundary(from, 0);
+        p
+    }
+
+    /// The offset of the 2 MB boundary of addresses at or below `at` (up:
+    /// `round` = PAGE - 1), or the map's start.
+    fn boundary(&self, at: usize, round: usize) -> usize {
+        let base = self.map.as_ptr() as usize;
+        ((base + at + round) / Self::PAGE * Self::PAGE).saturating_sub(base)
     }
 
     /// A frame is read from `pos` on.
     fn reading(&mut self, pos: usize) {
-        let behind = pos / Self::PAGE * Self::PAGE;
+        let behind = self.boundary(pos, 0);
         if behind >= self.kept + Self::STEP {
             self.release(behind);
         }
@@ -481,7 +490,7 @@ impl<'m> Pages<'m> {
 
     /// The stretch is read up to `end`.
     fn done(&mut self, end: usize) {
-        self.release(end.div_ceil(Self::PAGE) * Self::PAGE);
+        self.release(self.boundary(end, Self::PAGE - 1));
     }
 }
 
