@@ -5,12 +5,13 @@
 //!
 //! 1. fields: from the line's first 64 bytes, a mask of field starts,
 //!    compressed into a list and permuted into the byte indices with which
-//!    one more permutation gathers stored field i into 16-byte lane i;
-//! 2. shape: mask arithmetic on 16-bit lanes finds each field's end, sign,
-//!    dot and exponent letter and checks its form; vpopcntw counts its
-//!    integer and fraction digits, from which the byte indices that
-//!    right-align its digits (dot and sign dropped) and its power of ten
-//!    follow;
+//!    one more permutation gathers stored field i into 16-byte lane i; byte
+//!    masks of the lanes' separators, digits, dots, letters and signs;
+//! 2. shape: eight lines' masks at once, a field to each 16-bit element,
+//!    give each field's end, sign, dot and exponent letter, check its form
+//!    and count (vpopcntw) its integer and fraction digits; then, line by
+//!    line, the byte indices that right-align its digits (dot and sign
+//!    dropped) and its power of ten;
 //! 3. values: one permutation right-aligns the digits, three multiply-adds
 //!    make the integers, one division by an exact power of ten rounds each
 //!    value as `fast-float2` does.
@@ -104,12 +105,30 @@ impl Wide {
 /// overlaps many of them instead of waiting on one line's long chain.
 pub const BATCH: usize = 32;
 
+/// Units of a batch: a line's group of four fields is unit G·l + g (G
+/// groups a line).
+const UNITS: usize = BATCH * GROUPS;
+
 /// The values of a batch of lines, and which lines were taken.
 pub struct Batch {
     pub taken: [bool; BATCH],
     /// By value, then line: a column's values of a batch lie together.
     pub values: [[f64; BATCH]; MAX_VALUES],
     shapes: [[Shape; GROUPS]; BATCH],
+    /// By unit, the bytes of its gathered lanes that are field ends
+    /// (space, tab, newline), digits, dots, exponent letters and minus
+    /// signs (stage 1), for stage 2 to read eight units at once.
+    masks: [[u64; UNITS]; 5],
+    /// By unit (stage 2): bytes 0..3 its lanes' integer digits, 4..7 their
+    /// fraction digits, 8..11 their minus signs (0 or 1).
+    counts: [[u8; 16]; UNITS],
+    /// By unit, for lanes with an exponent: the letter and the field's end
+    /// (a bit each per 16-bit lane).
+    letters: [u64; UNITS],
+    field_ends: [u64; UNITS],
+    /// Bit u: unit u is not of the form taken; unit u has an exponent.
+    bad: u64,
+    with_exp: u64,
 }
 
 /// Four fields of a line, gathered: 16-byte lane i holds the bytes from
@@ -140,6 +159,12 @@ impl Batch {
             taken: [false; BATCH],
             values: [[0.0; BATCH]; MAX_VALUES],
             shapes: [[shape; GROUPS]; BATCH],
+            masks: [[0; UNITS]; 5],
+            counts: [[0; 16]; UNITS],
+            letters: [0; UNITS],
+            field_ends: [0; UNITS],
+            bad: 0,
+            with_exp: 0,
         })
     }
 }
@@ -189,10 +214,12 @@ unsafe fn stages<const G: usize>(
         b.taken[l] = starts::<G>(w, ptr.add(s), e - s, l, b);
         s = e + 1;
     }
+    forms::<G>(w, ends.len() * G, b);
     for l in 0..ends.len() {
         if b.taken[l] {
             for g in 0..G {
-                b.taken[l] &= shape(l, g, lanes(g), b);
+                let u = G * l + g;
+                b.taken[l] &= (b.bad >> u) & 1 == 0 && shape(l, g, u, lanes(g), b);
             }
         }
     }
@@ -248,6 +275,16 @@ unsafe fn starts<const G: usize>(
         );
         // Lane i: the 16 bytes from field i's start.
         let lanes = _mm512_permutexvar_epi8(_mm512_add_epi8(from, iota()), v);
+        let u = G * l + g;
+        let is = |c: u8| _mm512_cmpeq_epi8_mask(lanes, byte(c));
+        let digit = _mm512_cmplt_epu8_mask(_mm512_sub_epi8(lanes, byte(b'0')), byte(10));
+        let letter = _mm512_cmpeq_epi8_mask(_mm512_or_si512(lanes, byte(0x20)), byte(b'e'));
+        let m = &mut b.masks;
+        *m[0].get_unchecked_mut(u) = is(b' ') | is(b'\t') | is(b'\n');
+        *m[1].get_unchecked_mut(u) = digit;
+        *m[2].get_unchecked_mut(u) = is(b'.');
+        *m[3].get_unchecked_mut(u) = letter;
+        *m[4].get_unchecked_mut(u) = is(b'-');
         _mm512_storeu_si512(
             b.shapes
                 .get_unchecked_mut(l)
@@ -268,62 +305,108 @@ unsafe fn iota() -> __m512i {
     ))
 }
 
-/// How to read the `used` values of group `group` of line `l` of `b` (its
-/// fields gathered) at once; false when a field is not of the form taken.
+/// The forms of the fields of units 0..`units` (their masks stored), eight
+/// units at a time, a field to each 16-bit element: where each field ends
+/// (its first separator), its sign, dot, exponent letter, integer and
+/// fraction digits, and whether it is of the form taken:
+/// [-]D+[.D*][(e|E)...] in under 16 bytes (the exponent is read by
+/// [`shape`]).
 #[inline(always)]
-unsafe fn shape(l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
-    const L: u64 = 0x0001_0001_0001_0001;
-    const H: u64 = 0x8000_8000_8000_8000;
-    // The lanes past the group's values.
-    let unused: u64 = !_bzhi_u64(!0, 16 * used);
-    let lowest = |x: u64| {
-        let n = !x;
-        x & (((n & !H).wrapping_add(L)) ^ (n & H))
+unsafe fn forms<const G: usize>(w: &Wide, units: usize, b: &mut Batch) {
+    // The lanes in use, four bits to a unit.
+    let nib = |used: usize| (1u32 << used) - 1;
+    let used: u32 = if G == 1 {
+        nib(w.n) * 0x1111_1111
+    } else {
+        (nib(4) | nib(w.n - 4) << 4) * 0x0101_0101
     };
-    let has_zero = |x: u64| (x.wrapping_sub(L) & !x & H) != 0;
+    let zero = _mm512_setzero_si512();
+    let one = _mm512_set1_epi16(1);
+    let lowest = |x: __m512i| _mm512_and_si512(x, _mm512_sub_epi16(zero, x));
+    // Per unit: any of its four bits set.
+    let any = |k: u32| {
+        let x = k | k >> 1;
+        _pext_u32(x | x >> 2, 0x1111_1111) as u64
+    };
+    let (mut bad, mut with_exp) = (0u64, 0u64);
+    for u0 in (0..units).step_by(8) {
+        let load = |k: usize| _mm512_loadu_si512(b.masks[k].as_ptr().add(u0) as *const _);
+        let (term, digit, dot, exp, minus) = (load(0), load(1), load(2), load(3), load(4));
+        let t1 = lowest(term);
+        let mut badk = used & _mm512_cmpeq_epi16_mask(t1, zero);
+        // Bits before the field's end; a minus sign first; the mantissa
+        // ends at an exponent letter.
+        let tok = _mm512_maskz_sub_epi16(used, t1, one);
+        let neg = _mm512_and_si512(_mm512_and_si512(minus, tok), one);
+        let m = _mm512_andnot_si512(neg, tok);
+        let letters = _mm512_and_si512(exp, m);
+        let m = _mm512_and_si512(
+            m,
+            _mm512_sub_epi16(lowest(_mm512_or_si512(letters, t1)), one),
+        );
+        let dots = _mm512_and_si512(dot, m);
+        let before = _mm512_sub_epi16(lowest(_mm512_or_si512(dots, t1)), one);
+        let int = _mm512_and_si512(m, before);
+        let frac = _mm512_andnot_si512(before, _mm512_andnot_si512(dots, m));
+        let other = _mm512_andnot_si512(_mm512_or_si512(digit, dots), m);
+        badk |= _mm512_cmpneq_epi16_mask(dots, lowest(dots))
+            | _mm512_test_epi16_mask(other, other)
+            | (used & _mm512_cmpeq_epi16_mask(int, zero));
+        let nint = _mm512_popcnt_epi16(int);
+        let nfrac_neg = _mm512_or_si512(_mm512_popcnt_epi16(frac), _mm512_slli_epi16::<8>(neg));
+        for h in 0..2 {
+            let c = _mm512_maskz_permutex2var_epi8(
+                0x0fff_0fff_0fff_0fff,
+                nint,
+                _mm512_loadu_si512(COUNTS_FROM[h].as_ptr() as *const _),
+                nfrac_neg,
+            );
+            _mm512_storeu_si512(b.counts.as_mut_ptr().add(u0 + 4 * h) as *mut _, c);
+        }
+        _mm512_storeu_si512(b.letters.as_mut_ptr().add(u0) as *mut _, letters);
+        _mm512_storeu_si512(b.field_ends.as_mut_ptr().add(u0) as *mut _, t1);
+        bad |= any(badk) << u0;
+        with_exp |= any(_mm512_test_epi16_mask(letters, letters)) << u0;
+    }
+    b.bad = bad;
+    b.with_exp = with_exp;
+}
+
+/// Byte j of [`Batch::counts`] of units 4h..4h+3 of eight, from the 16-bit
+/// elements (4 a unit) of the integer digits (bytes 0..63) and of the
+/// fraction digits with the sign in their high byte (64..127).
+const COUNTS_FROM: [[u8; 64]; 2] = {
+    let mut t = [[0u8; 64]; 2];
+    let mut h = 0;
+    while h < 2 {
+        let mut j = 0;
+        while j < 64 {
+            let (k, r) = (j / 16, j % 16);
+            let e = 2 * (4 * (4 * h + k) + r % 4);
+            t[h][j] = match r / 4 {
+                0 => e,
+                1 => 64 + e,
+                2 => 64 + e + 1,
+                _ => 0,
+            } as u8;
+            j += 1;
+        }
+        h += 1;
+    }
+    t
+};
+
+/// How to read the `used` values of group `group` of line `l` of `b`, unit
+/// `u` (its form found), at once: the byte indices that right-align its
+/// digits (dot and sign dropped) and its powers of ten; false when an
+/// exponent is out of range.
+#[inline(always)]
+unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &mut Batch) -> bool {
     let byte = |c: u8| _mm512_set1_epi8(c as i8);
     let iota = iota();
-    let g = _mm512_loadu_si512(
-        b.shapes
-            .get_unchecked(l)
-            .get_unchecked(group)
-            .lanes
-            .as_ptr() as *const _,
-    );
-    // A field ends at a separator or at the newline (the first one is the
-    // line's own: the fields end in the window).
-    let term = _mm512_cmpeq_epi8_mask(g, byte(b' '))
-        | _mm512_cmpeq_epi8_mask(g, byte(b'\t'))
-        | _mm512_cmpeq_epi8_mask(g, byte(b'\n'));
-    let digit = _mm512_cmplt_epu8_mask(_mm512_sub_epi8(g, byte(b'0')), byte(10));
-    let dot = _mm512_cmpeq_epi8_mask(g, byte(b'.'));
-    let exp = _mm512_cmpeq_epi8_mask(_mm512_or_si512(g, byte(0x20)), byte(b'e'));
-    let minus = _mm512_cmpeq_epi8_mask(g, byte(b'-'));
-    // Per 16-bit lane: bits before the field's end.
-    let t1 = lowest(term) | (unused & L);
-    if has_zero(t1) {
-        return false; // a field of 16 bytes or more
-    }
-    let tok = t1.wrapping_sub(L) & !unused;
-    let neg = minus & L & tok;
-    let mut m = tok & !neg;
-    // An exponent's letter ends the mantissa; its digits are read below.
-    let letters = exp & m;
-    if letters != 0 {
-        m &= lowest(letters | t1).wrapping_sub(L);
-    }
-    let dots = dot & m;
-    let before = (lowest(dots | t1)).wrapping_sub(L);
-    let int = m & before;
-    let frac = m & !before & !dots;
-    if dots != lowest(dots) || m & !(digit | dots) != 0 || has_zero(int | (unused & L)) {
-        return false;
-    }
-    // Per lane counts: integer digits (u16 0..3), fraction digits (4..7).
-    let counts = _mm_popcnt_epi16(_mm_set_epi64x(frac as i64, int as i64));
-    let negs = _mm_set_epi64x(0, neg as i64);
+    let counts = _mm_loadu_si128(b.counts.get_unchecked(u).as_ptr() as *const _);
     // Bytes 0..3 nint, 4..7 nfrac, 8..11 neg (0 or 1), broadcast per lane.
-    let small = _mm512_broadcast_i32x4(_mm_packus_epi16(counts, negs));
+    let small = _mm512_broadcast_i32x4(counts);
     let pick = |k: i64| {
         _mm512_add_epi8(
             _mm512_set1_epi8(k as i8),
@@ -355,8 +438,8 @@ unsafe fn shape(l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
         _mm512_add_epi8(t, negb),
         byte(1),
     );
-    let div = if letters == 0 {
-        let frac_digits = _mm512_cvtepu16_epi64(_mm_srli_si128::<8>(counts));
+    let div = if (b.with_exp >> u) & 1 == 0 {
+        let frac_digits = _mm512_cvtepu8_epi64(_mm_srli_si128::<4>(counts));
         _mm512_castpd512_pd256(_mm512_permutex2var_pd(
             _mm512_loadu_pd(P10.as_ptr()),
             frac_digits,
@@ -365,18 +448,21 @@ unsafe fn shape(l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
     } else {
         // Lanes with an exponent: 10^(its value - fraction digits) must be
         // 1e-22 .. 1 for one exact division.
-        let mut lanes = [0u8; 64];
-        _mm512_storeu_si512(lanes.as_mut_ptr() as *mut _, g);
-        let mut nfrac = [0u16; 8];
-        _mm_storeu_si128(nfrac.as_mut_ptr() as *mut __m128i, counts);
-        let first = lowest(letters);
+        let lanes = b
+            .shapes
+            .get_unchecked(l)
+            .get_unchecked(group)
+            .lanes
+            .as_ptr();
+        let (letters, ends) = (*b.letters.get_unchecked(u), *b.field_ends.get_unchecked(u));
+        let nfrac = b.counts.get_unchecked(u);
         let mut d = [1f64; 4];
         for i in 0..used as usize {
             let mut e10 = -(nfrac[4 + i] as i32);
-            let letter = (first >> (16 * i)) as u16;
+            let letter = (letters >> (16 * i)) as u16;
             if letter != 0 {
-                let end = ((t1 >> (16 * i)) as u16).trailing_zeros();
-                match exponent(lanes.as_ptr().add(16 * i), letter.trailing_zeros() + 1, end) {
+                let end = ((ends >> (16 * i)) as u16).trailing_zeros();
+                match exponent(lanes.add(16 * i), letter.trailing_zeros() + 1, end) {
                     Some(x) => e10 += x,
                     None => return false,
                 }
@@ -388,7 +474,6 @@ unsafe fn shape(l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
         }
         _mm256_loadu_pd(d.as_ptr())
     };
-    let shape = b.shapes.get_unchecked_mut(l).get_unchecked_mut(group);
     // Byte indices into the gathered lanes: lane i's bytes are 16i.. 16i+15.
     let lane_base = _mm512_set_epi64(
         0x3030303030303030,
@@ -400,13 +485,14 @@ unsafe fn shape(l: usize, group: usize, used: u32, b: &mut Batch) -> bool {
         0,
         0,
     );
+    let shape = b.shapes.get_unchecked_mut(l).get_unchecked_mut(group);
     _mm512_storeu_si512(
         shape.index.as_mut_ptr() as *mut _,
         _mm512_add_epi8(src, lane_base),
     );
     shape.take = take;
     _mm256_storeu_pd(shape.divisor.as_mut_ptr(), div);
-    shape.neg = _pext_u64(neg, L) as u8;
+    shape.neg = ((_mm_test_epi8_mask(counts, counts) >> 8) & 0xf) as u8;
     true
 }
 
