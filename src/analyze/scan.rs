@@ -12,7 +12,7 @@
 //!   at most 16 digits, exactly rounded like `fast-float2`). Any line it
 //!   is not sure of (a header line, a long field, a number of another
 //!   form, a short line) goes to the scalar kernel, so both agree exactly.
-//! - the AVX-512 kernel (with VBMI2 and BITALG; `scan/avx512.rs`): the
+//! - the AVX-512 kernel (with VBMI2, BITALG and GFNI; `scan/avx512.rs`): the
 //!   AVX2 kernel with lines of stored values read four values at a time;
 //!   lines it does not take go to the AVX2 line kernel.
 //!
@@ -854,7 +854,7 @@ mod tests {
     #[test]
     fn the_avx512_kernel_runs_here_or_says_why_not() {
         if !Kernel::here().contains(&Kernel::Avx512) {
-            let msg = "this CPU lacks AVX-512 F/BW/DQ/VL/VBMI/VBMI2/BITALG: the AVX-512 dump kernel is not tested";
+            let msg = "this CPU lacks AVX-512 F/BW/DQ/VL/VBMI/VBMI2/BITALG or GFNI: the AVX-512 dump kernel is not tested";
             if std::env::var_os("LMPGRAN_REQUIRE_AVX512_VBMI").is_some() {
                 panic!("{msg}");
             }
