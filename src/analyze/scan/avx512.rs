@@ -8,14 +8,14 @@
 //!    one more permutation gathers stored field i into 16-byte lane i; the
 //!    lanes' bytes classed by a table (separator, digit, dot, letter, sign)
 //!    and the class bits transposed into a mask per class (GFNI);
-//! 2. shape: eight lines' masks at once, a field to each 16-bit element,
+//! 2. forms: eight lines' masks at once, a field to each 16-bit element,
 //!    give each field's end, sign, dot and exponent letter, check its form
-//!    and count (vpopcntw) its integer and fraction digits; then, line by
-//!    line, the byte indices that right-align its digits (dot and sign
-//!    dropped) and its power of ten;
-//! 3. values: one permutation right-aligns the digits, three multiply-adds
-//!    make the integers, one division by an exact power of ten rounds each
-//!    value as `fast-float2` does.
+//!    and count (vpopcntw) its integer and fraction digits;
+//! 3. values, line by line: from the counts, the byte indices that
+//!    right-align the digits (dot and sign dropped) and the powers of ten;
+//!    one permutation right-aligns the digits, three multiply-adds make the
+//!    integers, one division by an exact power of ten rounds each value as
+//!    `fast-float2` does.
 //!
 //! A line is taken when every stored field ends in its first 64 bytes and
 //! is [-]D+[.D*][(e|E)[+-]D{1,4}] in at most 15 bytes, scaled by 1e-22 to 1;
@@ -135,29 +135,26 @@ pub struct Batch {
 }
 
 /// Four fields of a line, gathered: 16-byte lane i holds the bytes from
-/// field i's start (stage 1). How to read their values with one
-/// permutation of `lanes`: the byte indices of their digits, right-aligned
-/// in the lanes (where `take` is set), their divisors and which are
-/// negative (stage 2).
+/// field i's start (stage 1).
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct Shape {
     lanes: [u8; 64],
-    index: [u8; 64],
+}
+
+/// How to read four values of a unit with one permutation of its lanes:
+/// the byte indices of their digits, right-aligned in the lanes (where
+/// `take` is set), their divisors and which are negative.
+struct Digits {
+    index: __m512i,
     take: u64,
-    divisor: [f64; 4],
+    divisor: __m256d,
     neg: u8,
 }
 
 impl Batch {
     pub fn new() -> Box<Batch> {
-        let shape = Shape {
-            lanes: [0; 64],
-            index: [0; 64],
-            take: 0,
-            divisor: [1.0; 4],
-            neg: 0,
-        };
+        let shape = Shape { lanes: [0; 64] };
         Box::new(Batch {
             taken: [false; BATCH],
             values: [[0.0; BATCH]; MAX_VALUES],
@@ -218,18 +215,24 @@ unsafe fn stages<const G: usize>(
         s = e + 1;
     }
     forms::<G>(w, ends.len() * G, b);
+    // The digits' places and the values, unit by unit (the values of a
+    // line's first group are left unused when its second is not taken).
     for l in 0..ends.len() {
         if b.taken[l] {
             for g in 0..G {
                 let u = G * l + g;
-                b.taken[l] &= (b.bad >> u) & 1 == 0 && shape(l, g, u, lanes(g), b);
-            }
-        }
-    }
-    for l in 0..ends.len() {
-        if b.taken[l] {
-            for g in 0..G {
-                values(l, g, b);
+                let digits = if (b.bad >> u) & 1 == 0 {
+                    shape(l, g, u, lanes(g), b)
+                } else {
+                    None
+                };
+                match digits {
+                    Some(d) => values(l, g, &d, b),
+                    None => {
+                        b.taken[l] = false;
+                        break;
+                    }
+                }
             }
         }
     }
@@ -480,7 +483,7 @@ const COUNTS_FROM: [[u8; 64]; 2] = {
 /// digits (dot and sign dropped) and its powers of ten; false when an
 /// exponent is out of range.
 #[inline(always)]
-unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &mut Batch) -> bool {
+unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Option<Digits> {
     let byte = |c: u8| _mm512_set1_epi8(c as i8);
     let iota = iota();
     let counts = _mm_loadu_si128(b.counts.get_unchecked(u).as_ptr() as *const _);
@@ -543,11 +546,11 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &mut Batch) -> b
                 let end = ((ends >> (16 * i)) as u16).trailing_zeros();
                 match exponent(lanes.add(16 * i), letter.trailing_zeros() + 1, end) {
                     Some(x) => e10 += x,
-                    None => return false,
+                    None => return None,
                 }
             }
             if !(-22..=0).contains(&e10) {
-                return false;
+                return None;
             }
             d[i] = P10[(-e10) as usize];
         }
@@ -564,25 +567,21 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &mut Batch) -> b
         0,
         0,
     );
-    let shape = b.shapes.get_unchecked_mut(l).get_unchecked_mut(group);
-    _mm512_storeu_si512(
-        shape.index.as_mut_ptr() as *mut _,
-        _mm512_add_epi8(src, lane_base),
-    );
-    shape.take = take;
-    _mm256_storeu_pd(shape.divisor.as_mut_ptr(), div);
-    shape.neg = ((_mm_test_epi8_mask(counts, counts) >> 8) & 0xf) as u8;
-    true
+    Some(Digits {
+        index: _mm512_add_epi8(src, lane_base),
+        take,
+        divisor: div,
+        neg: ((_mm_test_epi8_mask(counts, counts) >> 8) & 0xf) as u8,
+    })
 }
 
-/// The values of group `g` of line `l` of `b`, shaped by [`shape`].
+/// The values of group `g` of line `l` of `b`, its digits placed by `d`.
 #[inline(always)]
-unsafe fn values(l: usize, g: usize, b: &mut Batch) {
-    let shape = b.shapes.get_unchecked(l).get_unchecked(g);
-    let v = _mm512_loadu_si512(shape.lanes.as_ptr() as *const _);
-    let index = _mm512_loadu_si512(shape.index.as_ptr() as *const _);
+unsafe fn values(l: usize, g: usize, d: &Digits, b: &mut Batch) {
+    let v =
+        _mm512_loadu_si512(b.shapes.get_unchecked(l).get_unchecked(g).lanes.as_ptr() as *const _);
     let digits = _mm512_subs_epu8(
-        _mm512_maskz_permutexvar_epi8(shape.take, index, v),
+        _mm512_maskz_permutexvar_epi8(d.take, d.index, v),
         _mm512_set1_epi8(b'0' as i8),
     );
     let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
@@ -597,11 +596,8 @@ unsafe fn values(l: usize, g: usize, b: &mut Batch) {
         _mm512_setr_epi64(0, 2, 4, 6, 0, 0, 0, 0),
         mm,
     ));
-    let x = _mm256_div_pd(
-        _mm256_cvtepi64_pd(mm),
-        _mm256_loadu_pd(shape.divisor.as_ptr()),
-    );
-    let x = _mm256_mask_xor_pd(x, shape.neg, x, _mm256_set1_pd(-0.0));
+    let x = _mm256_div_pd(_mm256_cvtepi64_pd(mm), d.divisor);
+    let x = _mm256_mask_xor_pd(x, d.neg, x, _mm256_set1_pd(-0.0));
     store_column(b, 4 * g, l, x);
 }
 
