@@ -613,3 +613,81 @@ unsafe fn store_column(b: &mut Batch, i: usize, l: usize, x: __m256d) {
     *b.values.get_unchecked_mut(i + 3).get_unchecked_mut(l) =
         _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi));
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,gfni")]
+    unsafe fn classes_of(bytes: &[u8; 64]) -> [u64; 8] {
+        let mut out = [0u64; 8];
+        let x = _mm512_loadu_si512(bytes.as_ptr() as *const _);
+        _mm512_storeu_si512(out.as_mut_ptr() as *mut _, classes(x));
+        out
+    }
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn transposed(units: &[[u64; 8]; 8]) -> [[u64; 8]; 5] {
+        let mut out = [[0u64; 8]; 5];
+        for (o, v) in out.iter_mut().zip(by_class(units.as_ptr())) {
+            _mm512_storeu_si512(o.as_mut_ptr() as *mut _, v);
+        }
+        out
+    }
+
+    #[test]
+    fn byte_classes_and_their_transposition_are_the_plain_ones() {
+        if !available() {
+            eprintln!("WARNING: no AVX-512 VBMI2/BITALG/GFNI here: the class masks are not tested");
+            return;
+        }
+        let class = |b: u8| match b {
+            b' ' | b'\t' | b'\n' => Some(0),
+            b'0'..=b'9' => Some(1),
+            b'.' => Some(2),
+            b'e' | b'E' => Some(3),
+            b'-' => Some(4),
+            _ => None,
+        };
+        let mut r = 7u64;
+        let mut next = || {
+            r = r
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (r >> 33) as u8
+        };
+        // Every byte value at every position, then random blocks.
+        let mut blocks: Vec<[u8; 64]> = (0..256)
+            .step_by(64)
+            .map(|s| std::array::from_fn(|j| (s + j) as u8))
+            .collect();
+        for k in 0..64 {
+            blocks.push(std::array::from_fn(|j| ((j * 5 + k * 3) % 256) as u8));
+        }
+        let alphabet = b" \t\n0123456789.eE-+x\r\x00\x80\xae\xb0\xe5";
+        for _ in 0..2000 {
+            blocks.push(std::array::from_fn(|_| {
+                alphabet[next() as usize % alphabet.len()]
+            }));
+        }
+        for block in &blocks {
+            // SAFETY: the features were checked by available().
+            let got = unsafe { classes_of(block) };
+            for k in 0..5 {
+                let want =
+                    (0..64).fold(0u64, |m, j| m | ((class(block[j]) == Some(k)) as u64) << j);
+                assert_eq!(got[k], want, "class {k} of {block:?}");
+            }
+        }
+        let units: [[u64; 8]; 8] = std::array::from_fn(|_| {
+            std::array::from_fn(|_| (next() as u64) << 40 | (next() as u64) << 8 | next() as u64)
+        });
+        // SAFETY: as above.
+        let got = unsafe { transposed(&units) };
+        for k in 0..5 {
+            for j in 0..8 {
+                assert_eq!(got[k][j], units[j][k], "mask {k} of unit {j}");
+            }
+        }
+    }
+}
