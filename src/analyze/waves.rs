@@ -188,14 +188,15 @@ impl Bins {
         // Slot nb: the running bin before the first counted particle.
         let mut sum = vec![0.0f64; nb + 1];
         let mut n = vec![0u32; nb + 1];
-        let nbf = nb as f64;
+        // Heights in bins below this convert to i32 exactly.
+        let nbf = (nb as f64).min(i32::MAX as f64);
         let mut rem = 0usize;
         // Particles come in runs of one height bin (LAMMPS sorts atoms
         // in space), a third of them starting a new run: the running
         // bin's sum and count stay in registers, chosen without a
         // branch (the additions in particle order).
         let (mut bin, mut acc, mut cnt) = (nb, 0.0f64, 0u32);
-        let (mut bins, mut speeds) = ([0f64; CHUNK], [0f64; CHUNK]);
+        let (mut bins, mut speeds) = ([0i32; CHUNK], [0f64; CHUNK]);
         for c0 in (0..m).step_by(CHUNK) {
             let c1 = (c0 + CHUNK).min(m);
             let vxs = vx.map_or(&ZEROS[..c1 - c0], |v| &v[c0..c1]);
@@ -212,20 +213,27 @@ impl Bins {
                 rem += (h >= 0.0) as usize;
                 // `&`, not `&&`: no branch, no masked loads.
                 let inside = (h >= 0.0) & (y >= ylo) & (y < yhi) & (q < nbf);
-                *b = if inside { q } else { -1.0 };
+                let q = if inside { q } else { -1.0 };
+                // SAFETY: q is -1 or in [0, nbf), nbf <= i32::MAX: a vector
+                // conversion without the saturating one's checks.
+                *b = unsafe { q.to_int_unchecked::<i32>() };
                 // vx absent: 0 + vy² + vz² is vy² + vz² exactly.
                 *sp = (vx * vx + vy * vy + vz * vz).sqrt();
             }
             for (&k, &v) in bins[..c1 - c0].iter().zip(&speeds) {
                 use std::hint::select_unpredictable as pick;
-                let counted = k >= 0.0;
+                let counted = k >= 0;
                 let k = pick(counted, k as usize, bin);
                 let new = k != bin;
                 // A run ends: its sums go back (else into slot nb).
                 let to = pick(new, bin, nb);
-                sum[to] = acc;
-                n[to] = cnt;
-                let (s0, n0) = (sum[k], n[k]);
+                // SAFETY: bins are below nbf <= nb, and bin and to are a
+                // bin or nb: all index sum and n (nb + 1 long).
+                let (s0, n0) = unsafe {
+                    *sum.get_unchecked_mut(to) = acc;
+                    *n.get_unchecked_mut(to) = cnt;
+                    (*sum.get_unchecked(k), *n.get_unchecked(k))
+                };
                 bin = k;
                 // Speeds are >= 0 (or NaN): acc + 0 is acc.
                 acc = pick(new, s0, acc) + pick(counted, v, 0.0);
