@@ -551,6 +551,32 @@ fn bins_too_many_or_too_wide_are_refused_not_allocated() {
             "{err}"
         );
     }
+    // A bin count that is fine, a bin that is no length in metres: 1e-200 d
+    // of 1e-200 m underflows to 0 (a height over it would be NaN).
+    let (code, _, err) = lmpgran(&[
+        "analyze",
+        "waves",
+        dump.to_str().unwrap(),
+        "--bin-height",
+        "1e-200",
+        "--height",
+        "1e-197",
+        "--slice",
+        "1e-198",
+        "--gap",
+        "1e-198",
+        "--d",
+        "1e-200",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.starts_with("ERROR: analyze: ")
+            && err
+                .contains("--bin-height 1e-200 times --d 1e-200 is not a length the bins can have"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -1202,4 +1202,440 @@ mod tests {
         let (res, _, _) = both(text.as_bytes(), 801, &p, 2);
         assert_eq!(res, Err("a short atom line".into()));
     }
+
+    // Hostile lines: every kernel against the scalar one.
+
+    fn run_kernel(
+        k: Kernel,
+        text: &[u8],
+        n: usize,
+        fields: &[Field],
+        thr: f64,
+    ) -> (Result<Lines, String>, Vec<Vec<u64>>, usize) {
+        let names: Vec<String> = (0..fields.len()).map(|i| format!("c{i}")).collect();
+        let p = LinePlan {
+            fields,
+            threshold: thr,
+            names: &names,
+        };
+        let mut cols = vec![Vec::new(); 8];
+        let mut out = Out {
+            cols: &mut cols,
+            count: 0,
+        };
+        let r = atom_lines(k, text, 0, n, &p, &mut out);
+        let c = out.count;
+        (
+            r,
+            cols.iter()
+                .map(|c| c.iter().map(|x| x.to_bits()).collect())
+                .collect(),
+            c,
+        )
+    }
+
+    fn hostile_field(r: &mut Lcg, h: u64) -> Vec<u8> {
+        let hostile: &[u8] = &[
+            0x00, 0x01, b'\r', 0x0b, 0x0c, 0x7f, 0x80, 0xa0, 0xae, 0xb0, 0xb5, 0xb9, 0xc5, 0xe5,
+            0xad, 0x8a, 0x89, 0xff, b'.', b'-', b'+', b'e', b'E', b'x', b'I', b',', b'd', b'i',
+            b'n',
+        ];
+        let mut f = Vec::new();
+        match r.below(10 * h) {
+            0 => {
+                // pure garbage
+                for _ in 0..r.below(20) + 1 {
+                    f.push(if r.below(2) == 0 {
+                        hostile[r.below(hostile.len() as u64) as usize]
+                    } else {
+                        b"0123456789.-eE+"[r.below(15) as usize]
+                    });
+                }
+            }
+            _ => {
+                // near-valid numbers
+                match r.below(6) {
+                    0 => f.push(b'-'),
+                    1 if r.below(4) == 0 => f.push(b'+'),
+                    _ => {}
+                }
+                let nd = match r.below(4 + h) {
+                    0 => r.below(18),
+                    1 => 13 + r.below(5),
+                    _ => 1 + r.below(8),
+                };
+                let dot = if r.below(3) == 0 {
+                    None
+                } else {
+                    Some(r.below(nd + 1))
+                };
+                for i in 0..nd {
+                    if dot == Some(i) {
+                        f.push(b'.');
+                    }
+                    f.push(b'0' + r.below(10) as u8);
+                }
+                if dot == Some(nd) {
+                    f.push(b'.');
+                }
+                if r.below(2 + h) == 0 {
+                    f.push(if r.below(2) == 0 { b'e' } else { b'E' });
+                    match r.below(3) {
+                        0 => f.push(b'-'),
+                        1 => f.push(b'+'),
+                        _ => {}
+                    }
+                    let ne = match r.below(5) {
+                        0 => r.below(7),
+                        _ => 1 + r.below(2),
+                    };
+                    for _ in 0..ne {
+                        let m = if r.below(2) == 0 { 3 } else { 10 };
+                        f.push(b'0' + r.below(m) as u8);
+                    }
+                }
+                // mutations
+                if r.below(4 * h) == 0 {
+                    for _ in 0..1 + r.below(2) {
+                        let b = hostile[r.below(hostile.len() as u64) as usize];
+                        let at = r.below(f.len() as u64 + 1) as usize;
+                        match r.below(3) {
+                            0 if at < f.len() => f[at] = b,
+                            1 if at < f.len() => {
+                                f.remove(at);
+                            }
+                            _ => f.insert(at, b),
+                        }
+                    }
+                }
+                if f.is_empty() {
+                    f.push(b'0');
+                }
+            }
+        }
+        // a field must not contain spaces, tabs, newlines
+        for b in f.iter_mut() {
+            if *b == b' ' || *b == b'\t' || *b == b'\n' {
+                *b = b'x';
+            }
+        }
+        f
+    }
+
+    fn separators(r: &mut Lcg) -> Vec<u8> {
+        let n = if r.below(4) == 0 { 1 + r.below(4) } else { 1 };
+        (0..n)
+            .map(|_| if r.below(5) == 0 { b'\t' } else { b' ' })
+            .collect()
+    }
+
+    fn hostile_line(r: &mut Lcg, nfields: usize, h: u64) -> Vec<u8> {
+        let mut l = Vec::new();
+        if r.below(8) == 0 {
+            l.extend(separators(r));
+        }
+        let nf = if r.below(10 * h) == 0 {
+            r.below(nfields as u64 + 3) as usize
+        } else {
+            nfields + r.below(3) as usize
+        };
+        for i in 0..nf {
+            if i > 0 {
+                l.extend(separators(r));
+            }
+            if r.below(12) == 0 {
+                // a long skipped-like field: pushes later fields to the window's end
+                let k = r.below(50) as usize;
+                l.extend(std::iter::repeat_n(b'7', k));
+            } else {
+                l.extend(hostile_field(r, h));
+            }
+        }
+        match r.below(10 * h) {
+            0 => l.extend(separators(r)),
+            1 => l.push(b'\r'),
+            _ => {}
+        }
+        l
+    }
+
+    fn random_plan(r: &mut Lcg) -> Vec<Field> {
+        let nv = 1 + r.below(8) as usize;
+        let len = nv
+            + if r.below(3) == 0 {
+                0
+            } else {
+                r.below(6) as usize
+            };
+        let mut fields = vec![Field::Skip; len];
+        // the last field stored mostly (Wide needs it)
+        let mut pos: Vec<usize> = (0..len).collect();
+        for i in (1..len).rev() {
+            let j = r.below(i as u64 + 1) as usize;
+            pos.swap(i, j);
+        }
+        let mut chosen: Vec<usize> = pos[..nv].to_vec();
+        if r.below(6) != 0 && !chosen.contains(&(len - 1)) {
+            chosen[0] = len - 1;
+        }
+        let mut colsv: Vec<usize> = (0..8).collect();
+        for i in (1..8).rev() {
+            let j = r.below(i as u64 + 1) as usize;
+            colsv.swap(i, j);
+        }
+        for (i, &p) in chosen.iter().enumerate() {
+            fields[p] = Field::Value(colsv[i]);
+        }
+        if r.below(40) == 0 {
+            fields.push(Field::CountAtOrAbove);
+        }
+        if r.below(40) == 0 {
+            fields.push(Field::Skip);
+        }
+        fields
+    }
+
+    fn kernels_disagree(text: &[u8], n: usize, fields: &[Field]) -> Option<String> {
+        let s = run_kernel(Kernel::Scalar, text, n, fields, 0.5);
+        for k in Kernel::here().into_iter().skip(1) {
+            let f = run_kernel(k, text, n, fields, 0.5);
+            if s != f {
+                return Some(format!(
+                    "{k:?}: scalar {:?} vs {:?}",
+                    (&s.0, s.2, &s.1),
+                    (&f.0, f.2, &f.1)
+                ));
+            }
+        }
+        None
+    }
+
+    #[cfg(unix)]
+    extern "C" {
+        // POSIX; 0 for PROT_NONE.
+        fn mprotect(addr: *mut std::ffi::c_void, len: usize, prot: i32) -> i32;
+    }
+
+    /// Texts that end right before a page that cannot be read: a kernel
+    /// reading past its text's end faults.
+    #[cfg(unix)]
+    #[test]
+    fn no_kernel_reads_past_the_end_of_its_text() {
+        let page = 4096;
+        let mut map = memmap2::MmapMut::map_anon(5 * page).unwrap();
+        let base = map.as_mut_ptr();
+        // SAFETY: the last page of the map is made unreadable; nothing but
+        // a kernel's overread touches it, and the map outlives the test.
+        let protected = unsafe { mprotect(base.add(4 * page) as *mut _, page, 0) };
+        assert_eq!(protected, 0);
+        let mut r = Lcg(77);
+        for round in 0..20000 {
+            let fields = random_plan(&mut r);
+            let h = [1u64, 3, 10][r.below(3) as usize];
+            let mut text = Vec::new();
+            let nl = r.below(60) as usize;
+            for _ in 0..nl {
+                text.extend(hostile_line(&mut r, fields.len(), h));
+                if r.below(30) != 0 || text.len() > 3 * page {
+                    text.push(b'\n');
+                }
+            }
+            if r.below(2) == 0 {
+                text.extend(hostile_line(&mut r, fields.len(), h));
+            }
+            text.truncate(4 * page);
+            let len = text.len();
+            // SAFETY: the text's bytes end where the unreadable page begins,
+            // inside the four readable pages.
+            let dst = unsafe { std::slice::from_raw_parts_mut(base.add(4 * page - len), len) };
+            dst.copy_from_slice(&text);
+            // SAFETY: as above.
+            let t: &[u8] = unsafe { std::slice::from_raw_parts(base.add(4 * page - len), len) };
+            if let Some(m) = kernels_disagree(t, nl + 1, &fields) {
+                panic!("round {round}: {m}");
+            }
+        }
+    }
+
+    #[test]
+    fn numbers_at_every_place_of_the_window_read_alike() {
+        let nums: Vec<String> = {
+            let mut v: Vec<String> = [
+                "1",
+                "-1",
+                "0",
+                "-0",
+                "5.",
+                "-5.",
+                "1.5",
+                "-0.25",
+                "1e-5",
+                "1E-05",
+                "-1.5e-3",
+                "1e-22",
+                "1e-23",
+                "1.5e-21",
+                "1.5e-22",
+                "1e0",
+                "1e-0",
+                "1e+0",
+                "1e5",
+                "1e",
+                "1e-",
+                "1e+",
+                "-",
+                ".",
+                "-.",
+                "1..2",
+                "1.2.3",
+                "--1",
+                "-+1",
+                "+1",
+                "1-",
+                "1e-5e",
+                "1e-5.",
+                "1e--5",
+                "1ee5",
+                "1e-00005",
+                "1e-0005",
+                "0e-9999",
+                "00000000000001",
+                "-0000000000000.1",
+                "123456789012345",
+                "-12345678901234",
+                "1234567890123456",
+                "-123456789012345",
+                "12345678901234.",
+                "1.2345678901234",
+                "1.23456789012345",
+                "-1.2345678901234",
+                "999999999999999",
+                "9007199254740993",
+                "1.234567890e-10",
+                "-1.23456789e-10",
+                "1.2345678901e-10",
+                "12345678901e-22",
+                "1234567890123e-9",
+                "1.e-3",
+                "-0.e-0",
+                "0.000000000001",
+                "-0.00000000000001",
+                "1\r",
+                "1\x00",
+                "1\u{80}",
+                "\u{b5}",
+                "1x",
+                "x1",
+                "I1",
+                "1,5",
+                "inf",
+                "-nan",
+                "0x10",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+            for d in 1..=17 {
+                v.push("7".repeat(d));
+                v.push(format!("-{}", "3".repeat(d)));
+                v.push(format!("{}.{}", "1".repeat(d / 2), "2".repeat(d - d / 2)));
+            }
+            v
+        };
+        let tails = [
+            "",
+            " ",
+            " 1",
+            "\r",
+            "\t",
+            "  x",
+            " 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17",
+        ];
+        let pad = b"1 2 3 4 5 6 7 8 9 10 11 12 13 14\n".repeat(8);
+        let plans: Vec<Vec<Field>> = vec![
+            vec![Field::Skip, Field::Value(0)],
+            vec![Field::Skip, Field::Value(0), Field::Value(1)],
+            vec![
+                Field::Skip,
+                Field::Value(3),
+                Field::Skip,
+                Field::Value(1),
+                Field::Value(2),
+            ],
+            vec![
+                Field::Skip,
+                Field::Value(0),
+                Field::Value(1),
+                Field::Value(2),
+                Field::Value(3),
+                Field::Value(4),
+            ],
+            vec![
+                Field::Skip,
+                Field::Value(0),
+                Field::Value(1),
+                Field::Value(2),
+                Field::Value(3),
+                Field::Value(4),
+                Field::Value(5),
+                Field::Value(6),
+                Field::Value(7),
+            ],
+            vec![
+                Field::Value(7),
+                Field::Value(0),
+                Field::Value(1),
+                Field::Value(2),
+                Field::Value(3),
+                Field::Value(4),
+                Field::Value(5),
+                Field::Skip,
+                Field::Value(6),
+            ],
+        ];
+        let mut n = 0;
+        let mut r = Lcg(5);
+        for fields in &plans {
+            let nv = fields.len() - 1;
+            for k in 0..72 {
+                for num in &nums {
+                    for tail in tails {
+                        // The number under test in a random stored place, others plain.
+                        let at = r.below(nv as u64) as usize;
+                        let mut line = "7".repeat(k.max(1));
+                        if k == 0 {
+                            line = "-".into();
+                        }
+                        for i in 0..nv {
+                            line.push(if r.below(8) == 0 { '\t' } else { ' ' });
+                            if i == at {
+                                line.push_str(num);
+                            } else {
+                                line.push_str(["1.5", "-2", "3e-2", "0"][r.below(4) as usize]);
+                            }
+                        }
+                        line.push_str(tail);
+                        let mut text = line.clone().into_bytes();
+                        text.push(b'\n');
+                        text.extend_from_slice(&pad);
+                        n += 1;
+                        if let Some(m) = kernels_disagree(&text, 1, fields) {
+                            panic!("line {line:?} plan {fields:?}: {m}");
+                        }
+                        // the same line repeated (batches), and 33 lines
+                        let mut t2 = Vec::new();
+                        for _ in 0..33 {
+                            t2.extend_from_slice(line.as_bytes());
+                            t2.push(b'\n');
+                        }
+                        t2.extend_from_slice(&pad);
+                        if let Some(m) = kernels_disagree(&t2, 33, fields) {
+                            panic!("33 lines {line:?} plan {fields:?}: {m}");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(n > 300_000, "{n} lines");
+    }
 }

@@ -162,7 +162,8 @@ pub fn periodogram(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The height bins of the spacetime diagram: `count` bins of `height`
-/// from the outlet plane up, across the silo.
+/// from the outlet plane up, across the silo. `height` must be positive
+/// and finite (else a height over it may be NaN, which is not counted).
 pub struct Bins {
     pub outlet_z: f64,
     pub height: f64,
@@ -289,6 +290,12 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         let s = c.scene(path);
         let nb = super::bin_count(a.height, a.bin_height, "--height / --bin-height")?;
         let bh = a.bin_height * s.d;
+        if !(bh > 0.0 && bh.is_finite()) {
+            return Err(format!(
+                "--bin-height {:?} times --d {:?} is not a length the bins can have ({bh:?})",
+                a.bin_height, s.d
+            ));
+        }
         let mut per: Vec<PerFrame> = Vec::new();
         frames::for_each_frame(
             path,
