@@ -270,13 +270,11 @@ mod avx2 {
             // Offsets (from pos) of every newline in [pos, pos + span).
             let mut k = 0usize;
             let mut q = 0usize;
+            // No software prefetch ahead: it made reading 5 % faster on a
+            // dump cached in 2 MB pages and 20-40 % slower on one just
+            // written, whose pages are mapped 64 KB at a time as they are
+            // touched (a prefetch past them finds no page and costs a walk).
             while q < span {
-                // The span after next, into L1 while this one is read: the
-                // lines' bytes come from memory faster than the hardware's
-                // own prefetching brings them (flow 7.2 -> 6.7 ns a line,
-                // waves 14.3 -> 12.5, benches/scan.rs). A prefetch never
-                // faults, past the text's end or on a page not mapped yet.
-                _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(pos + q + 2 * SPAN) as *const i8);
                 let a = _mm256_loadu_si256(ptr.add(pos + q) as *const __m256i);
                 let b = _mm256_loadu_si256(ptr.add(pos + q + 32) as *const __m256i);
                 let lo = _mm256_movemask_epi8(_mm256_cmpeq_epi8(a, nl)) as u32 as u64;
