@@ -1203,35 +1203,6 @@ mod tests {
 
     // Hostile lines: every kernel against the scalar one.
 
-    fn run_kernel(
-        k: Kernel,
-        text: &[u8],
-        n: usize,
-        fields: &[Field],
-        thr: f64,
-    ) -> (Result<Lines, String>, Vec<Vec<u64>>, usize) {
-        let names: Vec<String> = (0..fields.len()).map(|i| format!("c{i}")).collect();
-        let p = LinePlan {
-            fields,
-            threshold: thr,
-            names: &names,
-        };
-        let mut cols = vec![Vec::new(); 8];
-        let mut out = Out {
-            cols: &mut cols,
-            count: 0,
-        };
-        let r = atom_lines(k, text, 0, n, &p, &mut out);
-        let c = out.count;
-        (
-            r,
-            cols.iter()
-                .map(|c| c.iter().map(|x| x.to_bits()).collect())
-                .collect(),
-            c,
-        )
-    }
-
     fn hostile_field(r: &mut Lcg, h: u64) -> Vec<u8> {
         let hostile: &[u8] = &[
             0x00, 0x01, b'\r', 0x0b, 0x0c, 0x7f, 0x80, 0xa0, 0xae, 0xb0, 0xb5, 0xb9, 0xc5, 0xe5,
@@ -1393,19 +1364,10 @@ mod tests {
         fields
     }
 
-    fn kernels_disagree(text: &[u8], n: usize, fields: &[Field]) -> Option<String> {
-        let s = run_kernel(Kernel::Scalar, text, n, fields, 0.5);
-        for k in Kernel::here().into_iter().skip(1) {
-            let f = run_kernel(k, text, n, fields, 0.5);
-            if s != f {
-                return Some(format!(
-                    "{k:?}: scalar {:?} vs {:?}",
-                    (&s.0, s.2, &s.1),
-                    (&f.0, f.2, &f.1)
-                ));
-            }
-        }
-        None
+    /// [`both`] on a plan of `fields` (columns 0..8, threshold 0.5).
+    fn all_kernels_agree(text: &[u8], n: usize, fields: &[Field]) {
+        let names: Vec<String> = (0..fields.len()).map(|i| format!("c{i}")).collect();
+        let _ = both(text, n, &plan(&names, fields, 0.5), 8);
     }
 
     #[cfg(unix)]
@@ -1427,7 +1389,7 @@ mod tests {
         let protected = unsafe { mprotect(base.add(4 * page) as *mut _, page, 0) };
         assert_eq!(protected, 0);
         let mut r = Lcg(77);
-        for round in 0..20000 {
+        for _ in 0..20000 {
             let fields = random_plan(&mut r);
             let h = [1u64, 3, 10][r.below(3) as usize];
             let mut text = Vec::new();
@@ -1449,9 +1411,7 @@ mod tests {
             dst.copy_from_slice(&text);
             // SAFETY: as above.
             let t: &[u8] = unsafe { std::slice::from_raw_parts(base.add(4 * page - len), len) };
-            if let Some(m) = kernels_disagree(t, nl + 1, &fields) {
-                panic!("round {round}: {m}");
-            }
+            all_kernels_agree(t, nl + 1, &fields);
         }
     }
 
@@ -1617,9 +1577,7 @@ mod tests {
                         text.push(b'\n');
                         text.extend_from_slice(&pad);
                         n += 1;
-                        if let Some(m) = kernels_disagree(&text, 1, fields) {
-                            panic!("line {line:?} plan {fields:?}: {m}");
-                        }
+                        all_kernels_agree(&text, 1, fields);
                         // the same line repeated (batches), and 33 lines
                         let mut t2 = Vec::new();
                         for _ in 0..33 {
@@ -1627,9 +1585,7 @@ mod tests {
                             t2.push(b'\n');
                         }
                         t2.extend_from_slice(&pad);
-                        if let Some(m) = kernels_disagree(&t2, 33, fields) {
-                            panic!("33 lines {line:?} plan {fields:?}: {m}");
-                        }
+                        all_kernels_agree(&t2, 33, fields);
                     }
                 }
             }
