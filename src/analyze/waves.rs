@@ -185,6 +185,7 @@ impl Bins {
     ) -> (Vec<f32>, usize) {
         let (nb, bh, (ylo, yhi)) = (self.count, self.height, self.silo_y);
         let m = y.len().min(z.len()).min(vy.len()).min(vz.len());
+        // A vx shorter than the other columns (absent: empty) counts as 0.
         let vx = vx.filter(|v| v.len() >= m);
         // Slot nb: the running bin before the first counted particle.
         let mut sum = vec![0.0f64; nb + 1];
@@ -296,6 +297,12 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
                 a.bin_height, s.d
             ));
         }
+        let bins = Bins {
+            outlet_z: s.outlet_z,
+            height: bh,
+            count: nb,
+            silo_y: s.silo_y,
+        };
         let mut per: Vec<PerFrame> = Vec::new();
         frames::for_each_frame(
             path,
@@ -308,18 +315,8 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             |f| {
                 let (y, z, vy, vz, vx) =
                     (&f.cols[0], &f.cols[1], &f.cols[2], &f.cols[3], &f.cols[4]);
-                let vx = if vx.len() == y.len() {
-                    Some(&vx[..])
-                } else {
-                    None
-                };
-                let bins = Bins {
-                    outlet_z: s.outlet_z,
-                    height: bh,
-                    count: nb,
-                    silo_y: s.silo_y,
-                };
-                let (speed, rem) = bins.mean_speeds(y, z, vy, vz, vx);
+                // An absent vx column is empty: mean_speeds leaves it out.
+                let (speed, rem) = bins.mean_speeds(y, z, vy, vz, Some(vx));
                 PerFrame {
                     t: f.step as f64 * s.dt,
                     remaining: rem as f64,

@@ -116,7 +116,7 @@ pub struct Batch {
     pub taken: [bool; BATCH],
     /// By value, then line: a column's values of a batch lie together.
     pub values: [[f64; BATCH]; MAX_VALUES],
-    shapes: [[Shape; GROUPS]; BATCH],
+    lanes: [[Lanes; GROUPS]; BATCH],
     /// By unit, the bytes of its gathered lanes that are field ends
     /// (space, tab, newline), digits, dots, exponent letters and minus
     /// signs, a 64-bit mask each (stage 1; three unused), for stage 2 to
@@ -138,9 +138,7 @@ pub struct Batch {
 /// field i's start (stage 1).
 #[derive(Clone, Copy)]
 #[repr(align(64))]
-struct Shape {
-    lanes: [u8; 64],
-}
+struct Lanes([u8; 64]);
 
 /// How to read four values of a unit with one permutation of its lanes:
 /// the byte indices of their digits, right-aligned in the lanes (where
@@ -154,11 +152,10 @@ struct Digits {
 
 impl Batch {
     pub fn new() -> Box<Batch> {
-        let shape = Shape { lanes: [0; 64] };
         Box::new(Batch {
             taken: [false; BATCH],
             values: [[0.0; BATCH]; MAX_VALUES],
-            shapes: [[shape; GROUPS]; BATCH],
+            lanes: [[Lanes([0; 64]); GROUPS]; BATCH],
             masks: [[0; 8]; UNITS],
             counts: [[0; 16]; UNITS],
             letters: [0; UNITS],
@@ -287,10 +284,10 @@ unsafe fn starts<const G: usize>(
             classes(lanes),
         );
         _mm512_storeu_si512(
-            b.shapes
+            b.lanes
                 .get_unchecked_mut(l)
                 .get_unchecked_mut(g)
-                .lanes
+                .0
                 .as_mut_ptr() as *mut _,
             lanes,
         );
@@ -480,7 +477,7 @@ const COUNTS_FROM: [[u8; 64]; 2] = {
 
 /// How to read the `used` values of group `group` of line `l` of `b`, unit
 /// `u` (its form found), at once: the byte indices that right-align its
-/// digits (dot and sign dropped) and its powers of ten; false when an
+/// digits (dot and sign dropped) and its powers of ten; None when an
 /// exponent is out of range.
 #[inline(always)]
 unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Option<Digits> {
@@ -530,12 +527,7 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Optio
     } else {
         // Lanes with an exponent: 10^(its value - fraction digits) must be
         // 1e-22 .. 1 for one exact division.
-        let lanes = b
-            .shapes
-            .get_unchecked(l)
-            .get_unchecked(group)
-            .lanes
-            .as_ptr();
+        let lanes = b.lanes.get_unchecked(l).get_unchecked(group).0.as_ptr();
         let (letters, ends) = (*b.letters.get_unchecked(u), *b.field_ends.get_unchecked(u));
         let nfrac = b.counts.get_unchecked(u);
         let mut d = [1f64; 4];
@@ -578,8 +570,7 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Optio
 /// The values of group `g` of line `l` of `b`, its digits placed by `d`.
 #[inline(always)]
 unsafe fn values(l: usize, g: usize, d: &Digits, b: &mut Batch) {
-    let v =
-        _mm512_loadu_si512(b.shapes.get_unchecked(l).get_unchecked(g).lanes.as_ptr() as *const _);
+    let v = _mm512_loadu_si512(b.lanes.get_unchecked(l).get_unchecked(g).0.as_ptr() as *const _);
     let digits = _mm512_subs_epu8(
         _mm512_maskz_permutexvar_epi8(d.take, d.index, v),
         _mm512_set1_epi8(b'0' as i8),
