@@ -233,6 +233,8 @@ mod avx2 {
 
     /// Bytes indexed at once: the line ends of a span stay in L1.
     const SPAN: usize = 16 << 10;
+    /// How far ahead of the newline index its bytes are prefetched.
+    const PREFETCH: usize = 4 << 10;
     /// Readable bytes kept past a line start: its 64-byte window and a
     /// 16-byte number load at the window's last byte.
     const MARGIN: usize = 128;
@@ -270,11 +272,16 @@ mod avx2 {
             // Offsets (from pos) of every newline in [pos, pos + span).
             let mut k = 0usize;
             let mut q = 0usize;
-            // No software prefetch ahead: it made reading 5 % faster on a
-            // dump cached in 2 MB pages and 20-40 % slower on one just
-            // written, whose pages are mapped 64 KB at a time as they are
-            // touched (a prefetch past them finds no page and costs a walk).
             while q < span {
+                // 4 KB ahead, into L1 before the index reaches it: the
+                // hardware's prefetching restarts at every 4 KB page, and
+                // this made `waves` and `flow` 8-10 % faster on a dump
+                // cached in 2 MB pages and on one just written. Not
+                // further: a just-written dump's pages are mapped 64 KB at
+                // a time as they are touched, and a prefetch past them finds
+                // no page and costs a walk (32 KB ahead made those reads
+                // 20-40 % slower). A prefetch never faults, past the end too.
+                _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(pos + q + PREFETCH) as *const i8);
                 let a = _mm256_loadu_si256(ptr.add(pos + q) as *const __m256i);
                 let b = _mm256_loadu_si256(ptr.add(pos + q + 32) as *const __m256i);
                 let lo = _mm256_movemask_epi8(_mm256_cmpeq_epi8(a, nl)) as u32 as u64;
