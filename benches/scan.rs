@@ -3,9 +3,12 @@
 //! [DUMP]`. Lines are the 9-column atom lines of SCAN_MB megabytes (env;
 //! default 64) of DUMP from byte DUMP_OFFSET on (default 3e9, the middle of
 //! the A.1 run), or generated %g lines when no dump is given. SCAN_ONLY=TEXT
-//! keeps the rows whose plan and kernel name contain TEXT.
+//! keeps the rows whose plan and kernel name contain TEXT. A last row adds
+//! `analyze waves`' binning (`Bins::mean_speeds`) to the fastest kernel's
+//! reading, frame by frame.
 
 use lmpgran::analyze::scan::{atom_lines, Field, Kernel, LinePlan, Out};
+use lmpgran::analyze::waves::Bins;
 use std::time::Instant;
 
 const FRAME: usize = 20_000;
@@ -142,4 +145,43 @@ fn main() {
             );
         }
     }
+    if std::env::var("SCAN_ONLY").is_ok_and(|o| !"waves + binning".contains(&o)) {
+        return;
+    }
+    // Each frame read by the fastest kernel and binned at once, as
+    // `analyze waves` does by default (1 d bins from the outlet up, in the
+    // silo), its columns still in cache: less the `waves` row above, the
+    // binning's cost.
+    let plan = LinePlan {
+        fields: &plans[1].1,
+        threshold: -20.0,
+        names: &names,
+    };
+    let bins = Bins {
+        outlet_z: -20.0,
+        height: 1.0,
+        count: 400,
+        silo_y: (10.0, 73.3),
+    };
+    let mut cols = vec![vec![0f64; FRAME]; 4];
+    let mut best = f64::INFINITY;
+    for _ in 0..8 {
+        let t = Instant::now();
+        for w in frames.windows(2) {
+            cols.iter_mut().for_each(Vec::clear);
+            let mut out = Out {
+                cols: &mut cols,
+                count: 0,
+            };
+            atom_lines(Kernel::best(), &text, w[0], FRAME, &plan, &mut out)
+                .expect("the lines read");
+            std::hint::black_box(bins.mean_speeds(&cols[0], &cols[1], &cols[2], &cols[3], None));
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "{:<29} {:6.2} ns a line",
+        "waves + binning",
+        best * 1e9 / n as f64
+    );
 }

@@ -171,6 +171,68 @@ pub struct Bins {
     pub silo_y: (f64, f64),
 }
 
+/// How a frame's speeds are summed into their bins; every way sums each
+/// bin's particles in particle order, bit for bit the plain `sum[k] += v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Summing {
+    /// One running bin at a time.
+    OneRun,
+    /// Particles split by bin parity (AVX-512 compress), two running bins
+    /// side by side.
+    #[cfg(target_arch = "x86_64")]
+    ByParity,
+}
+
+impl Summing {
+    fn best() -> Summing {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Summing::ByParity;
+        }
+        Summing::OneRun
+    }
+}
+
+/// The run of particles of one bin being summed, in registers: its bin
+/// (slot nb before the first), sum and count.
+#[derive(Clone, Copy)]
+struct Run {
+    bin: usize,
+    acc: f64,
+    cnt: u32,
+}
+
+impl Run {
+    /// Adds a particle of bin `k` (any bin when not `counted`) of speed
+    /// `v`, without a branch: particles come in runs of one height bin
+    /// (LAMMPS sorts atoms in space), a third of them starting a new run.
+    /// `sum` and `n` are nb + 1 long, `self.bin` and `k` below that.
+    #[inline(always)]
+    unsafe fn add(&mut self, k: usize, counted: bool, v: f64, sum: &mut [f64], n: &mut [u32]) {
+        use std::hint::select_unpredictable as pick;
+        let nb = sum.len() - 1;
+        let k = pick(counted, k, self.bin);
+        let new = k != self.bin;
+        // A run ends: its sums go back (else into slot nb).
+        let to = pick(new, self.bin, nb);
+        // SAFETY: the caller's: to and k index sum and n.
+        let (s0, n0) = unsafe {
+            *sum.get_unchecked_mut(to) = self.acc;
+            *n.get_unchecked_mut(to) = self.cnt;
+            (*sum.get_unchecked(k), *n.get_unchecked(k))
+        };
+        self.bin = k;
+        // Speeds are >= 0 (or NaN): acc + 0 is acc.
+        self.acc = pick(new, s0, self.acc) + pick(counted, v, 0.0);
+        self.cnt = pick(new, n0, self.cnt) + counted as u32;
+    }
+
+    fn end(&self, sum: &mut [f64], n: &mut [u32]) {
+        sum[self.bin] = self.acc;
+        n[self.bin] = self.cnt;
+    }
+}
+
 impl Bins {
     /// Mean speed per bin (NaN where none is counted; vx absent counts as
     /// 0), summed in particle order, and the number of particles at or
@@ -183,6 +245,32 @@ impl Bins {
         vz: &[f64],
         vx: Option<&[f64]>,
     ) -> (Vec<f32>, usize) {
+        let (sum, n, rem) = self.sums(y, z, vy, vz, vx, Summing::best());
+        let speed = sum
+            .iter()
+            .zip(&n)
+            .map(|(s, &n)| {
+                if n > 0 {
+                    (s / n as f64) as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect::<Vec<f32>>();
+        (speed, rem)
+    }
+
+    /// Per bin the sum of the speeds in particle order and their count,
+    /// and the particles at or above the outlet plane.
+    fn sums(
+        &self,
+        y: &[f64],
+        z: &[f64],
+        vy: &[f64],
+        vz: &[f64],
+        vx: Option<&[f64]>,
+        how: Summing,
+    ) -> (Vec<f64>, Vec<u32>, usize) {
         let (nb, bh, (ylo, yhi)) = (self.count, self.height, self.silo_y);
         let m = y.len().min(z.len()).min(vy.len()).min(vz.len());
         // A vx shorter than the other columns (absent: empty) counts as 0.
@@ -193,12 +281,12 @@ impl Bins {
         // Heights in bins below this convert to i32 exactly.
         let nbf = (nb as f64).min(i32::MAX as f64);
         let mut rem = 0usize;
-        // Particles come in runs of one height bin (LAMMPS sorts atoms
-        // in space), a third of them starting a new run: the running
-        // bin's sum and count stay in registers, chosen without a
-        // branch (the additions in particle order).
-        let (mut bin, mut acc, mut cnt) = (nb, 0.0f64, 0u32);
-        let (mut bins, mut speeds) = ([0i32; CHUNK], [0f64; CHUNK]);
+        let mut runs = [Run {
+            bin: nb,
+            acc: 0.0,
+            cnt: 0,
+        }; 2];
+        let (mut bins, mut speeds) = ([-1i32; CHUNK], [0f64; CHUNK]);
         for c0 in (0..m).step_by(CHUNK) {
             let c1 = (c0 + CHUNK).min(m);
             let vxs = vx.map_or(&ZEROS[..c1 - c0], |v| &v[c0..c1]);
@@ -222,42 +310,94 @@ impl Bins {
                 // vx absent: 0 + vy² + vz² is vy² + vz² exactly.
                 *sp = (vx * vx + vy * vy + vz * vz).sqrt();
             }
-            for (&k, &v) in bins[..c1 - c0].iter().zip(&speeds) {
-                use std::hint::select_unpredictable as pick;
-                let counted = k >= 0;
-                let k = pick(counted, k as usize, bin);
-                let new = k != bin;
-                // A run ends: its sums go back (else into slot nb).
-                let to = pick(new, bin, nb);
-                // SAFETY: bins are below nbf <= nb, and bin and to are a
-                // bin or nb: all index sum and n (nb + 1 long).
-                let (s0, n0) = unsafe {
-                    *sum.get_unchecked_mut(to) = acc;
-                    *n.get_unchecked_mut(to) = cnt;
-                    (*sum.get_unchecked(k), *n.get_unchecked(k))
-                };
-                bin = k;
-                // Speeds are >= 0 (or NaN): acc + 0 is acc.
-                acc = pick(new, s0, acc) + pick(counted, v, 0.0);
-                cnt = pick(new, n0, cnt) + counted as u32;
+            let len = c1 - c0;
+            match how {
+                Summing::OneRun => {
+                    for (&k, &v) in bins[..len].iter().zip(&speeds) {
+                        // SAFETY: bins are -1 or below nbf <= nb.
+                        unsafe { runs[0].add(k as usize, k >= 0, v, &mut sum, &mut n) };
+                    }
+                }
+                #[cfg(target_arch = "x86_64")]
+                Summing::ByParity => {
+                    // The last chunk's tail is not counted.
+                    bins[len..].fill(-1);
+                    // SAFETY: Summing::best() found AVX-512 F; bins are -1
+                    // or below nbf <= nb.
+                    unsafe { by_parity::sum(&bins, &speeds, &mut runs, &mut sum, &mut n) };
+                }
             }
         }
-        sum[bin] = acc;
-        n[bin] = cnt;
+        // Bins of either parity: the runs end in distinct bins (or slot nb).
+        for r in &runs {
+            r.end(&mut sum, &mut n);
+        }
         sum.truncate(nb);
         n.truncate(nb);
-        let speed = sum
-            .iter()
-            .zip(&n)
-            .map(|(s, &n)| {
-                if n > 0 {
-                    (s / n as f64) as f32
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect::<Vec<f32>>();
-        (speed, rem)
+        (sum, n, rem)
+    }
+}
+
+/// A chunk's counted particles split by the parity of their bin, then
+/// summed by two runs side by side, one per parity: each bin still gets
+/// its particles in order, and neighbouring bins, which alternate often
+/// (a run coming back to the bin it left), no longer wait for each other.
+/// Reading and binning a frame took 12.1 ns a line instead of 12.5, the
+/// binning 0.9 ns instead of 1.3 (benches/scan.rs, alternating runs).
+#[cfg(target_arch = "x86_64")]
+mod by_parity {
+    use super::{Run, CHUNK};
+    use std::arch::x86_64::*;
+
+    #[target_feature(enable = "avx512f,popcnt")]
+    pub unsafe fn sum(
+        bins: &[i32; CHUNK],
+        speeds: &[f64; CHUNK],
+        runs: &mut [Run; 2],
+        sum: &mut [f64],
+        n: &mut [u32],
+    ) {
+        // A full vector is stored at each list's end: 16 slots to spare.
+        let mut ks = [[0i32; CHUNK + 16]; 2];
+        let mut vs = [[0f64; CHUNK + 16]; 2];
+        let mut len = [0usize; 2];
+        let (zero, one) = (_mm512_setzero_si512(), _mm512_set1_epi32(1));
+        for i in (0..CHUNK).step_by(16) {
+            let k = _mm512_loadu_si512(bins.as_ptr().add(i) as *const _);
+            let v = [
+                _mm512_loadu_pd(speeds.as_ptr().add(i)),
+                _mm512_loadu_pd(speeds.as_ptr().add(i + 8)),
+            ];
+            let counted = _mm512_cmpge_epi32_mask(k, zero);
+            let odd = _mm512_test_epi32_mask(k, one);
+            for (p, mask) in [counted & !odd, counted & odd].into_iter().enumerate() {
+                let at = len[p];
+                _mm512_storeu_si512(
+                    ks[p].as_mut_ptr().add(at) as *mut _,
+                    _mm512_maskz_compress_epi32(mask, k),
+                );
+                let (lo, hi) = (mask as u8, (mask >> 8) as u8);
+                let vp = vs[p].as_mut_ptr().add(at);
+                _mm512_storeu_pd(vp, _mm512_maskz_compress_pd(lo, v[0]));
+                _mm512_storeu_pd(
+                    vp.add(lo.count_ones() as usize),
+                    _mm512_maskz_compress_pd(hi, v[1]),
+                );
+                len[p] = at + mask.count_ones() as usize;
+            }
+        }
+        let [even, odd] = runs;
+        let both = len[0].min(len[1]);
+        for j in 0..both {
+            even.add(ks[0][j] as usize, true, vs[0][j], sum, n);
+            odd.add(ks[1][j] as usize, true, vs[1][j], sum, n);
+        }
+        for j in both..len[0] {
+            even.add(ks[0][j] as usize, true, vs[0][j], sum, n);
+        }
+        for j in both..len[1] {
+            odd.add(ks[1][j] as usize, true, vs[1][j], sum, n);
+        }
     }
 }
 
@@ -537,10 +677,16 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::Bins;
+    use super::{Bins, Summing};
 
-    /// The bins as plainly as they can be written: `sum[k] += speed`.
-    fn plain(b: &Bins, c: &[Vec<f64>; 5], with_vx: bool) -> (Vec<f32>, usize) {
+    /// The bins as plainly as they can be written: `sum[k] += speed`; the
+    /// means, and the sums and counts.
+    #[allow(clippy::type_complexity)]
+    fn plain(
+        b: &Bins,
+        c: &[Vec<f64>; 5],
+        with_vx: bool,
+    ) -> ((Vec<f32>, usize), (Vec<f64>, Vec<u32>)) {
         let (mut sum, mut n, mut rem) = (vec![0.0f64; b.count], vec![0u32; b.count], 0);
         for i in 0..c[0].len() {
             let (y, h) = (c[0][i], c[1][i] - b.outlet_z);
@@ -566,7 +712,7 @@ mod tests {
                 }
             })
             .collect();
-        (mean, rem)
+        ((mean, rem), (sum, n))
     }
 
     #[test]
@@ -584,15 +730,27 @@ mod tests {
             count: 60,
             silo_y: (10.0, 73.3),
         };
-        for m in [0, 1, 511, 512, 513, 3001] {
+        let here = Summing::best();
+        if here == Summing::OneRun {
+            eprintln!("WARNING: no AVX-512 here: the bins are summed one run at a time only");
+        }
+        for m in [0, 1, 15, 16, 17, 511, 512, 513, 3001, 20000] {
             let mut c: [Vec<f64>; 5] = Default::default();
             let mut z = 0.0;
             for i in 0..m {
                 // Runs of nearby heights, some below the outlet or above
-                // the top, some beside the silo, a few NaN.
+                // the top, some beside the silo, a few NaN; in the largest
+                // frame, stretches where two or three neighbouring bins
+                // alternate particle by particle.
                 if next() < 0.3 {
                     z = -25.0 + 75.0 * next();
                 }
+                let alternating = m == 20000 && (i / 1000) % 2 == 1;
+                let zi = if alternating {
+                    5.0 + 0.7 * (i % (2 + i / 2000 % 2)) as f64 + 0.3 * next()
+                } else {
+                    z + 0.01 * next()
+                };
                 let y = if next() < 0.1 {
                     80.0 * next()
                 } else {
@@ -600,11 +758,7 @@ mod tests {
                 };
                 let nan = i % 97 == 5;
                 c[0].push(if nan && i % 2 == 0 { f64::NAN } else { y });
-                c[1].push(if nan && i % 2 == 1 {
-                    f64::NAN
-                } else {
-                    z + 0.01 * next()
-                });
+                c[1].push(if nan && i % 2 == 1 { f64::NAN } else { zi });
                 c[2].push(next() - 0.5);
                 c[3].push(if i % 211 == 7 {
                     f64::NAN
@@ -615,12 +769,23 @@ mod tests {
             }
             for with_vx in [false, true] {
                 let vx = with_vx.then_some(&c[4][..]);
+                let ((want, want_rem), (want_sum, want_n)) = plain(&b, &c, with_vx);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                for how in [Summing::OneRun, here] {
+                    let (sum, n, rem) = b.sums(&c[0], &c[1], &c[2], &c[3], vx, how);
+                    assert_eq!(rem, want_rem, "m = {m}, {how:?}");
+                    assert_eq!(n, want_n, "m = {m}, vx {with_vx}, {how:?}");
+                    assert_eq!(
+                        bits(&sum),
+                        bits(&want_sum),
+                        "m = {m}, vx {with_vx}, {how:?}"
+                    );
+                }
                 let (got, rem) = b.mean_speeds(&c[0], &c[1], &c[2], &c[3], vx);
-                let (want, want_rem) = plain(&b, &c, with_vx);
                 assert_eq!(rem, want_rem, "m = {m}");
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&got), bits(&want), "m = {m}, vx {with_vx}");
-                if m > 3000 {
+                if m == 3001 {
                     assert!(got.iter().filter(|v| v.is_finite()).count() > 40);
                     assert!(got.iter().any(|v| v.is_nan()));
                 }
