@@ -447,8 +447,9 @@ impl<'m> Pages<'m> {
     /// the other threads to flush their TLBs (an interrupt each), and
     /// every 4 MB cost `waves` 1-2 % (same peak RSS, 52 MB).
     const STEP: usize = 16 << 20;
-    /// Pages are let go on 2 MB boundaries: a page cache in huge pages is mapped 2 MB to an entry, and letting part of one
-    /// go splits it first (at a cost measured in a profile of `waves`).
+    /// Pages are let go on 2 MB boundaries: a page cache in huge pages is
+    /// mapped 2 MB to an entry, and letting part of one go splits it first
+    /// (at a cost measured in a profile of `waves`).
     const PAGE: usize = 2 << 20;
 
     fn new(map: &'m memmap2::Mmap, from: usize) -> Self {
