@@ -768,20 +768,54 @@ fn the_steady_window_skips_settling_losses_and_the_opening_ramp() {
 /// `analyze SUB DUMP --json` with the run-independent fields only (the
 /// dump's path and figure names differ between the copies compared).
 fn answers(sub: &str, dump: &Path, out: &Path, threads: &str, extra: &[&str]) -> String {
+    answers_of(sub, dump, false, out, threads, extra)
+}
+
+/// `answers`, with the dump read from `dump` itself or (`piped`) from a pipe
+/// on standard input, as /dev/stdin.
+fn answers_of(
+    sub: &str,
+    dump: &Path,
+    piped: bool,
+    out: &Path,
+    threads: &str,
+    extra: &[&str],
+) -> String {
     let mut args = vec![
         "analyze",
         sub,
-        dump.to_str().unwrap(),
+        if piped {
+            "/dev/stdin"
+        } else {
+            dump.to_str().unwrap()
+        },
         "--json",
         "-o",
         out.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    let o = Command::new(env!("CARGO_BIN_EXE_lmpgran"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lmpgran"))
         .args(&args)
         .env("RAYON_NUM_THREADS", threads)
-        .output()
+        .stdin(if piped {
+            std::process::Stdio::piped()
+        } else {
+            std::process::Stdio::null()
+        })
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .unwrap();
+    let feeder = child.stdin.take().map(|mut pipe| {
+        let bytes = std::fs::read(dump).unwrap();
+        std::thread::spawn(move || {
+            let _ = pipe.write_all(&bytes);
+        })
+    });
+    let o = child.wait_with_output().unwrap();
+    if let Some(f) = feeder {
+        f.join().unwrap();
+    }
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "{sub} {}: {err}", dump.display());
     let mut v = json(&String::from_utf8_lossy(&o.stdout));
@@ -875,6 +909,33 @@ fn a_mapped_dump_reads_as_its_gzip_copy_on_any_thread_count() {
             err.contains(": frame 61: column `z` holds 'zz', not a number"),
             "{err}"
         );
+    }
+}
+
+#[test]
+fn a_dump_piped_on_standard_input_reads_as_the_file() {
+    let d = tmp("piped");
+    let plain = d.join("run/silo.dump");
+    let gz = d.join("run/silo.dump.gz");
+    let steps: Vec<i64> = (0..40).map(|i| i * 1000).collect();
+    write_dump(&plain, &steps, 1e-4, falling_lattice, false);
+    write_dump(&gz, &steps, 1e-4, falling_lattice, true);
+    for (sub, extra) in [
+        ("flow", vec!["--window", "0", "3.9", "--bin", "0.1"]),
+        (
+            "waves",
+            vec!["--window", "0", "3.9", "--slice", "20", "--gap", "10"],
+        ),
+    ] {
+        let reference = answers(sub, &plain, &d, "2", &extra);
+        for dump in [&plain, &gz] {
+            assert_eq!(
+                answers_of(sub, dump, true, &d, "2", &extra),
+                reference,
+                "{sub} of {} through a pipe",
+                dump.display()
+            );
+        }
     }
 }
 

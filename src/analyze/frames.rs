@@ -52,22 +52,25 @@ struct Block {
     starts: Vec<usize>,
 }
 
+/// The dump's bytes, gunzipped when it is gzip; a pipe (`/dev/stdin`,
+/// `<(zcat ...)`) is read once from its start, so its first bytes are
+/// looked at without a seek.
 fn open(path: &Path) -> Result<Box<dyn Read + Send>, String> {
     let mut f = std::fs::File::open(path)
         .map_err(|e| format!("cannot open dump {}: {e}", path.display()))?;
-    let mut magic = [0u8; 2];
-    let n = f
-        .read(&mut magic)
+    let mut magic = Vec::with_capacity(2);
+    (&mut f)
+        .take(2)
+        .read_to_end(&mut magic)
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    use std::io::Seek;
-    f.seek(std::io::SeekFrom::Start(0))
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    if n == 2 && magic == [0x1f, 0x8b] {
+    let gzip = magic == [0x1f, 0x8b];
+    let src = std::io::Cursor::new(magic).chain(f);
+    if gzip {
         Ok(Box::new(flate2::read::MultiGzDecoder::new(
-            std::io::BufReader::with_capacity(1 << 20, f),
+            std::io::BufReader::with_capacity(1 << 20, src),
         )))
     } else {
-        Ok(Box::new(f))
+        Ok(Box::new(src))
     }
 }
 

@@ -349,10 +349,15 @@ pub fn count_series_from_dump(path: &Path, scene: &Scene) -> Result<flow::CountS
     Ok(s)
 }
 
+/// Whether `path` is a dump (else a log.lammps). A pipe is taken for a
+/// dump: what is read of it to tell would be gone for the reader.
 fn is_dump(path: &Path) -> Result<bool, String> {
     use std::io::Read;
     let mut f =
         std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    if f.metadata().is_ok_and(|m| !m.is_file()) {
+        return Ok(true);
+    }
     let mut head = [0u8; 4096];
     let n = f
         .read(&mut head)
