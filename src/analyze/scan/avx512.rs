@@ -9,13 +9,15 @@
 //!    lanes' bytes classed by a table (separator, digit, dot, letter, sign)
 //!    and the class bits transposed into a mask per class (GFNI);
 //! 2. forms: eight lines' masks at once, a field to each 16-bit element,
-//!    give each field's end, sign, dot and exponent letter, check its form
-//!    and count (vpopcntw) its integer and fraction digits;
-//! 3. values, line by line: from the counts, the byte indices that
-//!    right-align the digits (dot and sign dropped) and the powers of ten;
-//!    one permutation right-aligns the digits, three multiply-adds make the
-//!    integers, one division by an exact power of ten rounds each value as
-//!    `fast-float2` does.
+//!    give each field's end, sign, dot and exponent letter, check its form,
+//!    count (vpopcntw) its integer and fraction digits and mark the bytes
+//!    its digits take once right-aligned in their lane;
+//! 3. values, line by line: the digits (dot and sign dropped) packed by
+//!    one compress and spread to the right ends of their lanes by one
+//!    expand, three multiply-adds make the integers, one division by an
+//!    exact power of ten rounds each value as `fast-float2` does. (Placing
+//!    the digits by one permutation, from byte indices worked out per line,
+//!    took 5-8 % longer a line.)
 //!
 //! A line is taken when every stored field ends in its first 64 bytes and
 //! is [-]D+[.D*][(e|E)[+-]D{1,4}] in at most 15 bytes, scaled by 1e-22 to 1;
@@ -129,6 +131,10 @@ pub struct Batch {
     /// (a bit each per 16-bit lane).
     letters: [u64; UNITS],
     field_ends: [u64; UNITS],
+    /// By unit (stage 2): the bytes of its lanes that are mantissa digits,
+    /// and the bytes they take once right-aligned in their lanes.
+    digit_bits: [u64; UNITS],
+    placed_bits: [u64; UNITS],
     /// Bit u: unit u is not of the form taken; unit u has an exponent.
     bad: u64,
     with_exp: u64,
@@ -140,12 +146,12 @@ pub struct Batch {
 #[repr(align(64))]
 struct Lanes([u8; 64]);
 
-/// How to read four values of a unit with one permutation of its lanes:
-/// the byte indices of their digits, right-aligned in the lanes (where
-/// `take` is set), their divisors and which are negative.
+/// How to read four values of a unit from its lanes: which bytes are its
+/// digits (sign, dot and exponent left out) and where they go, right-aligned
+/// in their lanes; their divisors and which are negative.
 struct Digits {
-    index: __m512i,
-    take: u64,
+    digits: u64,
+    placed: u64,
     divisor: __m256d,
     neg: u8,
 }
@@ -160,6 +166,8 @@ impl Batch {
             counts: [[0; 16]; UNITS],
             letters: [0; UNITS],
             field_ends: [0; UNITS],
+            digit_bits: [0; UNITS],
+            placed_bits: [0; UNITS],
             bad: 0,
             with_exp: 0,
         })
@@ -362,7 +370,8 @@ unsafe fn iota() -> __m512i {
 /// The forms of the fields of units 0..`units` (their masks stored), eight
 /// units at a time, a field to each 16-bit element: where each field ends
 /// (its first separator), its sign, dot, exponent letter, integer and
-/// fraction digits, and whether it is of the form taken:
+/// fraction digits, where they go right-aligned, and whether it is of the
+/// form taken:
 /// [-]D+[.D*][(e|E)...] in under 16 bytes (the exponent is read by
 /// [`shape`]).
 #[inline(always)]
@@ -406,6 +415,15 @@ unsafe fn forms<const G: usize>(w: &Wide, units: usize, b: &mut Batch) {
             | _mm512_test_epi16_mask(other, other)
             | (used & _mm512_cmpeq_epi16_mask(int, zero));
         let nint = _mm512_popcnt_epi16(int);
+        // The digits, and as many bits at the top of each lane.
+        let digits = _mm512_or_si512(int, frac);
+        let nd = _mm512_popcnt_epi16(digits);
+        let placed = _mm512_sllv_epi16(
+            _mm512_set1_epi16(-1),
+            _mm512_sub_epi16(_mm512_set1_epi16(16), nd),
+        );
+        _mm512_storeu_si512(b.digit_bits.as_mut_ptr().add(u0) as *mut _, digits);
+        _mm512_storeu_si512(b.placed_bits.as_mut_ptr().add(u0) as *mut _, placed);
         let nfrac_neg = _mm512_or_si512(_mm512_popcnt_epi16(frac), _mm512_slli_epi16::<8>(neg));
         for h in 0..2 {
             let c = _mm512_maskz_permutex2var_epi8(
@@ -476,47 +494,11 @@ const COUNTS_FROM: [[u8; 64]; 2] = {
 };
 
 /// How to read the `used` values of group `group` of line `l` of `b`, unit
-/// `u` (its form found), at once: the byte indices that right-align its
-/// digits (dot and sign dropped) and its powers of ten; None when an
-/// exponent is out of range.
+/// `u` (its form found), at once: where its digits are and go (stage 2),
+/// its powers of ten and signs; None when an exponent is out of range.
 #[inline(always)]
 unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Option<Digits> {
-    let byte = |c: u8| _mm512_set1_epi8(c as i8);
-    let iota = iota();
     let counts = _mm_loadu_si128(b.counts.get_unchecked(u).as_ptr() as *const _);
-    // Bytes 0..3 nint, 4..7 nfrac, 8..11 neg (0 or 1), broadcast per lane.
-    let small = _mm512_broadcast_i32x4(counts);
-    let pick = |k: i64| {
-        _mm512_add_epi8(
-            _mm512_set1_epi8(k as i8),
-            _mm512_set_epi64(
-                0x0303030303030303,
-                0x0303030303030303,
-                0x0202020202020202,
-                0x0202020202020202,
-                0x0101010101010101,
-                0x0101010101010101,
-                0,
-                0,
-            ),
-        )
-    };
-    let nint = _mm512_shuffle_epi8(small, pick(0));
-    let nfrac = _mm512_shuffle_epi8(small, pick(4));
-    let negb = _mm512_shuffle_epi8(small, pick(8));
-    // Digit number t of lane byte j once right-aligned: j - (16 - nd).
-    let t = _mm512_sub_epi8(
-        _mm512_add_epi8(iota, _mm512_add_epi8(nint, nfrac)),
-        byte(16),
-    );
-    let take = _mm512_cmpge_epi8_mask(t, _mm512_setzero_si512());
-    let past_dot = _mm512_cmpge_epi8_mask(t, nint);
-    let src = _mm512_mask_add_epi8(
-        _mm512_add_epi8(t, negb),
-        past_dot,
-        _mm512_add_epi8(t, negb),
-        byte(1),
-    );
     let div = if (b.with_exp >> u) & 1 == 0 {
         let frac_digits = _mm512_cvtepu8_epi64(_mm_srli_si128::<4>(counts));
         _mm512_castpd512_pd256(_mm512_permutex2var_pd(
@@ -548,20 +530,9 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Optio
         }
         _mm256_loadu_pd(d.as_ptr())
     };
-    // Byte indices into the gathered lanes: lane i's bytes are 16i.. 16i+15.
-    let lane_base = _mm512_set_epi64(
-        0x3030303030303030,
-        0x3030303030303030,
-        0x2020202020202020,
-        0x2020202020202020,
-        0x1010101010101010,
-        0x1010101010101010,
-        0,
-        0,
-    );
     Some(Digits {
-        index: _mm512_add_epi8(src, lane_base),
-        take,
+        digits: *b.digit_bits.get_unchecked(u),
+        placed: *b.placed_bits.get_unchecked(u),
         divisor: div,
         neg: ((_mm_test_epi8_mask(counts, counts) >> 8) & 0xf) as u8,
     })
@@ -571,8 +542,10 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Optio
 #[inline(always)]
 unsafe fn values(l: usize, g: usize, d: &Digits, b: &mut Batch) {
     let v = _mm512_loadu_si512(b.lanes.get_unchecked(l).get_unchecked(g).0.as_ptr() as *const _);
+    // The four fields' digits packed together, then spread to the right
+    // ends of their lanes.
     let digits = _mm512_subs_epu8(
-        _mm512_maskz_permutexvar_epi8(d.take, d.index, v),
+        _mm512_maskz_expand_epi8(d.placed, _mm512_maskz_compress_epi8(d.digits, v)),
         _mm512_set1_epi8(b'0' as i8),
     );
     let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
