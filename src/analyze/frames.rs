@@ -446,10 +446,11 @@ struct Pages<'m> {
 }
 
 impl<'m> Pages<'m> {
-    /// Pages are let go 16 MB at a time: each call makes the kernel stop
-    /// the other threads to flush their TLBs (an interrupt each), and
-    /// every 4 MB cost `waves` 1-2 % (same peak RSS, 52 MB).
-    const STEP: usize = 16 << 20;
+    /// Pages are let go 4 MB at a time. Each call makes the kernel stop
+    /// the other threads to flush their TLBs (an interrupt each); 16 MB at
+    /// a time made `waves` 1-2 % faster (within the noise) but doubled
+    /// `flow`'s peak RSS (18 to 40 MB).
+    const STEP: usize = 4 << 20;
     /// Pages are let go on 2 MB boundaries: a page cache in huge pages is
     /// mapped 2 MB to an entry, and letting part of one go splits it first
     /// (at a cost measured in a profile of `waves`).
