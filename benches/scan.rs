@@ -39,6 +39,34 @@ fn generated() -> Vec<u8> {
     s.into_bytes()
 }
 
+/// Seconds of the fastest of 8 passes over the frames (`frames`: their
+/// starts in `text`): each frame's lines read by `kernel` into columns
+/// reused as analyze does (they stay in cache), then handed to `then`.
+fn fastest_pass(
+    frames: &[usize],
+    text: &[u8],
+    kernel: Kernel,
+    plan: &LinePlan,
+    mut then: impl FnMut(&[Vec<f64>]),
+) -> f64 {
+    let mut cols = vec![vec![0f64; FRAME]; 4];
+    let mut best = f64::INFINITY;
+    for _ in 0..8 {
+        let t = Instant::now();
+        for w in frames.windows(2) {
+            cols.iter_mut().for_each(Vec::clear);
+            let mut out = Out {
+                cols: &mut cols,
+                count: 0,
+            };
+            atom_lines(kernel, text, w[0], FRAME, plan, &mut out).expect("the lines read");
+            then(&cols);
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    best
+}
+
 fn main() {
     let path = std::env::args().skip(1).find(|a| !a.starts_with('-'));
     let text = match &path {
@@ -122,22 +150,9 @@ fn main() {
                     continue;
                 }
             }
-            let mut best = f64::INFINITY;
-            // Frame by frame, columns reused as analyze does: they stay in cache.
-            let mut cols = vec![vec![0f64; FRAME]; 4];
-            for _ in 0..8 {
-                let t = Instant::now();
-                for w in frames.windows(2) {
-                    cols.iter_mut().for_each(Vec::clear);
-                    let mut out = Out {
-                        cols: &mut cols,
-                        count: 0,
-                    };
-                    atom_lines(k, &text, w[0], FRAME, &plan, &mut out).expect("the lines read");
-                    std::hint::black_box(&cols);
-                }
-                best = best.min(t.elapsed().as_secs_f64());
-            }
+            let best = fastest_pass(&frames, &text, k, &plan, |cols| {
+                std::hint::black_box(cols);
+            });
             println!(
                 "{what:<20} {k:<8?} {:6.2} ns a line  {:6.2} GB/s",
                 best * 1e9 / n as f64,
@@ -163,22 +178,9 @@ fn main() {
         count: 400,
         silo_y: (10.0, 73.3),
     };
-    let mut cols = vec![vec![0f64; FRAME]; 4];
-    let mut best = f64::INFINITY;
-    for _ in 0..8 {
-        let t = Instant::now();
-        for w in frames.windows(2) {
-            cols.iter_mut().for_each(Vec::clear);
-            let mut out = Out {
-                cols: &mut cols,
-                count: 0,
-            };
-            atom_lines(Kernel::best(), &text, w[0], FRAME, &plan, &mut out)
-                .expect("the lines read");
-            std::hint::black_box(bins.mean_speeds(&cols[0], &cols[1], &cols[2], &cols[3], None));
-        }
-        best = best.min(t.elapsed().as_secs_f64());
-    }
+    let best = fastest_pass(&frames, &text, Kernel::best(), &plan, |c| {
+        std::hint::black_box(bins.mean_speeds(&c[0], &c[1], &c[2], &c[3], None));
+    });
     println!(
         "{:<29} {:6.2} ns a line",
         "waves + binning",
