@@ -10,7 +10,7 @@
 //!    and the class bits transposed into a mask per class (GFNI);
 //! 2. forms: eight lines' masks at once, a field to each 16-bit element,
 //!    give each field's end, sign, dot and exponent letter, check its form,
-//!    count (vpopcntw) its integer and fraction digits and mark the bytes
+//!    count (vpopcntw) its digits and fraction digits, mark the bytes
 //!    its digits take once right-aligned in their lane;
 //! 3. values, line by line: the digits (dot and sign dropped) packed by
 //!    one compress and spread to the right ends of their lanes by one
@@ -124,9 +124,9 @@ pub struct Batch {
     /// signs, a 64-bit mask each (stage 1; three unused), for stage 2 to
     /// gather eight units' at once.
     masks: [[u64; 8]; UNITS],
-    /// By unit (stage 2): bytes 0..3 its lanes' integer digits, 4..7 their
-    /// fraction digits, 8..11 their minus signs (0 or 1).
-    counts: [[u8; 16]; UNITS],
+    /// By unit (stage 2): bytes 0..3 its lanes' fraction digits, 4..7 their
+    /// minus signs (0 or 1).
+    counts: [[u8; 8]; UNITS],
     /// By unit, for lanes with an exponent: the letter and the field's end
     /// (a bit each per 16-bit lane).
     letters: [u64; UNITS],
@@ -163,7 +163,7 @@ impl Batch {
             values: [[0.0; BATCH]; MAX_VALUES],
             lanes: [[Lanes([0; 64]); GROUPS]; BATCH],
             masks: [[0; 8]; UNITS],
-            counts: [[0; 16]; UNITS],
+            counts: [[0; 8]; UNITS],
             letters: [0; UNITS],
             field_ends: [0; UNITS],
             digit_bits: [0; UNITS],
@@ -414,7 +414,6 @@ unsafe fn forms<const G: usize>(w: &Wide, units: usize, b: &mut Batch) {
         badk |= _mm512_cmpneq_epi16_mask(dots, lowest(dots))
             | _mm512_test_epi16_mask(other, other)
             | (used & _mm512_cmpeq_epi16_mask(int, zero));
-        let nint = _mm512_popcnt_epi16(int);
         // The digits, and as many bits at the top of each lane.
         let digits = _mm512_or_si512(int, frac);
         let nd = _mm512_popcnt_epi16(digits);
@@ -425,15 +424,13 @@ unsafe fn forms<const G: usize>(w: &Wide, units: usize, b: &mut Batch) {
         _mm512_storeu_si512(b.digit_bits.as_mut_ptr().add(u0) as *mut _, digits);
         _mm512_storeu_si512(b.placed_bits.as_mut_ptr().add(u0) as *mut _, placed);
         let nfrac_neg = _mm512_or_si512(_mm512_popcnt_epi16(frac), _mm512_slli_epi16::<8>(neg));
-        for h in 0..2 {
-            let c = _mm512_maskz_permutex2var_epi8(
-                0x0fff_0fff_0fff_0fff,
-                nint,
-                _mm512_loadu_si512(COUNTS_FROM[h].as_ptr() as *const _),
+        _mm512_storeu_si512(
+            b.counts.as_mut_ptr().add(u0) as *mut _,
+            _mm512_permutexvar_epi8(
+                _mm512_loadu_si512(COUNTS_FROM.as_ptr() as *const _),
                 nfrac_neg,
-            );
-            _mm512_storeu_si512(b.counts.as_mut_ptr().add(u0 + 4 * h) as *mut _, c);
-        }
+            ),
+        );
         _mm512_storeu_si512(b.letters.as_mut_ptr().add(u0) as *mut _, letters);
         _mm512_storeu_si512(b.field_ends.as_mut_ptr().add(u0) as *mut _, t1);
         bad |= any(badk) << u0;
@@ -469,26 +466,15 @@ unsafe fn by_class(m: *const [u64; 8]) -> [__m512i; 5] {
     ]
 }
 
-/// Byte j of [`Batch::counts`] of units 4h..4h+3 of eight, from the 16-bit
-/// elements (4 a unit) of the integer digits (bytes 0..63) and of the
-/// fraction digits with the sign in their high byte (64..127).
-const COUNTS_FROM: [[u8; 64]; 2] = {
-    let mut t = [[0u8; 64]; 2];
-    let mut h = 0;
-    while h < 2 {
-        let mut j = 0;
-        while j < 64 {
-            let (k, r) = (j / 16, j % 16);
-            let e = 2 * (4 * (4 * h + k) + r % 4);
-            t[h][j] = match r / 4 {
-                0 => e,
-                1 => 64 + e,
-                2 => 64 + e + 1,
-                _ => 0,
-            } as u8;
-            j += 1;
-        }
-        h += 1;
+/// Byte j of [`Batch::counts`] of eight units, from the 16-bit elements
+/// (4 a unit) of the fraction digits with the sign in their high byte.
+const COUNTS_FROM: [u8; 64] = {
+    let mut t = [0u8; 64];
+    let mut j = 0;
+    while j < 64 {
+        let (k, r) = (j / 8, j % 8);
+        t[j] = (2 * (4 * k + r % 4) + r / 4) as u8;
+        j += 1;
     }
     t
 };
@@ -498,9 +484,9 @@ const COUNTS_FROM: [[u8; 64]; 2] = {
 /// its powers of ten and signs; None when an exponent is out of range.
 #[inline(always)]
 unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Option<Digits> {
-    let counts = _mm_loadu_si128(b.counts.get_unchecked(u).as_ptr() as *const _);
+    let counts = _mm_loadl_epi64(b.counts.get_unchecked(u).as_ptr() as *const _);
     let div = if (b.with_exp >> u) & 1 == 0 {
-        let frac_digits = _mm512_cvtepu8_epi64(_mm_srli_si128::<4>(counts));
+        let frac_digits = _mm512_cvtepu8_epi64(counts);
         _mm512_castpd512_pd256(_mm512_permutex2var_pd(
             _mm512_loadu_pd(P10.as_ptr()),
             frac_digits,
@@ -514,7 +500,7 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Optio
         let nfrac = b.counts.get_unchecked(u);
         let mut d = [1f64; 4];
         for i in 0..used as usize {
-            let mut e10 = -(nfrac[4 + i] as i32);
+            let mut e10 = -(nfrac[i] as i32);
             let letter = (letters >> (16 * i)) as u16;
             if letter != 0 {
                 let end = ((ends >> (16 * i)) as u16).trailing_zeros();
@@ -534,7 +520,7 @@ unsafe fn shape(l: usize, group: usize, u: usize, used: u32, b: &Batch) -> Optio
         digits: *b.digit_bits.get_unchecked(u),
         placed: *b.placed_bits.get_unchecked(u),
         divisor: div,
-        neg: ((_mm_test_epi8_mask(counts, counts) >> 8) & 0xf) as u8,
+        neg: ((_mm_test_epi8_mask(counts, counts) >> 4) & 0xf) as u8,
     })
 }
 
