@@ -287,6 +287,8 @@ impl Bins {
             cnt: 0,
         }; 2];
         let (mut bins, mut speeds) = ([-1i32; CHUNK], [0f64; CHUNK]);
+        #[cfg(target_arch = "x86_64")]
+        let mut lists = by_parity::Lists::new();
         for c0 in (0..m).step_by(CHUNK) {
             let c1 = (c0 + CHUNK).min(m);
             let vxs = vx.map_or(&ZEROS[..c1 - c0], |v| &v[c0..c1]);
@@ -324,7 +326,7 @@ impl Bins {
                     bins[len..].fill(-1);
                     // SAFETY: Summing::best() found AVX-512 F; bins are -1
                     // or below nbf <= nb.
-                    unsafe { by_parity::sum(&bins, &speeds, &mut runs, &mut sum, &mut n) };
+                    unsafe { lists.sum(&bins, &speeds, &mut runs, &mut sum, &mut n) };
                 }
             }
         }
@@ -349,54 +351,70 @@ mod by_parity {
     use super::{Run, CHUNK};
     use std::arch::x86_64::*;
 
-    #[target_feature(enable = "avx512f,popcnt")]
-    pub unsafe fn sum(
-        bins: &[i32; CHUNK],
-        speeds: &[f64; CHUNK],
-        runs: &mut [Run; 2],
-        sum: &mut [f64],
-        n: &mut [u32],
-    ) {
-        // A full vector is stored at each list's end: 16 slots to spare.
-        let mut ks = [[0i32; CHUNK + 16]; 2];
-        let mut vs = [[0f64; CHUNK + 16]; 2];
-        let mut len = [0usize; 2];
-        let (zero, one) = (_mm512_setzero_si512(), _mm512_set1_epi32(1));
-        for i in (0..CHUNK).step_by(16) {
-            let k = _mm512_loadu_si512(bins.as_ptr().add(i) as *const _);
-            let v = [
-                _mm512_loadu_pd(speeds.as_ptr().add(i)),
-                _mm512_loadu_pd(speeds.as_ptr().add(i + 8)),
-            ];
-            let counted = _mm512_cmpge_epi32_mask(k, zero);
-            let odd = _mm512_test_epi32_mask(k, one);
-            for (p, mask) in [counted & !odd, counted & odd].into_iter().enumerate() {
-                let at = len[p];
-                _mm512_storeu_si512(
-                    ks[p].as_mut_ptr().add(at) as *mut _,
-                    _mm512_maskz_compress_epi32(mask, k),
-                );
-                let (lo, hi) = (mask as u8, (mask >> 8) as u8);
-                let vp = vs[p].as_mut_ptr().add(at);
-                _mm512_storeu_pd(vp, _mm512_maskz_compress_pd(lo, v[0]));
-                _mm512_storeu_pd(
-                    vp.add(lo.count_ones() as usize),
-                    _mm512_maskz_compress_pd(hi, v[1]),
-                );
-                len[p] = at + mask.count_ones() as usize;
+    /// A chunk's bins and speeds by parity, made once a frame (not zeroed
+    /// again for every chunk). A full vector is stored at each list's
+    /// end: 16 slots to spare.
+    pub struct Lists {
+        ks: [[i32; CHUNK + 16]; 2],
+        vs: [[f64; CHUNK + 16]; 2],
+    }
+
+    impl Lists {
+        pub fn new() -> Lists {
+            Lists {
+                ks: [[0; CHUNK + 16]; 2],
+                vs: [[0.0; CHUNK + 16]; 2],
             }
         }
-        let [even, odd] = runs;
-        let both = len[0].min(len[1]);
-        for j in 0..both {
-            even.add(ks[0][j] as usize, true, vs[0][j], sum, n);
-            odd.add(ks[1][j] as usize, true, vs[1][j], sum, n);
-        }
-        for j in both..len[0] {
-            even.add(ks[0][j] as usize, true, vs[0][j], sum, n);
-        }
-        for j in both..len[1] {
-            odd.add(ks[1][j] as usize, true, vs[1][j], sum, n);
+
+        #[target_feature(enable = "avx512f,popcnt")]
+        pub unsafe fn sum(
+            &mut self,
+            bins: &[i32; CHUNK],
+            speeds: &[f64; CHUNK],
+            runs: &mut [Run; 2],
+            sum: &mut [f64],
+            n: &mut [u32],
+        ) {
+            let (ks, vs) = (&mut self.ks, &mut self.vs);
+            let mut len = [0usize; 2];
+            let (zero, one) = (_mm512_setzero_si512(), _mm512_set1_epi32(1));
+            for i in (0..CHUNK).step_by(16) {
+                let k = _mm512_loadu_si512(bins.as_ptr().add(i) as *const _);
+                let v = [
+                    _mm512_loadu_pd(speeds.as_ptr().add(i)),
+                    _mm512_loadu_pd(speeds.as_ptr().add(i + 8)),
+                ];
+                let counted = _mm512_cmpge_epi32_mask(k, zero);
+                let odd = _mm512_test_epi32_mask(k, one);
+                for (p, mask) in [counted & !odd, counted & odd].into_iter().enumerate() {
+                    let at = len[p];
+                    _mm512_storeu_si512(
+                        ks[p].as_mut_ptr().add(at) as *mut _,
+                        _mm512_maskz_compress_epi32(mask, k),
+                    );
+                    let (lo, hi) = (mask as u8, (mask >> 8) as u8);
+                    let vp = vs[p].as_mut_ptr().add(at);
+                    _mm512_storeu_pd(vp, _mm512_maskz_compress_pd(lo, v[0]));
+                    _mm512_storeu_pd(
+                        vp.add(lo.count_ones() as usize),
+                        _mm512_maskz_compress_pd(hi, v[1]),
+                    );
+                    len[p] = at + mask.count_ones() as usize;
+                }
+            }
+            let [even, odd] = runs;
+            let both = len[0].min(len[1]);
+            for j in 0..both {
+                even.add(ks[0][j] as usize, true, vs[0][j], sum, n);
+                odd.add(ks[1][j] as usize, true, vs[1][j], sum, n);
+            }
+            for j in both..len[0] {
+                even.add(ks[0][j] as usize, true, vs[0][j], sum, n);
+            }
+            for j in both..len[1] {
+                odd.add(ks[1][j] as usize, true, vs[1][j], sum, n);
+            }
         }
     }
 }
