@@ -891,6 +891,15 @@ mod tests {
         fn below(&mut self, n: u64) -> u64 {
             self.next() % n
         }
+        /// 0..n in a random order (Fisher-Yates).
+        fn order(&mut self, n: usize) -> Vec<usize> {
+            let mut v: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                let j = self.below(i as u64 + 1) as usize;
+                v.swap(i, j);
+            }
+            v
+        }
     }
 
     fn token(r: &mut Lcg) -> String {
@@ -1345,20 +1354,11 @@ mod tests {
             };
         let mut fields = vec![Field::Skip; len];
         // the last field stored mostly (Wide needs it)
-        let mut pos: Vec<usize> = (0..len).collect();
-        for i in (1..len).rev() {
-            let j = r.below(i as u64 + 1) as usize;
-            pos.swap(i, j);
-        }
-        let mut chosen: Vec<usize> = pos[..nv].to_vec();
+        let mut chosen: Vec<usize> = r.order(len)[..nv].to_vec();
         if r.below(6) != 0 && !chosen.contains(&(len - 1)) {
             chosen[0] = len - 1;
         }
-        let mut colsv: Vec<usize> = (0..8).collect();
-        for i in (1..8).rev() {
-            let j = r.below(i as u64 + 1) as usize;
-            colsv.swap(i, j);
-        }
+        let colsv = r.order(8);
         for (i, &p) in chosen.iter().enumerate() {
             fields[p] = Field::Value(colsv[i]);
         }
