@@ -39,6 +39,31 @@ pub struct Wanted<'a> {
     /// The line kernel (default: the fastest this machine runs; the fuzz
     /// harness reads each dump with both and compares).
     pub kernel: Option<scan::Kernel>,
+    /// How a plain dump is read (default: [`Reading::FAST`]; tests and the
+    /// fuzz harness read with tiny pieces, so that the pieces' and the
+    /// workers' boundaries fall everywhere in a frame).
+    pub reading: Option<Reading>,
+}
+
+/// How a plain dump is read, in bytes: each read, a worker's window at
+/// first, the stretch of the file each worker takes at a time.
+#[derive(Clone, Copy, Debug)]
+pub struct Reading {
+    pub piece: usize,
+    pub window: usize,
+    pub chunk: usize,
+}
+
+impl Reading {
+    /// Pieces of 512 KB are read while still in the core's 2 MB L2 cache
+    /// (64 KB to 1 MB were timed alike on `waves`, 4 % apart); the window
+    /// starts at one and a half of the A.1 dump's 1.35 MB frames and grows
+    /// to hold the longest frame with room to spare.
+    pub const FAST: Reading = Reading {
+        piece: 512 << 10,
+        window: 2 << 20,
+        chunk: 32 << 20,
+    };
 }
 
 /// Bytes handed to the parsers at once: enough frames to keep every thread
@@ -328,17 +353,9 @@ fn read_head(text: &[u8], mut pos: usize) -> Result<Option<Head<'_>>, String> {
     }
 }
 
-/// Reads the frame at `pos` into `frame` (its buffers reused); the offset
-/// where its text ends, or None when the text ends inside it.
-fn read_frame(
-    text: &[u8],
-    pos: usize,
-    plan: &Plan,
-    frame: &mut Frame,
-) -> Result<Option<usize>, String> {
-    let Some(head) = read_head(text, pos)? else {
-        return Ok(None);
-    };
+/// Readies `frame` for the atoms of the frame whose header is `head`
+/// (its buffers reused): no more than `room` atom lines can follow.
+fn begin_frame(head: &Head, plan: &Plan, frame: &mut Frame, room: usize) -> Result<(), String> {
     if head.names.len() != plan.names.len()
         || head.names.iter().zip(&plan.names).any(|(a, b)| a != b)
     {
@@ -352,19 +369,42 @@ fn read_frame(
     frame.bounds = head.bounds;
     frame.count = 0;
     frame.cols.resize_with(plan.present.len(), Vec::new);
-    // An atom line takes at least 2 bytes: no more can follow than that.
-    let room = (text.len() - head.atoms_at.min(text.len())) / 2 + 1;
     for (c, &p) in frame.cols.iter_mut().zip(&plan.present) {
         c.clear();
         if p {
             c.reserve(head.natoms.min(room));
         }
     }
-    let lines = scan::LinePlan {
-        fields: &plan.fields,
-        threshold: plan.threshold,
-        names: &plan.names,
+    Ok(())
+}
+
+impl Plan {
+    fn lines(&self) -> scan::LinePlan<'_> {
+        scan::LinePlan {
+            fields: &self.fields,
+            threshold: self.threshold,
+            names: &self.names,
+        }
+    }
+}
+
+/// Atom lines after `at`: an atom line takes at least 2 bytes.
+fn room(bytes: usize, at: usize) -> usize {
+    bytes.saturating_sub(at) / 2 + 1
+}
+
+/// Reads the frame at `pos` into `frame` (its buffers reused); the offset
+/// where its text ends, or None when the text ends inside it.
+fn read_frame(
+    text: &[u8],
+    pos: usize,
+    plan: &Plan,
+    frame: &mut Frame,
+) -> Result<Option<usize>, String> {
+    let Some(head) = read_head(text, pos)? else {
+        return Ok(None);
     };
+    begin_frame(&head, plan, frame, room(text.len(), head.atoms_at))?;
     let mut out = scan::Out {
         cols: &mut frame.cols,
         count: 0,
@@ -374,13 +414,13 @@ fn read_frame(
         text,
         head.atoms_at,
         head.natoms,
-        &lines,
+        &plan.lines(),
         &mut out,
     )?;
     frame.count = out.count;
     Ok(match r {
         scan::Lines::Done(end) => Some(end),
-        scan::Lines::Truncated => None,
+        scan::Lines::TextEnds { .. } | scan::Lines::Truncated => None,
     })
 }
 
@@ -397,33 +437,234 @@ fn next_header(text: &[u8], from: usize) -> usize {
     memchr::memmem::find(&text[at..], b"\nITEM: TIMESTEP").map_or(text.len(), |p| at + p + 1)
 }
 
-/// The frames whose headers start in [a, b), each reduced by `f`: Ok(None)
-/// for a frame the text ends inside. Stops at the first error.
+/// A worker's window on a plain dump: the file's bytes [off, off + len),
+/// read into a buffer the worker keeps a piece at a time, just before the
+/// line reader needs them, so that they are read while still in the core's
+/// cache. (Mapping the page cache in place cost more: the map's page faults
+/// and the unmapping behind the reader took a quarter of `waves`' time;
+/// a window filled 16 MB at a time was slower still, out of cache.) The
+/// text the frames are read from ends at the window's last newline, so
+/// every line in it is whole.
+struct Window<'f> {
+    file: &'f std::fs::File,
+    /// Bytes read at once.
+    piece: usize,
+    name: &'f str,
+    /// The file's length when it was opened: bytes are read up to it, as
+    /// a dump still being written is read up to its length then.
+    size: usize,
+    buf: Vec<u8>,
+    off: usize,
+    /// Bytes read into `buf`.
+    len: usize,
+    /// Bytes of `buf` up to its last newline (all, at the file's end).
+    text_len: usize,
+}
+
+impl<'f> Window<'f> {
+    fn new(file: &'f std::fs::File, name: &'f str, size: usize, reading: &Reading) -> Self {
+        Window {
+            file,
+            piece: reading.piece.max(1),
+            name,
+            size,
+            buf: vec![0; reading.window.max(1)],
+            off: 0,
+            len: 0,
+            text_len: 0,
+        }
+    }
+
+    fn text(&self) -> &[u8] {
+        &self.buf[..self.text_len]
+    }
+
+    /// Whether the window holds the file up to its end.
+    fn at_end(&self) -> bool {
+        self.off + self.len >= self.size
+    }
+
+    /// Moves the window to start at `from` (at the byte before it, which
+    /// tells whether `from` begins a line), keeping what it holds from
+    /// there.
+    fn start_at(&mut self, from: usize) {
+        let keep = from.saturating_sub(1);
+        if keep >= self.off && keep <= self.off + self.len {
+            let k = keep - self.off;
+            self.buf.copy_within(k..self.len, 0);
+            self.len -= k;
+        } else {
+            self.len = 0;
+        }
+        self.off = keep;
+        self.text_len = self.ends_at();
+    }
+
+    fn ends_at(&self) -> usize {
+        if self.at_end() {
+            self.len
+        } else {
+            memchr::memrchr(b'\n', &self.buf[..self.len]).map_or(0, |p| p + 1)
+        }
+    }
+
+    /// Makes the window at least `bytes` long.
+    fn hold(&mut self, bytes: usize) {
+        if self.buf.len() < bytes {
+            self.buf.resize(bytes.next_power_of_two(), 0);
+        }
+    }
+
+    /// Reads the next piece of the file into the window (made longer when
+    /// it is full); false at the file's end.
+    fn more(&mut self) -> Result<bool, String> {
+        if self.at_end() {
+            return Ok(false);
+        }
+        let want = self.piece.min(self.size - self.off - self.len);
+        self.hold(self.len + want);
+        let to = self.len + want;
+        use std::os::unix::fs::FileExt;
+        while self.len < to {
+            match self
+                .file
+                .read_at(&mut self.buf[self.len..to], (self.off + self.len) as u64)
+            {
+                // The file is shorter than it was: its end is here.
+                Ok(0) => self.size = self.off + self.len,
+                Ok(n) => self.len += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(format!("{}: {e}", self.name)),
+            }
+        }
+        self.text_len = self.ends_at();
+        Ok(true)
+    }
+
+    /// The file offset of the first frame header at a line start at or
+    /// after `from`: the file's length when there is none, and some offset
+    /// at or past `limit` when there is none before it.
+    fn next_header(&mut self, mut from: usize, limit: usize) -> Result<usize, String> {
+        loop {
+            if from < self.off + usize::from(from > 0) || from > self.off + self.len {
+                self.start_at(from);
+            }
+            let at = next_header(self.text(), from - self.off);
+            if at < self.text_len || self.at_end() {
+                return Ok(self.off + at);
+            }
+            // A header is a line: none begins before the text's end.
+            from = self.off + self.text_len;
+            if from >= limit {
+                return Ok(from);
+            }
+            self.start_at(from);
+            self.more()?;
+        }
+    }
+
+    /// Reads the frame at `pos` into `frame`, the window reading on as the
+    /// lines need; the offset where the frame ends, or None when the file
+    /// or the next frame's header cuts it short.
+    fn read_frame(
+        &mut self,
+        pos: usize,
+        plan: &Plan,
+        frame: &mut Frame,
+    ) -> Result<Option<usize>, String> {
+        let (mut at, mut left) = loop {
+            if let Some(head) = read_head(self.text(), pos - self.off)? {
+                begin_frame(&head, plan, frame, room(self.size - self.off, head.atoms_at))?;
+                break (self.off + head.atoms_at, head.natoms);
+            }
+            // Cut short by the text's end, or by the next header?
+            if next_header(self.text(), pos - self.off + 1) < self.text_len || !self.more()? {
+                return Ok(None);
+            }
+        };
+        let mut out = scan::Out {
+            cols: &mut frame.cols,
+            count: 0,
+        };
+        let lines = plan.lines();
+        loop {
+            let r = scan::atom_lines(plan.kernel, self.text(), at - self.off, left, &lines, &mut out)?;
+            match r {
+                scan::Lines::Done(end) => {
+                    frame.count = out.count;
+                    return Ok(Some(self.off + end));
+                }
+                scan::Lines::TextEnds { lines } => {
+                    at = self.off + self.text_len;
+                    left -= lines;
+                    if !self.more()? {
+                        return Ok(None);
+                    }
+                }
+                scan::Lines::Truncated => return Ok(None),
+            }
+        }
+    }
+}
+
+/// The frames whose headers start in [a, b) of a plain dump, each reduced
+/// by `f`: Ok(None) for a frame cut short. Stops at the first error.
 fn walk<R, F>(
-    text: &[u8],
-    a: usize,
+    win: &mut Window,
+    (a, b): (usize, usize),
     a_is_header: bool,
-    b: usize,
     plan: &Plan,
+    frame: &mut Frame,
     f: &F,
-    pages: &mut Pages,
 ) -> Vec<Result<Option<R>, String>>
 where
     F: Fn(&Frame) -> R,
 {
     let mut out = Vec::new();
-    let mut frame = Frame::default();
-    let mut pos = if a_is_header { a } else { next_header(text, a) };
+    if let Err(e) = walk_into(win, (a, b), a_is_header, plan, frame, f, &mut out) {
+        out.push(Err(e));
+    }
+    out
+}
+
+fn walk_into<R, F>(
+    win: &mut Window,
+    (a, b): (usize, usize),
+    a_is_header: bool,
+    plan: &Plan,
+    frame: &mut Frame,
+    f: &F,
+    out: &mut Vec<Result<Option<R>, String>>,
+) -> Result<(), String>
+where
+    F: Fn(&Frame) -> R,
+{
+    let mut pos = if a_is_header {
+        a
+    } else {
+        win.next_header(a, b)?
+    };
+    let mut longest = 0usize;
     while pos < b {
-        pages.reading(pos);
-        match read_frame(text, pos, plan, &mut frame) {
+        // A frame begins near the window's start when the longest frame so
+        // far (and a piece) would not fit after it: the bytes moved are
+        // seldom more than a piece.
+        if pos < win.off + usize::from(pos > 0)
+            || pos > win.off + win.len
+            || pos + longest + win.piece > win.off + win.buf.len()
+        {
+            win.start_at(pos);
+        }
+        match win.read_frame(pos, plan, frame) {
             Ok(Some(end)) => {
-                out.push(Ok(Some(f(&frame))));
-                pos = next_header(text, end);
+                out.push(Ok(Some(f(frame))));
+                longest = longest.max(end - pos);
+                win.hold(longest + 2 * win.piece);
+                pos = win.next_header(end, b)?;
             }
             Ok(None) => {
                 out.push(Ok(None));
-                pos = next_header(text, pos + 1);
+                pos = win.next_header(pos + 1, b)?;
             }
             Err(e) => {
                 out.push(Err(e));
@@ -431,74 +672,7 @@ where
             }
         }
     }
-    pages.done(pos.min(text.len()));
-    out
-}
-
-/// The pages of a worker's stretch of a mapped dump, let go behind the
-/// frame being read, so that a worker holds a few frames' worth of the map
-/// whatever the dump's length. (Mapping pages ahead in one call,
-/// MADV_POPULATE_READ, was measured slower than faulting them in: much
-/// slower on a dump just written, whose page cache is in small folios.)
-struct Pages<'m> {
-    map: &'m memmap2::Mmap,
-    kept: usize,
-}
-
-impl<'m> Pages<'m> {
-    /// Pages are let go 4 MB at a time. Each call makes the kernel stop
-    /// the other threads to flush their TLBs (an interrupt each); 16 MB at
-    /// a time made `waves` 1-2 % faster (within the noise) but doubled
-    /// `flow`'s peak RSS (18 to 40 MB).
-    const STEP: usize = 4 << 20;
-    /// Pages are let go on 2 MB boundaries: a page cache in huge pages is
-    /// mapped 2 MB to an entry, and letting part of one go splits it first
-    /// (at a cost measured in a profile of `waves`).
-    const PAGE: usize = 2 << 20;
-
-    fn new(map: &'m memmap2::Mmap, from: usize) -> Self {
-        let mut p = Pages { map, kept: 0 };
-        p.kept = p.boundary(from, 0);
-        p
-    }
-
-    /// The offset of the 2 MB boundary of addresses at or below `at` (up:
-    /// `round` = PAGE - 1), or the map's start.
-    fn boundary(&self, at: usize, round: usize) -> usize {
-        let base = self.map.as_ptr() as usize;
-        ((base + at + round) / Self::PAGE * Self::PAGE).saturating_sub(base)
-    }
-
-    /// A frame is read from `pos` on.
-    fn reading(&mut self, pos: usize) {
-        let behind = self.boundary(pos, 0);
-        if behind >= self.kept + Self::STEP {
-            self.release(behind);
-        }
-    }
-
-    fn release(&mut self, to: usize) {
-        let map = self.map;
-        let to = to.min(map.len());
-        if to > self.kept {
-            // SAFETY: the map is read-only and file-backed: a page let go
-            // reads back the same bytes from the page cache if touched
-            // again (by the worker of the next stretch, say).
-            let _ = unsafe {
-                map.unchecked_advise_range(
-                    memmap2::UncheckedAdvice::DontNeed,
-                    self.kept,
-                    to - self.kept,
-                )
-            };
-            self.kept = to;
-        }
-    }
-
-    /// The stretch is read up to `end`.
-    fn done(&mut self, end: usize) {
-        self.release(self.boundary(end, Self::PAGE - 1));
-    }
+    Ok(())
 }
 
 /// Every frame of `path`, reduced by `f` (in parallel) and handed to `sink`
@@ -544,8 +718,8 @@ where
         truncated: false,
         stopped: false,
     };
-    match mapped(path)? {
-        Some(map) => read_mapped(&map, what, wanted, &f, &mut order)?,
+    match plain(path)? {
+        Some((file, size)) => read_plain(path, (&file, size), what, wanted, &f, &mut order)?,
         None => read_stream(path, what, wanted, &f, &mut order)?,
     }
     if order.truncated {
@@ -600,9 +774,9 @@ impl<S> InOrder<'_, S> {
     }
 }
 
-/// A plain dump mapped into memory (no copy: the page cache is read in
-/// place); None for gzip, pipes and anything else that must be streamed.
-fn mapped(path: &Path) -> Result<Option<memmap2::Mmap>, String> {
+/// A plain dump: a regular file that is not gzip, with its length; None
+/// for gzip, pipes and anything else that must be streamed.
+fn plain(path: &Path) -> Result<Option<(std::fs::File, usize)>, String> {
     let f = std::fs::File::open(path)
         .map_err(|e| format!("cannot open dump {}: {e}", path.display()))?;
     let meta = f
@@ -611,27 +785,23 @@ fn mapped(path: &Path) -> Result<Option<memmap2::Mmap>, String> {
     if !meta.is_file() || meta.len() < 2 {
         return Ok(None);
     }
-    // SAFETY: the map is only read. A dump still being appended to is
-    // read up to its length now (its last frame may be cut short, which is
-    // handled); a dump truncated by another process while it is read
-    // would fault, as it would for any reader of a mapped file.
-    let Ok(map) = (unsafe { memmap2::Mmap::map(&f) }) else {
-        return Ok(None);
-    };
-    if map.starts_with(&[0x1f, 0x8b]) {
+    let mut magic = [0u8; 2];
+    use std::os::unix::fs::FileExt;
+    if f.read_exact_at(&mut magic, 0).is_err() || magic == [0x1f, 0x8b] {
         return Ok(None);
     }
-    let _ = map.advise(memmap2::Advice::Sequential);
-    Ok(Some(map))
+    let Ok(size) = usize::try_from(meta.len()) else {
+        return Ok(None);
+    };
+    Ok(Some((f, size)))
 }
 
-/// Bytes of a mapped dump one worker walks at a time.
-const CHUNK_BYTES: usize = 32 << 20;
-
-/// A mapped dump: workers take chunks of bytes in turn and walk the frames
-/// whose headers start in them; results are put back in file order.
-fn read_mapped<R, F, S>(
-    map: &memmap2::Mmap,
+/// A plain dump: workers take chunks of bytes in turn and walk the frames
+/// whose headers start in them, each through a window of its own; results
+/// are put back in file order.
+fn read_plain<R, F, S>(
+    path: &Path,
+    (file, size): (&std::fs::File, usize),
     what: &str,
     wanted: &Wanted,
     f: &F,
@@ -642,29 +812,48 @@ where
     F: Fn(&Frame) -> R + Sync,
     S: FnMut(R) -> bool,
 {
-    let file = order.file;
-    let text: &[u8] = map;
-    let first = text.iter().position(|b| !b.is_ascii_whitespace());
-    let Some(first) = first else {
-        return Ok(());
-    };
-    if !text[first..].starts_with(HEADER) {
-        let why = if next_header(text, first) < text.len() {
-            "it does not begin with ITEM: TIMESTEP"
-        } else {
-            "no ITEM: TIMESTEP"
-        };
-        return Err(format!("{file}: not a LAMMPS text dump ({why})"));
-    }
-    let plan = match read_head(text, first) {
-        Ok(Some(h)) => Plan::new(&h.names, wanted, file, what)?,
-        Ok(None) => {
-            order.truncated = true;
+    let name = order.file;
+    let reading = wanted.reading.unwrap_or(Reading::FAST);
+    let chunk = reading.chunk.max(1);
+    let mut win = Window::new(file, name, size, &reading);
+    let first = loop {
+        if let Some(p) = win.buf[..win.len].iter().position(|b| !b.is_ascii_whitespace()) {
+            break win.off + p;
+        }
+        let next = win.off + win.len;
+        win.start_at(next);
+        if !win.more()? {
             return Ok(());
         }
-        Err(e) => return Err(format!("{file}: frame 0: {e}")),
     };
-    let nchunks = text.len().div_ceil(CHUNK_BYTES);
+    let plan = loop {
+        let text = win.text();
+        let at = first - win.off;
+        if at < text.len() && !text[at..].starts_with(HEADER) {
+            let why = if win.next_header(first, usize::MAX)? < win.size {
+                "it does not begin with ITEM: TIMESTEP"
+            } else {
+                "no ITEM: TIMESTEP"
+            };
+            return Err(format!("{name}: not a LAMMPS text dump ({why})"));
+        }
+        match read_head(text, at) {
+            Ok(Some(h)) => break Plan::new(&h.names, wanted, name, what)?,
+            Ok(None) if at >= text.len() || next_header(text, at + 1) >= text.len() => {
+                if !win.more()? {
+                    order.truncated = true;
+                    return Ok(());
+                }
+            }
+            Ok(None) => {
+                order.truncated = true;
+                return Ok(());
+            }
+            Err(e) => return Err(format!("{name}: frame 0: {e}")),
+        }
+    };
+    drop(win);
+    let nchunks = size.div_ceil(chunk);
     let workers = rayon::current_num_threads().clamp(1, nchunks);
     let next = std::sync::atomic::AtomicUsize::new(0);
     let stop = std::sync::atomic::AtomicBool::new(false);
@@ -673,21 +862,28 @@ where
         let (tx, rx) = mpsc::sync_channel::<(usize, Vec<Result<Option<R>, String>>)>(2 * workers);
         for _ in 0..workers {
             let tx = tx.clone();
-            let (next, stop, plan) = (&next, &stop, &plan);
-            scope.spawn(move || loop {
-                if stop.load(Relaxed) {
-                    return;
-                }
-                let c = next.fetch_add(1, Relaxed);
-                if c >= nchunks {
-                    return;
-                }
-                let a = c * CHUNK_BYTES;
-                let b = (a + CHUNK_BYTES).min(text.len());
-                let from = if c == 0 { first } else { a };
-                let r = walk(text, from, c == 0, b, plan, f, &mut Pages::new(map, from));
-                if tx.send((c, r)).is_err() {
-                    return;
+            let (next, stop, plan, reading) = (&next, &stop, &plan, &reading);
+            scope.spawn(move || {
+                // A file of its own: the kernel's read-ahead follows each
+                // worker's reads apart.
+                let own = std::fs::File::open(path).ok();
+                let mut win = Window::new(own.as_ref().unwrap_or(file), name, size, reading);
+                let mut frame = Frame::default();
+                loop {
+                    if stop.load(Relaxed) {
+                        return;
+                    }
+                    let c = next.fetch_add(1, Relaxed);
+                    if c >= nchunks {
+                        return;
+                    }
+                    let a = c * chunk;
+                    let b = (a + chunk).min(size);
+                    let from = if c == 0 { first } else { a };
+                    let r = walk(&mut win, (from, b), c == 0, plan, &mut frame, f);
+                    if tx.send((c, r)).is_err() {
+                        return;
+                    }
                 }
             });
         }

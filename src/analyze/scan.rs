@@ -42,7 +42,11 @@ pub struct LinePlan<'a> {
 pub enum Lines {
     /// All lines read; the frame's text goes on at this offset.
     Done(usize),
-    /// The text ends (or the next frame begins) before the last line.
+    /// The text ends at a line's start after this many lines: a reader
+    /// of the file a piece at a time reads on from there.
+    TextEnds { lines: usize },
+    /// The text ends inside a line, or the next frame begins, before the
+    /// last line.
     Truncated,
 }
 
@@ -105,7 +109,10 @@ pub fn atom_lines(
         }
         _ => {
             let mut pos = pos;
-            for _ in 0..n {
+            for done in 0..n {
+                if pos >= text.len() {
+                    return Ok(Lines::TextEnds { lines: done });
+                }
                 match scalar_line(text, pos, plan, out)? {
                     Line::Next(p) => pos = p,
                     Line::Truncated => return Ok(Lines::Truncated),
@@ -233,6 +240,27 @@ mod avx2 {
 
     /// Bytes indexed at once: the line ends of a span stay in L1.
     const SPAN: usize = 16 << 10;
+
+    /// A thread's line ends and batch, kept from call to call: a file read
+    /// a piece at a time calls the kernel several times a frame, and these
+    /// 75 KB zeroed at every call cost as much as 500 lines.
+    struct Scratch {
+        ends: [u32; SPAN + 8],
+        batch: avx512::Batch,
+    }
+
+    thread_local! {
+        static SCRATCH: std::cell::Cell<Option<Box<Scratch>>> = const { std::cell::Cell::new(None) };
+    }
+
+    /// Puts the scratch back however the kernel returns.
+    struct Kept(Option<Box<Scratch>>);
+
+    impl Drop for Kept {
+        fn drop(&mut self) {
+            SCRATCH.set(self.0.take());
+        }
+    }
     /// How far ahead of the newline index its bytes are prefetched.
     const PREFETCH: usize = 4 << 10;
     /// Readable bytes kept past a line start: its 64-byte window and a
@@ -251,7 +279,14 @@ mod avx2 {
         let len = text.len();
         let ptr = text.as_ptr();
         let nl = _mm256_set1_epi8(b'\n' as i8);
-        let mut ends: Vec<u32> = vec![0; SPAN + 8];
+        let mut kept = Kept(SCRATCH.take());
+        let scratch = kept.0.get_or_insert_with(|| {
+            Box::new(Scratch {
+                ends: [0; SPAN + 8],
+                batch: avx512::Batch::new(),
+            })
+        });
+        let ends = &mut scratch.ends;
         // A plan that only counts one column (analyze flow) has a shorter line.
         let count_only = match plan.fields.split_last() {
             Some((Field::CountAtOrAbove, rest)) if rest.iter().all(|f| *f == Field::Skip) => {
@@ -260,7 +295,7 @@ mod avx2 {
             _ => None,
         };
         let sides = Sides::new(plan.threshold);
-        let mut batch = wide.map(|_| avx512::Batch::new());
+        let mut batch = wide.map(|_| &mut scratch.batch);
         let mut at = [0usize; avx512::BATCH];
         let mut done = 0usize;
         while done < n {
@@ -348,6 +383,9 @@ mod avx2 {
         }
         // The last lines of the text, by the reference rules.
         while done < n {
+            if pos >= len {
+                return Ok(Lines::TextEnds { lines: done });
+            }
             match scalar_line(text, pos, plan, out)? {
                 Line::Next(p) => pos = p,
                 Line::Truncated => return Ok(Lines::Truncated),

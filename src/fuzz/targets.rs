@@ -122,15 +122,15 @@ fn text(input: &[u8]) -> String {
 }
 
 /// The dump read by `lmpgran analyze`'s reader with each line kernel and
-/// three plans (a counted column alone, stored columns alone, both), and
-/// both as a plain file (mapped) and gzipped (streamed): all must give the
-/// same values, counts and errors bit for bit, or the harness reports the
-/// input (by the panic).
+/// four plans (a counted column alone, stored columns alone, both), in
+/// tiny pieces as well as in the usual ones, and both as a plain file and
+/// gzipped (streamed): all must give the same values, counts and errors bit
+/// for bit, or the harness reports the input (by the panic).
 fn analyze_readers_agree(path: &str) -> String {
-    use crate::analyze::frames::{for_each_frame, Wanted};
+    use crate::analyze::frames::{for_each_frame, Reading, Wanted};
     use crate::analyze::scan::Kernel;
     type Read = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
-    let read = |kernel: Kernel, path: &str, required: &[&str], count: bool| -> Read {
+    let read_in = |reading: Option<Reading>, kernel: Kernel, path: &str, required: &[&str], count: bool| -> Read {
         let mut frames = Vec::new();
         for_each_frame(
             std::path::Path::new(path),
@@ -140,6 +140,7 @@ fn analyze_readers_agree(path: &str) -> String {
                 optional: &["vx"],
                 count_at_or_above: count.then_some(("z", -20.0)),
                 kernel: Some(kernel),
+                reading,
             },
             |f| {
                 let bits = f
@@ -152,6 +153,17 @@ fn analyze_readers_agree(path: &str) -> String {
             |r| frames.push(r),
         )?;
         Ok(frames)
+    };
+    let read = |kernel: Kernel, path: &str, required: &[&str], count: bool| {
+        read_in(None, kernel, path, required, count)
+    };
+    // Pieces, windows and workers' stretches of a few bytes, drawn from the
+    // input's length so that runs try them all.
+    let n = std::fs::metadata(path).map_or(0, |m| m.len() as usize);
+    let tiny = Reading {
+        piece: 1 + n % 61,
+        window: 1 + n % 37,
+        chunk: 1 + n % 499,
     };
     let mut said = Vec::new();
     for (required, count) in [
@@ -168,6 +180,11 @@ fn analyze_readers_agree(path: &str) -> String {
                 "the line kernels disagree on {path} ({required:?}, count {count}, {k:?})"
             );
         }
+        assert_eq!(
+            scalar,
+            read_in(Some(tiny), Kernel::best(), path, required, count),
+            "{path} read in pieces differs ({required:?}, count {count}, {tiny:?})"
+        );
         said.push(match scalar {
             Ok(f) => format!("{} frames", f.len()),
             Err(e) => e,

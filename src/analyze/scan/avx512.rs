@@ -157,8 +157,8 @@ struct Digits {
 }
 
 impl Batch {
-    pub fn new() -> Box<Batch> {
-        Box::new(Batch {
+    pub fn new() -> Batch {
+        Batch {
             taken: [false; BATCH],
             values: [[0.0; BATCH]; MAX_VALUES],
             lanes: [[Lanes([0; 64]); GROUPS]; BATCH],
@@ -170,7 +170,7 @@ impl Batch {
             placed_bits: [0; UNITS],
             bad: 0,
             with_exp: 0,
-        })
+        }
     }
 }
 
