@@ -1,9 +1,11 @@
-//! Streaming dump reader: frames of a LAMMPS text dump (plain or gzip) are
-//! cut from the byte stream by one reading thread and parsed in parallel,
-//! a block of frames at a time, so memory holds only a few blocks however
-//! long the dump is. Each frame is reduced by the caller to a small result
-//! (a count, a histogram) as soon as it is parsed; results come back in
-//! file order, so they do not depend on the number of threads.
+//! Streaming dump reader. A plain dump is walked by worker threads, each
+//! taking stretches of the file in turn and reading them a piece at a time
+//! into a window of its own; a gzip dump or a pipe is cut into blocks of
+//! whole frames by one reading thread, whose frames are parsed in parallel.
+//! Either way memory holds a few frames however long the dump is. Each frame
+//! is reduced by the caller to a small result (a count, a histogram) as soon
+//! as it is parsed; results come back in file order, so they do not depend
+//! on the number of threads.
 
 use super::scan;
 use rayon::prelude::*;
@@ -554,7 +556,7 @@ impl<'f> Window<'f> {
                 return Ok(self.off + at);
             }
             // A header is a line: none begins before the text's end.
-            from = self.off + self.text_len;
+            from = from.max(self.off + self.text_len);
             if from >= limit {
                 return Ok(from);
             }
@@ -997,3 +999,6 @@ where
     let _ = reader.join();
     result
 }
+
+#[cfg(test)]
+mod tests;

@@ -309,13 +309,13 @@ mod avx2 {
             let mut q = 0usize;
             while q < span {
                 // 4 KB ahead, into L1 before the index reaches it: the
-                // hardware's prefetching restarts at every 4 KB page, and
-                // this made `waves` and `flow` 8-10 % faster on a dump
-                // cached in 2 MB pages and on one just written. Not
-                // further: a just-written dump's pages are mapped 64 KB at
-                // a time as they are touched, and a prefetch past them finds
-                // no page and costs a walk (32 KB ahead made those reads
-                // 20-40 % slower). A prefetch never faults, past the end too.
+                // hardware's prefetching restarts at every 4 KB page. On a
+                // dump mapped in place this made `waves` and `flow` 8-10 %
+                // faster; on the text a plain dump's window has just read
+                // into L2 it changes nothing measurable (no prefetch, 1 KB
+                // and 4 KB alike), and text farther away (a gzip dump's
+                // blocks) still gains. A prefetch never faults, past the
+                // end too.
                 _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(pos + q + PREFETCH) as *const i8);
                 let a = _mm256_loadu_si256(ptr.add(pos + q) as *const __m256i);
                 let b = _mm256_loadu_si256(ptr.add(pos + q + 32) as *const __m256i);

@@ -1,0 +1,146 @@
+//! A plain dump read a piece at a time, through windows and workers'
+//! stretches of every size, reads as the same bytes gzipped, whose frames
+//! are cut whole from the stream: the same values bit for bit, the same
+//! frames cut short, the same errors.
+
+use super::{for_each_frame, Reading, Wanted};
+use std::path::{Path, PathBuf};
+
+type Frames = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
+
+fn read(path: &Path, reading: Option<Reading>, required: &[&str], count: bool) -> Frames {
+    let mut frames = Vec::new();
+    for_each_frame(
+        path,
+        "test",
+        &Wanted {
+            required,
+            optional: &["vx"],
+            count_at_or_above: count.then_some(("z", -20.0)),
+            reading,
+            ..Default::default()
+        },
+        |f| {
+            let bits = f
+                .cols
+                .iter()
+                .map(|c| c.iter().map(|v| v.to_bits()).collect())
+                .collect();
+            (f.step, f.count, bits)
+        },
+        |r| frames.push(r),
+    )
+    .map_err(|e| e.replace(path.to_str().unwrap(), "FILE"))?;
+    Ok(frames)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lmpgran-frames-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// A frame of the thesis's columns: `n` atoms at step `step`, with
+/// numbers of the forms LAMMPS writes (and an exponent now and then).
+fn frame(step: i64, n: usize) -> String {
+    let mut t = format!(
+        "ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp ff\n0 1\n0 100\n-40 80\nITEM: ATOMS x y z vy vz fy fz v_timecopy id\n"
+    );
+    for i in 0..n {
+        let k = (i as i64 * 7919 + step * 31) % 1000;
+        let z = (k as f64 - 300.0) / 7.0;
+        let vz = if i % 97 == 5 { "-1.25e-05".to_string() } else { format!("{:.6}", -(k as f64) / 331.0) };
+        t.push_str(&format!(
+            "0.5 {:.5} {z} {:.4} {vz} 0 -9.81 {step} {}\n",
+            10.0 + (k as f64) / 17.0,
+            (k as f64 - 500.0) / 1000.0,
+            i + 1
+        ));
+    }
+    t
+}
+
+/// Every reading of `text` agrees with the gzip stream's; that answer.
+fn agree(name: &str, text: &[u8]) -> Vec<Frames> {
+    let plain = scratch(&format!("{name}.dump"));
+    let packed = scratch(&format!("{name}.dump.gz"));
+    std::fs::write(&plain, text).unwrap();
+    use std::io::Write;
+    let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    e.write_all(text).unwrap();
+    std::fs::write(&packed, e.finish().unwrap()).unwrap();
+    let mut answers = Vec::new();
+    for (required, count) in [(&[][..], true), (&["y", "z", "vy", "vz"][..], false), (&["y", "vz"][..], true)] {
+        let streamed = read(&packed, None, required, count);
+        assert_eq!(read(&plain, None, required, count), streamed, "the usual pieces");
+        for piece in [1, 2, 3, 5, 64, 333, 4096] {
+            for window in [1, 7, 100, 5000] {
+                for chunk in [1, 13, 200, 777, 1 << 20] {
+                    let r = Reading { piece, window, chunk };
+                    assert_eq!(
+                        read(&plain, Some(r), required, count),
+                        streamed,
+                        "{r:?}, {required:?}, count {count}"
+                    );
+                }
+            }
+        }
+        answers.push(streamed);
+    }
+    answers
+}
+
+#[test]
+fn a_dump_read_in_pieces_of_any_size_reads_as_its_stream() {
+    let text: String = [(0, 3), (1000, 0), (2000, 1), (3000, 40), (4000, 7)]
+        .iter()
+        .map(|&(s, n)| frame(s, n))
+        .collect();
+    let answers = agree("whole", text.as_bytes());
+    // The answer itself: five frames, the steps, the atoms counted below
+    // z = -20 and a value read back.
+    let counted = answers[0].as_ref().unwrap();
+    assert_eq!(counted.iter().map(|f| f.0).collect::<Vec<_>>(), [0, 1000, 2000, 3000, 4000]);
+    let below = |step: i64, n: usize| {
+        (0..n)
+            .filter(|&i| {
+                let k = (i as i64 * 7919 + step * 31) % 1000;
+                (k as f64 - 300.0) / 7.0 >= -20.0
+            })
+            .count()
+    };
+    assert_eq!(counted[3].1, below(3000, 40));
+    let stored = answers[1].as_ref().unwrap();
+    assert_eq!(stored[3].2[0].len(), 40);
+    assert_eq!(f64::from_bits(stored[3].2[3][5]), -1.25e-05);
+}
+
+#[test]
+fn dumps_cut_short_or_malformed_read_alike_in_pieces() {
+    let two = frame(0, 5) + &frame(100, 6);
+    let cases: Vec<(&str, String)> = vec![
+        ("cut inside a line", two[..two.len() - 9].to_string()),
+        ("cut at a line's end", two[..two.rfind("\n3 ").unwrap_or(two.len() - 40) + 1].to_string()),
+        ("no last newline", two[..two.len() - 1].to_string()),
+        ("cut in the header", two.clone() + "ITEM: TIMESTEP\n200\nITEM: NUMBER OF ATOMS\n"),
+        ("a header cut by the next", frame(0, 2) + "ITEM: TIMESTEP\n50\nITEM: NUMBER OF ATOMS\n3\n" + &frame(100, 2)),
+        ("lines cut by the next header", frame(0, 2).replace("NUMBER OF ATOMS\n2", "NUMBER OF ATOMS\n9") + &frame(100, 2)),
+        ("more lines than atoms", frame(0, 4).replace("NUMBER OF ATOMS\n4", "NUMBER OF ATOMS\n2") + &frame(100, 2)),
+        ("blank lines first", "\n \n\t\n".to_string() + &two),
+        ("not a dump", "hello\n".to_string() + &two),
+        ("no header at all", "1 2 3\n4 5 6\n".to_string()),
+        ("other columns", frame(0, 2) + &frame(100, 2).replace("v_timecopy id", "v_timecopy id2")),
+        ("a bad number", frame(0, 3) + &frame(100, 3).replacen("0.5 ", "0.5x ", 2)),
+        ("a short line", frame(0, 3) + "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp ff\n0 1\n0 1\n0 1\nITEM: ATOMS x y z vy vz fy fz v_timecopy id\n1 2 3\n1 2 3 4 5 6 7 8 9\n"),
+        ("carriage returns", two.replace('\n', "\r\n")),
+    ];
+    let mut seen = std::collections::BTreeSet::new();
+    for (what, text) in &cases {
+        let answers = agree("cut", text.as_bytes());
+        // The cases reach different outcomes: the readings do not agree by
+        // all failing alike.
+        seen.insert(format!("{:?}", answers[1].as_ref().map(|f| f.len())));
+        eprintln!("{what}: {:?}", answers[1].as_ref().map(|f| f.len()));
+    }
+    assert!(seen.len() >= 4, "{seen:?}");
+}
