@@ -54,6 +54,9 @@ pub struct Reading {
     pub piece: usize,
     pub window: usize,
     pub chunk: usize,
+    /// Map the dump in place rather than read it (None: when its page
+    /// cache is in 2 MB pages).
+    pub map: Option<bool>,
 }
 
 impl Reading {
@@ -65,6 +68,7 @@ impl Reading {
         piece: 512 << 10,
         window: 2 << 20,
         chunk: 32 << 20,
+        map: None,
     };
 }
 
@@ -374,7 +378,9 @@ fn begin_frame(head: &Head, plan: &Plan, frame: &mut Frame, room: usize) -> Resu
     for (c, &p) in frame.cols.iter_mut().zip(&plan.present) {
         c.clear();
         if p {
-            c.reserve(head.natoms.min(room));
+            // (Beyond 4M atoms the columns grow as they fill: a header
+            // claiming more atoms than it has reserves no more than that.)
+            c.reserve(head.natoms.min(room).min(1 << 22));
         }
     }
     Ok(())
@@ -448,14 +454,13 @@ fn next_header(text: &[u8], from: usize) -> usize {
 /// text the frames are read from ends at the window's last newline, so
 /// every line in it is whole.
 struct Window<'f> {
-    file: &'f std::fs::File,
+    source: Source<'f>,
     /// Bytes read at once.
     piece: usize,
     name: &'f str,
     /// The file's length when it was opened: bytes are read up to it, as
     /// a dump still being written is read up to its length then.
     size: usize,
-    buf: Vec<u8>,
     off: usize,
     /// Bytes read into `buf`.
     len: usize,
@@ -463,22 +468,88 @@ struct Window<'f> {
     text_len: usize,
 }
 
+/// Where a window's bytes come from.
+enum Source<'f> {
+    /// Read a piece at a time into a buffer of the worker's own.
+    Read {
+        file: &'f std::fs::File,
+        buf: Vec<u8>,
+    },
+    /// The page cache mapped in place, when it holds the dump in 2 MB
+    /// pages: then a page fault maps 2 MB and there is nothing to copy
+    /// (`waves` 0.77-0.79 s against 0.84-0.91 read, `flow` 0.45-0.47
+    /// against 0.54-0.56). The window is the whole file.
+    Mapped(Pages<'f>),
+}
+
 impl<'f> Window<'f> {
     fn new(file: &'f std::fs::File, name: &'f str, size: usize, reading: &Reading) -> Self {
         Window {
-            file,
+            source: Source::Read {
+                file,
+                buf: vec![0; reading.window.max(1)],
+            },
             piece: reading.piece.max(1),
             name,
             size,
-            buf: vec![0; reading.window.max(1)],
             off: 0,
             len: 0,
             text_len: 0,
         }
     }
 
+    fn mapped(map: &'f memmap2::Mmap, name: &'f str) -> Self {
+        Window {
+            source: Source::Mapped(Pages { map, kept: 0 }),
+            piece: 1,
+            name,
+            size: map.len(),
+            off: 0,
+            len: map.len(),
+            text_len: map.len(),
+        }
+    }
+
+    /// The bytes the window holds.
+    fn bytes(&self) -> &[u8] {
+        match &self.source {
+            Source::Read { buf, .. } => &buf[..self.len],
+            Source::Mapped(p) => p.map,
+        }
+    }
+
     fn text(&self) -> &[u8] {
-        &self.buf[..self.text_len]
+        &self.bytes()[..self.text_len]
+    }
+
+    /// Bytes the window can hold from `off` before it must grow.
+    fn room(&self) -> usize {
+        match &self.source {
+            Source::Read { buf, .. } => buf.len(),
+            Source::Mapped(_) => self.size,
+        }
+    }
+
+    /// A worker's stretch is read from `from` on.
+    fn begin(&mut self, from: usize) {
+        if let Source::Mapped(p) = &mut self.source {
+            p.kept = p.boundary(from, 0);
+        }
+    }
+
+    /// A frame is read from `pos` on: a mapped window lets go of the
+    /// pages behind it.
+    fn reading(&mut self, pos: usize) {
+        if let Source::Mapped(p) = &mut self.source {
+            p.reading(pos);
+        }
+    }
+
+    /// The stretch is read up to `end`.
+    fn done(&mut self, end: usize) {
+        if let Source::Mapped(p) = &mut self.source {
+            p.done(end.min(self.size));
+        }
     }
 
     /// Whether the window holds the file up to its end.
@@ -490,10 +561,13 @@ impl<'f> Window<'f> {
     /// tells whether `from` begins a line), keeping what it holds from
     /// there.
     fn start_at(&mut self, from: usize) {
+        let Source::Read { buf, .. } = &mut self.source else {
+            return; // the map holds it all
+        };
         let keep = from.saturating_sub(1);
         if keep >= self.off && keep <= self.off + self.len {
             let k = keep - self.off;
-            self.buf.copy_within(k..self.len, 0);
+            buf.copy_within(k..self.len, 0);
             self.len -= k;
         } else {
             self.len = 0;
@@ -506,14 +580,16 @@ impl<'f> Window<'f> {
         if self.at_end() {
             self.len
         } else {
-            memchr::memrchr(b'\n', &self.buf[..self.len]).map_or(0, |p| p + 1)
+            memchr::memrchr(b'\n', self.bytes()).map_or(0, |p| p + 1)
         }
     }
 
     /// Makes the window at least `bytes` long.
     fn hold(&mut self, bytes: usize) {
-        if self.buf.len() < bytes {
-            self.buf.resize(bytes.next_power_of_two(), 0);
+        if let Source::Read { buf, .. } = &mut self.source {
+            if buf.len() < bytes {
+                buf.resize(bytes.next_power_of_two(), 0);
+            }
         }
     }
 
@@ -526,12 +602,12 @@ impl<'f> Window<'f> {
         let want = self.piece.min(self.size - self.off - self.len);
         self.hold(self.len + want);
         let to = self.len + want;
+        let Source::Read { file, buf } = &mut self.source else {
+            return Ok(false);
+        };
         use std::os::unix::fs::FileExt;
         while self.len < to {
-            match self
-                .file
-                .read_at(&mut self.buf[self.len..to], (self.off + self.len) as u64)
-            {
+            match file.read_at(&mut buf[self.len..to], (self.off + self.len) as u64) {
                 // The file is shorter than it was: its end is here.
                 Ok(0) => self.size = self.off + self.len,
                 Ok(n) => self.len += n,
@@ -576,7 +652,12 @@ impl<'f> Window<'f> {
     ) -> Result<Option<usize>, String> {
         let (mut at, mut left) = loop {
             if let Some(head) = read_head(self.text(), pos - self.off)? {
-                begin_frame(&head, plan, frame, room(self.size - self.off, head.atoms_at))?;
+                begin_frame(
+                    &head,
+                    plan,
+                    frame,
+                    room(self.size - self.off, head.atoms_at),
+                )?;
                 break (self.off + head.atoms_at, head.natoms);
             }
             // Cut short by the text's end, or by the next header?
@@ -590,7 +671,14 @@ impl<'f> Window<'f> {
         };
         let lines = plan.lines();
         loop {
-            let r = scan::atom_lines(plan.kernel, self.text(), at - self.off, left, &lines, &mut out)?;
+            let r = scan::atom_lines(
+                plan.kernel,
+                self.text(),
+                at - self.off,
+                left,
+                &lines,
+                &mut out,
+            )?;
             match r {
                 scan::Lines::Done(end) => {
                     frame.count = out.count;
@@ -606,6 +694,66 @@ impl<'f> Window<'f> {
                 scan::Lines::Truncated => return Ok(None),
             }
         }
+    }
+}
+
+/// The pages of a worker's stretch of a mapped dump, let go behind the
+/// frame being read, so that a worker holds a few frames' worth of the map
+/// whatever the dump's length. (Mapping pages ahead in one call,
+/// MADV_POPULATE_READ, was measured slower than faulting them in: much
+/// slower on a dump just written, whose page cache is in small folios.)
+struct Pages<'m> {
+    map: &'m memmap2::Mmap,
+    kept: usize,
+}
+
+impl<'m> Pages<'m> {
+    /// Pages are let go 4 MB at a time. Each call makes the kernel stop
+    /// the other threads to flush their TLBs (an interrupt each); 16 MB at
+    /// a time made `waves` 1-2 % faster (within the noise) but doubled
+    /// `flow`'s peak RSS (18 to 40 MB).
+    const STEP: usize = 4 << 20;
+    /// Pages are let go on 2 MB boundaries: a page cache in huge pages is
+    /// mapped 2 MB to an entry, and letting part of one go splits it first
+    /// (at a cost measured in a profile of `waves`).
+    const PAGE: usize = 2 << 20;
+
+    /// The offset of the 2 MB boundary of addresses at or below `at` (up:
+    /// `round` = PAGE - 1), or the map's start.
+    fn boundary(&self, at: usize, round: usize) -> usize {
+        let base = self.map.as_ptr() as usize;
+        ((base + at + round) / Self::PAGE * Self::PAGE).saturating_sub(base)
+    }
+
+    /// A frame is read from `pos` on.
+    fn reading(&mut self, pos: usize) {
+        let behind = self.boundary(pos, 0);
+        if behind >= self.kept + Self::STEP {
+            self.release(behind);
+        }
+    }
+
+    fn release(&mut self, to: usize) {
+        let map = self.map;
+        let to = to.min(map.len());
+        if to > self.kept {
+            // SAFETY: the map is read-only and file-backed: a page let go
+            // reads back the same bytes from the page cache if touched
+            // again (by the worker of the next stretch, say).
+            let _ = unsafe {
+                map.unchecked_advise_range(
+                    memmap2::UncheckedAdvice::DontNeed,
+                    self.kept,
+                    to - self.kept,
+                )
+            };
+            self.kept = to;
+        }
+    }
+
+    /// The stretch is read up to `end`.
+    fn done(&mut self, end: usize) {
+        self.release(self.boundary(end, Self::PAGE - 1));
     }
 }
 
@@ -653,10 +801,11 @@ where
         // seldom more than a piece.
         if pos < win.off + usize::from(pos > 0)
             || pos > win.off + win.len
-            || pos + longest + win.piece > win.off + win.buf.len()
+            || pos + longest + win.piece > win.off + win.room()
         {
             win.start_at(pos);
         }
+        win.reading(pos);
         match win.read_frame(pos, plan, frame) {
             Ok(Some(end)) => {
                 out.push(Ok(Some(f(frame))));
@@ -674,6 +823,7 @@ where
             }
         }
     }
+    win.done(pos);
     Ok(())
 }
 
@@ -721,7 +871,7 @@ where
         stopped: false,
     };
     match plain(path)? {
-        Some((file, size)) => read_plain(path, (&file, size), what, wanted, &f, &mut order)?,
+        Some((file, size)) => read_plain((&file, size), what, wanted, &f, &mut order)?,
         None => read_stream(path, what, wanted, &f, &mut order)?,
     }
     if order.truncated {
@@ -798,11 +948,47 @@ fn plain(path: &Path) -> Result<Option<(std::fs::File, usize)>, String> {
     Ok(Some((f, size)))
 }
 
+/// The dump mapped in place when the page cache holds it in 2 MB pages (as
+/// it does a file read back from disk), else None: then reading it into
+/// windows costs less than mapping it 4 KB at a time (as the page cache of
+/// a dump just written holds it). Sixteen pages spread over the map are
+/// touched to tell: the process's FilePmdMapped grows by 2 MB for each
+/// that maps in 2 MB. (A file read back from disk begins in small pages,
+/// as the read-ahead that cached it ramps up.)
+fn in_huge_pages(file: &std::fs::File, size: usize) -> Option<memmap2::Mmap> {
+    const HUGE: usize = 2 << 20;
+    const PROBES: usize = 16;
+    if size < 4 * HUGE {
+        return None;
+    }
+    let pmd_mapped = || -> Option<u64> {
+        let t = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
+        let l = t.lines().find(|l| l.starts_with("FilePmdMapped:"))?;
+        l.split_whitespace().nth(1)?.parse().ok()
+    };
+    let before = pmd_mapped()?;
+    // SAFETY: as for any reader of a mapped file: the map is only read,
+    // and a dump truncated by another process while it is read would
+    // fault.
+    let map = unsafe { memmap2::Mmap::map(file) }.ok()?;
+    let base = map.as_ptr() as usize;
+    for k in 0..PROBES {
+        let at = (base + HUGE + k * (size - 3 * HUGE) / PROBES).next_multiple_of(HUGE) - base;
+        // SAFETY: `at` < size - HUGE: inside the map.
+        unsafe { std::ptr::read_volatile(map.as_ptr().add(at)) };
+    }
+    // Most of them in 2 MB pages.
+    let huge = pmd_mapped()? - before >= (PROBES as u64 / 2) * (HUGE as u64 >> 10);
+    if huge {
+        let _ = map.advise(memmap2::Advice::Sequential);
+    }
+    huge.then_some(map)
+}
+
 /// A plain dump: workers take chunks of bytes in turn and walk the frames
 /// whose headers start in them, each through a window of its own; results
 /// are put back in file order.
 fn read_plain<R, F, S>(
-    path: &Path,
     (file, size): (&std::fs::File, usize),
     what: &str,
     wanted: &Wanted,
@@ -816,10 +1002,16 @@ where
 {
     let name = order.file;
     let reading = wanted.reading.unwrap_or(Reading::FAST);
+    let map = match reading.map {
+        None => in_huge_pages(file, size),
+        // SAFETY: as in in_huge_pages.
+        Some(true) => unsafe { memmap2::Mmap::map(file) }.ok(),
+        Some(false) => None,
+    };
     let chunk = reading.chunk.max(1);
     let mut win = Window::new(file, name, size, &reading);
     let first = loop {
-        if let Some(p) = win.buf[..win.len].iter().position(|b| !b.is_ascii_whitespace()) {
+        if let Some(p) = win.bytes().iter().position(|b| !b.is_ascii_whitespace()) {
             break win.off + p;
         }
         let next = win.off + win.len;
@@ -864,12 +1056,17 @@ where
         let (tx, rx) = mpsc::sync_channel::<(usize, Vec<Result<Option<R>, String>>)>(2 * workers);
         for _ in 0..workers {
             let tx = tx.clone();
-            let (next, stop, plan, reading) = (&next, &stop, &plan, &reading);
+            let (next, stop, plan, reading, map) = (&next, &stop, &plan, &reading, &map);
             scope.spawn(move || {
-                // A file of its own: the kernel's read-ahead follows each
-                // worker's reads apart.
-                let own = std::fs::File::open(path).ok();
-                let mut win = Window::new(own.as_ref().unwrap_or(file), name, size, reading);
+                // The same file opened anew (not a file at the path, which
+                // may have been replaced since): the kernel's read-ahead
+                // then follows each worker's reads apart.
+                use std::os::fd::AsRawFd;
+                let own = std::fs::File::open(format!("/proc/self/fd/{}", file.as_raw_fd())).ok();
+                let mut win = match map {
+                    Some(m) => Window::mapped(m, name),
+                    None => Window::new(own.as_ref().unwrap_or(file), name, size, reading),
+                };
                 let mut frame = Frame::default();
                 loop {
                     if stop.load(Relaxed) {
@@ -882,6 +1079,7 @@ where
                     let a = c * chunk;
                     let b = (a + chunk).min(size);
                     let from = if c == 0 { first } else { a };
+                    win.begin(from);
                     let r = walk(&mut win, (from, b), c == 0, plan, &mut frame, f);
                     if tx.send((c, r)).is_err() {
                         return;

@@ -130,7 +130,12 @@ fn analyze_readers_agree(path: &str) -> String {
     use crate::analyze::frames::{for_each_frame, Reading, Wanted};
     use crate::analyze::scan::Kernel;
     type Read = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
-    let read_in = |reading: Option<Reading>, kernel: Kernel, path: &str, required: &[&str], count: bool| -> Read {
+    let read_in = |reading: Option<Reading>,
+                   kernel: Kernel,
+                   path: &str,
+                   required: &[&str],
+                   count: bool|
+     -> Read {
         let mut frames = Vec::new();
         for_each_frame(
             std::path::Path::new(path),
@@ -164,6 +169,12 @@ fn analyze_readers_agree(path: &str) -> String {
         piece: 1 + n % 61,
         window: 1 + n % 37,
         chunk: 1 + n % 499,
+        map: Some(false),
+    };
+    let mapped = Reading {
+        chunk: 1 + n % 211,
+        map: Some(true),
+        ..Reading::FAST
     };
     let mut said = Vec::new();
     for (required, count) in [
@@ -184,6 +195,11 @@ fn analyze_readers_agree(path: &str) -> String {
             scalar,
             read_in(Some(tiny), Kernel::best(), path, required, count),
             "{path} read in pieces differs ({required:?}, count {count}, {tiny:?})"
+        );
+        assert_eq!(
+            scalar,
+            read_in(Some(mapped), Kernel::best(), path, required, count),
+            "{path} mapped reads differently ({required:?}, count {count}, {mapped:?})"
         );
         said.push(match scalar {
             Ok(f) => format!("{} frames", f.len()),

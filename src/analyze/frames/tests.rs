@@ -1,7 +1,7 @@
 //! A plain dump read a piece at a time, through windows and workers'
-//! stretches of every size, reads as the same bytes gzipped, whose frames
-//! are cut whole from the stream: the same values bit for bit, the same
-//! frames cut short, the same errors.
+//! stretches of every size, or mapped in place, reads as the same bytes
+//! gzipped, whose frames are cut whole from the stream: the same values bit
+//! for bit, the same frames cut short, the same errors.
 
 use super::{for_each_frame, Reading, Wanted};
 use std::path::{Path, PathBuf};
@@ -49,7 +49,11 @@ fn frame(step: i64, n: usize) -> String {
     for i in 0..n {
         let k = (i as i64 * 7919 + step * 31) % 1000;
         let z = (k as f64 - 300.0) / 7.0;
-        let vz = if i % 97 == 5 { "-1.25e-05".to_string() } else { format!("{:.6}", -(k as f64) / 331.0) };
+        let vz = if i % 97 == 5 {
+            "-1.25e-05".to_string()
+        } else {
+            format!("{:.6}", -(k as f64) / 331.0)
+        };
         t.push_str(&format!(
             "0.5 {:.5} {z} {:.4} {vz} 0 -9.81 {step} {}\n",
             10.0 + (k as f64) / 17.0,
@@ -70,13 +74,34 @@ fn agree(name: &str, text: &[u8]) -> Vec<Frames> {
     e.write_all(text).unwrap();
     std::fs::write(&packed, e.finish().unwrap()).unwrap();
     let mut answers = Vec::new();
-    for (required, count) in [(&[][..], true), (&["y", "z", "vy", "vz"][..], false), (&["y", "vz"][..], true)] {
+    for (required, count) in [
+        (&[][..], true),
+        (&["y", "z", "vy", "vz"][..], false),
+        (&["y", "vz"][..], true),
+    ] {
         let streamed = read(&packed, None, required, count);
-        assert_eq!(read(&plain, None, required, count), streamed, "the usual pieces");
+        assert_eq!(
+            read(&plain, None, required, count),
+            streamed,
+            "the usual reading"
+        );
+        for chunk in [1, 13, 200, 777, 1 << 20] {
+            let r = Reading {
+                chunk,
+                map: Some(true),
+                ..Reading::FAST
+            };
+            assert_eq!(read(&plain, Some(r), required, count), streamed, "{r:?}");
+        }
         for piece in [1, 2, 3, 5, 64, 333, 4096] {
             for window in [1, 7, 100, 5000] {
                 for chunk in [1, 13, 200, 777, 1 << 20] {
-                    let r = Reading { piece, window, chunk };
+                    let r = Reading {
+                        piece,
+                        window,
+                        chunk,
+                        map: Some(false),
+                    };
                     assert_eq!(
                         read(&plain, Some(r), required, count),
                         streamed,
@@ -100,7 +125,10 @@ fn a_dump_read_in_pieces_of_any_size_reads_as_its_stream() {
     // The answer itself: five frames, the steps, the atoms counted below
     // z = -20 and a value read back.
     let counted = answers[0].as_ref().unwrap();
-    assert_eq!(counted.iter().map(|f| f.0).collect::<Vec<_>>(), [0, 1000, 2000, 3000, 4000]);
+    assert_eq!(
+        counted.iter().map(|f| f.0).collect::<Vec<_>>(),
+        [0, 1000, 2000, 3000, 4000]
+    );
     let below = |step: i64, n: usize| {
         (0..n)
             .filter(|&i| {
