@@ -966,23 +966,28 @@ fn in_huge_pages(file: &std::fs::File, size: usize) -> Option<memmap2::Mmap> {
         let l = t.lines().find(|l| l.starts_with("FilePmdMapped:"))?;
         l.split_whitespace().nth(1)?.parse().ok()
     };
-    let before = pmd_mapped()?;
     // SAFETY: as for any reader of a mapped file: the map is only read,
     // and a dump truncated by another process while it is read would
     // fault.
     let map = unsafe { memmap2::Mmap::map(file) }.ok()?;
     let base = map.as_ptr() as usize;
+    let mut huge = 0;
     for k in 0..PROBES {
         let at = (base + HUGE + k * (size - 3 * HUGE) / PROBES).next_multiple_of(HUGE) - base;
+        let before = pmd_mapped()?;
         // SAFETY: `at` < size - HUGE: inside the map.
         unsafe { std::ptr::read_volatile(map.as_ptr().add(at)) };
+        huge += usize::from(pmd_mapped()? > before);
+        // Let go at once: the probes add nothing to the peak memory.
+        // SAFETY: as in Pages::release.
+        let _ = unsafe { map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, at, HUGE) };
     }
     // Most of them in 2 MB pages.
-    let huge = pmd_mapped()? - before >= (PROBES as u64 / 2) * (HUGE as u64 >> 10);
-    if huge {
-        let _ = map.advise(memmap2::Advice::Sequential);
+    if huge < PROBES / 2 {
+        return None;
     }
-    huge.then_some(map)
+    let _ = map.advise(memmap2::Advice::Sequential);
+    Some(map)
 }
 
 /// A plain dump: workers take chunks of bytes in turn and walk the frames
