@@ -771,60 +771,48 @@ where
     F: Fn(&Frame) -> R,
 {
     let mut out = Vec::new();
-    if let Err(e) = walk_into(win, (a, b), a_is_header, plan, frame, f, &mut out) {
+    let mut frames = || -> Result<(), String> {
+        let mut pos = if a_is_header {
+            a
+        } else {
+            win.next_header(a, b)?
+        };
+        let mut longest = 0usize;
+        while pos < b {
+            // A frame begins near the window's start when the longest frame so
+            // far (and a piece) would not fit after it: the bytes moved are
+            // seldom more than a piece.
+            if pos < win.off + usize::from(pos > 0)
+                || pos > win.off + win.len
+                || pos + longest + win.piece > win.off + win.room()
+            {
+                win.start_at(pos);
+            }
+            win.reading(pos);
+            match win.read_frame(pos, plan, frame) {
+                Ok(Some(end)) => {
+                    out.push(Ok(Some(f(frame))));
+                    longest = longest.max(end - pos);
+                    win.hold(longest + 2 * win.piece);
+                    pos = win.next_header(end, b)?;
+                }
+                Ok(None) => {
+                    out.push(Ok(None));
+                    pos = win.next_header(pos + 1, b)?;
+                }
+                Err(e) => {
+                    out.push(Err(e));
+                    break;
+                }
+            }
+        }
+        win.done(pos);
+        Ok(())
+    };
+    if let Err(e) = frames() {
         out.push(Err(e));
     }
     out
-}
-
-fn walk_into<R, F>(
-    win: &mut Window,
-    (a, b): (usize, usize),
-    a_is_header: bool,
-    plan: &Plan,
-    frame: &mut Frame,
-    f: &F,
-    out: &mut Vec<Result<Option<R>, String>>,
-) -> Result<(), String>
-where
-    F: Fn(&Frame) -> R,
-{
-    let mut pos = if a_is_header {
-        a
-    } else {
-        win.next_header(a, b)?
-    };
-    let mut longest = 0usize;
-    while pos < b {
-        // A frame begins near the window's start when the longest frame so
-        // far (and a piece) would not fit after it: the bytes moved are
-        // seldom more than a piece.
-        if pos < win.off + usize::from(pos > 0)
-            || pos > win.off + win.len
-            || pos + longest + win.piece > win.off + win.room()
-        {
-            win.start_at(pos);
-        }
-        win.reading(pos);
-        match win.read_frame(pos, plan, frame) {
-            Ok(Some(end)) => {
-                out.push(Ok(Some(f(frame))));
-                longest = longest.max(end - pos);
-                win.hold(longest + 2 * win.piece);
-                pos = win.next_header(end, b)?;
-            }
-            Ok(None) => {
-                out.push(Ok(None));
-                pos = win.next_header(pos + 1, b)?;
-            }
-            Err(e) => {
-                out.push(Err(e));
-                break;
-            }
-        }
-    }
-    win.done(pos);
-    Ok(())
 }
 
 /// Every frame of `path`, reduced by `f` (in parallel) and handed to `sink`
@@ -846,6 +834,30 @@ where
         sink(r);
         true
     })
+}
+
+/// A frame as its step, its count and its columns' bits.
+pub type FrameBits = (i64, usize, Vec<Vec<u64>>);
+
+/// Every frame of `path` as [`FrameBits`]: what the tests and the fuzz
+/// harness compare two readings by.
+pub fn frames_as_bits(path: &Path, wanted: &Wanted) -> Result<Vec<FrameBits>, String> {
+    let mut frames = Vec::new();
+    for_each_frame(
+        path,
+        "test",
+        wanted,
+        |f| {
+            let bits = f
+                .cols
+                .iter()
+                .map(|c| c.iter().map(|v| v.to_bits()).collect())
+                .collect();
+            (f.step, f.count, bits)
+        },
+        |r| frames.push(r),
+    )?;
+    Ok(frames)
 }
 
 /// [`for_each_frame`] that stops reading once `sink` returns false.

@@ -127,37 +127,23 @@ fn text(input: &[u8]) -> String {
 /// gzipped (streamed): all must give the same values, counts and errors bit
 /// for bit, or the harness reports the input (by the panic).
 fn analyze_readers_agree(path: &str) -> String {
-    use crate::analyze::frames::{for_each_frame, Reading, Wanted};
+    use crate::analyze::frames::{frames_as_bits, FrameBits, Reading, Wanted};
     use crate::analyze::scan::Kernel;
-    type Read = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
+    type Read = Result<Vec<FrameBits>, String>;
     let read_in = |reading: Option<Reading>,
                    kernel: Kernel,
                    path: &str,
                    required: &[&str],
                    count: bool|
      -> Read {
-        let mut frames = Vec::new();
-        for_each_frame(
-            std::path::Path::new(path),
-            "fuzz",
-            &Wanted {
-                required,
-                optional: &["vx"],
-                count_at_or_above: count.then_some(("z", -20.0)),
-                kernel: Some(kernel),
-                reading,
-            },
-            |f| {
-                let bits = f
-                    .cols
-                    .iter()
-                    .map(|c| c.iter().map(|v| v.to_bits()).collect())
-                    .collect();
-                (f.step, f.count, bits)
-            },
-            |r| frames.push(r),
-        )?;
-        Ok(frames)
+        let wanted = Wanted {
+            required,
+            optional: &["vx"],
+            count_at_or_above: count.then_some(("z", -20.0)),
+            kernel: Some(kernel),
+            reading,
+        };
+        frames_as_bits(std::path::Path::new(path), &wanted)
     };
     let read = |kernel: Kernel, path: &str, required: &[&str], count: bool| {
         read_in(None, kernel, path, required, count)

@@ -3,35 +3,20 @@
 //! gzipped, whose frames are cut whole from the stream: the same values bit
 //! for bit, the same frames cut short, the same errors.
 
-use super::{for_each_frame, Reading, Wanted};
+use super::{frames_as_bits, FrameBits, Reading, Wanted};
 use std::path::{Path, PathBuf};
 
-type Frames = Result<Vec<(i64, usize, Vec<Vec<u64>>)>, String>;
+type Frames = Result<Vec<FrameBits>, String>;
 
 fn read(path: &Path, reading: Option<Reading>, required: &[&str], count: bool) -> Frames {
-    let mut frames = Vec::new();
-    for_each_frame(
-        path,
-        "test",
-        &Wanted {
-            required,
-            optional: &["vx"],
-            count_at_or_above: count.then_some(("z", -20.0)),
-            reading,
-            ..Default::default()
-        },
-        |f| {
-            let bits = f
-                .cols
-                .iter()
-                .map(|c| c.iter().map(|v| v.to_bits()).collect())
-                .collect();
-            (f.step, f.count, bits)
-        },
-        |r| frames.push(r),
-    )
-    .map_err(|e| e.replace(path.to_str().unwrap(), "FILE"))?;
-    Ok(frames)
+    let wanted = Wanted {
+        required,
+        optional: &["vx"],
+        count_at_or_above: count.then_some(("z", -20.0)),
+        reading,
+        ..Default::default()
+    };
+    frames_as_bits(path, &wanted).map_err(|e| e.replace(path.to_str().unwrap(), "FILE"))
 }
 
 fn scratch(name: &str) -> PathBuf {
