@@ -466,6 +466,10 @@ struct Window<'f> {
     len: usize,
     /// Bytes of `buf` up to its last newline (all, at the file's end).
     text_len: usize,
+    /// The longest frame read so far (from stretch to stretch): a frame is
+    /// begun near the window's start when one so long would not fit after
+    /// it.
+    longest: usize,
 }
 
 /// Where a window's bytes come from.
@@ -495,6 +499,7 @@ impl<'f> Window<'f> {
             off: 0,
             len: 0,
             text_len: 0,
+            longest: 0,
         }
     }
 
@@ -507,6 +512,7 @@ impl<'f> Window<'f> {
             off: 0,
             len: map.len(),
             text_len: map.len(),
+            longest: 0,
         }
     }
 
@@ -777,14 +783,13 @@ where
         } else {
             win.next_header(a, b)?
         };
-        let mut longest = 0usize;
         while pos < b {
             // A frame begins near the window's start when the longest frame so
             // far (and a piece) would not fit after it: the bytes moved are
             // seldom more than a piece.
             if pos < win.off + usize::from(pos > 0)
                 || pos > win.off + win.len
-                || pos + longest + win.piece > win.off + win.room()
+                || pos + win.longest + win.piece > win.off + win.room()
             {
                 win.start_at(pos);
             }
@@ -792,8 +797,8 @@ where
             match win.read_frame(pos, plan, frame) {
                 Ok(Some(end)) => {
                     out.push(Ok(Some(f(frame))));
-                    longest = longest.max(end - pos);
-                    win.hold(longest + 2 * win.piece);
+                    win.longest = win.longest.max(end - pos);
+                    win.hold(win.longest + 2 * win.piece);
                     pos = win.next_header(end, b)?;
                 }
                 Ok(None) => {

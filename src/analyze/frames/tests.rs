@@ -157,3 +157,51 @@ fn dumps_cut_short_or_malformed_read_alike_in_pieces() {
     }
     assert!(seen.len() >= 4, "{seen:?}");
 }
+
+#[test]
+fn a_worker_s_window_stays_near_the_longest_frame_from_stretch_to_stretch() {
+    // One worker taking every stretch in turn, as when the other is busy:
+    // its window must keep moving to the frame it begins, not grow.
+    let text: String = (0..40).map(|k| frame(k * 100, 50)).collect();
+    let path = scratch("window.dump");
+    std::fs::write(&path, &text).unwrap();
+    let file = std::fs::File::open(&path).unwrap();
+    let size = text.len();
+    let wanted = Wanted {
+        required: &["y", "z"],
+        ..Default::default()
+    };
+    let names: Vec<&str> = "x y z vy vz fy fz v_timecopy id".split(' ').collect();
+    let plan = super::Plan::new(&names, &wanted, "FILE", "test").unwrap();
+    let reading = Reading {
+        piece: 256,
+        window: 64,
+        chunk: 1000,
+        map: Some(false),
+    };
+    let mut win = super::Window::new(&file, "FILE", size, &reading);
+    let mut frame = super::Frame::default();
+    let mut steps = Vec::new();
+    for c in 0..size.div_ceil(reading.chunk) {
+        let a = c * reading.chunk;
+        let b = (a + reading.chunk).min(size);
+        for r in super::walk(
+            &mut win,
+            (a, b),
+            c == 0,
+            &plan,
+            &mut frame,
+            &|f: &super::Frame| f.step,
+        ) {
+            steps.push(r.unwrap().unwrap());
+        }
+    }
+    assert_eq!(steps, (0..40).map(|k| k * 100).collect::<Vec<i64>>());
+    let longest = text.len() / 40 + 64;
+    assert!(
+        win.room() <= (longest + 2 * reading.piece).next_power_of_two(),
+        "the window grew to {} bytes for frames of {}",
+        win.room(),
+        text.len() / 40
+    );
+}
