@@ -445,14 +445,15 @@ fn next_header(text: &[u8], from: usize) -> usize {
     memchr::memmem::find(&text[at..], b"\nITEM: TIMESTEP").map_or(text.len(), |p| at + p + 1)
 }
 
-/// A worker's window on a plain dump: the file's bytes [off, off + len),
-/// read into a buffer the worker keeps a piece at a time, just before the
-/// line reader needs them, so that they are read while still in the core's
-/// cache. (Mapping the page cache in place cost more: the map's page faults
-/// and the unmapping behind the reader took a quarter of `waves`' time;
-/// a window filled 16 MB at a time was slower still, out of cache.) The
-/// text the frames are read from ends at the window's last newline, so
-/// every line in it is whole.
+/// A worker's window on a plain dump: the file's bytes [off, off + len).
+/// Read (`Source::Read`), they come into a buffer the worker keeps a piece
+/// at a time, just before the line reader needs them, so that they are
+/// read while still in the core's cache: for a page cache in 4 KB pages
+/// this costs less than mapping it (whose page faults and unmapping took a
+/// quarter of `waves`' time), and a window filled 16 MB at a time was
+/// slower still, out of cache. The text the frames are read from ends at
+/// the window's last newline, so every line in it is whole. Mapped
+/// (`Source::Mapped`), the window is the whole file.
 struct Window<'f> {
     source: Source<'f>,
     /// Bytes read at once.
