@@ -471,6 +471,10 @@ struct Window<'f> {
     /// begun near the window's start when one so long would not fit after
     /// it.
     longest: usize,
+    /// Where the frame being read should end, going by the last one: the
+    /// piece that reaches it stops a little past it, so that little of the
+    /// next frame is read into the window before it moves.
+    expect_end: usize,
 }
 
 /// Where a window's bytes come from.
@@ -501,6 +505,7 @@ impl<'f> Window<'f> {
             len: 0,
             text_len: 0,
             longest: 0,
+            expect_end: 0,
         }
     }
 
@@ -514,6 +519,7 @@ impl<'f> Window<'f> {
             len: map.len(),
             text_len: map.len(),
             longest: 0,
+            expect_end: 0,
         }
     }
 
@@ -606,7 +612,12 @@ impl<'f> Window<'f> {
         if self.at_end() {
             return Ok(false);
         }
-        let want = self.piece.min(self.size - self.off - self.len);
+        let at = self.off + self.len;
+        let mut want = self.piece.min(self.size - at);
+        if self.expect_end > at {
+            // (16 KB past it, for 512 KB pieces.)
+            want = want.min(self.expect_end - at + self.piece / 32);
+        }
         self.hold(self.len + want);
         let to = self.len + want;
         let Source::Read { file, buf } = &mut self.source else {
@@ -800,7 +811,9 @@ where
                     out.push(Ok(Some(f(frame))));
                     win.longest = win.longest.max(end - pos);
                     win.hold(win.longest + 2 * win.piece);
+                    let last = end - pos;
                     pos = win.next_header(end, b)?;
+                    win.expect_end = pos + last;
                 }
                 Ok(None) => {
                     out.push(Ok(None));
