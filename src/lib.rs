@@ -30,7 +30,6 @@ pub mod fix;
 pub mod fuzz;
 pub mod input;
 pub mod output;
-pub mod page_cache;
 pub mod pair;
 pub mod plot;
 pub mod region;

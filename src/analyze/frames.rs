@@ -987,11 +987,16 @@ fn plain(path: &Path) -> Result<Option<(std::fs::File, usize)>, String> {
 /// that maps in 2 MB. (A file read back from disk begins in small pages,
 /// as the read-ahead that cached it ramps up.)
 fn in_huge_pages(file: &std::fs::File, size: usize) -> Option<memmap2::Mmap> {
-    use crate::page_cache::HUGE;
+    const HUGE: usize = 2 << 20;
     const PROBES: usize = 16;
     if size < 4 * HUGE {
         return None;
     }
+    let pmd_mapped = || -> Option<u64> {
+        let t = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
+        let l = t.lines().find(|l| l.starts_with("FilePmdMapped:"))?;
+        l.split_whitespace().nth(1)?.parse().ok()
+    };
     // SAFETY: as for any reader of a mapped file: the map is only read,
     // and a dump truncated by another process while it is read would
     // fault.
@@ -1000,7 +1005,13 @@ fn in_huge_pages(file: &std::fs::File, size: usize) -> Option<memmap2::Mmap> {
     let mut huge = 0;
     for k in 0..PROBES {
         let at = (base + HUGE + k * (size - 3 * HUGE) / PROBES).next_multiple_of(HUGE) - base;
-        huge += usize::from(crate::page_cache::in_huge_page(&map, at)?);
+        let before = pmd_mapped()?;
+        // SAFETY: `at` < size - HUGE: inside the map.
+        unsafe { std::ptr::read_volatile(map.as_ptr().add(at)) };
+        huge += usize::from(pmd_mapped()? > before);
+        // Let go at once: the probes add nothing to the peak memory.
+        // SAFETY: as in Pages::release.
+        let _ = unsafe { map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, at, HUGE) };
     }
     // Most of them in 2 MB pages.
     if huge < PROBES / 2 {

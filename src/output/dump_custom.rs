@@ -173,33 +173,24 @@ impl DumpCustom {
         } else {
             self.file.clone()
         };
-        let gz = name.ends_with(".gz");
-        let after = self.append || self.continues;
-        // A plain dump file is written at positions of its own
-        // (HugePageFile), from its end when it goes on: not opened to
-        // append, which would put every write at the end.
         let f = std::fs::OpenOptions::new()
             .write(true)
             .create(true)
-            .append(after && gz)
-            .truncate(!after)
+            .append(self.append || self.continues)
+            .truncate(!(self.append || self.continues))
             .open(&name)
-            .and_then(|f| Ok((f.metadata()?, f)));
-        let (meta, f) = f.map_err(|e| {
-            format!(
-                "Cannot open dump file {name}: {}",
-                crate::error::sys_error(&e)
-            )
-        })?;
-        let w: Box<dyn Write + Send> = if gz {
+            .map_err(|e| {
+                format!(
+                    "Cannot open dump file {name}: {}",
+                    crate::error::sys_error(&e)
+                )
+            })?;
+        let w: Box<dyn Write + Send> = if name.ends_with(".gz") {
             Box::new(flate2::write::GzEncoder::new(
                 BufWriter::new(f),
                 flate2::Compression::new(6),
             ))
-        } else if meta.is_file() {
-            Box::new(crate::page_cache::HugePageFile::new(f, meta.len()))
         } else {
-            // A pipe or a device is written in order.
             Box::new(BufWriter::with_capacity(1 << 20, f))
         };
         self.writer = Some(w);
