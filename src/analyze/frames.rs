@@ -565,6 +565,12 @@ impl<'f> Window<'f> {
         }
     }
 
+    /// Whether the window holds `at` and the byte before it (which tells
+    /// whether `at` begins a line), or `at` is where its bytes end.
+    fn holds(&self, at: usize) -> bool {
+        at >= self.off + usize::from(at > 0) && at <= self.off + self.len
+    }
+
     /// Whether the window holds the file up to its end.
     fn at_end(&self) -> bool {
         self.off + self.len >= self.size
@@ -642,7 +648,7 @@ impl<'f> Window<'f> {
     /// at or past `limit` when there is none before it.
     fn next_header(&mut self, mut from: usize, limit: usize) -> Result<usize, String> {
         loop {
-            if from < self.off + usize::from(from > 0) || from > self.off + self.len {
+            if !self.holds(from) {
                 self.start_at(from);
             }
             let at = next_header(self.text(), from - self.off);
@@ -799,19 +805,16 @@ where
             // A frame begins near the window's start when the longest frame so
             // far (and a piece) would not fit after it: the bytes moved are
             // seldom more than a piece.
-            if pos < win.off + usize::from(pos > 0)
-                || pos > win.off + win.len
-                || pos + win.longest + win.piece > win.off + win.room()
-            {
+            if !win.holds(pos) || pos + win.longest + win.piece > win.off + win.room() {
                 win.start_at(pos);
             }
             win.reading(pos);
             match win.read_frame(pos, plan, frame) {
                 Ok(Some(end)) => {
                     out.push(Ok(Some(f(frame))));
-                    win.longest = win.longest.max(end - pos);
-                    win.hold(win.longest + 2 * win.piece);
                     let last = end - pos;
+                    win.longest = win.longest.max(last);
+                    win.hold(win.longest + 2 * win.piece);
                     pos = win.next_header(end, b)?;
                     win.expect_end = pos + last;
                 }
