@@ -1097,14 +1097,17 @@ where
             let tx = tx.clone();
             let (next, stop, plan, reading, map) = (&next, &stop, &plan, &reading, &map);
             scope.spawn(move || {
-                // The same file opened anew (not a file at the path, which
-                // may have been replaced since): the kernel's read-ahead
-                // then follows each worker's reads apart.
-                use std::os::fd::AsRawFd;
-                let own = std::fs::File::open(format!("/proc/self/fd/{}", file.as_raw_fd())).ok();
+                // A read window reads the same file opened anew (not a file
+                // at the path, which may have been replaced since): the
+                // kernel's read-ahead then follows each worker's reads apart.
+                let own;
                 let mut win = match map {
                     Some(m) => Window::mapped(m, name),
-                    None => Window::new(own.as_ref().unwrap_or(file), name, size, reading),
+                    None => {
+                        use std::os::fd::AsRawFd;
+                        own = std::fs::File::open(format!("/proc/self/fd/{}", file.as_raw_fd()));
+                        Window::new(own.as_ref().unwrap_or(file), name, size, reading)
+                    }
                 };
                 let mut frame = Frame::default();
                 loop {
