@@ -7,6 +7,7 @@
 
 use super::{flow, frames, Common};
 use clap::Args;
+use rayon::prelude::*;
 use rustfft::{num_complex::Complex, FftPlanner};
 
 /// Particles binned at a time (their bins and speeds stay in L1).
@@ -425,6 +426,21 @@ struct PerFrame {
     speed: Vec<f32>,
 }
 
+/// The 99.5th percentile of the diagram's finite speeds, None without any.
+fn top_speed(shown: &[&PerFrame]) -> Option<f64> {
+    let mut finite: Vec<f32> = shown
+        .iter()
+        .flat_map(|p| p.speed.iter().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    if finite.is_empty() {
+        return None;
+    }
+    let k = ((finite.len() - 1) as f64 * 0.995) as usize;
+    let (_, v, _) = finite.select_nth_unstable_by(k, |x, y| x.total_cmp(y));
+    Some(*v as f64)
+}
+
 pub fn run(a: &WavesArgs) -> Result<String, String> {
     let c = &a.common;
     c.check()?;
@@ -500,36 +516,43 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         } else {
             per.iter().collect()
         };
-        let mut finite: Vec<f64> = shown
-            .iter()
-            .flat_map(|p| p.speed.iter().map(|&v| v as f64))
-            .filter(|v| v.is_finite())
-            .collect();
-        let (lo, hi) = match &a.range {
-            Some(r) => (r[0], r[1]),
-            None if !finite.is_empty() => {
-                let k = ((finite.len() - 1) as f64 * 0.995) as usize;
-                let (_, v, _) = finite.select_nth_unstable_by(k, |x, y| x.total_cmp(y));
-                (f64::NEG_INFINITY, *v)
-            }
-            None => (f64::NEG_INFINITY, f64::INFINITY),
+        // The diagram's cells, heights up the rows, beside the colour
+        // scale's top (each a pass over every cell: 2 to 3 % of the run).
+        let (nx, percentile) = (shown.len(), a.range.is_none());
+        let (mut cells, top) = rayon::join(
+            || {
+                let mut cells = vec![0.0f64; nb * nx];
+                cells.par_chunks_mut(nx).enumerate().for_each(|(j, row)| {
+                    for (c, p) in row.iter_mut().zip(&shown) {
+                        *c = p.speed[j] as f64;
+                    }
+                });
+                cells
+            },
+            || percentile.then(|| top_speed(&shown)).flatten(),
+        );
+        let (lo, hi) = match (&a.range, top) {
+            (Some(r), _) => (r[0], r[1]),
+            (None, Some(v)) => (f64::NEG_INFINITY, v),
+            (None, None) => (f64::NEG_INFINITY, f64::INFINITY),
         };
+        cells.par_iter_mut().for_each(|v| {
+            if v.is_finite() {
+                *v = v.clamp(lo, hi);
+            }
+        });
         let grid = crate::plot::Grid {
             title: format!("{}: mean speed", s.name),
             x_label: "time (s)".into(),
             y_label: "height above the outlet (d)".into(),
             colour_label: "speed (m/s)".into(),
-            x_range: (shown[0].t, shown[shown.len() - 1].t),
+            x_range: (shown[0].t, shown[nx - 1].t),
             y_range: (0.0, a.height),
-            nx: shown.len(),
+            nx,
             ny: nb,
-            values: (0..nb)
-                .flat_map(|j| shown.iter().map(move |p| p.speed[j] as f64))
-                .map(|v| if v.is_finite() { v.clamp(lo, hi) } else { v })
-                .collect(),
+            values: cells,
         };
         let st_png = out.join(format!("waves_spacetime_{}.png", s.name));
-        super::figure(crate::plot::heatmap_png(&grid, &st_png, 1000, 600), &st_png);
         // Slices over the window, while both heights are inside the pile.
         let k1 = ((a.slice / a.bin_height) as usize).min(nb - 1);
         let k2 = (((a.slice + a.gap) / a.bin_height) as usize).min(nb - 1);
@@ -542,6 +565,7 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
         let s1: Vec<f64> = in_win.iter().map(|p| p.speed[k1] as f64).collect();
         let s2: Vec<f64> = in_win.iter().map(|p| p.speed[k2] as f64).collect();
         if s1.len() < 4 {
+            super::figure(crate::plot::heatmap_png(&grid, &st_png, 1000, 600), &st_png);
             return Err(format!(
                 "{}: fewer than 4 frames in t = {t0} .. {t1} s with particles at {} and {} d above the outlet",
                 path.display(),
@@ -602,7 +626,7 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
                 .collect::<Vec<_>>()
         };
         let slice_png = out.join(format!("waves_slice_{}.png", s.name));
-        let plot = crate::plot::XYPlot {
+        let slice_plot = crate::plot::XYPlot {
             title: format!("{}: speed at {} d, {} peaks", s.name, a.slice, pk.len()),
             x_label: "time (s)".into(),
             y_label: "mean speed (m/s)".into(),
@@ -625,12 +649,8 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             log_x: false,
             log_y: false,
         };
-        super::figure(
-            crate::plot::xy_png(&plot, &slice_png, 1000, 450),
-            &slice_png,
-        );
         let psd_png = out.join(format!("waves_periodogram_{}.png", s.name));
-        let plot = crate::plot::XYPlot {
+        let psd_plot = crate::plot::XYPlot {
             title: format!("{}: periodograms", s.name),
             x_label: "frequency (Hz)".into(),
             y_label: "PSD / its maximum".into(),
@@ -653,7 +673,19 @@ pub fn run(a: &WavesArgs) -> Result<String, String> {
             log_x: false,
             log_y: true,
         };
-        super::figure(crate::plot::xy_png(&plot, &psd_png, 900, 500), &psd_png);
+        // The diagram takes as long to draw as the other two together.
+        let (st, (slice, psd)) = rayon::join(
+            || crate::plot::heatmap_png(&grid, &st_png, 1000, 600),
+            || {
+                rayon::join(
+                    || crate::plot::xy_png(&slice_plot, &slice_png, 1000, 450),
+                    || crate::plot::xy_png(&psd_plot, &psd_png, 900, 500),
+                )
+            },
+        );
+        super::figure(st, &st_png);
+        super::figure(slice, &slice_png);
+        super::figure(psd, &psd_png);
         let w = Waves {
             run: s.name.clone(),
             frequency_hz: freq,
