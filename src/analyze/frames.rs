@@ -60,7 +60,7 @@ pub struct Reading {
 }
 
 impl Reading {
-    /// Pieces of 512 KB are read while still in the core's 2 MB L2 cache
+    /// Pieces of 512 KB are read while still in the core's 1 MB L2 cache
     /// (64 KB to 1 MB were timed alike on `waves`, 4 % apart); the window
     /// starts at one and a half of the A.1 dump's 1.35 MB frames and grows
     /// to hold the longest frame with room to spare.

@@ -894,6 +894,38 @@ mod tests {
         s
     }
 
+    /// Lines of 2 to 5 bytes: up to 32 newlines in a 64-byte block, past
+    /// the two the newline index writes without a branch.
+    #[test]
+    fn blocks_of_many_short_lines_read_alike() {
+        let mut r = Lcg(7);
+        let (mut text, mut want) = (String::new(), Vec::new());
+        while text.len() < 20_000 {
+            // Single digits first: 32 lines a block.
+            let digits = if text.len() < 4000 {
+                1
+            } else {
+                1 + r.below(4) as u32
+            };
+            let v = r.below(10_000) as usize % 10usize.pow(digits);
+            text += &format!("{v}\n");
+            want.push(v as f64);
+        }
+        // Room past the last line for the kernels' window.
+        let n = want.len();
+        text += &"9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9\n".repeat(8);
+        let names = strings(&["v"]);
+        for fields in [vec![Field::Value(0)], vec![Field::CountAtOrAbove]] {
+            let (r, cols, count) = both(text.as_bytes(), n, &plan(&names, &fields, 500.0), 1);
+            assert_eq!(r, Ok(Lines::Done(text.len() - 8 * 40)));
+            if fields[0] == Field::Value(0) {
+                assert_eq!(cols[0], want);
+            } else {
+                assert_eq!(count, want.iter().filter(|&&v| v >= 500.0).count());
+            }
+        }
+    }
+
     #[test]
     fn the_avx512_kernel_runs_here_or_says_why_not() {
         if !Kernel::here().contains(&Kernel::Avx512) {
