@@ -916,8 +916,8 @@ mod tests {
         text += &"9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9 9\n".repeat(8);
         let names = strings(&["v"]);
         for fields in [vec![Field::Value(0)], vec![Field::CountAtOrAbove]] {
-            let (r, cols, count) = both(text.as_bytes(), n, &plan(&names, &fields, 500.0), 1);
-            assert_eq!(r, Ok(Lines::Done(text.len() - 8 * 40)));
+            let (lines, cols, count) = both(text.as_bytes(), n, &plan(&names, &fields, 500.0), 1);
+            assert_eq!(lines, Ok(Lines::Done(text.len() - 8 * 40)));
             if fields[0] == Field::Value(0) {
                 assert_eq!(cols[0], want);
             } else {
