@@ -511,7 +511,11 @@ impl<'f> Window<'f> {
 
     fn mapped(map: &'f memmap2::Mmap, name: &'f str) -> Self {
         Window {
-            source: Source::Mapped(Pages { map, kept: 0 }),
+            source: Source::Mapped(Pages {
+                map,
+                kept: 0,
+                let_go: 0,
+            }),
             piece: 1,
             name,
             size: map.len(),
@@ -543,10 +547,13 @@ impl<'f> Window<'f> {
         }
     }
 
-    /// A worker's stretch is read from `from` on.
+    /// A worker's stretch is read from `from` on. (A worker's stretches
+    /// come in file order; the pages that the last one let go past `from`
+    /// are not let go again, or stretches of a few bytes, as the tests
+    /// and the fuzz harness read, would make an madvise call a byte.)
     fn begin(&mut self, from: usize) {
         if let Source::Mapped(p) = &mut self.source {
-            p.kept = p.boundary(from, 0);
+            p.kept = p.kept.max(p.boundary(from, 0));
         }
     }
 
@@ -729,6 +736,8 @@ impl<'f> Window<'f> {
 struct Pages<'m> {
     map: &'m memmap2::Mmap,
     kept: usize,
+    /// Calls that let pages go.
+    let_go: usize,
 }
 
 impl<'m> Pages<'m> {
@@ -772,6 +781,7 @@ impl<'m> Pages<'m> {
                 )
             };
             self.kept = to;
+            self.let_go += 1;
         }
     }
 

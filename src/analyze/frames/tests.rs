@@ -205,3 +205,42 @@ fn a_worker_s_window_stays_near_the_longest_frame_from_stretch_to_stretch() {
         text.len() / 40
     );
 }
+
+/// A worker reading a mapped dump in stretches of one byte lets the pages
+/// behind it go once per 2 MB, not once per stretch: an madvise call a
+/// byte makes the fuzz harness's readings of a 58 KB dump take seconds on
+/// a loaded machine (over its 10 s limit once).
+#[test]
+fn a_worker_lets_mapped_pages_go_once_whatever_its_stretches() {
+    let text: String = (0..20).map(|k| frame(k * 100, 40)).collect();
+    let path = scratch("let_go.dump");
+    std::fs::write(&path, &text).unwrap();
+    let file = std::fs::File::open(&path).unwrap();
+    // SAFETY: the file is this test's own and is not changed.
+    let map = unsafe { memmap2::Mmap::map(&file) }.unwrap();
+    let wanted = Wanted {
+        required: &["y", "z"],
+        ..Default::default()
+    };
+    let names: Vec<&str> = "x y z vy vz fy fz v_timecopy id".split(' ').collect();
+    let plan = super::Plan::new(&names, &wanted, "FILE", "test").unwrap();
+    let mut win = super::Window::mapped(&map, "FILE");
+    let mut frame = super::Frame::default();
+    let mut steps = Vec::new();
+    for a in 0..text.len() {
+        win.begin(a);
+        for r in super::walk(&mut win, (a, a + 1), a == 0, &plan, &mut frame, &|f| f.step) {
+            steps.push(r.unwrap().unwrap());
+        }
+    }
+    assert_eq!(steps, (0..20).map(|k| k * 100).collect::<Vec<i64>>());
+    let super::Source::Mapped(pages) = &win.source else {
+        unreachable!()
+    };
+    assert!(
+        pages.let_go <= 2,
+        "{} madvise calls for a {}-byte dump",
+        pages.let_go,
+        text.len()
+    );
+}
