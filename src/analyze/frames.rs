@@ -514,6 +514,7 @@ impl<'f> Window<'f> {
             source: Source::Mapped(Pages {
                 map,
                 kept: 0,
+                touched: 0,
                 let_go: 0,
             }),
             piece: 1,
@@ -547,13 +548,10 @@ impl<'f> Window<'f> {
         }
     }
 
-    /// A worker's stretch is read from `from` on. (A worker's stretches
-    /// come in file order; the pages that the last one let go past `from`
-    /// are not let go again, or stretches of a few bytes, as the tests
-    /// and the fuzz harness read, would make an madvise call a byte.)
+    /// A worker's stretch is read from `from` on.
     fn begin(&mut self, from: usize) {
         if let Source::Mapped(p) = &mut self.source {
-            p.kept = p.kept.max(p.boundary(from, 0));
+            p.begin(from);
         }
     }
 
@@ -735,7 +733,14 @@ impl<'f> Window<'f> {
 /// slower on a dump just written, whose page cache is in small folios.)
 struct Pages<'m> {
     map: &'m memmap2::Mmap,
+    /// The worker's pages from here on may be mapped.
     kept: usize,
+    /// Where the pages its stretches may have mapped end. They are let go
+    /// when a stretch begins at or past it, or with the pages behind the
+    /// reading, or at the end: not at every stretch's end, or stretches of
+    /// a few bytes (as the tests and the fuzz harness read) would make an
+    /// madvise call a byte.
+    touched: usize,
     /// Calls that let pages go.
     let_go: usize,
 }
@@ -756,6 +761,17 @@ impl<'m> Pages<'m> {
     fn boundary(&self, at: usize, round: usize) -> usize {
         let base = self.map.as_ptr() as usize;
         ((base + at + round) / Self::PAGE * Self::PAGE).saturating_sub(base)
+    }
+
+    /// A stretch is read from `from` on. One that begins inside what the
+    /// last ones touched (the one after them, say) goes on from there.
+    fn begin(&mut self, from: usize) {
+        let at = self.boundary(from, 0);
+        if at >= self.touched {
+            self.release(self.touched);
+            self.kept = at;
+            self.touched = at;
+        }
     }
 
     /// A frame is read from `pos` on.
@@ -781,13 +797,21 @@ impl<'m> Pages<'m> {
                 )
             };
             self.kept = to;
+            self.touched = self.touched.max(to);
             self.let_go += 1;
         }
     }
 
     /// The stretch is read up to `end`.
     fn done(&mut self, end: usize) {
-        self.release(self.boundary(end, Self::PAGE - 1));
+        let end = self.boundary(end, Self::PAGE - 1).min(self.map.len());
+        self.touched = self.touched.max(end);
+    }
+}
+
+impl Drop for Pages<'_> {
+    fn drop(&mut self) {
+        self.release(self.touched);
     }
 }
 

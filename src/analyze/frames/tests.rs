@@ -244,3 +244,71 @@ fn a_worker_lets_mapped_pages_go_once_whatever_its_stretches() {
         text.len()
     );
 }
+
+/// The Rss of the mapping that holds `addr`, in kB (/proc/self/smaps).
+fn mapped_kb(addr: usize) -> u64 {
+    let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap();
+    let mut inside = false;
+    for l in smaps.lines() {
+        let range = l.split_whitespace().next().unwrap_or("");
+        if let Some((lo, hi)) = range.split_once('-') {
+            if let (Ok(lo), Ok(hi)) = (usize::from_str_radix(lo, 16), usize::from_str_radix(hi, 16))
+            {
+                inside = (lo..hi).contains(&addr);
+                continue;
+            }
+        }
+        if inside && l.starts_with("Rss:") {
+            return l.split_whitespace().nth(1).unwrap().parse().unwrap();
+        }
+    }
+    panic!("no mapping holds {addr:#x}")
+}
+
+/// One worker reading a mapped dump stretch after stretch (as when it is
+/// the only one) holds a few MB of the map at any time, and none after.
+#[test]
+fn a_worker_reading_stretch_after_stretch_holds_a_few_mb_of_the_map() {
+    use std::io::Write;
+    const MB: usize = 1 << 20;
+    let text: String = (0..40).map(|k| frame(k * 100, 20000)).collect();
+    let path = scratch("stretches.dump");
+    let mut f = std::fs::File::create(&path).unwrap();
+    for p in text.as_bytes().chunks(4 * MB) {
+        f.write_all(p).unwrap();
+    }
+    let file = std::fs::File::open(&path).unwrap();
+    // SAFETY: the file is this test's own and is not changed.
+    let map = unsafe { memmap2::Mmap::map(&file) }.unwrap();
+    let base = map.as_ptr() as usize;
+    let wanted = Wanted {
+        required: &["y", "z"],
+        ..Default::default()
+    };
+    let names: Vec<&str> = "x y z vy vz fy fz v_timecopy id".split(' ').collect();
+    let plan = super::Plan::new(&names, &wanted, "FILE", "test").unwrap();
+    let mut frame = super::Frame::default();
+    let mut steps = Vec::new();
+    let mut most = 0;
+    {
+        let mut win = super::Window::mapped(&map, "FILE");
+        let chunk = 3 * MB;
+        for c in 0..text.len().div_ceil(chunk) {
+            let a = c * chunk;
+            let b = (a + chunk).min(text.len());
+            win.begin(a);
+            for r in super::walk(&mut win, (a, b), c == 0, &plan, &mut frame, &|f| f.step) {
+                steps.push(r.unwrap().unwrap());
+            }
+            most = most.max(mapped_kb(base));
+        }
+    }
+    assert_eq!(steps, (0..40).map(|k| k * 100).collect::<Vec<i64>>());
+    // 4 MB let go at a time, a frame (1 MB) and the 2 MB pages around.
+    assert!(
+        most <= 12 * 1024,
+        "{most} kB of a {} MB map",
+        text.len() / MB
+    );
+    assert_eq!(mapped_kb(base), 0, "pages left mapped after the reading");
+}
