@@ -158,6 +158,35 @@ fn dumps_cut_short_or_malformed_read_alike_in_pieces() {
     assert!(seen.len() >= 4, "{seen:?}");
 }
 
+/// The steps of the frames of a `len`-byte dump read by one worker taking
+/// each of its stretches of `chunk` bytes in turn (as when the other
+/// worker is busy), storing y and z; `after` looks at the window after
+/// each stretch.
+fn steps_read_by_one_worker(
+    win: &mut super::Window,
+    len: usize,
+    chunk: usize,
+    mut after: impl FnMut(&super::Window),
+) -> Vec<i64> {
+    let wanted = Wanted {
+        required: &["y", "z"],
+        ..Default::default()
+    };
+    let names: Vec<&str> = "x y z vy vz fy fz v_timecopy id".split(' ').collect();
+    let plan = super::Plan::new(&names, &wanted, "FILE", "test").unwrap();
+    let mut frame = super::Frame::default();
+    let mut steps = Vec::new();
+    for c in 0..len.div_ceil(chunk) {
+        let (a, b) = (c * chunk, ((c + 1) * chunk).min(len));
+        win.begin(a);
+        for r in super::walk(win, (a, b), c == 0, &plan, &mut frame, &|f| f.step) {
+            steps.push(r.unwrap().unwrap());
+        }
+        after(win);
+    }
+    steps
+}
+
 #[test]
 fn a_worker_s_window_stays_near_the_longest_frame_from_stretch_to_stretch() {
     // One worker taking every stretch in turn, as when the other is busy:
@@ -167,12 +196,6 @@ fn a_worker_s_window_stays_near_the_longest_frame_from_stretch_to_stretch() {
     std::fs::write(&path, &text).unwrap();
     let file = std::fs::File::open(&path).unwrap();
     let size = text.len();
-    let wanted = Wanted {
-        required: &["y", "z"],
-        ..Default::default()
-    };
-    let names: Vec<&str> = "x y z vy vz fy fz v_timecopy id".split(' ').collect();
-    let plan = super::Plan::new(&names, &wanted, "FILE", "test").unwrap();
     let reading = Reading {
         piece: 256,
         window: 64,
@@ -180,22 +203,7 @@ fn a_worker_s_window_stays_near_the_longest_frame_from_stretch_to_stretch() {
         map: Some(false),
     };
     let mut win = super::Window::new(&file, "FILE", size, &reading);
-    let mut frame = super::Frame::default();
-    let mut steps = Vec::new();
-    for c in 0..size.div_ceil(reading.chunk) {
-        let a = c * reading.chunk;
-        let b = (a + reading.chunk).min(size);
-        for r in super::walk(
-            &mut win,
-            (a, b),
-            c == 0,
-            &plan,
-            &mut frame,
-            &|f: &super::Frame| f.step,
-        ) {
-            steps.push(r.unwrap().unwrap());
-        }
-    }
+    let steps = steps_read_by_one_worker(&mut win, size, reading.chunk, |_| {});
     assert_eq!(steps, (0..40).map(|k| k * 100).collect::<Vec<i64>>());
     let longest = text.len() / 40 + 64;
     assert!(
@@ -218,21 +226,8 @@ fn a_worker_lets_mapped_pages_go_once_whatever_its_stretches() {
     let file = std::fs::File::open(&path).unwrap();
     // SAFETY: the file is this test's own and is not changed.
     let map = unsafe { memmap2::Mmap::map(&file) }.unwrap();
-    let wanted = Wanted {
-        required: &["y", "z"],
-        ..Default::default()
-    };
-    let names: Vec<&str> = "x y z vy vz fy fz v_timecopy id".split(' ').collect();
-    let plan = super::Plan::new(&names, &wanted, "FILE", "test").unwrap();
     let mut win = super::Window::mapped(&map, "FILE");
-    let mut frame = super::Frame::default();
-    let mut steps = Vec::new();
-    for a in 0..text.len() {
-        win.begin(a);
-        for r in super::walk(&mut win, (a, a + 1), a == 0, &plan, &mut frame, &|f| f.step) {
-            steps.push(r.unwrap().unwrap());
-        }
-    }
+    let steps = steps_read_by_one_worker(&mut win, text.len(), 1, |_| {});
     assert_eq!(steps, (0..20).map(|k| k * 100).collect::<Vec<i64>>());
     let super::Source::Mapped(pages) = &win.source else {
         unreachable!()
@@ -281,28 +276,12 @@ fn a_worker_reading_stretch_after_stretch_holds_a_few_mb_of_the_map() {
     // SAFETY: the file is this test's own and is not changed.
     let map = unsafe { memmap2::Mmap::map(&file) }.unwrap();
     let base = map.as_ptr() as usize;
-    let wanted = Wanted {
-        required: &["y", "z"],
-        ..Default::default()
-    };
-    let names: Vec<&str> = "x y z vy vz fy fz v_timecopy id".split(' ').collect();
-    let plan = super::Plan::new(&names, &wanted, "FILE", "test").unwrap();
-    let mut frame = super::Frame::default();
-    let mut steps = Vec::new();
     let mut most = 0;
-    {
-        let mut win = super::Window::mapped(&map, "FILE");
-        let chunk = 3 * MB;
-        for c in 0..text.len().div_ceil(chunk) {
-            let a = c * chunk;
-            let b = (a + chunk).min(text.len());
-            win.begin(a);
-            for r in super::walk(&mut win, (a, b), c == 0, &plan, &mut frame, &|f| f.step) {
-                steps.push(r.unwrap().unwrap());
-            }
-            most = most.max(mapped_kb(base));
-        }
-    }
+    let mut win = super::Window::mapped(&map, "FILE");
+    let steps = steps_read_by_one_worker(&mut win, text.len(), 3 * MB, |_| {
+        most = most.max(mapped_kb(base));
+    });
+    drop(win);
     assert_eq!(steps, (0..40).map(|k| k * 100).collect::<Vec<i64>>());
     // 4 MB let go at a time, a frame (1 MB) and the 2 MB pages around.
     assert!(
