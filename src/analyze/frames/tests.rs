@@ -214,6 +214,15 @@ fn a_worker_s_window_stays_near_the_longest_frame_from_stretch_to_stretch() {
     );
 }
 
+/// `text` written to a scratch dump, mapped.
+fn mapped_dump(name: &str, text: &str) -> memmap2::Mmap {
+    let path = scratch(name);
+    std::fs::write(&path, text).unwrap();
+    let file = std::fs::File::open(&path).unwrap();
+    // SAFETY: the file is this test's own and is not changed.
+    unsafe { memmap2::Mmap::map(&file) }.unwrap()
+}
+
 /// A worker reading a mapped dump in stretches of one byte lets the pages
 /// behind it go once per 2 MB, not once per stretch: an madvise call a
 /// byte makes the fuzz harness's readings of a 58 KB dump take seconds on
@@ -221,11 +230,7 @@ fn a_worker_s_window_stays_near_the_longest_frame_from_stretch_to_stretch() {
 #[test]
 fn a_worker_lets_mapped_pages_go_once_whatever_its_stretches() {
     let text: String = (0..20).map(|k| frame(k * 100, 40)).collect();
-    let path = scratch("let_go.dump");
-    std::fs::write(&path, &text).unwrap();
-    let file = std::fs::File::open(&path).unwrap();
-    // SAFETY: the file is this test's own and is not changed.
-    let map = unsafe { memmap2::Mmap::map(&file) }.unwrap();
+    let map = mapped_dump("let_go.dump", &text);
     let mut win = super::Window::mapped(&map, "FILE");
     let steps = steps_read_by_one_worker(&mut win, text.len(), 1, |_| {});
     assert_eq!(steps, (0..20).map(|k| k * 100).collect::<Vec<i64>>());
@@ -264,17 +269,9 @@ fn mapped_kb(addr: usize) -> u64 {
 /// the only one) holds a few MB of the map at any time, and none after.
 #[test]
 fn a_worker_reading_stretch_after_stretch_holds_a_few_mb_of_the_map() {
-    use std::io::Write;
     const MB: usize = 1 << 20;
     let text: String = (0..40).map(|k| frame(k * 100, 20000)).collect();
-    let path = scratch("stretches.dump");
-    let mut f = std::fs::File::create(&path).unwrap();
-    for p in text.as_bytes().chunks(4 * MB) {
-        f.write_all(p).unwrap();
-    }
-    let file = std::fs::File::open(&path).unwrap();
-    // SAFETY: the file is this test's own and is not changed.
-    let map = unsafe { memmap2::Mmap::map(&file) }.unwrap();
+    let map = mapped_dump("stretches.dump", &text);
     let base = map.as_ptr() as usize;
     let mut most = 0;
     let mut win = super::Window::mapped(&map, "FILE");
