@@ -1203,6 +1203,103 @@ mod tests {
         }
     }
 
+    /// Lines of %g numbers without an exponent (as the A.1 dump's), with
+    /// here and there one of 9 to 12 significant digits, leading zeros,
+    /// zeros and minus zeros: read two lines at a time where both lines'
+    /// numbers have at most 8 digits from their first nonzero one, and
+    /// every value the one the text spells.
+    #[test]
+    fn lines_of_short_numbers_are_read_two_at_a_time() {
+        if !Kernel::here().contains(&Kernel::Avx512) {
+            eprintln!(
+                "WARNING: no AVX-512 VBMI2/BITALG/GFNI here: two lines at a time are not tested"
+            );
+            return;
+        }
+        let names = strings(&["x", "y", "z", "vy", "vz", "fy", "fz", "v_timecopy", "id"]);
+        let mut r = Lcg(23);
+        let number = |r: &mut Lcg| -> String {
+            let u = r.next() as f64 / (1u64 << 53) as f64;
+            let sign = if r.below(2) == 0 { "-" } else { "" };
+            match r.below(40) {
+                0 => "0".into(),
+                1 => "-0".into(),
+                2 => format!("{sign}0.000{}", 100_000 + r.below(900_000)),
+                // 9 to 12 significant digits: not of 8-digit lanes.
+                3 => format!(
+                    "{sign}{}.{}",
+                    1 + r.below(9),
+                    10_000_000 + r.below(90_000_000_000)
+                ),
+                4 => format!("{}", r.below(100_000_000)),
+                _ => {
+                    let e = r.below(9) as i32 - 3;
+                    let x = u * 10f64.powi(e);
+                    let t = format!("{sign}{:.*}", (5 - e).clamp(0, 9) as usize, x);
+                    let t = t.trim_end_matches('0').trim_end_matches('.');
+                    if t.is_empty() || t == "-" {
+                        "0".into()
+                    } else {
+                        t.to_string()
+                    }
+                }
+            }
+        };
+        let mut text = String::new();
+        for i in 0..6001 {
+            let cols: Vec<String> = (0..8).map(|_| number(&mut r)).collect();
+            text.push_str(&format!("{} {}\n", cols.join(" "), i + 1));
+        }
+        let want: Vec<Vec<f64>> = (0..9)
+            .map(|c| {
+                text.lines()
+                    .map(|l| l.split(' ').nth(c).unwrap().parse::<f64>().unwrap())
+                    .collect()
+            })
+            .collect();
+        let plans: [&[Field]; 3] = [
+            &[
+                Field::Skip,
+                Field::Value(0),
+                Field::Value(1),
+                Field::Value(2),
+                Field::Value(3),
+            ],
+            &[Field::Skip, Field::Value(0), Field::Value(1)],
+            &[
+                Field::Value(2),
+                Field::Skip,
+                Field::Value(0),
+                Field::Value(1),
+            ],
+        ];
+        for fields in plans {
+            avx512::PAIRED.with(|c| c.set(0));
+            let (res, cols, _) = both(text.as_bytes(), 6001, &plan(&names, fields, 0.0), 4);
+            assert_eq!(res, Ok(Lines::Done(text.len())));
+            for (j, f) in fields.iter().enumerate() {
+                if let Field::Value(k) = f {
+                    assert!(
+                        cols[*k]
+                            .iter()
+                            .zip(&want[j])
+                            .all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "column {j} of {fields:?}"
+                    );
+                    assert_eq!(cols[*k].len(), 6001);
+                }
+            }
+            let paired = avx512::PAIRED.with(|c| c.get());
+            eprintln!("{fields:?}: {paired} of 6001 lines read two at a time");
+            // A line of four numbers has one too long in 1 - (39/40)^4 of
+            // lines, and its neighbour is then read alone.
+            assert!(
+                paired >= 4800,
+                "only {paired} of 6001 lines read two at a time"
+            );
+        }
+    }
+
     #[test]
     fn plans_ending_in_skipped_fields_or_storing_a_column_twice_read_alike() {
         // A line short of a trailing skipped field is a short line; two
