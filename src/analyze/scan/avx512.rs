@@ -160,7 +160,7 @@ pub struct Batch {
 struct Lanes([u8; 64]);
 
 /// How to read four values of a unit from its lanes: which bytes are its
-/// digits (sign, dot and exponent left out) and where they go, right-aligned
+/// digits (sign, dot, exponent and leading zeros left out) and where they go, right-aligned
 /// in their lanes; their divisors and which are negative.
 struct Digits {
     digits: u64,
@@ -242,16 +242,11 @@ unsafe fn stages<const G: usize>(
     let mut l = 0;
     while l < n {
         if G == 1 && l + 1 < n && (b.narrow >> l) & 3 == 3 && b.taken[l] && b.taken[l + 1] {
-            if let (Some(da), Some(db)) = (
-                shape(l, 0, l, lanes(0), b),
-                shape(l + 1, 0, l + 1, lanes(0), b),
-            ) {
-                two_lines(l, &da, &db, b);
-                #[cfg(test)]
-                PAIRED.with(|c| c.set(c.get() + 2));
-                l += 2;
-                continue;
-            }
+            two_lines(l, b);
+            #[cfg(test)]
+            PAIRED.with(|c| c.set(c.get() + 2));
+            l += 2;
+            continue;
         }
         if b.taken[l] {
             for g in 0..G {
@@ -604,17 +599,18 @@ unsafe fn values(l: usize, g: usize, d: &Digits, b: &mut Batch) {
 /// lanes 0..3, the next line's in lanes 4..7, so that one chain of
 /// multiply-adds and one division serve both.
 #[inline(always)]
-unsafe fn two_lines(l: usize, da: &Digits, db: &Digits, b: &mut Batch) {
+unsafe fn two_lines(l: usize, b: &mut Batch) {
     // (No closure around an intrinsic: it would not have the features.)
     let va = _mm512_loadu_si512(b.lanes.get_unchecked(l).get_unchecked(0).0.as_ptr() as *const _);
     let vb =
         _mm512_loadu_si512(b.lanes.get_unchecked(l + 1).get_unchecked(0).0.as_ptr() as *const _);
     let placed = |l: usize| *b.placed_narrow.get_unchecked(l) as u64;
-    let x = _mm512_maskz_expand_epi8(placed(l), _mm512_maskz_compress_epi8(da.digits, va));
+    let digits = |l: usize| *b.digit_bits.get_unchecked(l);
+    let x = _mm512_maskz_expand_epi8(placed(l), _mm512_maskz_compress_epi8(digits(l), va));
     let x = _mm512_mask_expand_epi8(
         x,
         placed(l + 1) << 32,
-        _mm512_maskz_compress_epi8(db.digits, vb),
+        _mm512_maskz_compress_epi8(digits(l + 1), vb),
     );
     let digits = _mm512_subs_epu8(x, _mm512_set1_epi8(b'0' as i8));
     let d2 = _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010a));
@@ -627,14 +623,20 @@ unsafe fn two_lines(l: usize, da: &Digits, db: &Digits, b: &mut Batch) {
         _mm512_setr_epi32(0, 8, 1, 9, 4, 12, 5, 13, 0, 0, 0, 0, 0, 0, 0, 0),
         d8,
     ));
+    // Both lines' fraction digits (bytes 0..3, 8..11) and minus signs
+    // (4..7, 12..15), side by side as the values: the divisors and signs.
+    let counts = _mm_shuffle_epi8(
+        _mm_loadu_si128(b.counts.get_unchecked(l).as_ptr() as *const _),
+        _mm_setr_epi8(0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15),
+    );
     let div = _mm512_permutex2var_pd(
-        _mm512_castpd256_pd512(da.divisor),
-        _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11),
-        _mm512_castpd256_pd512(db.divisor),
+        _mm512_loadu_pd(P10.as_ptr()),
+        _mm512_cvtepu8_epi64(counts),
+        _mm512_loadu_pd(P10.as_ptr().add(8)),
     );
     let x = _mm512_div_pd(_mm512_cvtepi32_pd(ints), div);
-    let neg = _pdep_u32(da.neg as u32, 0x55) | _pdep_u32(db.neg as u32, 0xaa);
-    let x = _mm512_mask_xor_pd(x, neg as u8, x, _mm512_set1_pd(-0.0));
+    let neg = (_mm_test_epi8_mask(counts, counts) >> 8) as u8;
+    let x = _mm512_mask_xor_pd(x, neg, x, _mm512_set1_pd(-0.0));
     let mut at = |i: usize| b.values.get_unchecked_mut(i).as_mut_ptr().add(l);
     _mm_storeu_pd(at(0), _mm512_castpd512_pd128(x));
     _mm_storeu_pd(at(1), _mm512_extractf64x2_pd::<1>(x));
