@@ -296,7 +296,6 @@ mod avx2 {
         };
         let sides = Sides::new(plan.threshold);
         let mut batch = wide.map(|_| &mut scratch.batch);
-        let mut at = [0usize; avx512::BATCH];
         let mut done = 0usize;
         while done < n {
             let room = len.saturating_sub(pos + MARGIN) & !63;
@@ -344,22 +343,28 @@ mod avx2 {
                 // Lines of stored values go to the AVX-512 kernel a batch at a time.
                 if let (Some(b), Some(w)) = (&mut batch, wide) {
                     let m = (k - l).min(avx512::BATCH).min(n - done);
-                    for (a, &e) in at[..m].iter_mut().zip(&ends[l..l + m]) {
-                        *a = pos + e as usize;
-                    }
+                    let at = &ends[l..l + m];
                     l += m;
-                    avx512::read_batch(w, ptr, start, &at[..m], b);
+                    avx512::read_batch(w, ptr, start, pos, at, b);
                     let mut j = 0;
                     while j < m {
-                        let run = b.taken[j..m].iter().take_while(|&&t| t).count();
+                        let run = ((b.taken >> j).trailing_ones() as usize).min(m - j);
                         if run > 0 {
                             avx512::append(w, b, j..j + run, out);
-                        } else if !other_line(text, start, at[j], plan, count_only, &sides, out)? {
+                        } else if !other_line(
+                            text,
+                            start,
+                            pos + at[j] as usize,
+                            plan,
+                            count_only,
+                            &sides,
+                            out,
+                        )? {
                             return Ok(Lines::Truncated);
                         }
                         j += run.max(1);
                         done += run.max(1);
-                        start = at[j - 1] + 1;
+                        start = pos + at[j - 1] as usize + 1;
                     }
                     continue;
                 }

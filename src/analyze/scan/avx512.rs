@@ -122,7 +122,8 @@ const UNITS: usize = BATCH * GROUPS;
 
 /// The values of a batch of lines, and which lines were taken.
 pub struct Batch {
-    pub taken: [bool; BATCH],
+    /// Bit l: line l was taken.
+    pub taken: u64,
     /// By value, then line: a column's values of a batch lie together.
     pub values: [[f64; BATCH]; MAX_VALUES],
     lanes: [[Lanes; GROUPS]; BATCH],
@@ -172,7 +173,7 @@ struct Digits {
 impl Batch {
     pub fn new() -> Batch {
         Batch {
-            taken: [false; BATCH],
+            taken: 0,
             values: [[0.0; BATCH]; MAX_VALUES],
             lanes: [[Lanes([0; 64]); GROUPS]; BATCH],
             masks: [[0; 8]; UNITS],
@@ -191,30 +192,44 @@ impl Batch {
 
 /// Appends the values of the taken lines `lines` of `b` to their columns.
 pub fn append(w: &Wide, b: &Batch, lines: std::ops::Range<usize>, out: &mut Out) {
+    // A whole batch (most of them) copied by a copy of known length, in
+    // line: no call to memcpy a column.
+    let whole = lines == (0..BATCH);
     for i in 0..w.n {
         let col = &mut out.cols[w.col[i]];
-        col.extend_from_slice(&b.values[i][lines.clone()]);
+        if whole {
+            col.extend_from_slice(&b.values[i]);
+        } else {
+            col.extend_from_slice(&b.values[i][lines.clone()]);
+        }
     }
 }
 
 /// Reads the lines starting at `first` and ending at the newlines `ends`
-/// (at most [`BATCH`]; 64 bytes readable from each start) into `b`:
-/// `b.taken[l]` says whether line l was, and then `b.values[..][l]` holds
-/// its values in field order.
+/// (offsets from `pos`; at most [`BATCH`]; 64 bytes readable from each
+/// start) into `b`: bit l of `b.taken` says whether line l was, and then
+/// `b.values[..][l]` holds its values in field order.
 #[target_feature(
     enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512vbmi2,avx512bitalg,gfni,bmi1,bmi2,popcnt"
 )]
-pub unsafe fn read_batch(w: &Wide, ptr: *const u8, first: usize, ends: &[usize], b: &mut Batch) {
+pub unsafe fn read_batch(
+    w: &Wide,
+    ptr: *const u8,
+    first: usize,
+    pos: usize,
+    ends: &[u32],
+    b: &mut Batch,
+) {
     let ends = &ends[..ends.len().min(BATCH)];
     // A fixed group count keeps the stages' loops simple.
     if w.n <= 4 {
-        stages::<1>(w, ptr, first, ends, b);
+        stages::<1>(w, ptr, first, pos, ends, b);
     } else {
-        stages::<2>(w, ptr, first, ends, b);
+        stages::<2>(w, ptr, first, pos, ends, b);
     }
     #[cfg(test)]
     {
-        let taken = b.taken[..ends.len()].iter().filter(|t| **t).count();
+        let taken = b.taken.count_ones() as usize;
         TAKEN.with(|c| c.set(c.get() + taken));
         HANDED_ON.with(|c| c.set(c.get() + ends.len() - taken));
     }
@@ -225,13 +240,16 @@ unsafe fn stages<const G: usize>(
     w: &Wide,
     ptr: *const u8,
     first: usize,
-    ends: &[usize],
+    pos: usize,
+    ends: &[u32],
     b: &mut Batch,
 ) {
     let lanes = |g: usize| (w.n - 4 * g).min(4) as u32;
     let mut s = first;
+    b.taken = 0;
     for (l, &e) in ends.iter().enumerate() {
-        b.taken[l] = starts::<G>(w, ptr.add(s), e - s, l, b);
+        let e = pos + e as usize;
+        b.taken |= (starts::<G>(w, ptr.add(s), e - s, l, b) as u64) << l;
         s = e + 1;
     }
     forms::<G>(w, ends.len() * G, b);
@@ -241,14 +259,14 @@ unsafe fn stages<const G: usize>(
     let n = ends.len();
     let mut l = 0;
     while l < n {
-        if G == 1 && l + 1 < n && (b.narrow >> l) & 3 == 3 && b.taken[l] && b.taken[l + 1] {
+        if G == 1 && l + 1 < n && ((b.narrow & b.taken) >> l) & 3 == 3 {
             two_lines(l, b);
             #[cfg(test)]
             PAIRED.with(|c| c.set(c.get() + 2));
             l += 2;
             continue;
         }
-        if b.taken[l] {
+        if (b.taken >> l) & 1 == 1 {
             for g in 0..G {
                 let u = G * l + g;
                 let digits = if (b.bad >> u) & 1 == 0 {
@@ -259,7 +277,7 @@ unsafe fn stages<const G: usize>(
                 match digits {
                     Some(d) => values(l, g, &d, b),
                     None => {
-                        b.taken[l] = false;
+                        b.taken &= !(1 << l);
                         break;
                     }
                 }
