@@ -281,6 +281,9 @@ impl Bins {
         let mut n = vec![0u32; nb + 1];
         // Heights in bins below this convert to i32 exactly.
         let nbf = (nb as f64).min(i32::MAX as f64);
+        // A power of two's reciprocal is exact, and a product by it is the
+        // quotient: no division a particle (as for the default 1 d bins).
+        let inv = (bh.is_normal() && bh.to_bits() & ((1u64 << 52) - 1) == 0).then(|| 1.0 / bh);
         let mut rem = 0usize;
         let mut runs = [Run {
             bin: nb,
@@ -295,24 +298,12 @@ impl Bins {
             let vxs = vx.map_or(&ZEROS[..c1 - c0], |v| &v[c0..c1]);
             // Each particle's height in bins (-1: not counted) and speed, a
             // chunk at a time in a vector loop that stays in L1.
-            for (((b, sp), (&y, &z)), ((&vy, &vz), &vx)) in bins
-                .iter_mut()
-                .zip(speeds.iter_mut())
-                .zip(y[c0..c1].iter().zip(&z[c0..c1]))
-                .zip(vy[c0..c1].iter().zip(&vz[c0..c1]).zip(vxs))
-            {
-                let h = z - self.outlet_z;
-                let q = h / bh;
-                rem += (h >= 0.0) as usize;
-                // `&`, not `&&`: no branch, no masked loads.
-                let inside = (h >= 0.0) & (y >= ylo) & (y < yhi) & (q < nbf);
-                let q = if inside { q } else { -1.0 };
-                // SAFETY: q is -1 or in [0, nbf), nbf <= i32::MAX: a vector
-                // conversion without the saturating one's checks.
-                *b = unsafe { q.to_int_unchecked::<i32>() };
-                // vx absent: 0 + vy² + vz² is vy² + vz² exactly.
-                *sp = (vx * vx + vy * vy + vz * vz).sqrt();
-            }
+            let cols = (&y[c0..c1], &z[c0..c1], &vy[c0..c1], &vz[c0..c1], vxs);
+            let bounds = (self.outlet_z, ylo, yhi, nbf);
+            rem += match inv {
+                Some(inv) => heights::<true>(&mut bins, &mut speeds, cols, bounds, inv),
+                None => heights::<false>(&mut bins, &mut speeds, cols, bounds, bh),
+            };
             let len = c1 - c0;
             match how {
                 Summing::OneRun => {
@@ -339,6 +330,44 @@ impl Bins {
         n.truncate(nb);
         (sum, n, rem)
     }
+}
+
+/// The columns of a chunk: y, z, vy, vz, vx (zeros when absent).
+type Chunk<'a> = (&'a [f64], &'a [f64], &'a [f64], &'a [f64], &'a [f64]);
+
+/// Each particle's height in bins (-1: not counted) and speed, of a chunk
+/// whose particles are `bounds` = (outlet z, silo y low and high, bins);
+/// a height in bins is `h * by` for a power-of-two bin height (`by` its
+/// reciprocal: `EXACT`), else `h / by`. Returns the particles at or above
+/// the outlet.
+#[inline(always)]
+fn heights<const EXACT: bool>(
+    bins: &mut [i32; CHUNK],
+    speeds: &mut [f64; CHUNK],
+    (y, z, vy, vz, vx): Chunk,
+    (outlet_z, ylo, yhi, nbf): (f64, f64, f64, f64),
+    by: f64,
+) -> usize {
+    let mut rem = 0usize;
+    for (((b, sp), (&y, &z)), ((&vy, &vz), &vx)) in bins
+        .iter_mut()
+        .zip(speeds.iter_mut())
+        .zip(y.iter().zip(z))
+        .zip(vy.iter().zip(vz).zip(vx))
+    {
+        let h = z - outlet_z;
+        let q = if EXACT { h * by } else { h / by };
+        rem += (h >= 0.0) as usize;
+        // `&`, not `&&`: no branch, no masked loads.
+        let inside = (h >= 0.0) & (y >= ylo) & (y < yhi) & (q < nbf);
+        let q = if inside { q } else { -1.0 };
+        // SAFETY: q is -1 or in [0, nbf), nbf <= i32::MAX: a vector
+        // conversion without the saturating one's checks.
+        *b = unsafe { q.to_int_unchecked::<i32>() };
+        // vx absent: 0 + vy² + vz² is vy² + vz² exactly.
+        *sp = (vx * vx + vy * vy + vz * vz).sqrt();
+    }
+    rem
 }
 
 /// A chunk's counted particles split by the parity of their bin, then
@@ -774,17 +803,21 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (r >> 11) as f64 / (1u64 << 53) as f64
         };
-        let b = Bins {
-            outlet_z: -20.0,
-            height: 0.7,
-            count: 60,
-            silo_y: (10.0, 73.3),
-        };
         let here = Summing::best();
         if here == Summing::OneRun {
             eprintln!("WARNING: no AVX-512 here: the bins are summed one run at a time only");
         }
-        for m in [0, 1, 15, 16, 17, 511, 512, 513, 3001, 20000] {
+        // Powers of two (a product in place of the division) and not.
+        for (m, height) in [0, 1, 15, 16, 17, 511, 512, 513, 3001, 20000]
+            .into_iter()
+            .flat_map(|m| [(m, 0.7), (m, 1.0), (m, 0.5), (m, 0.3), (m, 4.0)])
+        {
+            let b = Bins {
+                outlet_z: -20.0,
+                height,
+                count: 60,
+                silo_y: (10.0, 73.3),
+            };
             let mut c: [Vec<f64>; 5] = Default::default();
             let mut z = 0.0;
             for i in 0..m {
@@ -796,7 +829,12 @@ mod tests {
                     z = -25.0 + 75.0 * next();
                 }
                 let alternating = m == 20000 && (i / 1000) % 2 == 1;
-                let zi = if alternating {
+                // Heights on the bins' edges and a float either side: where
+                // a product by the reciprocal would not be the quotient.
+                let edge = (-20.0 + (i / 3) as f64 * height).to_bits() + i as u64 % 3;
+                let zi = if m == 3001 && i < 300 {
+                    f64::from_bits(edge - 1)
+                } else if alternating {
                     5.0 + 0.7 * (i % (2 + i / 2000 % 2)) as f64 + 0.3 * next()
                 } else {
                     z + 0.01 * next()
@@ -835,7 +873,7 @@ mod tests {
                 assert_eq!(rem, want_rem, "m = {m}");
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&got), bits(&want), "m = {m}, vx {with_vx}");
-                if m == 3001 {
+                if m == 3001 && height == 0.7 {
                     assert!(got.iter().filter(|v| v.is_finite()).count() > 40);
                     assert!(got.iter().any(|v| v.is_nan()));
                 }
