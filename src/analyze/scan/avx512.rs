@@ -161,8 +161,8 @@ pub struct Batch {
 struct Lanes([u8; 64]);
 
 /// How to read four values of a unit from its lanes: which bytes are its
-/// digits (sign, dot, exponent and leading zeros left out) and where they go, right-aligned
-/// in their lanes; their divisors and which are negative.
+/// digits (sign, dot, exponent and leading zeros left out) and where they
+/// go, right-aligned in their lanes; their divisors and which are negative.
 struct Digits {
     digits: u64,
     placed: u64,
@@ -350,9 +350,10 @@ unsafe fn starts<const G: usize>(
 /// The byte masks of `x` that [`forms`] reads: 64-bit word k of the result
 /// has bit j set where byte j of `x` is of class k: 0 a field end (space,
 /// tab, newline), 1 a digit, 2 a dot, 3 an exponent letter (e, E), 4 a
-/// minus sign, 5 a zero digit. Six vector instructions and one store, in place of seven
-/// compares into mask registers, their ORs and five mask stores: classing
-/// took 1.5 ns a line instead of 2.2 (benches/scan.rs, stage 1 alone).
+/// minus sign, 5 a zero digit. Six vector instructions and one store, in
+/// place of seven compares into mask registers, their ORs and five mask
+/// stores: classing took 1.5 ns a line instead of 2.2 (benches/scan.rs,
+/// stage 1 alone).
 #[inline(always)]
 unsafe fn classes(x: __m512i) -> __m512i {
     // A class bit per byte from a table of the 128 ASCII bytes (others: 0).
