@@ -345,7 +345,13 @@ mod avx2 {
                     let m = (k - l).min(avx512::BATCH).min(n - done);
                     let at = &ends[l..l + m];
                     l += m;
-                    avx512::read_batch(w, ptr, start, pos, at, b);
+                    let lines = avx512::BatchLines {
+                        ptr,
+                        first: start,
+                        pos,
+                        ends: at,
+                    };
+                    avx512::read_batch(w, lines, b);
                     let mut j = 0;
                     while j < m {
                         let run = ((b.taken >> j).trailing_ones() as usize).min(m - j);

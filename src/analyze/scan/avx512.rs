@@ -205,27 +205,29 @@ pub fn append(w: &Wide, b: &Batch, lines: std::ops::Range<usize>, out: &mut Out)
     }
 }
 
-/// Reads the lines starting at `first` and ending at the newlines `ends`
-/// (offsets from `pos`; at most [`BATCH`]; 64 bytes readable from each
+/// A batch's lines in the text at `ptr`: the first starts at `first`, and
+/// they end at the newlines `ends`, offsets from `pos`.
+pub struct BatchLines<'a> {
+    pub ptr: *const u8,
+    pub first: usize,
+    pub pos: usize,
+    pub ends: &'a [u32],
+}
+
+/// Reads the lines `at` (at most [`BATCH`]; 64 bytes readable from each
 /// start) into `b`: bit l of `b.taken` says whether line l was, and then
 /// `b.values[..][l]` holds its values in field order.
 #[target_feature(
     enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx512vbmi2,avx512bitalg,gfni,bmi1,bmi2,popcnt"
 )]
-pub unsafe fn read_batch(
-    w: &Wide,
-    ptr: *const u8,
-    first: usize,
-    pos: usize,
-    ends: &[u32],
-    b: &mut Batch,
-) {
-    let ends = &ends[..ends.len().min(BATCH)];
+pub unsafe fn read_batch(w: &Wide, at: BatchLines, b: &mut Batch) {
+    let ends = &at.ends[..at.ends.len().min(BATCH)];
+    let at = BatchLines { ends, ..at };
     // A fixed group count keeps the stages' loops simple.
     if w.n <= 4 {
-        stages::<1>(w, ptr, first, pos, ends, b);
+        stages::<1>(w, &at, b);
     } else {
-        stages::<2>(w, ptr, first, pos, ends, b);
+        stages::<2>(w, &at, b);
     }
     #[cfg(test)]
     {
@@ -236,14 +238,13 @@ pub unsafe fn read_batch(
 }
 
 #[inline(always)]
-unsafe fn stages<const G: usize>(
-    w: &Wide,
-    ptr: *const u8,
-    first: usize,
-    pos: usize,
-    ends: &[u32],
-    b: &mut Batch,
-) {
+unsafe fn stages<const G: usize>(w: &Wide, at: &BatchLines, b: &mut Batch) {
+    let BatchLines {
+        ptr,
+        first,
+        pos,
+        ends,
+    } = *at;
     let lanes = |g: usize| (w.n - 4 * g).min(4) as u32;
     let mut s = first;
     b.taken = 0;
